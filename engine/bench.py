@@ -58,27 +58,26 @@ def numba_euler_factory():
 
     @numba.njit(parallel=True, fastmath=False, cache=True)
     def run(q, v, dt, n_steps):
-        n = q.shape[0]
-        for t in numba.prange(n):
-            x = q[t].copy()
-            u = v[t].copy()
+        """One trajectory per prange iteration, its state in scalar locals (registers); k = 1, L = 2."""
+        for t in numba.prange(q.shape[0]):
+            x1, y1, x2, y2, x3, y3 = q[t, 0, 0], q[t, 0, 1], q[t, 1, 0], q[t, 1, 1], q[t, 2, 0], q[t, 2, 1]
+            u1, w1, u2, w2, u3, w3 = v[t, 0, 0], v[t, 0, 1], v[t, 1, 0], v[t, 1, 1], v[t, 2, 0], v[t, 2, 1]
             for _ in range(n_steps):
-                a = np.zeros((3, 2))
-                for i, j in ((0, 1), (0, 2), (1, 2)):
-                    dx = x[i, 0] - x[j, 0]
-                    dy = x[i, 1] - x[j, 1]
-                    f = 2.0 / np.sqrt(dx * dx + dy * dy) - 1.0
-                    a[i, 0] += f * dx
-                    a[i, 1] += f * dy
-                    a[j, 0] -= f * dx
-                    a[j, 1] -= f * dy
-                for m in range(3):
-                    u[m, 0] += dt * a[m, 0]
-                    u[m, 1] += dt * a[m, 1]
-                    x[m, 0] += dt * u[m, 0]
-                    x[m, 1] += dt * u[m, 1]
-            q[t] = x
-            v[t] = u
+                dx, dy = x1 - x2, y1 - y2
+                f = 2.0 / np.sqrt(dx * dx + dy * dy) - 1.0
+                a1x, a1y, a2x, a2y = f * dx, f * dy, -f * dx, -f * dy
+                dx, dy = x1 - x3, y1 - y3
+                f = 2.0 / np.sqrt(dx * dx + dy * dy) - 1.0
+                a1x, a1y, a3x, a3y = a1x + f * dx, a1y + f * dy, -f * dx, -f * dy
+                dx, dy = x2 - x3, y2 - y3
+                f = 2.0 / np.sqrt(dx * dx + dy * dy) - 1.0
+                a2x, a2y, a3x, a3y = a2x + f * dx, a2y + f * dy, a3x - f * dx, a3y - f * dy
+                u1, w1, u2, w2, u3, w3 = u1 + dt * a1x, w1 + dt * a1y, u2 + dt * a2x, w2 + dt * a2y, \
+                    u3 + dt * a3x, w3 + dt * a3y
+                x1, y1, x2, y2, x3, y3 = x1 + dt * u1, y1 + dt * w1, x2 + dt * u2, y2 + dt * w2, \
+                    x3 + dt * u3, y3 + dt * w3
+            q[t, 0, 0], q[t, 0, 1], q[t, 1, 0], q[t, 1, 1], q[t, 2, 0], q[t, 2, 1] = x1, y1, x2, y2, x3, y3
+            v[t, 0, 0], v[t, 0, 1], v[t, 1, 0], v[t, 1, 1], v[t, 2, 0], v[t, 2, 1] = u1, w1, u2, w2, u3, w3
         return q, v
 
     return run
@@ -120,6 +119,27 @@ def compile_times() -> dict:
         for label in ("cold", "cached"):
             res = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=600)
             out[label] = float(res.stdout.strip().splitlines()[-1]) if res.returncode == 0 else None
+    return out
+
+
+def precision_check(energies=(0.6, 0.9), n=128, duration=20000.0) -> dict:
+    """alpha [95% bootstrap interval] of one short measurement per energy in f64 and in f32, from the
+    same initial conditions (MSD segments of 1000, the default fit window): f32 is only worth its speed
+    if the exponent it gives agrees with f64 within the interval."""
+    from .api import measure
+
+    prm = Parameters()
+    cfg = ob.ObserveConfig(msd=ob.MSDConfig(segment=1000.0))
+    out = {}
+    for energy in energies:
+        q, v, _, _ = initial.energy_shell(prm, energy, n, seed=2)
+        row = {}
+        for prec in ("f64", "f32"):
+            s = measure(q, v, group=np.zeros(n, int), replica=np.arange(n), dt=0.01, duration=duration,
+                        observe=cfg, precision=prec).summary
+            row[prec] = [float(s.alpha[0]), float(s.alpha_lo[0]), float(s.alpha_hi[0])]
+        row["agree"] = bool(row["f64"][1] <= row["f32"][0] <= row["f64"][2])
+        out[f"{energy:g}"] = row
     return out
 
 
@@ -167,6 +187,7 @@ def main(args) -> int:
     result = {"machine": machine(), "steps": steps, "repeat": repeat, "rows": rows, "threads": threads,
               "bytes_per_trajectory": {k: ob.bytes_per_trajectory(ob.build(c, 0.1)) for k, c in OBSERVER_SETS.items()},
               "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+    result["precision"] = precision_check(n=32, duration=5000.0) if args.quick else precision_check()
     if not args.quick:
         result["compile_s"] = compile_times()
     print(format_table(result))
@@ -188,6 +209,13 @@ def format_table(result: dict) -> str:
         if peer in rows[0]:
             for k in ("engine f64 euler off", "engine f64 euler msd"):
                 lines.append(f"{k} / {peer}".ljust(50) + "".join(f"{r[k] / r[peer]:<10.2f}" for r in rows))
+    for k in ("engine f32 euler off", "engine f32 euler msd"):
+        f64 = k.replace("f32", "f64")
+        lines.append(f"{k} / {f64}".ljust(50) + "".join(f"{r[k] / r[f64]:<10.2f}" for r in rows))
+    for energy, row in result.get("precision", {}).items():
+        a64, a32 = row["f64"], row["f32"]
+        lines.append(f"alpha at E = {energy}: f64 {a64[0]:.3f} [{a64[1]:.3f}, {a64[2]:.3f}], f32 {a32[0]:.3f} "
+                     f"[{a32[1]:.3f}, {a32[2]:.3f}]: {'agree' if row['agree'] else 'DISAGREE'}")
     t = result["threads"]
     lines.append(f"threads: all/1 = {t['all threads'] / t['1 thread']:.2f}")
     lines.append("bytes per trajectory: " + ", ".join(f"{k} {v}" for k, v in result["bytes_per_trajectory"].items()))

@@ -26,9 +26,26 @@ from .kernels.integrators import INTEGRATORS
 from .model import Parameters
 
 
-def default_lanes(arch: str) -> int:
-    """Trajectories per outer-loop iteration: 8 on the CPU (register blocking, SIMD), 1 on a GPU."""
-    return 8 if arch == "cpu" else 1
+def default_lanes(arch: str, precision: str = "f64") -> int:
+    """Trajectories per outer-loop iteration: 16 on the CPU (the kernel's SIMD loop over lanes: four
+    AVX2 vectors of doubles, two of floats), 1 on a GPU (one trajectory per thread)."""
+    return 16 if arch == "cpu" else 1
+
+
+CPU_BLOCK = 512
+"""Outer iterations Taichi 1.7.4's CPU runtime hands a thread at a time (measured; see spread_factor)."""
+
+
+def spread_factor(n_iter: int, threads: int, arch: str) -> int:
+    """How far to stretch the outer loop so that every CPU thread gets work (engine.kernels.ensemble).
+
+    Taichi's CPU scheduler splits a parallel loop into blocks of :data:`CPU_BLOCK` iterations, so
+    ``n_iter`` below CPU_BLOCK x threads leaves cores idle.  Stretching the loop by ``spread`` (only every
+    spread-th index works) gives about 16 blocks per thread; large ensembles and GPUs get 1.
+    """
+    if arch != "cpu":
+        return 1
+    return min(CPU_BLOCK, max(1, -(-16 * threads * CPU_BLOCK // n_iter)))
 
 
 def _positive(name, value, integer=False):
@@ -76,10 +93,9 @@ class Ensemble:
     sample_stride: steps between sample points (theta unwrap, observers).
     diag_every: sample points between evaluations of |E - E0|, |L|, |P| and finiteness (and at the end
         of every advance call); 1 checks at every sample point.
-    lanes: trajectories per outer-loop iteration (compile-time; default 8 on CPU, 1 on GPU).
+    lanes: trajectories per outer-loop iteration (compile-time; default 16 on CPU, 1 on GPU).
     block_dim: GPU threads per block.  (On the CPU, Taichi 1.7.4 hands each thread 512 outer iterations
-        at a time whatever loop_config says -- measured -- so an ensemble uses all cores only from
-        about 512 x lanes x threads trajectories: 8192 on 2 cores.)
+        at a time whatever loop_config says -- measured; :func:`spread_factor` works around it.)
     observers: kernel observers (engine.kernels.observers) that accumulate statistics at samples.
     sections: an engine.observe.SectionsConfig to record Poincare crossings (engine.kernels.sections).
     """
@@ -106,7 +122,7 @@ class Ensemble:
         self.sample_stride = int(sample_stride)
         _positive("diag_every", diag_every, integer=True)
         self.diag_every = int(diag_every)
-        self.lanes = int(lanes) if lanes is not None else default_lanes(self.arch)
+        self.lanes = int(lanes) if lanes is not None else default_lanes(self.arch, precision)
         _positive("lanes", self.lanes, integer=True)
         self.observers = self._bind(observers)
         self.n = q.shape[0]
@@ -146,6 +162,7 @@ class Ensemble:
         self._initialise, self._advance = build_kernels(self.lanes, integrator, precision, self.observers, block_dim,
                                                         self.sections)
         self._initialise(self._state, self._diag, self._prm)
+        self.spread = spread_factor(self.n_iter, ti.lang.impl.current_cfg().cpu_max_num_threads, self.arch)
         self.samples = 0
 
     # ------------------------------------------------------------------ layout helpers
@@ -200,7 +217,8 @@ class Ensemble:
         while blocks > 0:
             todo = min(blocks, per_launch)
             self._advance(self._state, self._theta, self._diag, self._status, self._acc, self._prm,
-                          todo, self.sample_stride, self.dt, self.samples, self.diag_every, self._points, self._counter)
+                          todo, self.sample_stride, self.dt, self.samples, self.diag_every, self._points, self._counter,
+                          self.spread, self.n)
             self.samples += todo
             blocks -= todo
             if draining:
@@ -216,7 +234,6 @@ class Ensemble:
             return
         cap = self.sections.capacity
         pts = self._points.to_numpy()[: min(count, cap)]
-        pts = pts[pts[:, 0] < self.n]  # lane padding repeats trajectory 0: drop its copies
         kept = sum(len(c) for c in self.crossings)
         room = max(0, self.sections.max_points - kept)
         self.crossings_dropped += max(0, count - cap) + max(0, len(pts) - room)
@@ -274,4 +291,4 @@ class Ensemble:
         self.samples = int(ckpt["samples"])
 
 
-__all__ = ["Ensemble", "EnsembleResult", "NON_FINITE", "UNDERSAMPLED", "default_lanes"]
+__all__ = ["Ensemble", "EnsembleResult", "NON_FINITE", "UNDERSAMPLED", "default_lanes", "spread_factor"]

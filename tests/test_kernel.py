@@ -70,6 +70,36 @@ def test_general_parameters_match_numpy_reference():
     np.testing.assert_allclose(res.q, q_ref, atol=1e-10, rtol=0)
 
 
+def test_spread_outer_loop_integrates_every_trajectory_once(shell_states):
+    """A small ensemble runs with a stretched outer loop (engine.ensemble.spread_factor): 80 copies of
+    each of 8 states must all end bit-for-bit equal, and equal to a larger, less stretched ensemble."""
+    prm = Parameters()
+    q, v = (np.tile(x, (80, 1, 1)) for x in shell_states)
+    small = Ensemble(prm, q, v, dt=0.01)
+    assert small.spread > 1
+    small.advance(2000)
+    big = Ensemble(prm, np.tile(q, (100, 1, 1)), np.tile(v, (100, 1, 1)), dt=0.01)
+    assert big.spread < small.spread
+    big.advance(2000)
+    res, ref = small.result(), big.result()
+    copies = res.q.reshape(80, 8, 3, 2)
+    np.testing.assert_array_equal(copies, np.broadcast_to(copies[:1], copies.shape))
+    np.testing.assert_array_equal(res.q, ref.q[:640])
+    np.testing.assert_array_equal(res.theta, ref.theta[:640])
+
+
+def test_spread_factor_fills_every_thread():
+    from engine.ensemble import CPU_BLOCK, spread_factor
+
+    for threads in (1, 2, 16):
+        for n_iter in (1, 7, 63, 500, 5000, 10**5):
+            s = spread_factor(n_iter, threads, "cpu")
+            blocks = math.ceil(n_iter * s / CPU_BLOCK)
+            assert blocks >= min(n_iter, 16 * threads)  # at least 16 blocks per thread when there is work
+            assert s == 1 or n_iter * s <= 2 * 16 * threads * CPU_BLOCK  # no pointless stretching
+    assert spread_factor(5, 2, "cuda") == 1
+
+
 def test_slices_and_lanes_do_not_change_the_numbers(shell_states):
     prm = Parameters()
     one = Ensemble(prm, *shell_states, dt=0.01)

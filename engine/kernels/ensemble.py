@@ -10,11 +10,26 @@ iterations of ``lanes`` trajectories each (lanes innermost, so one iteration tou
 * ``acc``    (n_iter, n_columns, lanes) f64: the observers' accumulators (see engine.kernels.observers);
 * ``prm``    (9,) f64: inverse masses, stiffness, rest lengths.
 
+Inside an outer iteration the ``lanes`` trajectories live in local (6, lanes) arrays and every step is
+a *runtime* loop over the lanes, innermost: LLVM's loop vectoriser turns it into SIMD across
+trajectories (4 doubles or 8 floats per AVX2 instruction), which unrolled per-lane code does not get
+(the SLP vectoriser packs such code two-wide at best; benchmarks/RESULTS.md has the comparison).  On a
+GPU ``lanes`` is 1 and the loop disappears.
+
+Taichi 1.7.4's CPU runtime hands a thread blocks of 512 outer iterations whatever ``block_dim`` says,
+so an ensemble of fewer than 512 x threads iterations would run on one core.  ``advance`` therefore
+takes ``spread``: the outer loop runs over ``spread`` times as many indices and only every
+``spread``-th does work, which puts about 512 / spread iterations in each block
+(engine.ensemble.spread_factor chooses it; 1 on GPUs and for large ensembles).
+
 One call of ``advance`` integrates ``n_blocks * stride`` steps.  After every ``stride`` steps is a
 *sample point*: theta1 is unwrapped there and each observer samples.  The diagnostics (|E - E0|, |L|,
 |P|, finiteness) cost about three steps, so they are evaluated every ``diag_every`` sample points and
-at the last sample of every launch (the maxima are over those points).
-State stays in registers between sample points; memory is touched only at sample points.
+at the last sample of every launch (the maxima are over those points).  They read the state from
+``state``, written back there first: computed from the local arrays directly, their code stopped LLVM
+from vectorising the step loop (measured: 1.8e8 against 3.9e8 steps/s).
+The state stays in the iteration's local arrays (L1-resident); device memory is touched only when a
+launch starts and ends, at diagnostics points and by the observers at sample points.
 
 theta1 is unwrapped by accumulating the signed angle between the r12 of successive sample points,
 (engine.kernels.angles.turn_angle, no atan2 so that it runs in f64 on Vulkan), which is exact as long as r12 turns by less than pi between two
@@ -44,11 +59,12 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
                   sections=None):
     """Compile (or fetch) the ``initialise`` and ``advance`` kernels for one static configuration.
 
-    ``observers`` is a tuple of bound observers (engine.kernels.observers) with ``sample(acc, it, k, th)``
-    ti.funcs and a hashable ``key``; they are inlined at every sample point.  A Lyapunov observer adds
-    a shadow trajectory stepped beside the reference in the time loop.  ``sections`` (a
-    engine.observe.SectionsConfig-like object with axis, value, capacity) turns on Poincare crossings
-    (engine.kernels.sections) written to the ``points`` buffer with the atomic ``counter``.
+    ``observers`` is a tuple of bound observers (engine.kernels.observers) with
+    ``sample(acc, it, k, th, q)`` ti.funcs and a hashable ``key``; they are inlined at every sample point.
+    A Lyapunov observer adds a shadow trajectory stepped beside the reference in the time loop.
+    ``sections`` (a engine.observe.SectionsConfig-like object with axis, value, capacity) turns on
+    Poincare crossings (engine.kernels.sections) written to the ``points`` buffer with the atomic
+    ``counter``.
     """
     sec_key = None if sections is None else (sections.axis, sections.value, sections.capacity)
     key = (lanes, integrator, precision, tuple(o.key for o in observers), block_dim, sec_key,
@@ -56,8 +72,9 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
     if key in _cache:
         return _cache[key]
     real = ti.f64 if precision == "f64" else ti.f32
-    acceleration, potential = make_acceleration(lanes, real)
+    acceleration, potential = make_acceleration(real)
     step = make_step(integrator, acceleration)
+    caches_acceleration = integrator != "euler"
     state_t = ti.types.ndarray(dtype=real, ndim=3)
     f64_2 = ti.types.ndarray(dtype=ti.f64, ndim=2)
     f64_3 = ti.types.ndarray(dtype=ti.f64, ndim=3)
@@ -65,13 +82,14 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
     prm_t = ti.types.ndarray(dtype=ti.f64, ndim=1)
 
     @ti.func
-    def load(state: ti.template(), it):
-        q = ti.Matrix.zero(real, 6, lanes)
-        v = ti.Matrix.zero(real, 6, lanes)
-        for r, l in ti.static(ti.ndrange(6, lanes)):
-            q[r, l] = state[it, r, l]
-            v[r, l] = state[it, 6 + r, l]
-        return q, v
+    def column(m: ti.template(), l):
+        """Trajectory l of a (6, lanes) local array, as a 6-vector."""
+        return ti.Vector([m[r, l] for r in ti.static(range(6))])
+
+    @ti.func
+    def set_column(m: ti.template(), l, x):
+        for r in ti.static(range(6)):
+            m[r, l] = x[r]
 
     @ti.func
     def load_prm(prm: ti.template()):
@@ -81,42 +99,43 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
         return p
 
     @ti.func
-    def energy(q, v, p, l):
+    def energy(x, u, p):
         kin = ti.cast(0.0, real)
         for m in ti.static(range(3)):
-            kin += 0.5 * (v[2 * m, l] ** 2 + v[2 * m + 1, l] ** 2) / p[m]
-        return kin + potential(q, p, l)
+            kin += 0.5 * (u[2 * m] ** 2 + u[2 * m + 1] ** 2) / p[m]
+        return kin + potential(x, p)
 
     @ti.func
-    def momenta(q, v, p, l):
+    def momenta(x, u, p):
         """|P| and L about the centre of mass, in f64."""
         zero = ti.cast(0.0, ti.f64)
         mass_sum, px, py, rx, ry, ang = zero, zero, zero, zero, zero, zero
         for m in ti.static(range(3)):
             mm = 1.0 / ti.cast(p[m], ti.f64)
             mass_sum += mm
-            px += mm * ti.cast(v[2 * m, l], ti.f64)
-            py += mm * ti.cast(v[2 * m + 1, l], ti.f64)
-            rx += mm * ti.cast(q[2 * m, l], ti.f64)
-            ry += mm * ti.cast(q[2 * m + 1, l], ti.f64)
+            px += mm * ti.cast(u[2 * m], ti.f64)
+            py += mm * ti.cast(u[2 * m + 1], ti.f64)
+            rx += mm * ti.cast(x[2 * m], ti.f64)
+            ry += mm * ti.cast(x[2 * m + 1], ti.f64)
         rx, ry = rx / mass_sum, ry / mass_sum
         vx, vy = px / mass_sum, py / mass_sum
         for m in ti.static(range(3)):
             mm = 1.0 / ti.cast(p[m], ti.f64)
-            dx, dy = ti.cast(q[2 * m, l], ti.f64) - rx, ti.cast(q[2 * m + 1, l], ti.f64) - ry
-            ang += mm * (dx * (ti.cast(v[2 * m + 1, l], ti.f64) - vy) - dy * (ti.cast(v[2 * m, l], ti.f64) - vx))
+            dx, dy = ti.cast(x[2 * m], ti.f64) - rx, ti.cast(x[2 * m + 1], ti.f64) - ry
+            ang += mm * (dx * (ti.cast(u[2 * m + 1], ti.f64) - vy) - dy * (ti.cast(u[2 * m], ti.f64) - vx))
         return ti.sqrt(px * px + py * py), ang
 
     @ti.kernel
     def initialise(state: state_t, diag: f64_3, prm: prm_t):
         p = load_prm(prm)
         for it in range(state.shape[0]):
-            q, v = load(state, it)
-            for l in ti.static(range(lanes)):
-                diag[it, 0, l] = ti.cast(energy(q, v, p, l), ti.f64)
+            for l in range(lanes):
+                x = ti.Vector([state[it, r, l] for r in ti.static(range(6))])
+                u = ti.Vector([state[it, 6 + r, l] for r in ti.static(range(6))])
+                diag[it, 0, l] = ti.cast(energy(x, u, p), ti.f64)
 
     has_sec = sections is not None
-    check_section = make_sections(lanes, real, sections.axis, sections.value, sections.capacity) if has_sec else None
+    check_section = make_sections(real, sections.axis, sections.value, sections.capacity) if has_sec else None
     points_t = ti.types.ndarray(dtype=ti.f64, ndim=2)
     counter_t = ti.types.ndarray(dtype=ti.i32, ndim=1)
 
@@ -125,19 +144,10 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
     has_lyap = lyap is not None
 
     @ti.func
-    def load_shadow(acc: ti.template(), it):
-        qs = ti.Matrix.zero(real, 6, lanes)
-        vs = ti.Matrix.zero(real, 6, lanes)
-        if ti.static(has_lyap):
-            for r, l in ti.static(ti.ndrange(6, lanes)):
-                qs[r, l] = ti.cast(acc[it, lyap.offset + r, l], real)
-                vs[r, l] = ti.cast(acc[it, lyap.offset + 6 + r, l], real)
-        return qs, vs
-
-    @ti.func
-    def renormalise(acc: ti.template(), it, q, v, qs, vs):
+    def renormalise(acc: ti.template(), it, q: ti.template(), v: ti.template(), qs: ti.template(),
+                    vs: ti.template()):
         """Benettin step (engine.kernels.observers.Lyapunov): log(d/d0) summed, deviation scaled to d0."""
-        for l in ti.static(range(lanes)):
+        for l in range(lanes):
             d2 = ti.cast(0.0, ti.f64)
             for r in ti.static(range(6)):
                 d2 += ti.cast((qs[r, l] - q[r, l]) ** 2 + (vs[r, l] - v[r, l]) ** 2, ti.f64)
@@ -147,78 +157,112 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
             for r in ti.static(range(6)):
                 qs[r, l] = q[r, l] + (qs[r, l] - q[r, l]) * scale
                 vs[r, l] = v[r, l] + (vs[r, l] - v[r, l]) * scale
-        return qs, vs
 
     @ti.kernel
     def advance(
         state: state_t, theta: f64_2, diag: f64_3, status: i32_2, acc: f64_3, prm: prm_t,
         n_blocks: ti.i32, stride: ti.i32, dt_: ti.f64, sample0: ti.i32, diag_every: ti.i32,
-        points: points_t, counter: counter_t,
+        points: points_t, counter: counter_t, spread: ti.i32, n_traj: ti.i32,
     ):
-        p = load_prm(prm)
-        dt = ti.cast(dt_, real)
         ti.loop_config(block_dim=block_dim)
-        for it in range(state.shape[0]):
-            q, v = load(state, it)
-            a = acceleration(q, p)
-            prev_x = ti.Vector([q[0, l] - q[2, l] for l in ti.static(range(lanes))])
-            prev_y = ti.Vector([q[1, l] - q[3, l] for l in ti.static(range(lanes))])
-            th = ti.Vector([theta[it, l] for l in ti.static(range(lanes))])
-            flags = ti.Vector([status[it, l] for l in ti.static(range(lanes))])
-            emax = ti.Vector([diag[it, 1, l] for l in ti.static(range(lanes))])
-            lmax = ti.Vector([diag[it, 2, l] for l in ti.static(range(lanes))])
-            pmax = ti.Vector([diag[it, 3, l] for l in ti.static(range(lanes))])
-            qs, vs = load_shadow(acc, it)
-            a_s = a
-            qp, vp, ap = q, v, a  # state at the previous sample point (sections)
-            h = dt * stride
-            if ti.static(has_lyap):
-                a_s = acceleration(qs, p)
-            for b in range(n_blocks):
-                for _ in range(stride):
-                    q, v, a = step(q, v, a, p, dt)
+        for i in range(state.shape[0] * spread):
+            if i % spread == 0:
+                it = i // spread
+                p = load_prm(prm)  # per iteration: locals the compiler keeps in registers
+                dt = ti.cast(dt_, real)
+                q = ti.Matrix.zero(real, 6, lanes)
+                v = ti.Matrix.zero(real, 6, lanes)
+                a = ti.Matrix.zero(real, 6, lanes)
+                qs = ti.Matrix.zero(real, 6, lanes)  # Lyapunov shadow
+                vs = ti.Matrix.zero(real, 6, lanes)
+                a_s = ti.Matrix.zero(real, 6, lanes)
+                prev_x = ti.Vector.zero(real, lanes)  # r12 at the previous sample point
+                prev_y = ti.Vector.zero(real, lanes)
+                th = ti.Vector.zero(ti.f64, lanes)
+                flags = ti.Vector.zero(ti.i32, lanes)
+                emax = ti.Vector.zero(ti.f64, lanes)
+                lmax = ti.Vector.zero(ti.f64, lanes)
+                pmax = ti.Vector.zero(ti.f64, lanes)
+                for l in range(lanes):
+                    x = ti.Vector([state[it, r, l] for r in ti.static(range(6))])
+                    set_column(q, l, x)
+                    set_column(v, l, ti.Vector([state[it, 6 + r, l] for r in ti.static(range(6))]))
+                    set_column(a, l, acceleration(x, p))
+                    prev_x[l], prev_y[l] = x[0] - x[2], x[1] - x[3]
+                    th[l] = theta[it, l]
+                    flags[l] = status[it, l]
+                    emax[l], lmax[l], pmax[l] = diag[it, 1, l], diag[it, 2, l], diag[it, 3, l]
                     if ti.static(has_lyap):
-                        qs, vs, a_s = step(qs, vs, a_s, p, dt)
-                k = sample0 + b + 1  # global index of this sample point
-                for l in ti.static(range(lanes)):
-                    x = q[0, l] - q[2, l]
-                    y = q[1, l] - q[3, l]
-                    turn = ti.cast(turn_angle(prev_x[l], prev_y[l], x, y), ti.f64)
-                    prev_x[l], prev_y[l] = x, y
-                    th[l] += turn
-                    flags[l] |= ti.select(ti.abs(turn) > 0.5 * math.pi, UNDERSAMPLED, 0)
-                if k % diag_every == 0 or b == n_blocks - 1:
-                    for l in ti.static(range(lanes)):
-                        err = ti.abs(ti.cast(energy(q, v, p, l), ti.f64) - diag[it, 0, l])
-                        pabs, ang = momenta(q, v, p, l)
-                        flags[l] |= ti.select(err < 1e300, 0, NON_FINITE)  # NaN or infinite state
-                        emax[l] = ti.max(emax[l], err)
-                        lmax[l] = ti.max(lmax[l], ti.abs(ang))
-                        pmax[l] = ti.max(pmax[l], pabs)
-                if ti.static(has_sec):
-                    an = acceleration(q, p)
-                    for l in ti.static(range(lanes)):
-                        check_section(points, counter, it * lanes + l, k, qp, vp, ap, q, v, an, p, h, l)
-                    qp, vp, ap = q, v, an
-                for obs in ti.static(observers):
-                    obs.sample(acc, it, k, th, q)
-                if ti.static(has_lyap):
-                    if k % lyap.renorm == 0:
-                        qs, vs = renormalise(acc, it, q, v, qs, vs)
-                        a_s = acceleration(qs, p)
-            for r, l in ti.static(ti.ndrange(6, lanes)):
-                state[it, r, l] = q[r, l]
-                state[it, 6 + r, l] = v[r, l]
-            if ti.static(has_lyap):
-                for r, l in ti.static(ti.ndrange(6, lanes)):
-                    acc[it, lyap.offset + r, l] = ti.cast(qs[r, l], ti.f64)
-                    acc[it, lyap.offset + 6 + r, l] = ti.cast(vs[r, l], ti.f64)
-            for l in ti.static(range(lanes)):
-                theta[it, l] = th[l]
-                status[it, l] = flags[l]
-                diag[it, 1, l] = emax[l]
-                diag[it, 2, l] = lmax[l]
-                diag[it, 3, l] = pmax[l]
+                        xs = ti.Vector([ti.cast(acc[it, lyap.offset + r, l], real) for r in ti.static(range(6))])
+                        set_column(qs, l, xs)
+                        set_column(vs, l, ti.Vector([ti.cast(acc[it, lyap.offset + 6 + r, l], real)
+                                                     for r in ti.static(range(6))]))
+                        set_column(a_s, l, acceleration(xs, p))
+                qp, vp, ap = q, v, a  # state at the previous sample point (sections)
+                h = dt * stride
+                for b in range(n_blocks):
+                    for _ in range(stride):
+                        for l in range(lanes):  # innermost: vectorised across trajectories
+                            x, u, w = step(column(q, l), column(v, l), column(a, l), p, dt)
+                            set_column(q, l, x)
+                            set_column(v, l, u)
+                            if ti.static(caches_acceleration):
+                                set_column(a, l, w)
+                            if ti.static(has_lyap):
+                                x, u, w = step(column(qs, l), column(vs, l), column(a_s, l), p, dt)
+                                set_column(qs, l, x)
+                                set_column(vs, l, u)
+                                if ti.static(caches_acceleration):
+                                    set_column(a_s, l, w)
+                    k = sample0 + b + 1  # global index of this sample point
+                    for l in range(lanes):
+                        x = q[0, l] - q[2, l]
+                        y = q[1, l] - q[3, l]
+                        turn = ti.cast(turn_angle(prev_x[l], prev_y[l], x, y), ti.f64)
+                        prev_x[l], prev_y[l] = x, y
+                        th[l] += turn
+                        flags[l] |= ti.select(ti.abs(turn) > 0.5 * math.pi, UNDERSAMPLED, 0)
+                    if k % diag_every == 0 or b == n_blocks - 1:
+                        for l in range(lanes):  # through device memory: see the module docstring
+                            for r in ti.static(range(6)):
+                                state[it, r, l] = q[r, l]
+                                state[it, 6 + r, l] = v[r, l]
+                        for l in range(lanes):
+                            x = ti.Vector([state[it, r, l] for r in ti.static(range(6))])
+                            u = ti.Vector([state[it, 6 + r, l] for r in ti.static(range(6))])
+                            err = ti.abs(ti.cast(energy(x, u, p), ti.f64) - diag[it, 0, l])
+                            pabs, ang = momenta(x, u, p)
+                            flags[l] |= ti.select(err < 1e300, 0, NON_FINITE)  # NaN or infinite state
+                            emax[l] = ti.max(emax[l], err)
+                            lmax[l] = ti.max(lmax[l], ti.abs(ang))
+                            pmax[l] = ti.max(pmax[l], pabs)
+                    if ti.static(has_sec):
+                        an = ti.Matrix.zero(real, 6, lanes)
+                        for l in range(lanes):
+                            set_column(an, l, acceleration(column(q, l), p))
+                            if it * lanes + l < n_traj:  # not a padding lane
+                                check_section(points, counter, it * lanes + l, k, qp, vp, ap, q, v, an, p, h, l)
+                        qp, vp, ap = q, v, an
+                    for obs in ti.static(observers):
+                        obs.sample(acc, it, k, th, q)
+                    if ti.static(has_lyap):
+                        if k % lyap.renorm == 0:
+                            renormalise(acc, it, q, v, qs, vs)
+                            for l in range(lanes):
+                                set_column(a_s, l, acceleration(column(qs, l), p))
+                for l in range(lanes):
+                    for r in ti.static(range(6)):
+                        state[it, r, l] = q[r, l]
+                        state[it, 6 + r, l] = v[r, l]
+                    if ti.static(has_lyap):
+                        for r in ti.static(range(6)):
+                            acc[it, lyap.offset + r, l] = ti.cast(qs[r, l], ti.f64)
+                            acc[it, lyap.offset + 6 + r, l] = ti.cast(vs[r, l], ti.f64)
+                    theta[it, l] = th[l]
+                    status[it, l] = flags[l]
+                    diag[it, 1, l] = emax[l]
+                    diag[it, 2, l] = lmax[l]
+                    diag[it, 3, l] = pmax[l]
 
     _cache[key] = (initialise, advance)
     return initialise, advance

@@ -1,4 +1,5 @@
-"""Symplectic one-step maps on register lane blocks (q, v, a), ``a = acceleration(q)`` cached.
+"""Symplectic one-step maps of one triangle (x, u, a): positions, velocities (6-vectors) and the
+cached ``a = acceleration(x)``.
 
 * ``euler``: semi-implicit (symplectic) Euler, the paper's method (SI Methods):
   v <- v + dt a(q);  q <- q + dt v.  First order; 1 force evaluation per step.

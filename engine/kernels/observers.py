@@ -1,8 +1,9 @@
 """On-the-fly observers: each accumulates one statistic of theta1 at the kernel's sample points.
 
 An observer owns ``n_columns`` float64 columns of the ensemble's accumulator array, starting at
-``offset``; it is inlined into the kernel by ``sample(acc, it, k, th)`` where ``k`` is the global index
-of the sample point (k = 0 is the initial state, never sampled) and ``th`` the lane vector of theta1.
+``offset``; it is inlined into the kernel by ``sample(acc, it, k, th, q)`` where ``k`` is the global
+index of the sample point (k = 0 is the initial state, never sampled), ``th`` the lane vector of theta1
+and ``q`` the (6, lanes) positions (both passed by reference: local arrays of the kernel).
 All sample points of all trajectories are synchronous, so every branch on ``k`` is uniform across lanes.
 Host-side meaning of the columns (counts, lags, units) is in :mod:`engine.statistics`.
 
@@ -37,18 +38,30 @@ class Observer:
     needs_drain = False
     is_lyapunov = False
 
+    def set_moments(self, moments):
+        """Orders q of the moment sums: ``twice`` = 2q, and the powers of the base that
+        accumulate_moments multiplies up (of sqrt|x| if some q is a half-integer, else of |x|)."""
+        self.twice = half_integer_orders(moments)
+        self.nq = len(self.twice)
+        self.half_powers = any(t % 2 for t in self.twice)
+        self.powers = self.twice if self.half_powers else tuple(t // 2 for t in self.twice)
+        self.max_power = max(self.powers)
+
     def bind(self, offset: int, lanes: int):
         self.offset, self.lanes = offset, lanes
         return self
 
     @ti.func
-    def accumulate_moments(self, acc: ti.template(), it, l: ti.template(), col, x):
-        """acc[col + j] += |x|^(q_j) for the observer's half-integer orders (twice = 2q)."""
-        s = ti.sqrt(ti.abs(x))
+    def accumulate_moments(self, acc: ti.template(), it, l, col, x):
+        """acc[col + j] += |x|^(q_j) for the observer's half-integer orders (twice = 2q): powers of
+        sqrt|x|, or of |x| itself when every order is an integer (no square root)."""
+        s = ti.abs(x)
+        if ti.static(self.half_powers):
+            s = ti.sqrt(s)
         pw = s
-        for n in ti.static(range(1, self.max_twice + 1)):
+        for n in ti.static(range(1, self.max_power + 1)):
             for j in ti.static(range(self.nq)):
-                if ti.static(self.twice[j] == n):
+                if ti.static(self.powers[j] == n):
                     acc[it, col + j, l] += pw
             pw *= s
 
@@ -68,8 +81,7 @@ class SegmentMoments(Observer):
         if not self.lags or any(b <= a for a, b in zip(self.lags, self.lags[1:])) or self.lags[0] < 1 \
                 or self.lags[-1] >= self.segment:
             raise ValueError(f"lags must increase strictly within (0, segment={segment}); got {self.lags}")
-        self.twice = half_integer_orders(moments)
-        self.nq, self.max_twice = len(self.twice), max(self.twice)
+        self.set_moments(moments)
         self.n_lags = len(self.lags)
         self.n_columns = 1 + self.n_lags * self.nq
 
@@ -87,17 +99,17 @@ class SegmentMoments(Observer):
         return cols
 
     @ti.func
-    def sample(self, acc: ti.template(), it, k, th, q):
+    def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
         pos = k % self.segment
         j = -1
         for jj in ti.static(range(self.n_lags)):
             if pos == self.lags[jj]:
                 j = jj
         if j >= 0:
-            for l in ti.static(range(self.lanes)):
+            for l in range(self.lanes):
                 self.accumulate_moments(acc, it, l, self.offset + 1 + j * self.nq, th[l] - acc[it, self.offset, l])
         if pos == 0:
-            for l in ti.static(range(self.lanes)):
+            for l in range(self.lanes):
                 acc[it, self.offset, l] = th[l]
 
 
@@ -120,8 +132,7 @@ class MultiTauMoments(Observer):
         if levels < 1:
             raise ValueError(f"multi-tau levels must be >= 1; got {levels}")
         self.p, self.levels = int(p), int(levels)
-        self.twice = half_integer_orders(moments)
-        self.nq, self.max_twice = len(self.twice), max(self.twice)
+        self.set_moments(moments)
         self.n_lags = self.p + (self.levels - 1) * (self.p // 2)
         self.n_columns = self.levels * self.p + self.n_lags * len(self.twice)
 
@@ -147,7 +158,7 @@ class MultiTauMoments(Observer):
         return cols
 
     @ti.func
-    def sample(self, acc: ti.template(), it, k, th, q):
+    def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
         sums = self.offset + self.levels * self.p
         half = self.p // 2
         for h in range(self.levels):
@@ -158,10 +169,10 @@ class MultiTauMoments(Observer):
                     if c >= i:
                         ring = self.offset + h * self.p + (c - i) % self.p
                         lag_index = ti.select(h == 0, i - 1, self.p + (h - 1) * half + i - half - 1)
-                        for l in ti.static(range(self.lanes)):
+                        for l in range(self.lanes):
                             self.accumulate_moments(acc, it, l, sums + lag_index * self.nq,
                                                     th[l] - acc[it, ring, l])
-                for l in ti.static(range(self.lanes)):
+                for l in range(self.lanes):
                     acc[it, self.offset + h * self.p + c % self.p, l] = th[l]
 
 
@@ -212,13 +223,13 @@ class Bouts(Observer):
         return np.zeros((start.theta0.size, self.n_columns))
 
     @ti.func
-    def sample(self, acc: ti.template(), it, k, th, q):
+    def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
         o = self.offset
-        for l in ti.static(range(self.lanes)):
+        for l in range(self.lanes):
             acc[it, o, l] += th[l]
         if k % self.window == 0:
             block = k // self.window
-            for l in ti.static(range(self.lanes)):
+            for l in range(self.lanes):
                 mean = acc[it, o, l] / self.window
                 acc[it, o, l] = 0.0
                 if block >= 2:
@@ -287,7 +298,7 @@ class Lyapunov(Observer):
         return np.concatenate([qs.reshape(-1, 6), vs.reshape(-1, 6), np.zeros((qs.shape[0], 1))], axis=1)
 
     @ti.func
-    def sample(self, acc: ti.template(), it, k, th, q):
+    def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
         pass  # the work is done in the kernel by renormalise()
 
 
@@ -317,9 +328,9 @@ class Series(Observer):
         return np.zeros((start.theta0.size, self.n_columns))
 
     @ti.func
-    def sample(self, acc: ti.template(), it, k, th, q):
+    def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
         if k % self.stride == 0:
-            for l in ti.static(range(self.lanes)):
+            for l in range(self.lanes):
                 n = ti.cast(acc[it, self.offset, l], ti.i32)
                 if n < self.capacity:
                     col = self.offset + 1 + self.width * n

@@ -17,7 +17,7 @@ BISECTIONS = 60
 COLUMNS = ("trajectory", "time", "w1", "w2", "w3", "p1", "p2", "p3")
 
 
-def make_sections(lanes: int, real, axis: int, value: float, capacity: int):
+def make_sections(real, axis: int, value: float, capacity: int):
     @ti.func
     def shape(x, xd, prm):
         """w and w' of one triangle from its 6 position and 6 velocity components (general masses)."""
@@ -40,7 +40,9 @@ def make_sections(lanes: int, real, axis: int, value: float, capacity: int):
         return (2 * s3 - 3 * s2 + 1) * y0 + (s3 - 2 * s2 + s) * h * d0 + (-2 * s3 + 3 * s2) * y1 + (s3 - s2) * h * d1
 
     @ti.func
-    def check(points: ti.template(), counter: ti.template(), traj, k, qp, vp, ap, q, v, a, prm, h, l: ti.template()):
+    def check(points: ti.template(), counter: ti.template(), traj, k, qp: ti.template(), vp: ti.template(),
+              ap: ti.template(), q: ti.template(), v: ti.template(), a: ti.template(), prm, h, l):
+        """Trajectory l of the (6, lanes) local arrays: previous sample (qp, vp, ap), current (q, v, a)."""
         x0 = ti.Vector([qp[r, l] for r in ti.static(range(6))])
         u0 = ti.Vector([vp[r, l] for r in ti.static(range(6))])
         a0 = ti.Vector([ap[r, l] for r in ti.static(range(6))])
