@@ -122,6 +122,32 @@ def compile_times() -> dict:
     return out
 
 
+def divider_peak(precision: str, reps: int = 20000) -> float:
+    """The machine's measured peak of ``c / sqrt(x)`` per second, all cores, in the engine's SIMD pattern
+    (a runtime loop over 16 lanes of independent operands): the square-root/division pair every spring
+    of every step needs.  A symplectic Euler step needs three, so peak / 3 bounds its steps/s."""
+    import taichi as ti
+
+    from . import backend
+    from .kernels.peak import build_divider_peak
+
+    backend.ensure("cpu", precision)
+    real = ti.f64 if precision == "f64" else ti.f32
+    lanes, n = 16, 4096
+    kernel = build_divider_peak(real, lanes)
+    arr = ti.ndarray(real, (n, lanes))
+    arr.from_numpy(np.random.default_rng(0).uniform(0.5, 2.0, (n, lanes)).astype(np.float64 if precision == "f64"
+                                                                                   else np.float32))
+    kernel(arr, 10)
+    ti.sync()
+
+    def run():
+        kernel(arr, reps)
+        ti.sync()
+
+    return n * lanes * reps / _median_time(run, 3)
+
+
 def precision_check(energies=(0.6, 0.9), n=128, duration=20000.0) -> dict:
     """alpha [95% bootstrap interval] of one short measurement per energy in f64 and in f32, from the
     same initial conditions (MSD segments of 1000, the default fit window): f32 is only worth its speed
@@ -153,18 +179,30 @@ def machine() -> dict:
     return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(), "platform": platform.platform()}
 
 
+MIN_LAUNCH_WORK = 20_000_000
+"""Triangle-steps per timed launch at least (small N get more steps): on the 2-core VM a launch shorter
+than ~10 ms runs on one core, because the second Taichi worker thread starts late (measured: a 12 ms
+kernel of four 3 ms tasks takes 12 ms on one thread and on two).  The runner's launches are seconds
+long; so are these."""
+
+
+def steps_for_size(n: int, steps: int, min_work: int) -> int:
+    """``steps``, or more so that n x steps >= min_work; a multiple of the sample stride 10."""
+    return max(steps, -(-min_work // (10 * n)) * 10)
+
+
 def main(args) -> int:
     default_sizes = "1000,10000" if args.quick else "1000,10000,100000"
     sizes = [int(s) for s in (args.sizes or default_sizes).split(",")]
-    steps, repeat = args.steps, args.repeat
-    if args.quick:
-        steps, repeat = min(steps, 1000), min(repeat, 2)
+    repeat = min(args.repeat, 2) if args.quick else args.repeat
+    min_work = MIN_LAUNCH_WORK // 20 if args.quick else MIN_LAUNCH_WORK
     rows = []
     numba_run = numba_euler_factory()
     prm = Parameters()
     for n in sizes:
         q, v, _, _ = initial.energy_shell(prm, 0.5, n, seed=1)
-        row = {"N": n}
+        steps = steps_for_size(n, args.steps if not args.quick else min(args.steps, 1000), min_work)
+        row = {"N": n, "steps": steps}
         for prec in ("f64", "f32"):
             for integ in ("euler", "verlet", "yoshida4"):
                 if args.quick and integ != "euler":
@@ -182,12 +220,15 @@ def main(args) -> int:
         rows.append(row)
     n_mid = sizes[min(1, len(sizes) - 1)]
     q, v, _, _ = initial.energy_shell(prm, 0.5, n_mid, seed=1)
+    steps = steps_for_size(n_mid, args.steps, min_work)
     threads = {"1 thread": time_engine(q, v, steps, repeat, threads=1),
                "all threads": time_engine(q, v, steps, repeat, threads=None)}
-    result = {"machine": machine(), "steps": steps, "repeat": repeat, "rows": rows, "threads": threads,
+    result = {"machine": machine(), "steps": args.steps, "min_launch_work": min_work, "repeat": repeat, "rows": rows,
+              "threads": threads,
               "bytes_per_trajectory": {k: ob.bytes_per_trajectory(ob.build(c, 0.1)) for k, c in OBSERVER_SETS.items()},
               "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
     result["precision"] = precision_check(n=32, duration=5000.0) if args.quick else precision_check()
+    result["divider_peak"] = {p: divider_peak(p, 2000 if args.quick else 20000) for p in ("f64", "f32")}
     if not args.quick:
         result["compile_s"] = compile_times()
     print(format_table(result))
@@ -199,11 +240,13 @@ def main(args) -> int:
 
 def format_table(result: dict) -> str:
     rows = result["rows"]
-    keys = [k for k in rows[0] if k != "N"]
-    lines = [f"machine: {result['machine']['cpu']} ({result['machine']['cores']} cores); {result['steps']} steps, "
-             f"median of {result['repeat']}", "", "steps/s".ljust(34) + "".join(f"N={r['N']:<11}" for r in rows)]
+    keys = [k for k in rows[0] if k not in ("N", "steps")]
+    lines = [f"machine: {result['machine']['cpu']} ({result['machine']['cores']} cores); at least {result['steps']} "
+             f"steps and {result['min_launch_work']:.0e} triangle-steps per launch, median of {result['repeat']}", "",
+             "steps/s".ljust(40) + "".join(f"N={r['N']:<11}" for r in rows),
+             "steps per launch".ljust(40) + "".join(f"{r['steps']:<13}" for r in rows)]
     for k in keys:
-        lines.append(k.ljust(34) + "".join(f"{r.get(k, float('nan')):<13.3g}" for r in rows))
+        lines.append(k.ljust(40) + "".join(f"{r.get(k, float('nan')):<13.3g}" for r in rows))
     lines.append("")
     for peer in ("numpy f64 euler", "numba f64 euler"):
         if peer in rows[0]:
@@ -216,6 +259,10 @@ def format_table(result: dict) -> str:
         a64, a32 = row["f64"], row["f32"]
         lines.append(f"alpha at E = {energy}: f64 {a64[0]:.3f} [{a64[1]:.3f}, {a64[2]:.3f}], f32 {a32[0]:.3f} "
                      f"[{a32[1]:.3f}, {a32[2]:.3f}]: {'agree' if row['agree'] else 'DISAGREE'}")
+    for prec, peak in result.get("divider_peak", {}).items():
+        bare = max(r[f"engine {prec} euler off"] for r in rows)
+        lines.append(f"c/sqrt(x) peak {prec}: {peak:.3g}/s -> Euler limit {peak / 3:.3g} steps/s; "
+                     f"engine reaches {3 * bare / peak:.0%}")
     t = result["threads"]
     lines.append(f"threads: all/1 = {t['all threads'] / t['1 thread']:.2f}")
     lines.append("bytes per trajectory: " + ", ".join(f"{k} {v}" for k, v in result["bytes_per_trajectory"].items()))

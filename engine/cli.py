@@ -76,7 +76,8 @@ def _parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="throughput benchmark against NumPy and Numba peers",
                        description="Time the engine and its peers on the same initial conditions and steps.")
     b.add_argument("--sizes", help="comma-separated ensemble sizes N (default 1000,10000,100000; --quick: 1000,10000)")
-    b.add_argument("--steps", type=int, default=2000, help="steps per timing")
+    b.add_argument("--steps", type=int, default=2000,
+                   help="steps per timing, at least (small N run more: 2e7 triangle-steps per launch)")
     b.add_argument("--repeat", type=int, default=3, help="repetitions (median reported)")
     b.add_argument("--quick", action="store_true", help="a small, fast subset: Euler only, 1000 steps, 2 repeats")
     b.add_argument("--json", metavar="FILE", help="also write the results as JSON")
