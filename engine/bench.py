@@ -180,10 +180,10 @@ def machine() -> dict:
 
 
 MIN_LAUNCH_WORK = 20_000_000
-"""Triangle-steps per timed launch at least (small N get more steps): on the 2-core VM a launch shorter
-than ~10 ms runs on one core, because the second Taichi worker thread starts late (measured: a 12 ms
-kernel of four 3 ms tasks takes 12 ms on one thread and on two).  The runner's launches are seconds
-long; so are these."""
+"""Triangle-steps per timed launch at least (small N get more steps): on the 2-core VM a launch of a
+few milliseconds often runs on one core, because the second Taichi worker thread starts late
+(benchmarks/cpu_scheduler.py: a 12 ms kernel of four 3 ms tasks takes 12 ms on two threads in a fresh
+runtime).  The runner's launches are seconds long; these are at least ~50 ms."""
 
 
 def steps_for_size(n: int, steps: int, min_work: int) -> int:

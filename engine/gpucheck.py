@@ -1,6 +1,6 @@
 """Check a GPU arch against the CPU on the same initial conditions (``python -m engine.gpucheck``).
 
-Runs ``n`` trajectories from the energy shell at E = 0.3 for ``duration`` on the CPU (8 lanes) and on
+Runs ``n`` trajectories from the energy shell at E = 0.3 for ``duration`` on the CPU (its default lanes) and on
 the requested arch (one trajectory per thread) and prints the largest differences of the final state
 and of theta1 as one JSON line; exits non-zero if they exceed the tolerance (1e-9 in f64, 1e-3 in f32:
 the trajectories are regular at this energy, so differences stay at accumulated round-off).

@@ -213,8 +213,8 @@ class ObserveSection(_Strict):
 
 
 class RunSection(_Strict):
-    chunk_size: int = Field(default=65536, ge=1, description="trajectories per chunk (a Dask task); Taichi's CPU "
-                            "scheduler needs >= 8192 per chunk to use 2 cores")
+    chunk_size: int = Field(default=65536, ge=1, description="trajectories per chunk (a Dask task, one "
+                            "ensemble on the device)")
     n_boot: int = Field(default=200, ge=0)
 
 
