@@ -27,7 +27,8 @@ from . import observe as ob
 OBSERVER_SETS = {
     "off": ob.ObserveConfig(msd=None),
     "msd": ob.ObserveConfig(),
-    "msd+bouts+lyapunov": ob.ObserveConfig(bouts=ob.BoutsConfig(), lyapunov=ob.LyapunovConfig()),
+    "msd+bouts+sections+lyapunov": ob.ObserveConfig(bouts=ob.BoutsConfig(), lyapunov=ob.LyapunovConfig(),
+                                                     sections=ob.SectionsConfig()),
 }
 
 
@@ -96,9 +97,10 @@ def _median_time(fn, repeat):
 
 def time_engine(q, v, steps, repeat, integrator="euler", precision="f64", observers="off", threads=None):
     prm = Parameters()
-    obs = ob.build(OBSERVER_SETS[observers], 0.1)
+    cfg = OBSERVER_SETS[observers]
+    obs = ob.build(cfg, 0.1)
     ens = Ensemble(prm, q, v, dt=0.01, integrator=integrator, precision=precision, observers=obs.all(),
-                   threads=threads)
+                   threads=threads, sections=cfg.sections)
     ens.advance(10)  # compile + warm-up
     t = _median_time(lambda: ens.advance(steps), repeat)
     return q.shape[0] * steps / t
@@ -208,7 +210,7 @@ def main(args) -> int:
                 if args.quick and integ != "euler":
                     continue
                 row[f"engine {prec} {integ} off"] = time_engine(q, v, steps, repeat, integ, prec, "off")
-            for obs in ("msd", "msd+bouts+lyapunov"):
+            for obs in ("msd", "msd+bouts+sections+lyapunov"):
                 if args.quick and obs != "msd":
                     continue
                 row[f"engine {prec} euler {obs}"] = time_engine(q, v, steps, repeat, "euler", prec, obs)

@@ -25,9 +25,10 @@ takes ``spread``: the outer loop runs over ``spread`` times as many indices and 
 One call of ``advance`` integrates ``n_blocks * stride`` steps.  After every ``stride`` steps is a
 *sample point*: theta1 is unwrapped there and each observer samples.  The diagnostics (|E - E0|, |L|,
 |P|, finiteness) cost about three steps, so they are evaluated every ``diag_every`` sample points and
-at the last sample of every launch (the maxima are over those points).  They read the state from
-``state``, written back there first: computed from the local arrays directly, their code stopped LLVM
-from vectorising the step loop (measured: 1.8e8 against 3.9e8 steps/s).
+at the last sample of every launch (the maxima are over those points).  They, and the Poincare
+sections, read the state from ``state``, written back there first: computed from the local arrays
+directly, their code stopped LLVM from vectorising the step loop (measured: 1.8e8 against 3.9e8
+steps/s with the diagnostics, 1.6e8 against 3.7e8 with the sections).
 The state stays in the iteration's local arrays (L1-resident); device memory is touched only when a
 launch starts and ends, at diagnostics points and by the observers at sample points.
 
@@ -92,6 +93,20 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
             m[r, l] = x[r]
 
     @ti.func
+    def store(state: ti.template(), it, q: ti.template(), v: ti.template()):
+        """Write the local arrays back to the device state."""
+        for l in range(lanes):
+            for r in ti.static(range(6)):
+                state[it, r, l] = q[r, l]
+                state[it, 6 + r, l] = v[r, l]
+
+    @ti.func
+    def stored(state: ti.template(), it, l):
+        """Trajectory l of the device state: positions and velocities as 6-vectors."""
+        return (ti.Vector([state[it, r, l] for r in ti.static(range(6))]),
+                ti.Vector([state[it, 6 + r, l] for r in ti.static(range(6))]))
+
+    @ti.func
     def load_prm(prm: ti.template()):
         p = ti.Vector.zero(real, 9)
         for i in ti.static(range(9)):
@@ -130,12 +145,14 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
         p = load_prm(prm)
         for it in range(state.shape[0]):
             for l in range(lanes):
-                x = ti.Vector([state[it, r, l] for r in ti.static(range(6))])
-                u = ti.Vector([state[it, 6 + r, l] for r in ti.static(range(6))])
+                x, u = stored(state, it, l)
                 diag[it, 0, l] = ti.cast(energy(x, u, p), ti.f64)
 
     has_sec = sections is not None
-    check_section = make_sections(real, sections.axis, sections.value, sections.capacity) if has_sec else None
+    jacobi_constants = section_offset = check_section = None
+    if has_sec:
+        jacobi_constants, section_offset, check_section = make_sections(real, sections.axis, sections.value,
+                                                                        sections.capacity, acceleration)
     points_t = ti.types.ndarray(dtype=ti.f64, ndim=2)
     counter_t = ti.types.ndarray(dtype=ti.i32, ndim=1)
 
@@ -183,11 +200,21 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
                 emax = ti.Vector.zero(ti.f64, lanes)
                 lmax = ti.Vector.zero(ti.f64, lanes)
                 pmax = ti.Vector.zero(ti.f64, lanes)
+                qp = ti.Matrix.zero(real, 6, lanes)  # state and section offset g at the previous sample
+                vp = ti.Matrix.zero(real, 6, lanes)
+                gp = ti.Vector.zero(real, lanes)
+                jc = ti.Vector.zero(real, 4)
+                if ti.static(has_sec):
+                    jc = jacobi_constants(p)
                 for l in range(lanes):
-                    x = ti.Vector([state[it, r, l] for r in ti.static(range(6))])
+                    x, u = stored(state, it, l)
                     set_column(q, l, x)
-                    set_column(v, l, ti.Vector([state[it, 6 + r, l] for r in ti.static(range(6))]))
+                    set_column(v, l, u)
                     set_column(a, l, acceleration(x, p))
+                    if ti.static(has_sec):
+                        set_column(qp, l, x)
+                        set_column(vp, l, u)
+                        gp[l] = section_offset(x, jc)
                     prev_x[l], prev_y[l] = x[0] - x[2], x[1] - x[3]
                     th[l] = theta[it, l]
                     flags[l] = status[it, l]
@@ -198,7 +225,6 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
                         set_column(vs, l, ti.Vector([ti.cast(acc[it, lyap.offset + 6 + r, l], real)
                                                      for r in ti.static(range(6))]))
                         set_column(a_s, l, acceleration(xs, p))
-                qp, vp, ap = q, v, a  # state at the previous sample point (sections)
                 h = dt * stride
                 for b in range(n_blocks):
                     for _ in range(stride):
@@ -223,13 +249,9 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
                         th[l] += turn
                         flags[l] |= ti.select(ti.abs(turn) > 0.5 * math.pi, UNDERSAMPLED, 0)
                     if k % diag_every == 0 or b == n_blocks - 1:
-                        for l in range(lanes):  # through device memory: see the module docstring
-                            for r in ti.static(range(6)):
-                                state[it, r, l] = q[r, l]
-                                state[it, 6 + r, l] = v[r, l]
+                        store(state, it, q, v)  # read back from device memory: see the module docstring
                         for l in range(lanes):
-                            x = ti.Vector([state[it, r, l] for r in ti.static(range(6))])
-                            u = ti.Vector([state[it, 6 + r, l] for r in ti.static(range(6))])
+                            x, u = stored(state, it, l)
                             err = ti.abs(ti.cast(energy(x, u, p), ti.f64) - diag[it, 0, l])
                             pabs, ang = momenta(x, u, p)
                             flags[l] |= ti.select(err < 1e300, 0, NON_FINITE)  # NaN or infinite state
@@ -237,12 +259,20 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
                             lmax[l] = ti.max(lmax[l], ti.abs(ang))
                             pmax[l] = ti.max(pmax[l], pabs)
                     if ti.static(has_sec):
-                        an = ti.Matrix.zero(real, 6, lanes)
+                        store(state, it, q, v)  # read back from device memory, like the diagnostics
+                        gn = ti.Vector.zero(real, lanes)
+                        for l in range(lanes):  # vectorised: g of every lane
+                            gn[l] = section_offset(stored(state, it, l)[0], jc)
+                        for l in range(lanes):  # scalar, but the crossing branch is rarely taken
+                            if gp[l] < 0 and gn[l] >= 0 and it * lanes + l < n_traj:  # (not a padding lane)
+                                x, u = stored(state, it, l)
+                                check_section(points, counter, it * lanes + l, k, column(qp, l), column(vp, l),
+                                              gp[l], x, u, gn[l], p, jc, h)
                         for l in range(lanes):
-                            set_column(an, l, acceleration(column(q, l), p))
-                            if it * lanes + l < n_traj:  # not a padding lane
-                                check_section(points, counter, it * lanes + l, k, qp, vp, ap, q, v, an, p, h, l)
-                        qp, vp, ap = q, v, an
+                            x, u = stored(state, it, l)
+                            set_column(qp, l, x)
+                            set_column(vp, l, u)
+                            gp[l] = gn[l]
                     for obs in ti.static(observers):
                         obs.sample(acc, it, k, th, q)
                     if ti.static(has_lyap):
@@ -250,10 +280,8 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
                             renormalise(acc, it, q, v, qs, vs)
                             for l in range(lanes):
                                 set_column(a_s, l, acceleration(column(qs, l), p))
+                store(state, it, q, v)
                 for l in range(lanes):
-                    for r in ti.static(range(6)):
-                        state[it, r, l] = q[r, l]
-                        state[it, 6 + r, l] = v[r, l]
                     if ti.static(has_lyap):
                         for r in ti.static(range(6)):
                             acc[it, lyap.offset + r, l] = ti.cast(qs[r, l], ti.f64)
