@@ -157,6 +157,7 @@ class Ensemble:
         self._points = ti.ndarray(ti.f64, shape=(cap, 8))
         self._counter = ti.ndarray(ti.i32, shape=(2,))
         self._counter.fill(0)
+        self._staging = None  # host read-back of the filled part of the crossing buffer
         self.crossings: list[np.ndarray] = []
         self.crossings_dropped = 0
         self._initialise, self._advance = build_kernels(self.lanes, integrator, precision, self.observers, block_dim,
@@ -233,13 +234,27 @@ class Ensemble:
         if count == 0:
             return
         cap = self.sections.capacity
-        pts = self._points.to_numpy()[: min(count, cap)]
+        pts = self._filled_points(min(count, cap))
         kept = sum(len(c) for c in self.crossings)
         room = max(0, self.sections.max_points - kept)
         self.crossings_dropped += max(0, count - cap) + max(0, len(pts) - room)
         if room:
             self.crossings.append(pts[:room])
         self._counter.fill(0)
+
+    def _filled_points(self, n: int) -> np.ndarray:
+        """The first n rows of the crossing buffer, through a staging array of at most 2n rows (reused)."""
+        import taichi as ti
+
+        from .kernels.sections import build_copy_rows
+
+        if n == self._points.shape[0]:
+            return self._points.to_numpy()
+        rows = max(1024, 1 << (n - 1).bit_length())
+        if self._staging is None or self._staging.shape[0] < n or self._staging.shape[0] > 2 * rows:
+            self._staging = ti.ndarray(ti.f64, shape=(min(rows, self._points.shape[0]), self._points.shape[1]))
+        build_copy_rows()(self._points, self._staging, n)
+        return self._staging.to_numpy()[:n]
 
     def crossing_points(self) -> np.ndarray:
         """All crossings so far, rows (trajectory, time, w1, w2, w3, p1, p2, p3), ordered by trajectory

@@ -20,6 +20,25 @@ section and sample interval).
 import taichi as ti
 
 ROOT_ITERATIONS = 16
+
+_copy_cache: dict = {}
+
+
+def build_copy_rows():
+    """``copy_rows(src, dst, n)``: the first n rows of one (rows, 8) f64 array into another, so the host
+    reads back only the filled part of the crossing buffer (cost per crossing, not per buffer)."""
+    key = id(ti.lang.impl.get_runtime().prog)
+    if key not in _copy_cache:
+        arr = ti.types.ndarray(dtype=ti.f64, ndim=2)
+        width = len(COLUMNS)
+
+        @ti.kernel
+        def copy_rows(src: arr, dst: arr, n: ti.i32):
+            for i, c in ti.ndrange(n, width):
+                dst[i, c] = src[i, c]
+
+        _copy_cache[key] = copy_rows
+    return _copy_cache[key]
 COLUMNS = ("trajectory", "time", "w1", "w2", "w3", "p1", "p2", "p3")
 
 
