@@ -26,7 +26,7 @@ from .kernels.integrators import INTEGRATORS
 from .model import Parameters
 
 
-def default_lanes(arch: str, precision: str = "f64") -> int:
+def default_lanes(arch: str) -> int:
     """Trajectories per outer-loop iteration: 16 on the CPU (the kernel's SIMD loop over lanes: four
     AVX2 vectors of doubles, two of floats), 1 on a GPU (one trajectory per thread)."""
     return 16 if arch == "cpu" else 1
@@ -122,7 +122,7 @@ class Ensemble:
         self.sample_stride = int(sample_stride)
         _positive("diag_every", diag_every, integer=True)
         self.diag_every = int(diag_every)
-        self.lanes = int(lanes) if lanes is not None else default_lanes(self.arch, precision)
+        self.lanes = int(lanes) if lanes is not None else default_lanes(self.arch)
         _positive("lanes", self.lanes, integer=True)
         self.observers = self._bind(observers)
         self.n = q.shape[0]
