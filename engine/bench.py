@@ -220,10 +220,11 @@ def main(args) -> int:
             numba_run(q[:8].copy(), v[:8].copy(), 0.01, 10)  # compile
             row["numba f64 euler"] = n * steps / _median_time(lambda: numba_run(q.copy(), v.copy(), 0.01, steps), repeat)
         rows.append(row)
-    n_mid = sizes[min(1, len(sizes) - 1)]
-    q, v, _, _ = initial.energy_shell(prm, 0.5, n_mid, seed=1)
-    steps = steps_for_size(n_mid, args.steps, min_work)
-    threads = {"1 thread": time_engine(q, v, steps, repeat, threads=1),
+    # both cores against one in the steady state: the largest size up to 1e5 (1e8 triangle-steps a launch)
+    n_threads = max([n for n in sizes if n <= 100_000] or sizes[:1])
+    q, v, _, _ = initial.energy_shell(prm, 0.5, n_threads, seed=1)
+    steps = steps_for_size(n_threads, args.steps, min_work)
+    threads = {"N": n_threads, "1 thread": time_engine(q, v, steps, repeat, threads=1),
                "all threads": time_engine(q, v, steps, repeat, threads=None)}
     result = {"machine": machine(), "steps": args.steps, "min_launch_work": min_work, "repeat": repeat, "rows": rows,
               "threads": threads,
@@ -266,7 +267,7 @@ def format_table(result: dict) -> str:
         lines.append(f"c/sqrt(x) peak {prec}: {peak:.3g}/s -> Euler limit {peak / 3:.3g} steps/s; "
                      f"engine reaches {3 * bare / peak:.0%}")
     t = result["threads"]
-    lines.append(f"threads: all/1 = {t['all threads'] / t['1 thread']:.2f}")
+    lines.append(f"threads: all/1 = {t['all threads'] / t['1 thread']:.2f} (f64 euler off, N = {t['N']})")
     lines.append("bytes per trajectory: " + ", ".join(f"{k} {v}" for k, v in result["bytes_per_trajectory"].items()))
     if "compile_s" in result:
         lines.append(f"compile (default kernel, s): cold {result['compile_s']['cold']}, cached {result['compile_s']['cached']}")
