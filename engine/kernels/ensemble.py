@@ -210,7 +210,8 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
                     x, u = stored(state, it, l)
                     set_column(q, l, x)
                     set_column(v, l, u)
-                    set_column(a, l, acceleration(x, p))
+                    if ti.static(caches_acceleration):
+                        set_column(a, l, acceleration(x, p))
                     if ti.static(has_sec):
                         set_column(qp, l, x)
                         set_column(vp, l, u)
@@ -224,7 +225,8 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
                         set_column(qs, l, xs)
                         set_column(vs, l, ti.Vector([ti.cast(acc[it, lyap.offset + 6 + r, l], real)
                                                      for r in ti.static(range(6))]))
-                        set_column(a_s, l, acceleration(xs, p))
+                        if ti.static(caches_acceleration):
+                            set_column(a_s, l, acceleration(xs, p))
                 h = dt * stride
                 for b in range(n_blocks):
                     for _ in range(stride):
@@ -278,8 +280,9 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
                     if ti.static(has_lyap):
                         if k % lyap.renorm == 0:
                             renormalise(acc, it, q, v, qs, vs)
-                            for l in range(lanes):
-                                set_column(a_s, l, acceleration(column(qs, l), p))
+                            if ti.static(caches_acceleration):
+                                for l in range(lanes):
+                                    set_column(a_s, l, acceleration(column(qs, l), p))
                 store(state, it, q, v)
                 for l in range(lanes):
                     if ti.static(has_lyap):

@@ -69,7 +69,7 @@ def make_sections(real, axis: int, value: float, capacity: int, acceleration):
     @ti.func
     def offset(x, jc):
         """g = w_axis - value at positions x (the section is g = 0, crossed upward)."""
-        return shape(x, x, jc)[0][axis] - value
+        return shape(x, x, jc)[0][axis] - value  # w' (from the placeholder velocities) is discarded
 
     @ti.func
     def hermite(y0, d0, y1, d1, s, h):
