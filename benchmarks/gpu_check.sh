@@ -6,18 +6,17 @@ set -euo pipefail
 ARCH=${1:-cuda}
 PY=${PYTHON:-python}
 for prec in f64 f32; do
-  $PY -m engine.gpucheck --arch "$ARCH" --precision "$prec" --n 1000 --duration 20
+  $PY -m benchmarks.gpucheck --arch "$ARCH" --precision "$prec" --n 1000 --duration 20
 done
 if [ "$ARCH" = "cuda" ]; then
   $PY - <<'PY'
 import json, time
-from engine import Ensemble, Parameters, initial, observe as ob
+from engine import Ensemble, Parameters, initial, observables as ob
 prm = Parameters()
 q, v, _, _ = initial.energy_shell(prm, 0.5, 1_000_000, seed=1)
 for prec in ("f64", "f32"):
     for name, cfg in (("off", ob.ObserveConfig(msd=None)), ("msd", ob.ObserveConfig())):
-        obs = ob.build(cfg, 0.1)
-        ens = Ensemble(prm, q, v, dt=0.01, arch="cuda", precision=prec, observers=obs.all())
+        ens = Ensemble(prm, q, v, dt=0.01, arch="cuda", precision=prec, observe=cfg)
         ens.advance(100)
         ens.result()  # synchronise
         t = time.perf_counter(); ens.advance(10_000); ens.result(); el = time.perf_counter() - t

@@ -38,7 +38,7 @@ class Data:
     def table(self, ref: str, name: str, columns: tuple | None = None) -> pd.DataFrame | None:
         """The table of a run (only ``columns``, if given), or None if the run has none (yet)."""
         study, run_id = parse_run_ref(ref)
-        path = self.store.run_dir(study, run_id) / f"{name}.parquet"
+        path = self.store.table_path(study, run_id, name)
         if not path.exists():
             return None
         return _read(str(path), path.stat().st_mtime_ns, tuple(columns) if columns else None).copy()
@@ -47,9 +47,12 @@ class Data:
         """The run's model parameters from its manifest (the paper's if the manifest has none)."""
         from engine.model import Parameters
 
-        study, run_id = parse_run_ref(ref)
-        model = self.store.manifest(study, run_id).get("study", {}).get("model") or {}
+        model = self.manifest(ref).model
         return Parameters(**model) if model else Parameters()
+
+    def manifest(self, ref: str):
+        """The run's engine.store.Manifest."""
+        return self.store.manifest(*parse_run_ref(ref))
 
     def tables(self, refs, name: str, columns: tuple | None = None) -> pd.DataFrame:
         """The named table of several runs, concatenated with a ``run`` column; empty if none has it."""

@@ -10,9 +10,8 @@ import pandas as pd
 import plotly.graph_objects as go
 
 from engine.analysis import spectra
+from reproduction.claims import D_SLOPE, REGIME_HIGH, REGIME_LOW
 
-REGIMES = ((0.0, 0.35, "ballistic"), (0.35, 0.7, "Levy walk"), (0.7, None, "diffusive"))
-D_SLOPE = 0.32
 
 
 def empty_figure(message: str) -> go.Figure:
@@ -23,9 +22,10 @@ def empty_figure(message: str) -> go.Figure:
 
 
 def _shade_regimes(fig: go.Figure) -> None:
-    fig.add_vrect(x0=0.35, x1=0.7, fillcolor="lightgray", opacity=0.35, line_width=0, layer="below")
-    fig.add_vline(x=0.35, line_dash="dot", line_color="gray")
-    fig.add_vline(x=0.7, line_dash="dot", line_color="gray")
+    """The paper's Levy-walk window between its regime boundaries (reproduction.claims)."""
+    fig.add_vrect(x0=REGIME_LOW, x1=REGIME_HIGH, fillcolor="lightgray", opacity=0.35, line_width=0, layer="below")
+    fig.add_vline(x=REGIME_LOW, line_dash="dot", line_color="gray")
+    fig.add_vline(x=REGIME_HIGH, line_dash="dot", line_color="gray")
 
 
 def _series_key(df: pd.DataFrame) -> pd.Series:

@@ -9,9 +9,9 @@ from importlib import import_module
 
 __version__ = "0.1.0"
 
-_LAZY = {"Ensemble": "ensemble", "EnsembleResult": "ensemble", "Parameters": "model", "measure": "api",
-         "simulate": "api", "FitConfig": "statistics", "Tables": "statistics"}
-_MODULES = ("analysis", "initial", "model", "observe")
+_LAZY = {"Ensemble": "ensemble", "EnsembleResult": "results", "Parameters": "model", "measure": "api",
+         "simulate": "api", "FitConfig": "analysis", "Tables": "tables", "ObserveConfig": "observables"}
+_MODULES = ("analysis", "initial", "model", "observables", "results")
 __all__ = sorted(_LAZY) + list(_MODULES) + ["__version__"]
 
 

@@ -19,7 +19,8 @@ import numpy as np
 from scipy import optimize, signal
 
 DEFAULT_WINDOW = (10.0, 500.0)
-"""Lag window of the fits (time): above the oscillation period (~5.1) and a tenth of d = 5000."""
+"""Lag window of the fits (time): above the oscillation period (~5.1) and a tenth of the paper's
+segment d = 5000.  The default of the msd and multitau observables' ``window``."""
 
 
 @dataclass
@@ -166,3 +167,11 @@ def spectra(theta: np.ndarray, sample_dt: float, nperseg: int = 4096):
     vel = np.diff(theta) / sample_dt
     _, p_vel = signal.welch(vel - vel.mean(), fs=1 / sample_dt, nperseg=min(nperseg, vel.size))
     return 2 * np.pi * f, p_theta, p_vel[: f.size]
+
+
+@dataclass(frozen=True)
+class FitConfig:
+    """Bootstrap of the fits: ``n_boot`` resamples of the trajectories (0: no intervals), ``seed``."""
+
+    n_boot: int = 200
+    seed: int = 0

@@ -10,9 +10,9 @@
 
 With statistics (on-the-fly MSD, moments, bouts, Lyapunov) merged per group of replicas:
 
->>> from engine import observe
+>>> from engine import observables as ob
 >>> q, v, group, replica = initial.replicas(prm, q, v, 4, perturbation=1e-8)
->>> cfg = observe.ObserveConfig(msd=observe.MSDConfig(segment=500.0))
+>>> cfg = ob.ObserveConfig(msd=ob.MSDConfig(segment=500.0))
 >>> tables = measure(q, v, group=group, replica=replica, dt=0.01, duration=2000.0, observe=cfg)
 >>> round(float(tables.summary.alpha[0]))
 2
@@ -23,10 +23,14 @@ import math
 
 import numpy as np
 
-from . import model, observe as observe_mod
-from .ensemble import Ensemble, EnsembleResult
+from . import model
+from .analysis import FitConfig
+from .ensemble import Ensemble
 from .model import Parameters
-from .statistics import FitConfig, Tables, group_tables
+from .observables import ObserveConfig
+from .observables.poincare import crossings_table
+from .results import EnsembleResult
+from .tables import Tables, group_tables
 
 
 def steps_for(duration: float, dt: float, sample_stride: int) -> int:
@@ -41,9 +45,19 @@ def steps_for(duration: float, dt: float, sample_stride: int) -> int:
     return n
 
 
+def _integrate(ens: Ensemble, n_steps: int, slice_steps: int | None, progress) -> None:
+    slice_steps = slice_steps or n_steps
+    if slice_steps % ens.sample_stride:
+        raise ValueError(f"slice_steps ({slice_steps}) must be a multiple of sample_stride ({ens.sample_stride})")
+    while ens.steps < n_steps:
+        ens.advance(min(slice_steps, n_steps - ens.steps))
+        if progress is not None:
+            progress(ens)
+
+
 def simulate(q, v, *, dt: float, duration: float, integrator: str = "euler", precision: str = "f64",
              arch: str = "cpu", params: Parameters | None = None, sample_stride: int = 10,
-             lanes: int | None = None, slice_steps: int | None = None, observers: tuple = (),
+             lanes: int | None = None, slice_steps: int | None = None, observe: ObserveConfig | None = None,
              progress=None) -> EnsembleResult:
     """Integrate the states (q, v) for ``duration`` with time step ``dt`` and return an EnsembleResult.
 
@@ -54,48 +68,36 @@ def simulate(q, v, *, dt: float, duration: float, integrator: str = "euler", pre
     params = params or Parameters()
     n_steps = steps_for(duration, dt, sample_stride)
     ens = Ensemble(params, q, v, dt=dt, integrator=integrator, precision=precision, arch=arch,
-                   sample_stride=sample_stride, lanes=lanes, observers=observers)
-    slice_steps = slice_steps or n_steps
-    if slice_steps % sample_stride:
-        raise ValueError(f"slice_steps ({slice_steps}) must be a multiple of sample_stride ({sample_stride})")
-    while ens.steps < n_steps:
-        ens.advance(min(slice_steps, n_steps - ens.steps))
-        if progress is not None:
-            progress(ens)
+                   sample_stride=sample_stride, lanes=lanes, observe=observe)
+    _integrate(ens, n_steps, slice_steps, progress)
     return ens.result()
 
 
 def measure(q, v, *, group=None, replica=None, dt: float, duration: float,
-            observe: observe_mod.ObserveConfig = observe_mod.ObserveConfig(), fit: FitConfig = FitConfig(),
+            observe: ObserveConfig | None = None, fit: FitConfig = FitConfig(),
             integrator: str = "euler", precision: str = "f64", arch: str = "cpu", params: Parameters | None = None,
             sample_stride: int = 10, lanes: int | None = None, slice_steps: int | None = None, seed: int = 0,
             progress=None) -> Tables:
-    """Integrate with the observers of ``observe`` switched on and return the per-group tables
-    (engine.statistics.Tables: summary with alpha, D, zeta(q), nu, Lyapunov; msd; bouts; series).
+    """Integrate with the observables of ``observe`` (default: the MSD) and return the per-group tables
+    (engine.tables.Tables: summary with alpha, D, zeta(q), nu, Lyapunov; msd; bouts; series; poincare).
 
-    ``group`` and ``replica`` (from engine.initial.replicas) default to one group per trajectory.
+    ``group`` and ``replica`` (from engine.initial.replicas) default to one group per trajectory.  A
+    series is kept for every trajectory.
     """
     params = params or Parameters()
+    observe = observe if observe is not None else ObserveConfig()
     q, v = np.asarray(q, float), np.asarray(v, float)
     n = q.shape[0]
     group = np.arange(n) if group is None else np.asarray(group)
     replica = np.zeros(n, int) if replica is None else np.asarray(replica)
-    obs = observe_mod.build(observe, dt * sample_stride)
-    n_steps = steps_for(duration, dt, sample_stride)
     ens = Ensemble(params, q, v, dt=dt, integrator=integrator, precision=precision, arch=arch,
-                   sample_stride=sample_stride, lanes=lanes, observers=obs.all(), seed=seed,
-                   sections=observe.sections)
-    slice_steps = slice_steps or n_steps
-    while ens.steps < n_steps:
-        ens.advance(min(slice_steps, n_steps - ens.steps))
-        if progress is not None:
-            progress(ens)
-    series = ens.series_of(obs.series) if obs.series is not None else None
+                   sample_stride=sample_stride, lanes=lanes, observe=observe, seed=seed)
+    _integrate(ens, steps_for(duration, dt, sample_stride), slice_steps, progress)
     energy = model.energy(params, q, v)
-    tables = group_tables(ens.result(), ens.accumulators(), obs, group, replica, energy, series=series, fit=fit)
-    if observe.sections is not None:
-        from .poincare import crossings_table
-
+    tables = group_tables(ens.result(), ens.accumulators(), ens.observers, group, replica, energy, fit=fit)
+    if observe.series is not None:
+        tables.series = observe.series.table(ens.series_points(), ens.sample_dt, group, replica)
+    if observe.poincare is not None:
         tables.poincare = crossings_table(ens.crossing_points(), params)
         idx = tables.poincare.trajectory.to_numpy()
         tables.poincare.insert(1, "group", group[idx])

@@ -162,8 +162,8 @@ def cmd_show(args) -> int:
     store = Store(args.store)
     study, run_id = store.find_run(args.run)
     m = store.manifest(study, run_id)
-    print(f"status {m['status']}, {m['n_groups']} groups, {m['n_trajectories']} trajectories, arch {m['arch']}, "
-          f"{m['precision']}, {m['integrator']}, dt {m['dt']}, duration {m['duration']}")
+    print(f"status {m.status}, {m.n_groups} groups, {m.n_trajectories} trajectories, arch {m.arch}, "
+          f"{m.precision}, {m.integrator}, dt {m.dt}, duration {m.duration}")
     _print_summary(store, study, run_id, all_columns=args.all_columns, table=args.table)
     return 0
 
@@ -176,13 +176,13 @@ def cmd_dashboard(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from dashboard.report import main as report_main
+    from reproduction.report import main as report_main
 
     return report_main(args)
 
 
 def cmd_bench(args) -> int:
-    from .bench import main as bench_main
+    from benchmarks.throughput import main as bench_main
 
     return bench_main(args)
 

@@ -1,4 +1,4 @@
-"""The results store: ``STORE/<study>/<run id>/`` with manifest.json and Parquet tables (DESIGN.md).
+"""The results store: ``STORE/<study>/<run id>/`` with manifest.json and Parquet tables (docs/store.md).
 
 Every file is written atomically (a temporary file in the same directory, then ``os.replace``), so a
 reader -- the dashboard, ``threebody list`` -- never sees a partial file, even while a run writes or
@@ -20,12 +20,66 @@ from pathlib import Path
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
+from pydantic import BaseModel, ConfigDict
 
 from .errors import StoreError  # noqa: F401 (raised here, re-exported)
 
 TABLES = ("summary", "trajectories", "msd", "bouts", "poincare", "series")
 RUN_ID = re.compile(r"^\d{8}-\d{6}-[0-9a-f]{6}$")
 NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
+
+
+STATUSES = ("running", "interrupted", "failed", "complete")
+
+
+class Manifest(BaseModel):
+    """``manifest.json`` of a run: the study as run, versions, settings, status, progress and timings.
+
+    Unknown keys (from a newer version) are kept; every reader (cli, dashboard, report) reads these
+    fields, never the JSON."""
+
+    model_config = ConfigDict(extra="allow", validate_assignment=True)
+
+    study_name: str
+    run_id: str
+    fingerprint: str | None = None
+    study: dict = {}
+    versions: dict = {}
+    arch: str | None = None
+    precision: str | None = None
+    integrator: str | None = None
+    dt: float | None = None
+    duration: float | None = None
+    n_groups: int | None = None
+    n_trajectories: int | None = None
+    n_chunks: int | None = None
+    status: str = "running"
+    progress: float = 0.0
+    started: str | None = None
+    finished: str | None = None
+    wall_s: float = 0.0
+    steps_per_s: float | None = None
+    error: str | None = None
+    poincare_dropped: int | None = None
+
+    @property
+    def ref(self) -> str:
+        """``STUDY/RUN_ID``."""
+        return f"{self.study_name}/{self.run_id}"
+
+    @property
+    def settings(self) -> str:
+        """One line: arch, precision, integrator, dt, duration."""
+        return (f"{self.arch}, {self.precision}, {self.integrator}, dt {self.dt}, "
+                f"T {self.duration if self.duration is None else format(self.duration, 'g')}")
+
+    @property
+    def model(self) -> dict:
+        """The study's [model] section (masses, stiffness, rest_lengths); empty if not recorded."""
+        return self.study.get("model") or {}
+
+    def to_json(self) -> dict:
+        return self.model_dump(mode="json", exclude_none=True)
 
 
 _UMASK = os.umask(0)
@@ -78,6 +132,21 @@ def atomic_write_parquet(path: Path, parts) -> None:
                 writer.close()
 
 
+CATALOGUE = ("study", "run_id", "status", "progress", "n_groups", "n_trajectories", "arch", "precision",
+             "integrator", "started", "finished", "wall_s", "steps_per_s", "size_bytes", "tables")
+CATALOGUE_FIELDS = ("study_name", "run_id", "status", "progress", "n_groups", "n_trajectories", "arch", "precision",
+                    "integrator", "started", "finished", "wall_s", "steps_per_s", None, None)
+"""Catalogue columns and the manifest field each comes from (None: computed from the run directory)."""
+
+
+def _read_manifest(path: Path) -> Manifest:
+    """Raises OSError, ValueError (bad JSON) or pydantic's ValidationError (a ValueError)."""
+    raw = json.loads(path.read_text())
+    if not isinstance(raw, dict):
+        raise ValueError("manifest is not a JSON object")
+    return Manifest.model_validate(raw)
+
+
 def _tree_size(path: Path) -> int:
     """Bytes under path; files that vanish meanwhile (checkpoints removed at completion) count 0."""
     total = 0
@@ -118,36 +187,31 @@ class Store:
         raise StoreError("could not create a fresh run directory")
 
     # ------------------------------------------------------------------ manifests
-    def write_manifest(self, path: Path, manifest: dict) -> None:
-        atomic_write_json(path / "manifest.json", manifest)
+    def write_manifest(self, path: Path, manifest: Manifest) -> None:
+        atomic_write_json(path / "manifest.json", manifest.to_json())
 
-    def manifest(self, study: str, run_id: str) -> dict:
+    def manifest(self, study: str, run_id: str) -> Manifest:
         path = self.run_dir(study, run_id) / "manifest.json"
         try:
-            return json.loads(path.read_text())
+            return _read_manifest(path)
         except FileNotFoundError:
             raise StoreError(f"no run {study}/{run_id} in {self.root}") from None
+        except (OSError, ValueError) as e:
+            raise StoreError(f"run {study}/{run_id}: unreadable manifest.json ({type(e).__name__})") from None
 
     def catalogue(self) -> pd.DataFrame:
         """One row per run: study, run_id, status, progress, sizes, arch, precision, timings."""
         rows = []
         for mpath in sorted(self.root.glob("*/*/manifest.json")):
             try:
-                m = json.loads(mpath.read_text())
-            except (OSError, json.JSONDecodeError):
+                m = _read_manifest(mpath)
+            except (OSError, ValueError):
                 continue
-            size = _tree_size(mpath.parent)
-            rows.append({
-                "study": m.get("study_name"), "run_id": m.get("run_id"), "status": m.get("status"),
-                "progress": m.get("progress", 0.0), "n_groups": m.get("n_groups"),
-                "n_trajectories": m.get("n_trajectories"), "arch": m.get("arch"), "precision": m.get("precision"),
-                "integrator": m.get("integrator"), "started": m.get("started"), "finished": m.get("finished"),
-                "wall_s": m.get("wall_s"), "steps_per_s": m.get("steps_per_s"), "size_bytes": size,
-                "tables": ",".join(t for t in TABLES if (mpath.parent / f"{t}.parquet").exists()),
-            })
-        cols = ["study", "run_id", "status", "progress", "n_groups", "n_trajectories", "arch", "precision",
-                "integrator", "started", "finished", "wall_s", "steps_per_s", "size_bytes", "tables"]
-        return pd.DataFrame(rows, columns=cols)
+            row = {c: getattr(m, f) for c, f in zip(CATALOGUE, CATALOGUE_FIELDS) if f}
+            row.update(size_bytes=_tree_size(mpath.parent),
+                       tables=",".join(t for t in TABLES if (mpath.parent / f"{t}.parquet").exists()))
+            rows.append(row)
+        return pd.DataFrame(rows, columns=list(CATALOGUE))
 
     def find_run(self, run: str) -> tuple[str, str]:
         """Resolve ``STUDY/RUN_ID``, a bare run id, or ``STUDY`` (its latest run) to (study, run_id)."""
@@ -171,10 +235,14 @@ class Store:
             raise StoreError(f"unknown table {name!r}")
         atomic_write_parquet(path / f"{name}.parquet", df)
 
-    def read_table(self, study: str, run_id: str, name: str, columns=None) -> pd.DataFrame:
+    def table_path(self, study: str, run_id: str, name: str) -> Path:
+        """Where table ``name`` of a run is (whether or not it exists yet)."""
         if name not in TABLES:
             raise StoreError(f"unknown table {name!r}; tables are {', '.join(TABLES)}")
-        path = self.run_dir(study, run_id) / f"{name}.parquet"
+        return self.run_dir(study, run_id) / f"{name}.parquet"
+
+    def read_table(self, study: str, run_id: str, name: str, columns=None) -> pd.DataFrame:
+        path = self.table_path(study, run_id, name)
         if not path.exists():
             raise StoreError(f"run {study}/{run_id} has no {name} table")
         return pq.read_table(path, columns=columns).to_pandas()

@@ -15,30 +15,20 @@ from typing import Literal
 
 import numpy as np
 import pandas as pd
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import Field, ValidationError, create_model, field_validator, model_validator
 
 try:
     import tomllib
 except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
-from . import observe
 from .errors import StudyError  # noqa: F401 (raised here, re-exported)
+from .observables import REGISTRY, ObserveConfig
+from .observables.base import Strict as _Strict
+from .observables.base import finite as _finite
 
 COLLISION_ENERGY = 2.0
-"""Paper parameters: a two-mass collision (r_ij = 0, theta1 undefined) needs E >= 2 (PHYSICS.md)."""
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-def _finite(v):
-    values = v if isinstance(v, (list, tuple)) else [v]
-    for x in values:
-        if x is not None and not math.isfinite(x):
-            raise ValueError("must be finite (no NaN or inf)")
-    return v
+"""Paper parameters: a two-mass collision (r_ij = 0, theta1 undefined) needs E >= 2 (docs/physics.md)."""
 
 
 class StudySection(_Strict):
@@ -155,61 +145,26 @@ class IntegrateSection(_Strict):
     def n_steps(self) -> int:
         return round(self.duration / self.dt)
 
-
-class MSDSection(_Strict):
-    segment: float = Field(default=5000.0, gt=0)
-    n_lags: int = Field(default=40, ge=2, le=200)
-    moments: list[float] = Field(default=list(observe.DEFAULT_MOMENTS), min_length=1, max_length=16)
-    window: tuple[float, float] = Field(default=(10.0, 500.0), description="fit window (time)")
-
-    @model_validator(mode="after")
-    def _check(self):
-        observe.kobs.half_integer_orders(self.moments)
-        if not 0 < self.window[0] < self.window[1]:
-            raise ValueError("window must be [t_min, t_max] with 0 < t_min < t_max")
-        if 2.0 not in self.moments:
-            raise ValueError("moments must include 2 (the MSD)")
-        return self
+    @property
+    def sample_dt(self) -> float:
+        """Time between two sample points (observers, theta1 unwrapping): dt * sample_stride."""
+        return self.dt * self.sample_stride
 
 
-class MultiTauSection(_Strict):
-    p: int = Field(default=16, ge=2, le=64)
-    levels: int = Field(default=14, ge=1, le=30)
-    moments: list[float] = Field(default=[2.0], min_length=1, max_length=8)
+def _observe_field(name: str, cls):
+    """The MSD is on by default; every other observable is off unless its section is present."""
+    return (cls | None, Field(default_factory=cls) if name == "msd" else None)
 
 
-class BoutsSection(_Strict):
-    window: float = Field(default=observe.BoutsConfig.window, gt=0)
-    max_length: float = Field(default=1e7, gt=0)
-    t_min: float | None = Field(default=None, gt=0, description="nu fit cutoff (time); default 5 windows")
+class _ObserveBase(_Strict):
+    def to_config(self) -> ObserveConfig:
+        return ObserveConfig(**{name: getattr(self, name) for name in type(self).model_fields})
 
 
-class SeriesSection(_Strict):
-    stride: float = Field(default=1.0, gt=0)
-    groups: int = Field(default=4, ge=1, le=1000, description="keep the series of the first N groups' replica 0")
-    capacity: int = Field(default=4096, ge=16)
-    until: float | None = Field(default=None, gt=0, description="keep the series up to this time (default: all)")
-
-
-class LyapunovSection(_Strict):
-    d0: float = Field(default=1e-8, gt=0, lt=1e-2)
-    renorm: float = Field(default=1.0, gt=0)
-
-
-class PoincareSection(_Strict):
-    surface: Literal["w1", "w2", "w3"] = "w3"
-    value: float | None = Field(default=None, description="crossing value; default the equilibrium's (dw = 0)")
-    capacity: int = Field(default=1 << 20, ge=16, description="device buffer (crossings per launch)")
-    max_points: int = Field(default=2_000_000, ge=0, description="crossings kept per chunk; more are counted")
-
-
-class ObserveSection(_Strict):
-    msd: MSDSection | None = Field(default_factory=MSDSection)
-    multitau: MultiTauSection | None = None
-    bouts: BoutsSection | None = None
-    series: SeriesSection | None = None
-    lyapunov: LyapunovSection | None = None
-    poincare: PoincareSection | None = None
+ObserveSection = create_model("ObserveSection", __base__=_ObserveBase,
+                              **{name: _observe_field(name, cls) for name, cls in REGISTRY.items()})
+"""``[observe]``: one optional sub-section per observable registered when this module is imported
+(engine.observables), each its config."""
 
 
 class RunSection(_Strict):
@@ -231,17 +186,8 @@ class Study(_Strict):
         """Hash of the study content, used to match a run for --resume."""
         return hashlib.sha256(json.dumps(self.model_dump(mode="json"), sort_keys=True).encode()).hexdigest()[:16]
 
-    def observe_config(self) -> observe.ObserveConfig:
-        o = self.observe
-        return observe.ObserveConfig(
-            msd=observe.MSDConfig(o.msd.segment, o.msd.n_lags, moments=tuple(o.msd.moments)) if o.msd else None,
-            multitau=observe.MultiTauConfig(o.multitau.p, o.multitau.levels, tuple(o.multitau.moments)) if o.multitau else None,
-            bouts=observe.BoutsConfig(o.bouts.window, o.bouts.max_length) if o.bouts else None,
-            series=None,  # series are kept for chosen trajectories only: see runner
-            lyapunov=observe.LyapunovConfig(o.lyapunov.d0, o.lyapunov.renorm) if o.lyapunov else None,
-            sections=observe.SectionsConfig(int(o.poincare.surface[1]) - 1, o.poincare.value, o.poincare.capacity,
-                                            o.poincare.max_points) if o.poincare else None,
-        )
+    def observe_config(self) -> ObserveConfig:
+        return self.observe.to_config()
 
     def params(self):
         from .model import Parameters

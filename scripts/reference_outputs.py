@@ -33,18 +33,17 @@ def study_tables(name: str) -> dict[str, pd.DataFrame]:
 
 def api_tables() -> dict[str, pd.DataFrame]:
     """The notebook path: engine.measure with every replayable observer and sections on."""
-    from engine import Parameters, initial, measure, observe as ob
-    from engine.statistics import FitConfig
+    from engine import FitConfig, Parameters, initial, measure, observables as ob
 
     prm = Parameters()
     q, v, _ = initial.rescale_to_energy(prm, "normal_modes", [[1.3, 1.3, 1.3]] * 2, [[0, np.pi / 8, 0]] * 2,
                                         [0.3, 0.9])
     q, v, group, replica = initial.replicas(prm, q, v, 3, perturbation=1e-8, seed=5)
-    cfg = ob.ObserveConfig(msd=ob.MSDConfig(segment=200.0), bouts=ob.BoutsConfig(),
-                           lyapunov=ob.LyapunovConfig(), sections=ob.SectionsConfig(),
+    cfg = ob.ObserveConfig(msd=ob.MSDConfig(segment=200.0, window=(5.0, 80.0)), bouts=ob.BoutsConfig(),
+                           lyapunov=ob.LyapunovConfig(), poincare=ob.PoincareConfig(),
                            series=ob.SeriesConfig(stride=2.0, capacity=32))
     tables = measure(q, v, group=group, replica=replica, dt=0.01, duration=1000.0, observe=cfg,
-                     fit=FitConfig(window=(5.0, 80.0), n_boot=20))
+                     fit=FitConfig(n_boot=20))
     return {t: getattr(tables, t) for t in TABLES if len(getattr(tables, t))}
 
 

@@ -15,7 +15,7 @@ import pytest
 from dashboard import figures
 from dashboard.data import Data, parse_run_ref
 from engine import runner, study as study_mod
-from engine.store import Store, StoreError
+from engine.store import Manifest, Store, StoreError
 
 HERE = Path(__file__).parent
 CHROMIUM, CHROMEDRIVER = shutil.which("chromium"), shutil.which("chromedriver")
@@ -113,7 +113,7 @@ def store(tmp_path_factory):
     other["initial"]["energy"] = [0.4, 0.9]
     runner.run(study_mod.parse(other), st, progress=False)
     run_id, path = st.new_run("broken")  # a failed run with no tables
-    st.write_manifest(path, {"study_name": "broken", "run_id": run_id, "status": "failed", "progress": 0.2})
+    st.write_manifest(path, Manifest(study_name="broken", run_id=run_id, status="failed", progress=0.2))
     return st
 
 

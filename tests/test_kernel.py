@@ -7,7 +7,7 @@ import pytest
 
 import reference
 from engine import Ensemble, Parameters, initial, model, simulate
-from engine.ensemble import NON_FINITE, UNDERSAMPLED
+from engine.results import Status
 
 INTEGRATORS = ("euler", "verlet", "yoshida4")
 
@@ -148,7 +148,7 @@ def test_non_finite_trajectories_are_flagged_alone(paper):
     q, v, _, _ = initial.energy_shell(paper, 0.2, 3, seed=1)
     q[1, 1] = q[1, 0]  # masses 1 and 2 on top of each other: the force is 0/0
     res = simulate(q, v, dt=0.01, duration=1.0)
-    assert res.status[1] & NON_FINITE and res.status[0] == 0 and res.status[2] == 0
+    assert res.status[1] & Status.NON_FINITE and res.status[0] == 0 and res.status[2] == 0
     assert np.all(np.isfinite(res.theta[[0, 2]]))
 
 
@@ -156,7 +156,7 @@ def test_undersampled_rotation_is_flagged(paper):
     q = model.equilibrium_positions(paper)
     v = 3.0 * np.stack([-q[..., 1], q[..., 0]], axis=-1)  # rigid rotation at 3 rad per time unit
     res = simulate(q, v, dt=0.01, duration=10.0, sample_stride=100)
-    assert res.status[0] & UNDERSAMPLED
+    assert res.status[0] & Status.UNDERSAMPLED
     fine = simulate(q, v, dt=0.01, duration=10.0, sample_stride=10)
     assert fine.status[0] == 0
     # the springs stretch, so it turns slower than 3 rad/time, but it turns many times, unwrapped

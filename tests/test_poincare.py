@@ -5,14 +5,15 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from engine import Ensemble, Parameters, initial, model, observe as ob, runner, study as study_mod
-from engine.poincare import birkhoff, crossings_table
+from engine import Ensemble, Parameters, initial, model, observables as ob, runner, study as study_mod
+from engine.observables.poincare import birkhoff, crossings_table
 from engine.store import Store
 
 
 def crossings(q, v, duration, dt=0.01, stride=10, integrator="verlet", **sec):
     prm = Parameters()
-    ens = Ensemble(prm, q, v, dt=dt, integrator=integrator, sample_stride=stride, sections=ob.SectionsConfig(**sec))
+    ens = Ensemble(prm, q, v, dt=dt, integrator=integrator, sample_stride=stride,
+                   observe=ob.ObserveConfig(msd=None, poincare=ob.PoincareConfig(**sec)))
     ens.advance(int(round(duration / dt)))
     return crossings_table(ens.crossing_points(), prm), ens
 

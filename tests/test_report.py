@@ -10,9 +10,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from engine import claims as C
+from reproduction import claims as C
 from engine import runner, study as study_mod
-from engine.store import Store
+from engine.store import Manifest, Store
 
 STUDIES = Path(__file__).parent.parent / "studies"
 
@@ -138,18 +138,21 @@ def test_fixed_point_and_section_order_claims():
 
 
 def test_robustness_claim_needs_overlapping_intervals_or_a_tiny_difference():
+    def M(**settings):
+        return Manifest(study_name="s", run_id="20260101-000000-000000", **settings)
+
     base = pd.DataFrame({"group": [0, 1], "alpha": [1.9, 1.0], "alpha_lo": [1.85, 0.95], "alpha_hi": [1.95, 1.05]})
-    ref = ("s/ref", {"integrator": "euler", "dt": 0.01, "precision": "f64"}, base)
-    same = ("s/v", {"integrator": "verlet", "dt": 0.01, "precision": "f64"}, base.assign(alpha=base.alpha + 0.04))
-    off = ("s/w", {"integrator": "euler", "dt": 0.005, "precision": "f64"}, base + [0, 0.3, 0.3, 0.3])
+    ref = ("s/ref", M(integrator="euler", dt=0.01, precision="f64"), base)
+    same = ("s/v", M(integrator="verlet", dt=0.01, precision="f64"), base.assign(alpha=base.alpha + 0.04))
+    off = ("s/w", M(integrator="euler", dt=0.005, precision="f64"), base + [0, 0.3, 0.3, 0.3])
     assert C.robustness_claim([ref, same]).verdict == C.AGREES
     assert C.robustness_claim([ref, same, off]).verdict == C.DISAGREES
     assert C.robustness_claim([same]).verdict == C.NO_DATA
     # a regular orbit: replicas identical, zero-width intervals; 0.01 apart is agreement, 0.05 is not
     point = pd.DataFrame({"group": [0], "alpha": [1.96], "alpha_lo": [1.96], "alpha_hi": [1.96]})
-    ref_point = ("s/r", {"integrator": "euler", "dt": 0.01, "precision": "f64"}, point)
+    ref_point = ("s/r", M(integrator="euler", dt=0.01, precision="f64"), point)
     for shift, verdict in ((0.01, C.AGREES), (0.05, C.DISAGREES)):
-        variant = ("s/f", {"integrator": "euler", "dt": 0.01, "precision": "f32"}, point + [0, shift, shift, shift])
+        variant = ("s/f", M(integrator="euler", dt=0.01, precision="f32"), point + [0, shift, shift, shift])
         assert C.robustness_claim([ref_point, variant]).verdict == verdict
 
 
@@ -221,7 +224,7 @@ def test_report_from_real_runs(report_store, tmp_path):
     """Real runs: eq. constVel and the fixed points agree at A = 0.1 (T = 2000), the robustness claim
     compares the two time steps, the studies that were not run are listed as 'no data'; the HTML is
     self-contained and the Markdown block replaces only the marked part of a file."""
-    from dashboard import report
+    from reproduction import report
 
     runs = report.select_runs(report_store)
     assert set(runs) == {"paper_low_energy", "paper_robustness"} and len(runs["paper_robustness"]) == 2

@@ -14,8 +14,6 @@ Each returns the new (q, v, a); ``a`` is unused by ``euler`` but kept so every s
 import taichi as ti
 
 INTEGRATORS = ("euler", "verlet", "yoshida4")
-ORDER = {"euler": 1, "verlet": 2, "yoshida4": 4}
-FORCE_EVALUATIONS = {"euler": 1, "verlet": 1, "yoshida4": 3}
 
 YOSHIDA_C1 = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))
 YOSHIDA_C0 = 1.0 - 2.0 * YOSHIDA_C1

@@ -5,27 +5,18 @@ An observer owns ``n_columns`` float64 columns of the ensemble's accumulator arr
 index of the sample point (k = 0 is the initial state, never sampled), ``th`` the lane vector of theta1
 and ``q`` the (6, lanes) positions (both passed by reference: local arrays of the kernel).
 All sample points of all trajectories are synchronous, so every branch on ``k`` is uniform across lanes.
-Host-side meaning of the columns (counts, lags, units) is in :mod:`engine.statistics`.
+Host-side meaning of the columns (counts, lags, units) is in :mod:`engine.observables`.
 
 Memory per trajectory is 8 bytes times ``n_columns``, independent of the duration.
 
-Moments are restricted to half-integer orders q (q = n/2): |x|^q = sqrt(|x|)^n needs only sqrt and
-products, which every arch has in f64 (SPIR-V has no 64-bit pow).
+Moments are restricted to half-integer orders q (q = n/2), passed as ``twice`` = 2q: |x|^q = sqrt(|x|)^n
+needs only sqrt and products, which every arch has in f64 (SPIR-V has no 64-bit pow).
+
+Each observer's configuration, read-back and tables live in :mod:`engine.observables`; this module holds
+only their device code.  Observers with state beside the accumulators (the Lyapunov shadow) own the
+kernel hooks that load, advance and store it; engine.kernels.advance calls them.
 """
 import taichi as ti
-
-
-def half_integer_orders(moments) -> tuple[int, ...]:
-    """2q for each q; raises unless every q is a positive multiple of 1/2."""
-    twice = []
-    for q in moments:
-        n = round(2 * float(q))
-        if n < 1 or abs(2 * float(q) - n) > 1e-12:
-            raise ValueError(f"moments must be positive multiples of 0.5; got {q!r}")
-        twice.append(n)
-    if len(set(twice)) != len(twice):
-        raise ValueError(f"moments must be distinct; got {list(moments)}")
-    return tuple(twice)
 
 
 @ti.data_oriented
@@ -36,12 +27,13 @@ class Observer:
     offset = 0
     lanes = 1
     needs_drain = False
-    is_lyapunov = False
+    has_shadow = False
+    records_crossings = False
 
-    def set_moments(self, moments):
-        """Orders q of the moment sums: ``twice`` = 2q, and the powers of the base that
+    def set_moments(self, twice):
+        """Orders q of the moment sums, given as ``twice`` = 2q, and the powers of the base that
         accumulate_moments multiplies up (of sqrt|x| if some q is a half-integer, else of |x|)."""
-        self.twice = half_integer_orders(moments)
+        self.twice = tuple(int(t) for t in twice)
         self.nq = len(self.twice)
         self.half_powers = any(t % 2 for t in self.twice)
         self.powers = self.twice if self.half_powers else tuple(t // 2 for t in self.twice)
@@ -75,13 +67,13 @@ class SegmentMoments(Observer):
     Columns: the current segment origin, then len(lags) * len(moments) sums.
     """
 
-    def __init__(self, segment: int, lags, moments):
+    def __init__(self, segment: int, lags, twice):
         self.segment = int(segment)
         self.lags = tuple(int(x) for x in lags)
         if not self.lags or any(b <= a for a, b in zip(self.lags, self.lags[1:])) or self.lags[0] < 1 \
                 or self.lags[-1] >= self.segment:
             raise ValueError(f"lags must increase strictly within (0, segment={segment}); got {self.lags}")
-        self.set_moments(moments)
+        self.set_moments(twice)
         self.n_lags = len(self.lags)
         self.n_columns = 1 + self.n_lags * self.nq
 
@@ -126,13 +118,13 @@ class MultiTauMoments(Observer):
     Columns: levels * p ring entries, then n_lags * len(moments) sums.
     """
 
-    def __init__(self, p: int, levels: int, moments):
+    def __init__(self, p: int, levels: int, twice):
         if p < 2 or p % 2:
             raise ValueError(f"multi-tau ring length p must be even and >= 2; got {p}")
         if levels < 1:
             raise ValueError(f"multi-tau levels must be >= 1; got {levels}")
         self.p, self.levels = int(p), int(levels)
-        self.set_moments(moments)
+        self.set_moments(twice)
         self.n_lags = self.p + (self.levels - 1) * (self.p // 2)
         self.n_columns = self.levels * self.p + self.n_lags * len(self.twice)
 
@@ -176,21 +168,6 @@ class MultiTauMoments(Observer):
                     acc[it, self.offset + h * self.p + c % self.p, l] = th[l]
 
 
-def bout_bin(n: int) -> int:
-    """Histogram bin of a bout of n >= 1 blocks: 4 bins per octave, b = 4 e + m with e = floor(log2 n)
-    and m the two bits after the leading one (integer arithmetic only, identical on every arch)."""
-    e = n.bit_length() - 1
-    return 4 * e + (((n << 2) >> e) & 3)
-
-
-def bout_bin_edges(n_bins: int):
-    """Lower edges (in blocks) of bins 0..n_bins-1 and the upper edge of the last: 2^e (1 + m/4)."""
-    import numpy as np
-
-    b = np.arange(n_bins + 1)
-    return (2.0 ** (b // 4)) * (1 + (b % 4) / 4)
-
-
 @ti.data_oriented
 class Bouts(Observer):
     """Bouts of persistent rotation (SI "Calculating the PDF"), in the kernel.
@@ -200,7 +177,7 @@ class Bouts(Observer):
     sign changes (a zero difference keeps the sign).  Bout lengths are counted in blocks, so bouts are
     resolved at the window (default two mean oscillation periods), and spurious reversals shorter than
     an oscillation period cannot appear.  Completed bout lengths go to a histogram of ``n_bins`` log bins
-    (:func:`bout_bin`, 4 per octave; longer bouts land in the last bin); the first bout (its start is
+    (engine.observables.bouts.bout_bin, 4 per octave; longer bouts land in the last bin); the first bout (its start is
     not a reversal) and the running last bout are censored and kept apart.
 
     Columns: block sum, previous block mean, sign, run length, first-bout length (0 = no reversal
@@ -266,28 +243,37 @@ class Lyapunov(Observer):
     """Largest Lyapunov exponent by Benettin's two-trajectory method (Benettin et al. 1980).
 
     A shadow trajectory starts at distance d0 from the reference, on the same energy shell and at
-    L = 0 (engine.statistics.lyapunov_shadow builds it), and is integrated by the same step in the
-    kernel's time loop.  Every ``renorm`` samples the phase-space distance d = |(dq, dv)| (Euclidean in
-    the 12 Cartesian components) is measured, log(d / d0) is added to the sum and the deviation is
-    scaled back to d0 along its direction.  The deviation evolves tangent to the E and L level sets,
-    so rescaling keeps the shadow at the reference's E and L = 0 up to O(d0^2).  lambda = sum / t.
+    L = 0 (engine.initial.shadow builds it), and is stepped by the same integrator step in the kernel's
+    time loop.  Every ``renorm`` samples the phase-space distance d = |(dq, dv)| (Euclidean in the 12
+    Cartesian components) is measured, log(d / d0) is added to the sum and the deviation is scaled back
+    to d0 along its direction.  The deviation evolves tangent to the E and L level sets, so rescaling
+    keeps the shadow at the reference's E and L = 0 up to O(d0^2).  lambda = sum / t.
     The log is taken in f32 (SPIR-V has no 64-bit log): ~1e-7 per renormalisation, far below the
     statistical error of lambda.
 
-    Columns: the shadow state (12), then the log sum.  The shadow step lives in the ensemble kernel.
+    Columns: the shadow state (12), then the log sum.  Kernel hooks: :meth:`load_shadow` when a launch
+    starts, :meth:`renormalise` at its sample points, :meth:`store_shadow` when it ends; the kernel
+    keeps the shadow in local arrays beside the reference and steps both in one lane loop.
     """
 
-    is_lyapunov = True
+    has_shadow = True
+    LOG_SUM = 12
+    """Column (after the offset) of the sum of log(d / d0)."""
 
     def __init__(self, d0: float, renorm: int):
         if not d0 > 0 or renorm < 1:
             raise ValueError(f"lyapunov d0 must be > 0 and renorm >= 1; got {d0}, {renorm}")
         self.d0, self.renorm = float(d0), int(renorm)
         self.n_columns = 13
+        self.real = ti.f64
 
     @property
     def key(self):
         return ("lyapunov", self.d0, self.renorm, self.offset)
+
+    def compile_for(self, real) -> None:
+        """The precision of the kernel that inlines the hooks."""
+        self.real = real
 
     def initial_columns(self, start):
         import numpy as np
@@ -299,7 +285,36 @@ class Lyapunov(Observer):
 
     @ti.func
     def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
-        pass  # the work is done in the kernel by renormalise()
+        pass  # the work is done by the hooks below
+
+    @ti.func
+    def load_shadow(self, acc: ti.template(), it, l):
+        """Positions and velocities of lane l's shadow, from the accumulator columns."""
+        return (ti.Vector([ti.cast(acc[it, self.offset + r, l], self.real) for r in ti.static(range(6))]),
+                ti.Vector([ti.cast(acc[it, self.offset + 6 + r, l], self.real) for r in ti.static(range(6))]))
+
+    @ti.func
+    def store_shadow(self, acc: ti.template(), it, qs: ti.template(), vs: ti.template()):
+        for l in range(self.lanes):
+            for r in ti.static(range(6)):
+                acc[it, self.offset + r, l] = ti.cast(qs[r, l], ti.f64)
+                acc[it, self.offset + 6 + r, l] = ti.cast(vs[r, l], ti.f64)
+
+    @ti.func
+    def renormalise(self, acc: ti.template(), it, q: ti.template(), v: ti.template(), qs: ti.template(),
+                    vs: ti.template()):
+        """Benettin step (the kernel calls it at every ``renorm``-th sample): log(d/d0) summed, the
+        deviation scaled back to d0."""
+        for l in range(self.lanes):
+            d2 = ti.cast(0.0, ti.f64)
+            for r in ti.static(range(6)):
+                d2 += ti.cast((qs[r, l] - q[r, l]) ** 2 + (vs[r, l] - v[r, l]) ** 2, ti.f64)
+            d = ti.sqrt(d2)
+            acc[it, self.offset + self.LOG_SUM, l] += ti.cast(ti.log(ti.cast(d / self.d0, ti.f32)), ti.f64)
+            scale = ti.cast(self.d0 / d, self.real)
+            for r in ti.static(range(6)):
+                qs[r, l] = q[r, l] + (qs[r, l] - q[r, l]) * scale
+                vs[r, l] = v[r, l] + (vs[r, l] - v[r, l]) * scale
 
 
 @ti.data_oriented

@@ -16,7 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from .analysis import spectra
+from engine.analysis import spectra
+from engine.store import Manifest
 
 AGREES, DISAGREES, NO_DATA = "agrees", "disagrees", "no data"
 
@@ -366,7 +367,7 @@ def section_order_claim(poincare: pd.DataFrame, source: str = "") -> Claim:
 
 # ----------------------------------------------------------------------------- robustness
 
-def robustness_claim(runs: list[tuple[str, dict, pd.DataFrame]]) -> Claim:
+def robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim:
     """SI Methods: the MSD is invariant to the time step, the integrator and the precision.
 
     ``runs``: (reference, manifest, summary) of runs of one study that differ only in [integrate].  The
@@ -379,7 +380,7 @@ def robustness_claim(runs: list[tuple[str, dict, pd.DataFrame]]) -> Claim:
     crit = "every group: the 95% alpha intervals overlap, or |d alpha| <= 0.02"
 
     def setting(m):
-        return m.get("integrator"), float(m.get("dt", np.nan)), m.get("precision")
+        return m.integrator, float(m.dt if m.dt is not None else np.nan), m.precision
 
     ref = [r for r in runs if setting(r[1]) == ("euler", 0.01, "f64")]
     variants = [r for r in runs if setting(r[1]) != ("euler", 0.01, "f64")]

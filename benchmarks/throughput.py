@@ -21,14 +21,14 @@ import time
 
 import numpy as np
 
-from . import Ensemble, Parameters, initial
-from . import observe as ob
+from engine import Ensemble, Parameters, initial
+from engine import observables as ob
 
 OBSERVER_SETS = {
     "off": ob.ObserveConfig(msd=None),
     "msd": ob.ObserveConfig(),
     "msd+bouts+sections+lyapunov": ob.ObserveConfig(bouts=ob.BoutsConfig(), lyapunov=ob.LyapunovConfig(),
-                                                     sections=ob.SectionsConfig()),
+                                                     poincare=ob.PoincareConfig()),
 }
 
 
@@ -97,10 +97,8 @@ def _median_time(fn, repeat):
 
 def time_engine(q, v, steps, repeat, integrator="euler", precision="f64", observers="off", threads=None):
     prm = Parameters()
-    cfg = OBSERVER_SETS[observers]
-    obs = ob.build(cfg, 0.1)
-    ens = Ensemble(prm, q, v, dt=0.01, integrator=integrator, precision=precision, observers=obs.all(),
-                   threads=threads, sections=cfg.sections)
+    ens = Ensemble(prm, q, v, dt=0.01, integrator=integrator, precision=precision, observe=OBSERVER_SETS[observers],
+                   threads=threads)
     ens.advance(10)  # compile + warm-up
     t = _median_time(lambda: ens.advance(steps), repeat)
     return q.shape[0] * steps / t
@@ -110,10 +108,9 @@ def compile_times() -> dict:
     """Cold (empty offline cache) and cached compile+first-launch time of the default kernel, each in a
     fresh process so that nothing is reused in memory."""
     code = ("import time, numpy as np; t=time.perf_counter(); from engine import Parameters, initial, Ensemble; "
-            "from engine import observe as ob; import taichi as ti; from engine import backend; "
-            "q,v=initial.normal_modes(Parameters(), [[0.1,0.1,0.1]], [[0,1,2]]); "
-            "obs=ob.build(ob.ObserveConfig(), 0.1); t0=time.perf_counter(); "
-            "e=Ensemble(Parameters(), q, v, dt=0.01, observers=obs.all()); e.advance(10); "
+            "from engine import observables as ob; import taichi as ti; from engine import backend; "
+            "q,v=initial.normal_modes(Parameters(), [[0.1,0.1,0.1]], [[0,1,2]]); t0=time.perf_counter(); "
+            "e=Ensemble(Parameters(), q, v, dt=0.01, observe=ob.ObserveConfig()); e.advance(10); "
             "print(time.perf_counter()-t0)")
     out = {}
     with tempfile.TemporaryDirectory() as cache:
@@ -130,8 +127,9 @@ def divider_peak(precision: str, reps: int = 20000) -> float:
     of every step needs.  A symplectic Euler step needs three, so peak / 3 bounds its steps/s."""
     import taichi as ti
 
-    from . import backend
-    from .kernels.peak import build_divider_peak
+    from engine import backend
+
+    from .peak import build_divider_peak
 
     backend.ensure("cpu", precision)
     real = ti.f64 if precision == "f64" else ti.f32
@@ -154,7 +152,7 @@ def precision_check(energies=(0.6, 0.9), n=128, duration=20000.0) -> dict:
     """alpha [95% bootstrap interval] of one short measurement per energy in f64 and in f32, from the
     same initial conditions (MSD segments of 1000, the default fit window): f32 is only worth its speed
     if the exponent it gives agrees with f64 within the interval."""
-    from .api import measure
+    from engine import measure
 
     prm = Parameters()
     cfg = ob.ObserveConfig(msd=ob.MSDConfig(segment=1000.0))
@@ -228,7 +226,7 @@ def main(args) -> int:
                "all threads": time_engine(q, v, steps, repeat, threads=None)}
     result = {"machine": machine(), "steps": args.steps, "min_launch_work": min_work, "repeat": repeat, "rows": rows,
               "threads": threads,
-              "bytes_per_trajectory": {k: ob.bytes_per_trajectory(ob.build(c, 0.1)) for k, c in OBSERVER_SETS.items()},
+              "bytes_per_trajectory": {k: c.build(0.1, Parameters()).bytes_per_trajectory() for k, c in OBSERVER_SETS.items()},
               "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
     result["precision"] = precision_check(n=32, duration=5000.0) if args.quick else precision_check()
     result["divider_peak"] = {p: divider_peak(p, 2000 if args.quick else 20000) for p in ("f64", "f32")}

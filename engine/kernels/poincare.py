@@ -11,13 +11,16 @@ accelerations.  Interpolation error O(h^4): ~1e-7 at h = 0.1.  The shape w and r
 p = w'/(2w) of the interpolated state are appended to a bounded buffer with an atomic counter:
 (trajectory index, time, w1, w2, w3, p1, p2, p3).  When the buffer is full the counter keeps counting,
 so the host knows exactly how many crossings were dropped.  Birkhoff coordinates are computed on the
-host (engine/poincare.py: exact f64 atan2, which SPIR-V lacks).
+host (engine.observables.poincare: exact f64 atan2, which SPIR-V lacks).
 
 Cost per sample point and trajectory: g (about 20 flops, vectorised over the lanes) and a compare; the
 accelerations and the root search only where a crossing happened (one in ~36 samples at the default
 section and sample interval).
 """
 import taichi as ti
+
+from .layout import column, set_column, stored
+from .observers import Observer
 
 ROOT_ITERATIONS = 16
 
@@ -39,11 +42,83 @@ def build_copy_rows():
 
         _copy_cache[key] = copy_rows
     return _copy_cache[key]
+
+
 COLUMNS = ("trajectory", "time", "w1", "w2", "w3", "p1", "p2", "p3")
+"""One buffer row (engine.results.CROSSING_COLUMNS)."""
+
+
+@ti.data_oriented
+class Crossings(Observer):
+    """The Poincare observer's device part: no accumulator columns, a crossing buffer of ``capacity``
+    rows with an atomic counter (kernel arguments ``points`` and ``counter``), and the previous
+    sample's state and g per lane in the kernel's local arrays.  Kernel hooks: :meth:`begin` (the
+    Jacobi constants, once per iteration), :meth:`load` (a lane's starting state) and
+    :meth:`at_sample` (detect and record the crossings since the previous sample).
+    ``max_points`` and ``min_interval`` are read by the host (engine.ensemble)."""
+
+    records_crossings = True
+    n_columns = 0
+
+    def __init__(self, axis: int, value: float, capacity: int, max_points: int, min_interval: int):
+        if axis not in (0, 1, 2):
+            raise ValueError(f"poincare axis must be 0, 1 or 2 (w1, w2, w3); got {axis}")
+        if capacity < 1 or max_points < 0 or min_interval < 1:
+            raise ValueError("poincare capacity and min_interval must be >= 1 and max_points >= 0")
+        self.axis, self.value, self.capacity = int(axis), float(value), int(capacity)
+        self.max_points, self.min_interval = int(max_points), int(min_interval)
+
+    @property
+    def key(self):
+        return ("poincare", self.axis, self.value, self.capacity)
+
+    def compile_for(self, real, acceleration) -> None:
+        """Specialise the hooks to the kernel's precision and force."""
+        self.real = real
+        self.jacobi_constants, self.g, self.check = make_sections(real, self.axis, self.value, self.capacity,
+                                                                  acceleration)
+
+    def initial_columns(self, start):
+        import numpy as np
+
+        return np.zeros((start.theta0.size, 0))
+
+    @ti.func
+    def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
+        pass  # crossings need the velocities: at_sample
+
+    @ti.func
+    def begin(self, p):
+        return self.jacobi_constants(p)
+
+    @ti.func
+    def load(self, l, x, u, qp: ti.template(), vp: ti.template(), gp: ti.template(), jc):
+        set_column(qp, l, x)
+        set_column(vp, l, u)
+        gp[l] = self.g(x, jc)
+
+    @ti.func
+    def at_sample(self, state: ti.template(), it, k, points: ti.template(), counter: ti.template(),
+                  qp: ti.template(), vp: ti.template(), gp: ti.template(), jc, p, h, n_traj):
+        """Record the upward crossings between the previous sample (qp, vp, gp) and the current state
+        (read from device ``state``), then make the current state the previous one."""
+        gn = ti.Vector.zero(self.real, self.lanes)
+        for l in range(self.lanes):  # vectorised: g of every lane
+            gn[l] = self.g(stored(state, it, l)[0], jc)
+        for l in range(self.lanes):  # scalar, but the crossing branch is rarely taken
+            if gp[l] < 0 and gn[l] >= 0 and it * self.lanes + l < n_traj:  # (not a padding lane)
+                x, u = stored(state, it, l)
+                self.check(points, counter, it * self.lanes + l, k, column(qp, l), column(vp, l), gp[l], x, u,
+                           gn[l], p, jc, h)
+        for l in range(self.lanes):
+            x, u = stored(state, it, l)
+            set_column(qp, l, x)
+            set_column(vp, l, u)
+            gp[l] = gn[l]
 
 
 def make_sections(real, axis: int, value: float, capacity: int, acceleration):
-    """ti.funcs for the kernel: ``jacobi_constants(prm)`` once per iteration, ``offset(x, jc)`` = g of
+    """ti.funcs for the kernel: ``jacobi_constants(prm)`` once per iteration, ``g(x, jc)`` = g of
     positions x at every sample point, and ``check(...)``, which records a crossing between two samples."""
 
     @ti.func
@@ -67,7 +142,7 @@ def make_sections(real, axis: int, value: float, capacity: int, acceleration):
         return w, wd
 
     @ti.func
-    def offset(x, jc):
+    def g(x, jc):
         """g = w_axis - value at positions x (the section is g = 0, crossed upward)."""
         return shape(x, x, jc)[0][axis] - value  # w' (from the placeholder velocities) is discarded
 
@@ -91,7 +166,7 @@ def make_sections(real, axis: int, value: float, capacity: int, acceleration):
             s = hi
             for _ in range(ROOT_ITERATIONS):
                 s = (lo * ghi - hi * glo) / (ghi - glo)  # ghi - glo > 0: the bracket keeps glo < 0 <= ghi
-                gs = offset(hermite(x0, u0, x1, u1, s, h), jc)
+                gs = g(hermite(x0, u0, x1, u1, s, h), jc)
                 if gs < 0:
                     lo, glo = s, gs
                     if side == -1:
@@ -114,4 +189,4 @@ def make_sections(real, axis: int, value: float, capacity: int, acceleration):
                     points[idx, 2 + c] = ti.cast(w[c], ti.f64)
                     points[idx, 5 + c] = ti.cast(wd[c] / (2 * wn), ti.f64)
 
-    return jacobi_constants, offset, check
+    return jacobi_constants, g, check

@@ -19,7 +19,7 @@ TOLERANCE = {"f64": 1e-9, "f32": 1e-3}
 
 
 def run(arch: str, precision: str, n: int, duration: float) -> dict[str, np.ndarray]:
-    from . import Parameters, initial, simulate
+    from engine import Parameters, initial, simulate
 
     prm = Parameters()
     q, v, _, _ = initial.energy_shell(prm, 0.3, n, seed=5)
@@ -44,7 +44,7 @@ def main(argv=None) -> int:
         out = {}
         for arch in ("cpu", args.arch):
             path = f"{tmp}/{arch}.npz"
-            subprocess.run([sys.executable, "-m", "engine.gpucheck", "--arch", arch, "--precision", args.precision,
+            subprocess.run([sys.executable, "-m", "benchmarks.gpucheck", "--arch", arch, "--precision", args.precision,
                             "--n", str(args.n), "--duration", str(args.duration), "--dump", path], check=True)
             out[arch] = dict(np.load(path))
     cpu, gpu = out["cpu"], out[args.arch]

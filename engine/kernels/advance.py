@@ -6,9 +6,10 @@ iterations of ``lanes`` trajectories each (lanes innermost, so one iteration tou
 * ``state``  (n_iter, 12, lanes), working precision: x1, y1, x2, y2, x3, y3, then the velocities;
 * ``theta``  (n_iter, lanes) f64: the unwrapped orientation theta1 of r12 = r1 - r2;
 * ``diag``   (n_iter, 4, lanes) f64: E0, max |E - E0|, max |L|, max |P| over sample points;
-* ``status`` (n_iter, lanes) i32: bit flags :data:`NON_FINITE`, :data:`UNDERSAMPLED`;
+* ``status`` (n_iter, lanes) i32: bit flags NON_FINITE, UNDERSAMPLED (engine.results.Status);
 * ``acc``    (n_iter, n_columns, lanes) f64: the observers' accumulators (see engine.kernels.observers);
-* ``prm``    (9,) f64: inverse masses, stiffness, rest lengths.
+* ``prm``    (9,) f64: inverse masses, stiffness, rest lengths;
+* ``points`` (capacity, 8) f64 and ``counter`` (2,) i32: the Poincare crossing buffer (engine.kernels.poincare).
 
 Inside an outer iteration the ``lanes`` trajectories live in local (6, lanes) arrays and every step is
 a *runtime* loop over the lanes, innermost: LLVM's loop vectoriser turns it into SIMD across
@@ -23,7 +24,9 @@ takes ``spread``: the outer loop runs over ``spread`` times as many indices and 
 (engine.ensemble.spread_factor chooses it; 1 on GPUs and for large ensembles).
 
 One call of ``advance`` integrates ``n_blocks * stride`` steps.  After every ``stride`` steps is a
-*sample point*: theta1 is unwrapped there and each observer samples.  The diagnostics (|E - E0|, |L|,
+*sample point*: theta1 is unwrapped there and each observer samples.  Observers with state of their
+own bring their hooks (engine.kernels.observers.Lyapunov: the shadow trajectory;
+engine.kernels.poincare.Crossings: the section crossings), so this loop only calls them.  The diagnostics (|E - E0|, |L|,
 |P|, finiteness) cost about three steps, so they are evaluated every ``diag_every`` sample points and
 at the last sample of every launch (the maxima are over those points).  They, and the Poincare
 sections, read the state from ``state``, written back there first: computed from the local arrays
@@ -33,8 +36,8 @@ The state stays in the iteration's local arrays (L1-resident); device memory is 
 launch starts and ends, at diagnostics points and by the observers at sample points.
 
 theta1 is unwrapped by accumulating the signed angle between the r12 of successive sample points,
-(engine.kernels.angles.turn_angle, no atan2 so that it runs in f64 on Vulkan), which is exact as long as r12 turns by less than pi between two
-samples; a turn above pi/2 flags the trajectory UNDERSAMPLED (choose a smaller sample stride).
+(engine.kernels.angles.turn_angle, no atan2 so that it runs in f64 on Vulkan), which is exact as long
+as r12 turns by less than pi between two samples; a turn above pi/2 flags the trajectory UNDERSAMPLED (choose a smaller sample stride).
 """
 
 import math
@@ -42,69 +45,48 @@ import math
 import taichi as ti
 
 from .angles import turn_angle
+from .diagnostics import make_diagnostics
 from .forces import make_acceleration
-from .sections import make_sections
 from .integrators import make_step
+from .layout import column, set_column, store, stored
 
-NON_FINITE = 1
-"""Status bit: the state became NaN or infinite; the trajectory is excluded from statistics."""
 UNDERSAMPLED = 2
-"""Status bit: r12 turned by more than pi/2 between two sample points, theta1 may be wrong."""
-
-DIAG_COLUMNS = ("energy0", "energy_error_max", "angular_momentum_max", "linear_momentum_max")
+"""Status bit (engine.results.Status.UNDERSAMPLED): r12 turned by more than pi/2 between two sample points."""
 
 _cache: dict = {}
 
 
-def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple = (), block_dim: int = 128,
-                  sections=None):
+def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple = (), block_dim: int = 128):
     """Compile (or fetch) the ``initialise`` and ``advance`` kernels for one static configuration.
 
-    ``observers`` is a tuple of bound observers (engine.kernels.observers) with
+    ``observers`` is a tuple of bound observers (engine.kernels.observers, engine.kernels.poincare) with
     ``sample(acc, it, k, th, q)`` ti.funcs and a hashable ``key``; they are inlined at every sample point.
-    A Lyapunov observer adds a shadow trajectory stepped beside the reference in the time loop.
-    ``sections`` (a engine.observe.SectionsConfig-like object with axis, value, capacity) turns on
-    Poincare crossings (engine.kernels.sections) written to the ``points`` buffer with the atomic
-    ``counter``.
+    At most one has a shadow trajectory (``has_shadow``: Lyapunov) and at most one records crossings
+    (``records_crossings``: Poincare); their hooks are inlined where the loop below calls them.
     """
-    sec_key = None if sections is None else (sections.axis, sections.value, sections.capacity)
-    key = (lanes, integrator, precision, tuple(o.key for o in observers), block_dim, sec_key,
+    key = (lanes, integrator, precision, tuple(o.key for o in observers), block_dim,
            id(ti.lang.impl.get_runtime().prog))
     if key in _cache:
         return _cache[key]
     real = ti.f64 if precision == "f64" else ti.f32
     acceleration, potential = make_acceleration(real)
     step = make_step(integrator, acceleration)
+    energy, check_diagnostics = make_diagnostics(real, potential, lanes)
     caches_acceleration = integrator != "euler"
+    lyap = next((o for o in observers if o.has_shadow), None)
+    sec = next((o for o in observers if o.records_crossings), None)
+    has_lyap, has_sec = lyap is not None, sec is not None
+    if has_lyap:
+        lyap.compile_for(real)
+    if has_sec:
+        sec.compile_for(real, acceleration)
     state_t = ti.types.ndarray(dtype=real, ndim=3)
     f64_2 = ti.types.ndarray(dtype=ti.f64, ndim=2)
     f64_3 = ti.types.ndarray(dtype=ti.f64, ndim=3)
     i32_2 = ti.types.ndarray(dtype=ti.i32, ndim=2)
     prm_t = ti.types.ndarray(dtype=ti.f64, ndim=1)
-
-    @ti.func
-    def column(m: ti.template(), l):
-        """Trajectory l of a (6, lanes) local array, as a 6-vector."""
-        return ti.Vector([m[r, l] for r in ti.static(range(6))])
-
-    @ti.func
-    def set_column(m: ti.template(), l, x):
-        for r in ti.static(range(6)):
-            m[r, l] = x[r]
-
-    @ti.func
-    def store(state: ti.template(), it, q: ti.template(), v: ti.template()):
-        """Write the local arrays back to the device state."""
-        for l in range(lanes):
-            for r in ti.static(range(6)):
-                state[it, r, l] = q[r, l]
-                state[it, 6 + r, l] = v[r, l]
-
-    @ti.func
-    def stored(state: ti.template(), it, l):
-        """Trajectory l of the device state: positions and velocities as 6-vectors."""
-        return (ti.Vector([state[it, r, l] for r in ti.static(range(6))]),
-                ti.Vector([state[it, 6 + r, l] for r in ti.static(range(6))]))
+    points_t = ti.types.ndarray(dtype=ti.f64, ndim=2)
+    counter_t = ti.types.ndarray(dtype=ti.i32, ndim=1)
 
     @ti.func
     def load_prm(prm: ti.template()):
@@ -113,33 +95,6 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
             p[i] = ti.cast(prm[i], real)
         return p
 
-    @ti.func
-    def energy(x, u, p):
-        kin = ti.cast(0.0, real)
-        for m in ti.static(range(3)):
-            kin += 0.5 * (u[2 * m] ** 2 + u[2 * m + 1] ** 2) / p[m]
-        return kin + potential(x, p)
-
-    @ti.func
-    def momenta(x, u, p):
-        """|P| and L about the centre of mass, in f64."""
-        zero = ti.cast(0.0, ti.f64)
-        mass_sum, px, py, rx, ry, ang = zero, zero, zero, zero, zero, zero
-        for m in ti.static(range(3)):
-            mm = 1.0 / ti.cast(p[m], ti.f64)
-            mass_sum += mm
-            px += mm * ti.cast(u[2 * m], ti.f64)
-            py += mm * ti.cast(u[2 * m + 1], ti.f64)
-            rx += mm * ti.cast(x[2 * m], ti.f64)
-            ry += mm * ti.cast(x[2 * m + 1], ti.f64)
-        rx, ry = rx / mass_sum, ry / mass_sum
-        vx, vy = px / mass_sum, py / mass_sum
-        for m in ti.static(range(3)):
-            mm = 1.0 / ti.cast(p[m], ti.f64)
-            dx, dy = ti.cast(x[2 * m], ti.f64) - rx, ti.cast(x[2 * m + 1], ti.f64) - ry
-            ang += mm * (dx * (ti.cast(u[2 * m + 1], ti.f64) - vy) - dy * (ti.cast(u[2 * m], ti.f64) - vx))
-        return ti.sqrt(px * px + py * py), ang
-
     @ti.kernel
     def initialise(state: state_t, diag: f64_3, prm: prm_t):
         p = load_prm(prm)
@@ -147,33 +102,6 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
             for l in range(lanes):
                 x, u = stored(state, it, l)
                 diag[it, 0, l] = ti.cast(energy(x, u, p), ti.f64)
-
-    has_sec = sections is not None
-    jacobi_constants = section_offset = check_section = None
-    if has_sec:
-        jacobi_constants, section_offset, check_section = make_sections(real, sections.axis, sections.value,
-                                                                        sections.capacity, acceleration)
-    points_t = ti.types.ndarray(dtype=ti.f64, ndim=2)
-    counter_t = ti.types.ndarray(dtype=ti.i32, ndim=1)
-
-    lyap = [o for o in observers if o.is_lyapunov]
-    lyap = lyap[0] if lyap else None
-    has_lyap = lyap is not None
-
-    @ti.func
-    def renormalise(acc: ti.template(), it, q: ti.template(), v: ti.template(), qs: ti.template(),
-                    vs: ti.template()):
-        """Benettin step (engine.kernels.observers.Lyapunov): log(d/d0) summed, deviation scaled to d0."""
-        for l in range(lanes):
-            d2 = ti.cast(0.0, ti.f64)
-            for r in ti.static(range(6)):
-                d2 += ti.cast((qs[r, l] - q[r, l]) ** 2 + (vs[r, l] - v[r, l]) ** 2, ti.f64)
-            d = ti.sqrt(d2)
-            acc[it, lyap.offset + 12, l] += ti.cast(ti.log(ti.cast(d / lyap.d0, ti.f32)), ti.f64)
-            scale = ti.cast(lyap.d0 / d, real)
-            for r in ti.static(range(6)):
-                qs[r, l] = q[r, l] + (qs[r, l] - q[r, l]) * scale
-                vs[r, l] = v[r, l] + (vs[r, l] - v[r, l]) * scale
 
     @ti.kernel
     def advance(
@@ -205,7 +133,7 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
                 gp = ti.Vector.zero(real, lanes)
                 jc = ti.Vector.zero(real, 4)
                 if ti.static(has_sec):
-                    jc = jacobi_constants(p)
+                    jc = sec.begin(p)
                 for l in range(lanes):
                     x, u = stored(state, it, l)
                     set_column(q, l, x)
@@ -213,18 +141,15 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
                     if ti.static(caches_acceleration):
                         set_column(a, l, acceleration(x, p))
                     if ti.static(has_sec):
-                        set_column(qp, l, x)
-                        set_column(vp, l, u)
-                        gp[l] = section_offset(x, jc)
+                        sec.load(l, x, u, qp, vp, gp, jc)
                     prev_x[l], prev_y[l] = x[0] - x[2], x[1] - x[3]
                     th[l] = theta[it, l]
                     flags[l] = status[it, l]
                     emax[l], lmax[l], pmax[l] = diag[it, 1, l], diag[it, 2, l], diag[it, 3, l]
                     if ti.static(has_lyap):
-                        xs = ti.Vector([ti.cast(acc[it, lyap.offset + r, l], real) for r in ti.static(range(6))])
+                        xs, us = lyap.load_shadow(acc, it, l)
                         set_column(qs, l, xs)
-                        set_column(vs, l, ti.Vector([ti.cast(acc[it, lyap.offset + 6 + r, l], real)
-                                                     for r in ti.static(range(6))]))
+                        set_column(vs, l, us)
                         if ti.static(caches_acceleration):
                             set_column(a_s, l, acceleration(xs, p))
                 h = dt * stride
@@ -251,44 +176,23 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
                         th[l] += turn
                         flags[l] |= ti.select(ti.abs(turn) > 0.5 * math.pi, UNDERSAMPLED, 0)
                     if k % diag_every == 0 or b == n_blocks - 1:
-                        store(state, it, q, v)  # read back from device memory: see the module docstring
-                        for l in range(lanes):
-                            x, u = stored(state, it, l)
-                            err = ti.abs(ti.cast(energy(x, u, p), ti.f64) - diag[it, 0, l])
-                            pabs, ang = momenta(x, u, p)
-                            flags[l] |= ti.select(err < 1e300, 0, NON_FINITE)  # NaN or infinite state
-                            emax[l] = ti.max(emax[l], err)
-                            lmax[l] = ti.max(lmax[l], ti.abs(ang))
-                            pmax[l] = ti.max(pmax[l], pabs)
+                        store(state, it, q, v, lanes)  # read back from device memory: see the module docstring
+                        check_diagnostics(state, diag, it, p, flags, emax, lmax, pmax)
                     if ti.static(has_sec):
-                        store(state, it, q, v)  # read back from device memory, like the diagnostics
-                        gn = ti.Vector.zero(real, lanes)
-                        for l in range(lanes):  # vectorised: g of every lane
-                            gn[l] = section_offset(stored(state, it, l)[0], jc)
-                        for l in range(lanes):  # scalar, but the crossing branch is rarely taken
-                            if gp[l] < 0 and gn[l] >= 0 and it * lanes + l < n_traj:  # (not a padding lane)
-                                x, u = stored(state, it, l)
-                                check_section(points, counter, it * lanes + l, k, column(qp, l), column(vp, l),
-                                              gp[l], x, u, gn[l], p, jc, h)
-                        for l in range(lanes):
-                            x, u = stored(state, it, l)
-                            set_column(qp, l, x)
-                            set_column(vp, l, u)
-                            gp[l] = gn[l]
+                        store(state, it, q, v, lanes)  # read back from device memory, like the diagnostics
+                        sec.at_sample(state, it, k, points, counter, qp, vp, gp, jc, p, h, n_traj)
                     for obs in ti.static(observers):
                         obs.sample(acc, it, k, th, q)
                     if ti.static(has_lyap):
                         if k % lyap.renorm == 0:
-                            renormalise(acc, it, q, v, qs, vs)
+                            lyap.renormalise(acc, it, q, v, qs, vs)
                             if ti.static(caches_acceleration):
                                 for l in range(lanes):
                                     set_column(a_s, l, acceleration(column(qs, l), p))
-                store(state, it, q, v)
+                store(state, it, q, v, lanes)
+                if ti.static(has_lyap):
+                    lyap.store_shadow(acc, it, qs, vs)
                 for l in range(lanes):
-                    if ti.static(has_lyap):
-                        for r in ti.static(range(6)):
-                            acc[it, lyap.offset + r, l] = ti.cast(qs[r, l], ti.f64)
-                            acc[it, lyap.offset + 6 + r, l] = ti.cast(vs[r, l], ti.f64)
                     theta[it, l] = th[l]
                     status[it, l] = flags[l]
                     diag[it, 1, l] = emax[l]

@@ -1,11 +1,13 @@
 """On-the-fly statistics: synthetic processes with known exponents through the kernel observers, the
-in-kernel accumulators against NumPy on a stored series, Lyapunov exponents and the paper's regimes."""
+in-kernel accumulators against NumPy on a stored series, Lyapunov exponents and the paper's regimes;
+the observables seam (one module per observable, no Taichi in the analysis layer)."""
 import math
 
 import numpy as np
 import pytest
 
-from engine import Ensemble, FitConfig, Parameters, analysis, initial, measure, observe as ob
+from engine import Ensemble, Parameters, analysis, initial, measure, observables as ob
+from engine.replay import replay
 
 DT_S = 0.1  # sample interval of the synthetic series
 
@@ -30,8 +32,8 @@ def levy_walk(rng, n, k, nu, t0, speed=1.0, alternate=False):
 
 
 def fit_of(cfg, theta, window):
-    obs, acc, k = ob.replay(cfg, theta, DT_S)
-    m = ob.read_segment(obs.msd, acc, k, DT_S)
+    obs, acc, res = replay(cfg, theta, DT_S)
+    m = obs.readout("msd", acc, res).m
     j = list(m.moments).index(2.0)
     return m, analysis.fit_msd(m.lags, m.sums[:, :, j], m.counts, window, n_boot=300)
 
@@ -71,8 +73,8 @@ def test_bout_tail_exponent_recovered(rng):
     nu_true, t0 = 1.5, 50.0
     theta = levy_walk(rng, 16, 400_000, nu=nu_true, t0=t0, alternate=True)
     cfg = ob.ObserveConfig(msd=None, bouts=ob.BoutsConfig(window=1.0))
-    obs, acc, _ = ob.replay(cfg, theta, DT_S)
-    b = ob.read_bouts(obs.bouts, acc, DT_S)
+    obs, acc, res = replay(cfg, theta, DT_S)
+    b = obs.readout("bouts", acc, res)
     fit = analysis.fit_nu(b.edges, b.hist.sum(axis=0), t_min=t0)
     assert fit.n_tail > 300
     assert abs(fit.nu - nu_true) < 3 * fit.nu_err + 0.05, fit
@@ -103,7 +105,7 @@ def numpy_moments_multitau(theta, table, twice):
 
 
 def numpy_bouts(theta, window, n_bins):
-    from engine.kernels.observers import bout_bin
+    from engine.observables.bouts import bout_bin
 
     hist = np.zeros((theta.shape[0], n_bins))
     first = np.zeros(theta.shape[0])
@@ -131,30 +133,29 @@ def test_in_kernel_accumulators_equal_numpy_on_the_stored_series():
     q, v, _, _ = initial.energy_shell(prm, 0.6, 5, seed=11)
     cfg = ob.ObserveConfig(msd=ob.MSDConfig(segment=50.0, n_lags=12), multitau=ob.MultiTauConfig(p=8, levels=6,
                            moments=(1.0, 2.0)), bouts=ob.BoutsConfig(window=1.0), series=ob.SeriesConfig(stride=0.1, capacity=700))
-    obs = ob.build(cfg, 0.1)
-    ens = Ensemble(prm, q, v, dt=0.01, observers=obs.all())
+    ens = Ensemble(prm, q, v, dt=0.01, observe=cfg)
+    obs = ens.observers
     for _ in range(3):
         ens.advance(10_000)  # three slices; the series buffer is drained in between
     r12 = q[:, 0] - q[:, 1]
-    stored = ens.series_of(obs.series)
+    stored = ens.series_points()
     theta = np.concatenate([np.arctan2(r12[:, 1], r12[:, 0])[:, None], stored[:, :, 0]], axis=1)
     assert theta.shape == (5, 3001)
     np.testing.assert_allclose(theta[:, -1], ens.result().theta, rtol=0, atol=0)
     np.testing.assert_array_equal(stored[:, -1, 1:], ens.result().q.reshape(5, 6))  # positions at the last sample
-    acc = ens.accumulators()
-    seg = ob.read_segment(obs.msd, acc, ens.samples, 0.1)
-    np.testing.assert_allclose(seg.sums, numpy_moments_segments(theta, obs.msd.segment, obs.msd.lags, obs.msd.twice),
+    acc, res = ens.accumulators(), ens.result()
+    seg, msd, mt, bouts = obs.readout("msd", acc, res).m, obs["msd"], obs["multitau"], obs["bouts"]
+    np.testing.assert_allclose(seg.sums, numpy_moments_segments(theta, msd.segment, msd.lags, msd.twice),
                                rtol=1e-12, atol=1e-12)
-    expected_counts = [len(range(0, 3000 - lag + 1, 500)) for lag in obs.msd.lags]
+    expected_counts = [len(range(0, 3000 - lag + 1, 500)) for lag in msd.lags]
     np.testing.assert_array_equal(seg.counts, expected_counts)
-    mt_sums = acc[:, obs.multitau.offset + obs.multitau.levels * obs.multitau.p:][:, : obs.multitau.n_lags * 2]
-    np.testing.assert_allclose(mt_sums.reshape(5, -1, 2),
-                               numpy_moments_multitau(theta, obs.multitau.lag_table(), obs.multitau.twice),
+    mt_sums = acc[:, mt.offset + mt.levels * mt.p:][:, : mt.n_lags * 2]
+    np.testing.assert_allclose(mt_sums.reshape(5, -1, 2), numpy_moments_multitau(theta, mt.lag_table(), mt.twice),
                                rtol=1e-12, atol=1e-12)
-    hist, first = numpy_bouts(theta, obs.bouts.window, obs.bouts.n_bins)
-    b = ob.read_bouts(obs.bouts, acc, 0.1)
+    hist, first = numpy_bouts(theta, bouts.window, bouts.n_bins)
+    b = obs.readout("bouts", acc, res)
     np.testing.assert_array_equal(b.hist, hist)
-    np.testing.assert_allclose(b.first, first * obs.bouts.window * 0.1)
+    np.testing.assert_allclose(b.first, first * bouts.window * 0.1)
 
 
 def test_segment_and_multitau_estimators_agree():
@@ -168,14 +169,15 @@ def test_segment_and_multitau_estimators_agree():
     for energy, check in ((0.2, "tight"), (1.3, "interval")):
         q, v, _ = initial.rescale_to_energy(prm, "normal_modes", [[1.3, 1.3, 1.3]], [[0, np.pi / 8, 0]], [energy])
         q, v, g, r = initial.replicas(prm, q, v, 8)
-        multitau = MultiTauMoments(16, 10, (2.0,))
+        multitau = MultiTauMoments(16, 10, (4,))
         lags = sorted(lag for lag, _ in multitau.lag_table() if lag < 5000)  # the same lags for both
-        obs = ob.Observers(msd=SegmentMoments(10_000, lags, ob.DEFAULT_MOMENTS), multitau=multitau, sample_dt=0.1)
-        ens = Ensemble(prm, q, v, dt=0.01, observers=obs.all())
+        config = ob.ObserveConfig(msd=ob.MSDConfig(segment=1000.0), multitau=ob.MultiTauConfig(p=16, levels=10))
+        segments = SegmentMoments(10_000, lags, tuple(round(2 * q) for q in ob.DEFAULT_MOMENTS))
+        obs = ob.Observers(config, {"msd": segments, "multitau": multitau}, 0.1)  # custom lags: kernel parts by hand
+        ens = Ensemble(prm, q, v, dt=0.01, observe=obs)
         ens.advance(2_000_000)
-        acc = ens.accumulators()
-        seg = ob.read_segment(obs.msd, acc, ens.samples, 0.1)
-        mt = ob.read_multitau(obs.multitau, acc, ens.samples, 0.1)
+        acc, res = ens.accumulators(), ens.result()
+        seg, mt = obs.readout("msd", acc, res).m, obs.readout("multitau", acc, res).m
         at = (seg.lags >= 100) & (seg.lags <= 400)
         np.testing.assert_allclose(seg.lags, mt.lags[: seg.lags.size])
         a, b = seg.mean()[at, 3], mt.mean()[: seg.lags.size][at, 0]
@@ -189,18 +191,17 @@ def test_segment_and_multitau_estimators_agree():
         assert (fm.alpha_hi - fm.alpha_lo) <= (fs.alpha_hi - fs.alpha_lo) + 1e-12
 
 
-def regime_tables(energies, duration, observe_cfg, window, replicas=8):
+def regime_tables(energies, duration, observe_cfg, replicas=8):
     prm = Parameters()
     q, v, _ = initial.rescale_to_energy(prm, "normal_modes", [[1.3, 1.3, 1.3]] * len(energies),
                                         [[0, np.pi / 8, 0]] * len(energies), energies)
     q, v, g, r = initial.replicas(prm, q, v, replicas)
-    return measure(q, v, group=g, replica=r, dt=0.01, duration=duration, observe=observe_cfg,
-                   fit=FitConfig(window=window))
+    return measure(q, v, group=g, replica=r, dt=0.01, duration=duration, observe=observe_cfg)
 
 
 def test_paper_regimes_short_run():
     """SI Fig. alpha(E): alpha ~ 2 at E = 0.2, alpha ~ 1 at E = 1.3 (4e4 time units, 8 replicas)."""
-    tables = regime_tables([0.2, 1.3], 40_000.0, ob.ObserveConfig(msd=ob.MSDConfig(segment=2000.0)), (20.0, 400.0))
+    tables = regime_tables([0.2, 1.3], 40_000.0, ob.ObserveConfig(msd=ob.MSDConfig(segment=2000.0, window=(20.0, 400.0))))
     low, high = tables.summary.iloc[0], tables.summary.iloc[1]
     assert low.alpha > 1.85
     assert 0.75 < high.alpha < 1.25 and high.alpha_lo < 1.0 < high.alpha_hi + 0.1
@@ -212,8 +213,7 @@ def test_paper_regimes_short_run():
 def test_lyapunov_regular_and_chaotic():
     """E = 0.02 is regular: the finite-time exponent decays like log(t)/t (< 0.01 at t = 2000);
     E = 1.3 is chaotic: clearly positive."""
-    tables = regime_tables([0.02, 1.3], 2000.0, ob.ObserveConfig(msd=None, lyapunov=ob.LyapunovConfig()), (10, 100),
-                           replicas=2)
+    tables = regime_tables([0.02, 1.3], 2000.0, ob.ObserveConfig(msd=None, lyapunov=ob.LyapunovConfig()), replicas=2)
     lam = tables.summary.lyapunov.to_numpy()
     assert abs(lam[0]) < 0.01
     assert lam[1] > 0.1
@@ -223,19 +223,17 @@ def test_angular_velocity_spectrum_peaks_at_the_degenerate_frequency():
     prm = Parameters()
     q, v, _ = initial.rescale_to_energy(prm, "normal_modes", [[1.0, 1.0, 1.0]], [[0, np.pi / 8, 0]], [0.02])
     cfg = ob.ObserveConfig(msd=None, series=ob.SeriesConfig(stride=0.1, capacity=5000))
-    obs = ob.build(cfg, 0.1)
-    ens = Ensemble(prm, q, v, dt=0.01, observers=obs.all())
+    ens = Ensemble(prm, q, v, dt=0.01, observe=cfg)
     ens.advance(200_000)
-    omega, p_theta, p_vel = analysis.spectra(ens.series_of(obs.series)[0, :, 0], 0.1)
+    omega, p_theta, p_vel = analysis.spectra(ens.series_points()[0, :, 0], 0.1)
     assert omega[np.argmax(p_vel[1:]) + 1] == pytest.approx(math.sqrt(1.5), abs=0.03)
 
 
 def test_memory_per_trajectory_at_the_defaults():
-    obs = ob.build(ob.ObserveConfig(), 0.1)
-    assert ob.bytes_per_trajectory(obs) < 4096
+    assert ob.ObserveConfig().build(0.1, Parameters()).bytes_per_trajectory() < 4096
 
 
 @pytest.mark.parametrize("moments", [(0.3,), (2.0, 2.0), (-1.0,)])
 def test_bad_moments(moments):
     with pytest.raises(ValueError, match="moments"):
-        ob.build(ob.ObserveConfig(msd=ob.MSDConfig(segment=100.0, moments=moments)), 0.1)
+        ob.MSDConfig(segment=100.0, moments=moments)

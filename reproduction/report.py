@@ -24,11 +24,11 @@ import numpy as np
 import pandas as pd
 import plotly.graph_objects as go
 
-from engine import claims as C
-from engine.store import Store, StoreError
+from dashboard import figures
+from dashboard.data import decimate
+from engine.store import Manifest, Store, StoreError
 
-from . import figures
-from .data import decimate
+from . import claims as C
 
 PAPER_STUDIES = ("paper_fig2_trajectories", "paper_msd_example", "paper_alpha_energy", "paper_alpha_energy_random",
                  "paper_levy", "paper_poincare", "paper_low_energy", "paper_robustness")
@@ -40,17 +40,16 @@ FIGURE_POINTS = 20_000
 class Run:
     study: str
     run_id: str
-    manifest: dict
+    manifest: Manifest
     store: Store
 
     @property
     def ref(self) -> str:
-        return f"{self.study}/{self.run_id}"
+        return self.manifest.ref
 
     @property
     def settings(self) -> str:
-        m = self.manifest
-        return f"{m.get('arch')}, {m.get('precision')}, {m.get('integrator')}, dt {m.get('dt')}, T {m.get('duration'):g}"
+        return self.manifest.settings
 
     def table(self, name: str) -> pd.DataFrame:
         try:
@@ -167,7 +166,7 @@ def _low_energy(rep: Report, run: Run | None) -> None:
                                   "", C.NO_DATA))
         return
     summary = run.table("summary")
-    table = C.constvel_table(summary, run.table("trajectories"), float(run.manifest["duration"]))
+    table = C.constvel_table(summary, run.table("trajectories"), float(run.manifest.duration))
     rep.claims.append(C.constvel_claim(table, run.ref))
     rep.claims += C.fixed_point_claims(summary, run.table("poincare"), run.ref)
     rep.figures.append(("Low-energy rotation rate against eq. constVel", figures.constvel_figure(table)))
@@ -191,7 +190,7 @@ def _robustness(rep: Report, runs: list[Run]) -> None:
             pairs.append((run.ref, run.manifest, s))
     rep.claims.append(C.robustness_claim(pairs))
     if pairs:
-        both = pd.concat([s.assign(run=f"{m['integrator']} dt={m['dt']:g} {m['precision']}") for _, m, s in pairs],
+        both = pd.concat([s.assign(run=f"{m.integrator} dt={m.dt:g} {m.precision}") for _, m, s in pairs],
                          ignore_index=True)
         rep.figures.append(("alpha(E) for each integrator, time step and precision", figures.alpha_energy_figure(both)))
 
@@ -211,7 +210,7 @@ def to_markdown(rep: Report) -> str:
               for c in rep.claims]
     counts = pd.Series([c.verdict for c in rep.claims]).value_counts()
     lines += ["", "Verdicts: " + ", ".join(f"{n} {v}" for v, n in counts.items()) + ".", "",
-              "Runs: " + ", ".join(f"`{r.ref}` ({r.settings}, {r.manifest.get('wall_s', 0):.0f} s)"
+              "Runs: " + ", ".join(f"`{r.ref}` ({r.settings}, {r.manifest.wall_s:.0f} s)"
                                    for r in rep.runs) + "."]
     return "\n".join(lines) + "\n"
 
@@ -236,8 +235,8 @@ def to_html(rep: Report) -> str:
         fig = go.Figure(fig).update_layout(height=450, title=title)
         figs.append(f"<h3>{html.escape(title)}</h3>" + fig.to_html(full_html=False, include_plotlyjs=(i == 0),
                                                                    config={"displaylogo": False}))
-    runs = "".join(f"<li><code>{html.escape(r.ref)}</code>: {r.settings}, {r.manifest.get('n_trajectories')} "
-                   f"trajectories, {r.manifest.get('wall_s', 0):.0f} s</li>" for r in rep.runs)
+    runs = "".join(f"<li><code>{html.escape(r.ref)}</code>: {r.settings}, {r.manifest.n_trajectories} "
+                   f"trajectories, {r.manifest.wall_s:.0f} s</li>" for r in rep.runs)
     return f"""<!DOCTYPE html><html><head><meta charset="utf-8"><title>threebody: reproduction report</title>
 <style>body{{font-family:sans-serif;max-width:1200px;margin:2em auto}} table{{border-collapse:collapse}}
 td,th{{border:1px solid #ccc;padding:4px 8px;vertical-align:top;font-size:14px}}</style></head><body>

@@ -1,0 +1,35 @@
+"""Moving one triangle between the device state and the kernel's local lane arrays.
+
+The device state is (n_iter, 12, lanes): rows x1, y1, x2, y2, x3, y3, then the velocities; lane l of
+iteration it is one trajectory (engine.results.LaneLayout).  Inside a launch the positions and
+velocities live in local (6, lanes) matrices; these funcs read and write one lane's column.
+"""
+import taichi as ti
+
+
+@ti.func
+def column(m: ti.template(), l):
+    """Trajectory l of a (6, lanes) local array, as a 6-vector."""
+    return ti.Vector([m[r, l] for r in ti.static(range(6))])
+
+
+@ti.func
+def set_column(m: ti.template(), l, x):
+    for r in ti.static(range(6)):
+        m[r, l] = x[r]
+
+
+@ti.func
+def stored(state: ti.template(), it, l):
+    """Trajectory l of the device state: positions and velocities as 6-vectors."""
+    return (ti.Vector([state[it, r, l] for r in ti.static(range(6))]),
+            ti.Vector([state[it, 6 + r, l] for r in ti.static(range(6))]))
+
+
+@ti.func
+def store(state: ti.template(), it, q: ti.template(), v: ti.template(), lanes: ti.template()):
+    """Write the local arrays back to the device state."""
+    for l in range(lanes):
+        for r in ti.static(range(6)):
+            state[it, r, l] = q[r, l]
+            state[it, 6 + r, l] = v[r, l]

@@ -1,0 +1,119 @@
+"""What the kernel records while it integrates: one module per observable, and the set a run asks for.
+
+=============  ==========================================================  ==================
+observable     records                                                     stored in
+=============  ==========================================================  ==================
+``msd``        segment moments S_q(t), the paper's estimator; alpha, D,    summary, msd
+               zeta(q)
+``multitau``   overlapping-origin moments on a multiple-tau lag grid       msd (summary)
+``bouts``      bout-length histogram; nu                                   summary, bouts
+``series``     strobed theta1 and positions of chosen trajectories         series
+``lyapunov``   largest Lyapunov exponent (Benettin)                        trajectories, summary
+``poincare``   section crossings in Birkhoff coordinates                   poincare
+=============  ==========================================================  ==================
+
+>>> from engine import observables as ob
+>>> cfg = ob.ObserveConfig(msd=ob.MSDConfig(segment=500.0, window=(5.0, 200.0)), bouts=ob.BoutsConfig())
+>>> [c.name for c in cfg]
+['msd', 'bouts']
+>>> cfg.replace(msd=None).msd is None
+True
+
+Importing this package does not load Taichi: each observable's kernel part is imported when it is built.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .base import REGISTRY, Observable, Readout, assign_offsets, whole_samples
+from .msd import MSDConfig
+from .multitau import MultiTauConfig
+from .bouts import BoutsConfig
+from .series import SeriesConfig
+from .lyapunov import LyapunovConfig
+from .poincare import PoincareConfig
+from .moments import DEFAULT_MOMENTS, DEFAULT_WINDOW, Moments, moment_column
+
+__all__ = ["REGISTRY", "Observable", "Readout", "ObserveConfig", "Observers", "MSDConfig", "MultiTauConfig",
+           "BoutsConfig", "SeriesConfig", "LyapunovConfig", "PoincareConfig", "DEFAULT_MOMENTS", "DEFAULT_WINDOW",
+           "Moments", "moment_column", "assign_offsets", "whole_samples"]
+
+
+class ObserveConfig:
+    """The observables of one run, by name (see :data:`REGISTRY`): ``ObserveConfig(msd=MSDConfig(),
+    bouts=BoutsConfig())``.  The MSD is on unless ``msd=None``; every other observable is off unless
+    given.  Iterating yields the configs that are on, in column order."""
+
+    def __init__(self, **configs):
+        configs.setdefault("msd", MSDConfig())
+        unknown = sorted(set(configs) - set(REGISTRY))
+        if unknown:
+            raise ValueError(f"unknown observable(s) {', '.join(unknown)}; known: {', '.join(REGISTRY)}")
+        for name, cfg in configs.items():
+            if cfg is not None and not isinstance(cfg, REGISTRY[name]):
+                raise TypeError(f"{name} must be a {REGISTRY[name].__name__} or None; got {type(cfg).__name__}")
+        self._on = {name: configs[name] for name in REGISTRY if configs.get(name) is not None}
+
+    def __getattr__(self, name):
+        if not name.startswith("_") and name in REGISTRY:
+            return self._on.get(name)
+        raise AttributeError(f"{type(self).__name__!s} has no attribute {name!r}")
+
+    def __iter__(self):
+        return iter(self._on.values())
+
+    def __eq__(self, other):
+        return isinstance(other, ObserveConfig) and self._on == other._on
+
+    def __repr__(self):
+        return f"ObserveConfig({', '.join(f'{n}={c!r}' for n, c in self._on.items()) or 'msd=None'})"
+
+    def replace(self, **changes) -> "ObserveConfig":
+        """A copy with some observables set (a config) or switched off (None)."""
+        return ObserveConfig(**({name: self._on.get(name) for name in REGISTRY} | changes))
+
+    def build(self, sample_dt: float, params) -> "Observers":
+        """The kernel parts for sample interval ``sample_dt`` (= dt * sample_stride), columns assigned."""
+        kernels = {c.name: c.build(sample_dt, params) for c in self}
+        assign_offsets(kernels.values(), 1)
+        return Observers(self, kernels, sample_dt)
+
+
+@dataclass
+class Observers:
+    """The kernel parts built from one :class:`ObserveConfig`, in column order, for ``sample_dt``."""
+
+    config: ObserveConfig
+    kernels: dict
+    sample_dt: float
+
+    def __getitem__(self, name: str):
+        """The kernel part of an observable, or None if it is off."""
+        return self.kernels.get(name)
+
+    def all(self) -> tuple:
+        return tuple(self.kernels.values())
+
+    @property
+    def n_columns(self) -> int:
+        return sum(k.n_columns for k in self.kernels.values())
+
+    def bytes_per_trajectory(self) -> int:
+        """Device memory per trajectory: state, theta, diagnostics, status and accumulators."""
+        return 8 * (12 + 1 + 4 + self.n_columns) + 4
+
+    def readout(self, name: str, acc: np.ndarray, result) -> Readout:
+        """One observable's read-back of ``acc`` (N, columns) at the end of ``result``."""
+        return getattr(self.config, name).readout(self.kernels[name], acc, result, self.sample_dt)
+
+    def readouts(self, acc: np.ndarray, result) -> list[Readout]:
+        """Every observable's read-back, in column order."""
+        return [self.readout(name, acc, result) for name in self.kernels]
+
+    def without_drained(self, acc: np.ndarray) -> np.ndarray:
+        """``acc`` without the columns of observables that drain to the host (the series buffer): the
+        layout of the same config without them."""
+        pieces = [acc[:, k.offset: k.offset + k.n_columns] for k in self.kernels.values() if not k.needs_drain]
+        return np.concatenate(pieces, axis=1) if pieces else np.zeros((acc.shape[0], 1))

@@ -1,0 +1,103 @@
+"""The observable protocol, the registry and the one function that lays out accumulator columns.
+
+An *observable* is one statistic the kernel records while it integrates (the MSD, bouts, a strobed
+series, ...).  Everything about it lives in one module of :mod:`engine.observables`: its config (a
+frozen pydantic model in physical units, every default stated once; it is also the study file's
+``[observe.<name>]`` section), :meth:`Observable.build`, which makes its kernel part for a sample
+interval (importing Taichi code lazily), and its read-back into table rows (:class:`Readout`).
+
+Subclassing :class:`Observable` with a ``name`` registers it: :class:`engine.observables.ObserveConfig`
+accepts it under that name, the ensemble gives its kernel part columns, and :mod:`engine.tables`
+merges its rows.  Registration order is column order.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+import numpy as np
+import pandas as pd
+from pydantic import BaseModel, ConfigDict
+
+REGISTRY: dict[str, type["Observable"]] = {}
+"""name -> config class, in registration (column) order."""
+
+
+def finite(values):
+    """Validator body: every entry finite (None allowed)."""
+    for x in values if isinstance(values, (list, tuple)) else [values]:
+        if x is not None and not math.isfinite(x):
+            raise ValueError("must be finite (no NaN or inf)")
+    return values
+
+
+class Strict(BaseModel):
+    """Frozen, unknown keys rejected: the base of every study section and observable config."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Observable(Strict):
+    """Base of every observable's config.  Subclasses set ``name`` and override what they record."""
+
+    name: ClassVar[str]
+
+    @classmethod
+    def __pydantic_init_subclass__(cls, **kwargs):
+        super().__pydantic_init_subclass__(**kwargs)
+        if "name" in cls.__dict__:
+            if cls.name in REGISTRY and REGISTRY[cls.name].__qualname__ != cls.__qualname__:
+                raise ValueError(f"observable name {cls.name!r} is taken by {REGISTRY[cls.name].__qualname__}")
+            REGISTRY[cls.name] = cls
+
+    def build(self, sample_dt: float, params):
+        """The kernel part (an engine.kernels.observers.Observer) for sample interval ``sample_dt``
+        and the model ``params`` (engine.model.Parameters)."""
+        raise NotImplementedError
+
+    def readout(self, kernel, acc: np.ndarray, result, sample_dt: float) -> "Readout":
+        """Per-trajectory read-back of the kernel part's columns of ``acc`` (N, columns) at the end of
+        ``result`` (an engine.results.EnsembleResult)."""
+        raise NotImplementedError
+
+
+class Readout:
+    """What one observable contributes to the tables (engine.tables): per-trajectory columns, and
+    per group a summary row and rows of its own table."""
+
+    table: ClassVar[str | None] = None
+    """Name of the stored table its group rows go to (None: summary only)."""
+
+    def trajectory_columns(self) -> dict[str, np.ndarray]:
+        return {}
+
+    def group_summary(self, members: np.ndarray, fit: Any, summary: dict) -> dict:
+        """Summary columns of the group whose good trajectories are ``members`` (a boolean mask);
+        ``summary`` holds the columns earlier observables already gave this group."""
+        return {}
+
+    def group_rows(self, members: np.ndarray, group: int) -> pd.DataFrame | None:
+        return None
+
+
+def whole_samples(name: str, time: float, sample_dt: float, minimum: int = 1) -> int:
+    """``time`` in sample intervals; it must be a whole multiple (>= minimum) of ``sample_dt``."""
+    n = round(time / sample_dt)
+    if n < minimum or abs(n * sample_dt - time) > 1e-6 * max(time, sample_dt):
+        raise ValueError(f"{name} = {time:g} must be a whole multiple (>= {minimum}) of the sample interval "
+                         f"{sample_dt:g} (dt * sample_stride)")
+    return n
+
+
+def assign_offsets(kernels, lanes: int) -> tuple:
+    """Give each kernel part its first accumulator column (in order) and the lane count; the one place
+    the column layout is decided.  Returns the bound parts."""
+    offset, bound = 0, []
+    for k in kernels:
+        bound.append(k.bind(offset, lanes))
+        offset += k.n_columns
+    return tuple(bound)
+
+
+def n_columns(kernels) -> int:
+    return sum(k.n_columns for k in kernels)

@@ -1,0 +1,51 @@
+"""Overlapping-origin moments on a multiple-tau lag grid (after Ramirez et al. 2010, J. Chem. Phys. 133,
+154103): more origins per lag than the segment estimator, for the same memory.  Level h keeps the last
+``p`` values of theta at spacing 2^h; lags are 1..p samples, then p/2 per octave up to p 2^(levels-1).
+Kernel part: engine.kernels.observers.MultiTauMoments.  Its rows go to the ``msd`` table with
+``estimator = "multitau"``; it is fitted in the summary only when the segment estimator is off.
+"""
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from .base import Observable
+from .moments import DEFAULT_WINDOW, Moments, MomentsReadout, check_window, half_integer_orders
+
+
+class MultiTauConfig(Observable):
+    """Ring length ``p`` (even) per level, ``levels`` octaves, moment orders q, fit ``window`` (time)."""
+
+    name: ClassVar[str] = "multitau"
+    p: int = Field(default=16, ge=2, le=64)
+    levels: int = Field(default=14, ge=1, le=30)
+    moments: tuple[float, ...] = Field(default=(2.0,), min_length=1, max_length=8)
+    window: tuple[float, float] = Field(default=DEFAULT_WINDOW, description="fit window (time)")
+
+    @model_validator(mode="after")
+    def _check(self):
+        half_integer_orders(self.moments)
+        check_window(self.window)
+        if self.p % 2:
+            raise ValueError(f"p must be even; got {self.p}")
+        return self
+
+    def build(self, sample_dt, params):
+        from ..kernels.observers import MultiTauMoments
+
+        return MultiTauMoments(self.p, self.levels, half_integer_orders(self.moments))
+
+    def readout(self, kernel, acc, result, sample_dt):
+        samples = result.samples
+        table = kernel.lag_table()
+        lags = np.array([lag for lag, _ in table])
+        level = np.array([h for _, h in table])
+        nq = len(kernel.twice)
+        start = kernel.offset + kernel.levels * kernel.p
+        sums = acc[:, start: start + len(lags) * nq].reshape(-1, len(lags), nq)
+        counts = np.maximum((samples >> level) - (lags >> level) + 1, 0)
+        order = np.argsort(lags, kind="stable")
+        moments = Moments(lags[order] * sample_dt, np.array(kernel.twice) / 2, sums[:, order], counts[order])
+        return MomentsReadout(moments, "multitau", self.window)

@@ -1,0 +1,61 @@
+"""A strobed series of theta1 and the six position components, kept for chosen trajectories.
+
+Every ``stride`` (time) the kernel appends theta1, x1, y1, x2, y2, x3, y3 to a per-trajectory buffer
+of ``capacity`` points, which the host drains after each launch (engine.ensemble keeps launches short
+enough that it never overflows).  A study keeps the series of replica 0 of its first ``groups`` groups,
+up to time ``until`` (None: the whole run); the notebook API keeps it for every trajectory.
+Kernel part: engine.kernels.observers.Series.  Table: ``series`` (long format, one row per point).
+"""
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+import pandas as pd
+from pydantic import Field
+
+from .base import Observable, Readout, whole_samples
+
+POSITIONS = ("x1", "y1", "x2", "y2", "x3", "y3")
+WIDTH = 1 + len(POSITIONS)
+"""Values per point: theta1, then the positions."""
+
+
+class SeriesConfig(Observable):
+    name: ClassVar[str] = "series"
+    stride: float = Field(default=1.0, gt=0)
+    groups: int = Field(default=4, ge=1, le=1000, description="a study keeps the series of the first N groups' replica 0")
+    capacity: int = Field(default=4096, ge=16, description="points per trajectory between two drains")
+    until: float | None = Field(default=None, gt=0, description="keep the series up to this time (default: all)")
+
+    def build(self, sample_dt, params):
+        from ..kernels.observers import Series
+
+        return Series(whole_samples("series.stride", self.stride, sample_dt), self.capacity)
+
+    def readout(self, kernel, acc, result, sample_dt):
+        return Readout()  # the points are drained to the host, not accumulated: see table()
+
+    def points_until(self, n_points: int) -> int:
+        """How many of the first points a run keeps (all, or those up to ``until``)."""
+        return n_points if self.until is None else min(n_points, int(round(self.until / self.stride)))
+
+    def point_bytes(self, duration: float) -> int:
+        """Host bytes per kept trajectory over a run of ``duration``: host copy, checkpoint and table."""
+        return int(min(duration, self.until or np.inf) / self.stride) * WIDTH * 8 * 3
+
+    def table(self, series: np.ndarray, sample_dt: float, group: np.ndarray, replica: np.ndarray) -> pd.DataFrame:
+        """The long-format table of ``series`` (N, points, 7): trajectory, group, replica, time, theta and
+        the positions; trajectories that kept none (all NaN) are left out."""
+        if not series.size:
+            return pd.DataFrame()
+        keep = ~np.isnan(series[:, :, 0]).all(axis=1)
+        values, idx = series[keep], np.flatnonzero(keep)
+        step = whole_samples("series.stride", self.stride, sample_dt) * sample_dt
+        n, m, _ = values.shape
+        df = pd.DataFrame({"trajectory": np.repeat(idx, m), "group": np.repeat(group[idx], m),
+                           "replica": np.repeat(replica[idx], m), "time": np.tile(np.arange(1, m + 1) * step, n),
+                           "theta": values[:, :, 0].reshape(-1)})
+        for j, name in enumerate(POSITIONS):
+            df[name] = values[:, :, 1 + j].reshape(-1)
+        return df

@@ -1,0 +1,158 @@
+"""Planning a run: from a validated study to initial states, chunks and a memory estimate; nothing runs.
+
+A *chunk* is a fixed set of trajectories (``run.chunk_size``) integrated as one ensemble; the
+trajectories that keep a theta series (replica 0 of the first ``observe.series.groups`` groups) form
+chunk 0, the only one with the series observable on.  Chunking is fixed by the study, so every
+executor and worker count gives the same numbers.  engine.runner executes the plan.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from . import initial, model
+from .observables import ObserveConfig
+from .observables.poincare import BYTES_PER_CROSSING
+from .study import COLLISION_ENERGY, Study, StudyError
+
+
+@dataclass
+class ChunkSpec:
+    """Everything a worker needs to advance one chunk; picklable, no Taichi objects."""
+
+    index: int
+    trajectories: np.ndarray  # indices into the run's trajectory list
+    q: np.ndarray
+    v: np.ndarray
+    params: tuple
+    dt: float
+    integrator: str
+    precision: str
+    arch: str
+    sample_stride: int
+    observe: ObserveConfig
+    seed: int
+
+    @property
+    def sample_dt(self) -> float:
+        return self.dt * self.sample_stride
+
+
+@dataclass
+class Plan:
+    """The expanded study: one row per group, the initial state of every trajectory and its group,
+    replica and energy, and the chunks."""
+
+    study: Study
+    groups: pd.DataFrame
+    q: np.ndarray
+    v: np.ndarray
+    group: np.ndarray
+    replica: np.ndarray
+    energy: np.ndarray
+    chunks: list[ChunkSpec]
+    series_trajectories: np.ndarray
+
+    @property
+    def n_trajectories(self) -> int:
+        return self.q.shape[0]
+
+
+def plan(study: Study, source: str = "<study>") -> Plan:
+    """Expand the study into initial states and chunks; refuse energies past the collision threshold
+    and studies too large for this machine's memory (StudyError, one line)."""
+    params = study.params()
+    groups = study.groups()
+    ini = study.initial
+    q, v = _initial_states(study, groups, source)
+    groups["energy"] = model.energy(params, q, v)
+    if not ini.allow_collisions and (groups["energy"] >= COLLISION_ENERGY).any():
+        raise StudyError(f"{source}: [initial]: an initial condition has E = {groups['energy'].max():.4g} >= "
+                         f"{COLLISION_ENERGY:g} (pair collisions possible); set initial.allow_collisions = true")
+    qq, vv, group, replica = initial.replicas(params, q, v, ini.replicas, ini.perturbation, ini.seed)
+    energy = model.energy(params, qq, vv)
+    cfg = study.observe_config()
+    check_memory(study, cfg, group, replica, source)
+    # chunks: the series-keeping trajectories first (their own chunk), then chunk_size at a time
+    series_groups = cfg.series.groups if cfg.series else 0
+    keep = np.flatnonzero((replica == 0) & (group < series_groups))
+    rest = np.setdiff1d(np.arange(qq.shape[0]), keep)
+    spans = ([keep] if keep.size else []) + [rest[i: i + study.run.chunk_size]
+                                              for i in range(0, rest.size, study.run.chunk_size)]
+    it = study.integrate
+    prm = (tuple(params.masses), tuple(params.stiffness), tuple(params.rest_lengths))
+    chunks = [ChunkSpec(idx, members, qq[members], vv[members], prm, it.dt, it.integrator, it.precision, it.arch,
+                        it.sample_stride, cfg if keep.size and idx == 0 else cfg.replace(series=None), ini.seed)
+              for idx, members in enumerate(spans)]
+    return Plan(study, groups, qq, vv, group, replica, energy, chunks, keep)
+
+
+def _initial_states(study: Study, groups: pd.DataFrame, source: str):
+    """Initial (q, v) of every group; energy_shell and rescaled groups get their amplitudes (and phases)
+    written back into ``groups``."""
+    params, ini = study.params(), study.initial
+    amps = groups[[f"amplitude_{i}" for i in (1, 2, 3)]].to_numpy(copy=True)
+    phases = groups[[f"phase_{i}" for i in (1, 2, 3)]].to_numpy(copy=True)
+    target = groups["energy_target"].to_numpy()
+    q = np.empty((len(groups), 3, 2))
+    v = np.empty_like(q)
+    try:
+        if ini.family == "energy_shell":
+            for e in np.unique(target):
+                rows = np.flatnonzero(target == e)
+                qq, vv, a, ph = initial.energy_shell(params, e, rows.size, seed=ini.seed + int(1e6 * e))
+                q[rows], v[rows] = qq, vv
+                amps[rows], phases[rows] = a, ph
+            groups[[f"amplitude_{i}" for i in (1, 2, 3)]] = amps
+            groups[[f"phase_{i}" for i in (1, 2, 3)]] = phases
+        else:
+            rescale = ~np.isnan(target)
+            if (~rescale).any():
+                q[~rescale], v[~rescale] = initial.family(ini.family)(params, amps[~rescale], phases[~rescale])
+            if rescale.any():
+                q[rescale], v[rescale], scaled = initial.rescale_to_energy(params, ini.family, amps[rescale],
+                                                                           phases[rescale], target[rescale])
+                for i in range(3):
+                    groups.loc[rescale, f"amplitude_{i + 1}"] = scaled[:, i]
+    except ValueError as e:
+        raise StudyError(f"{source}: [initial]: {e}") from None
+    return q, v
+
+
+def memory_needed(study: Study, cfg: ObserveConfig, group: np.ndarray, replica: np.ndarray) -> tuple[int, str]:
+    """Host bytes a run needs at most, and a note of what besides the per-trajectory arrays counts:
+    device state and accumulators of every trajectory x3 (checkpoints and tables) plus two live chunks,
+    the kept series and the section crossings."""
+    n = group.size
+    try:
+        per_traj = cfg.replace(series=None).build(study.integrate.sample_dt, study.params()).bytes_per_trajectory()
+    except ValueError as e:
+        raise StudyError(f"[observe]: {e}") from None
+    need = n * per_traj * 3 + min(n, study.run.chunk_size) * per_traj * 2
+    kept = ""
+    if cfg.series:
+        n_keep = int(((replica == 0) & (group < cfg.series.groups)).sum())
+        series_bytes = n_keep * cfg.series.point_bytes(study.integrate.duration)
+        need += series_bytes
+        kept += f" + {series_bytes / 2**30:.1f} GiB of kept series"
+    if cfg.poincare:  # up to max_points crossings per chunk, host copy + table
+        n_chunks = -(-n // study.run.chunk_size)
+        crossing_bytes = min(cfg.poincare.max_points, n * study.integrate.n_steps) * BYTES_PER_CROSSING * n_chunks
+        need += crossing_bytes
+        kept += f" + {crossing_bytes / 2**30:.1f} GiB of section crossings (at most)"
+    return need, f"{n} trajectories x {per_traj} B, x3 for checkpoints and tables{kept}"
+
+
+def check_memory(study: Study, cfg: ObserveConfig, group, replica, source: str) -> None:
+    try:
+        need, what = memory_needed(study, cfg, group, replica)
+    except StudyError as e:
+        raise StudyError(f"{source}: {e}") from None
+    have = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    if need > 0.8 * have:
+        raise StudyError(f"{source}: study needs about {need / 2**30:.1f} GiB ({what}) but this machine has "
+                         f"{have / 2**30:.1f} GiB; split it into smaller studies, keep less (observe.series.stride, "
+                         "observe.poincare.max_points) or use a cluster")

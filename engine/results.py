@@ -1,0 +1,191 @@
+"""What an integration leaves behind, as plain NumPy data: no Taichi here.
+
+* :class:`Status` -- the per-trajectory outcome flags, each with the message a user reads.
+* :data:`DIAG_COLUMNS` -- the kernel's running diagnostics, one column each.
+* :class:`LaneLayout` -- how N trajectories sit in the device arrays: ``(n_iter, columns, lanes)``
+  with trajectory ``i = it * lanes + l`` and the last iteration padded with copies of trajectory 0.
+* :class:`EnsembleResult` -- final states, theta1, diagnostics and status of N trajectories.
+* :class:`Checkpoint` -- the complete device state of one ensemble at a sample point (what a run
+  writes after every time slice), with a per-trajectory view and the merge of a run's chunks.
+
+The analysis layer (:mod:`engine.observables`, :mod:`engine.tables`, :mod:`engine.analysis`) depends
+on this module, never on the kernels.
+"""
+from __future__ import annotations
+
+import enum
+import io
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+class Status(enum.IntFlag):
+    """Outcome of one trajectory: 0 (``OK``) or a bit set.  Only ``OK`` trajectories enter statistics."""
+
+    OK = 0
+    NON_FINITE = 1
+    UNDERSAMPLED = 2
+
+    @property
+    def message(self) -> str:
+        """What the flags mean, one clause per bit set."""
+        if self == Status.OK:
+            return "integrated normally"
+        return "; ".join(text for bit, text in _MESSAGES.items() if self & bit)
+
+    @classmethod
+    def describe(cls, status: int) -> str:
+        """The message of a stored status value (a bit set)."""
+        return cls(int(status)).message
+
+
+_MESSAGES = {Status.NON_FINITE: "the state became NaN or infinite; excluded from statistics",
+             Status.UNDERSAMPLED: "r12 turned by more than pi/2 between two sample points, so theta1 may be wrong; "
+                                  "use a smaller integrate.sample_stride"}
+
+DIAG_COLUMNS = ("energy0", "energy_error_max", "angular_momentum_max", "linear_momentum_max")
+"""Diagnostics per trajectory: E at t = 0 and the maxima of |E - E0|, |L| and |P| over the checks."""
+
+STATE_COLUMNS = 12
+"""x1, y1, x2, y2, x3, y3, then the six velocity components."""
+
+
+@dataclass(frozen=True)
+class LaneLayout:
+    """N trajectories in device arrays of shape (n_iter, columns, lanes): trajectory i is lane
+    i % lanes of iteration i // lanes; the last iteration is padded with copies of trajectory 0."""
+
+    n: int
+    lanes: int
+
+    @property
+    def n_iter(self) -> int:
+        return -(-self.n // self.lanes)
+
+    @property
+    def padded(self) -> int:
+        return self.n_iter * self.lanes
+
+    def pad(self, per_traj: np.ndarray) -> np.ndarray:
+        """(n, ...) -> (padded, ...), the padding rows copies of row 0."""
+        extra = self.padded - per_traj.shape[0]
+        return np.concatenate([per_traj, np.repeat(per_traj[:1], extra, axis=0)]) if extra else per_traj
+
+    def to_lanes(self, per_traj: np.ndarray) -> np.ndarray:
+        """(padded, c) -> (n_iter, c, lanes)."""
+        c = per_traj.shape[1]
+        return np.ascontiguousarray(per_traj.reshape(self.n_iter, self.lanes, c).transpose(0, 2, 1))
+
+    def from_lanes(self, arr: np.ndarray) -> np.ndarray:
+        """(n_iter, c, lanes) -> (n, c), or (n_iter, lanes) -> (n,): padding dropped."""
+        if arr.ndim == 2:
+            return arr.reshape(-1)[: self.n]
+        return arr.transpose(0, 2, 1).reshape(self.padded, -1)[: self.n]
+
+
+@dataclass
+class EnsembleResult:
+    """What a run returns, as NumPy arrays over the N trajectories.
+
+    ``status`` is a :class:`Status` bit set per trajectory; ``ok`` is ``status == 0``: only those
+    trajectories enter statistics.
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    theta: np.ndarray
+    energy0: np.ndarray
+    energy_error_max: np.ndarray
+    angular_momentum_max: np.ndarray
+    linear_momentum_max: np.ndarray
+    status: np.ndarray
+    time: float
+    steps: int
+    samples: int
+
+    @property
+    def ok(self) -> np.ndarray:
+        return self.status == Status.OK
+
+    @classmethod
+    def from_arrays(cls, state: np.ndarray, theta: np.ndarray, diag: np.ndarray, status: np.ndarray,
+                    samples: int, sample_stride: int, dt: float) -> "EnsembleResult":
+        """From per-trajectory state (N, 12), theta (N,), diagnostics (N, 4) and status (N,)."""
+        state = state.astype(np.float64)
+        steps = samples * sample_stride
+        return cls(q=state[:, :6].reshape(-1, 3, 2), v=state[:, 6:].reshape(-1, 3, 2), theta=theta,
+                   energy0=diag[:, 0], energy_error_max=diag[:, 1], angular_momentum_max=diag[:, 2],
+                   linear_momentum_max=diag[:, 3], status=status, time=steps * dt, steps=steps, samples=samples)
+
+
+CROSSING_COLUMNS = ("trajectory", "time", "w1", "w2", "w3", "p1", "p2", "p3")
+"""One Poincare crossing: trajectory index, time, shape w and reduced momenta p = w'/(2|w|)."""
+
+
+@dataclass
+class Checkpoint:
+    """The complete state of one ensemble after ``samples`` sample points, bit for bit.
+
+    Device arrays in the lane layout (``state`` (n_iter, 12, lanes) in the run's precision, ``theta``,
+    ``diag``, ``status``, ``acc`` in f64), then what the host drained so far: the kept ``series``
+    (N, points, 7) and the Poincare ``crossings`` (rows of :data:`CROSSING_COLUMNS`, trajectory indices
+    local to the ensemble) with the count of ``crossings_dropped``.
+    """
+
+    state: np.ndarray
+    theta: np.ndarray
+    diag: np.ndarray
+    status: np.ndarray
+    acc: np.ndarray
+    samples: int
+    series: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 7)))
+    crossings: np.ndarray = field(default_factory=lambda: np.zeros((0, len(CROSSING_COLUMNS))))
+    crossings_dropped: int = 0
+
+    DEVICE = ("state", "theta", "diag", "status", "acc")
+
+    def to_bytes(self) -> bytes:
+        buf = io.BytesIO()
+        np.savez(buf, **{k: getattr(self, k) for k in self.DEVICE}, samples=np.array(self.samples),
+                 series=self.series, crossings=self.crossings, crossings_dropped=np.array(self.crossings_dropped))
+        return buf.getvalue()
+
+    @classmethod
+    def load(cls, path) -> "Checkpoint":
+        with np.load(path) as z:
+            return cls(**{k: z[k] for k in cls.DEVICE}, samples=int(z["samples"]), series=z["series"],
+                       crossings=z["crossings"], crossings_dropped=int(z["crossings_dropped"]))
+
+    def per_trajectory(self, n: int) -> "TrajectoryArrays":
+        """The device arrays as (n, ...) per-trajectory arrays (padding lanes dropped)."""
+        layout = LaneLayout(n, self.theta.shape[1])
+        return TrajectoryArrays(state=layout.from_lanes(self.state), theta=layout.from_lanes(self.theta),
+                                diag=layout.from_lanes(self.diag), status=layout.from_lanes(self.status),
+                                acc=layout.from_lanes(self.acc))
+
+
+@dataclass
+class TrajectoryArrays:
+    """Per-trajectory arrays of one or more checkpoints: state (N, 12), theta (N,), diag (N, 4),
+    status (N,), acc (N, columns)."""
+
+    state: np.ndarray
+    theta: np.ndarray
+    diag: np.ndarray
+    status: np.ndarray
+    acc: np.ndarray
+
+    def result(self, samples: int, sample_stride: int, dt: float) -> EnsembleResult:
+        return EnsembleResult.from_arrays(self.state, self.theta, self.diag, self.status, samples, sample_stride, dt)
+
+
+def merge_chunks(parts, n: int, n_acc: int) -> TrajectoryArrays:
+    """Per-trajectory arrays of a whole run from its chunks: ``parts`` yields (trajectory indices,
+    TrajectoryArrays with accumulator columns already in the run's standard layout)."""
+    out = TrajectoryArrays(state=np.zeros((n, STATE_COLUMNS)), theta=np.zeros(n), diag=np.zeros((n, len(DIAG_COLUMNS))),
+                           status=np.zeros(n, dtype=np.int32), acc=np.zeros((n, max(1, n_acc))))
+    for members, arrays in parts:
+        for name in ("state", "theta", "diag", "status", "acc"):
+            getattr(out, name)[members] = getattr(arrays, name)
+    return out

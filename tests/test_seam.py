@@ -1,0 +1,211 @@
+"""The observables seam: numbers unchanged by the refactoring (stored reference outputs), a series and
+Poincare sections in one study, a new observable in one module, and an analysis layer without Taichi."""
+import ast
+import importlib.util
+import subprocess
+import sys
+from pathlib import Path
+from typing import ClassVar
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from engine import Parameters, initial, measure, observables as ob, runner, study as study_mod
+from engine.results import Checkpoint, Status
+from engine.store import Manifest, Store
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _reference_module():
+    spec = importlib.util.spec_from_file_location("reference_outputs", ROOT / "scripts" / "reference_outputs.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.mark.parametrize("case", ["tiny", "sections", "api"])
+def test_reference_outputs_are_bit_identical(case):
+    """Every table of three small runs equals, bit for bit, what the code gave before the observables
+    refactoring (tests/reference_outputs, written by scripts/reference_outputs.py on this machine
+    type).  A change meant to move the numbers rewrites them and says so in its commit."""
+    ref = _reference_module()
+    tables = ref.compute(case)
+    folder = ref.REFERENCE / case
+    assert sorted(tables) == sorted(p.stem for p in folder.glob("*.parquet"))
+    for name, df in tables.items():
+        pd.testing.assert_frame_equal(df.reset_index(drop=True), pd.read_parquet(folder / f"{name}.parquet"),
+                                      check_exact=True, obj=f"{case}/{name}")
+
+
+SERIES_AND_SECTIONS = {
+    "study": {"name": "both"},
+    "initial": {"family": "normal_modes", "energy": [0.3, 0.9], "replicas": 2, "seed": 4},
+    "integrate": {"dt": 0.01, "duration": 300.0, "slice_steps": 10000},
+    "observe": {"msd": {"segment": 50.0, "window": [2.0, 20.0]}, "poincare": {},
+                "series": {"stride": 1.0, "groups": 2, "capacity": 64}},
+    "run": {"chunk_size": 2, "n_boot": 10},
+}
+
+
+def test_series_and_poincare_sections_in_one_study(tmp_path):
+    """The trajectories that keep a series (chunk 0) record their crossings too: the poincare table is
+    the one of the same study without a series, row for row."""
+    both = runner.run(study_mod.parse(SERIES_AND_SECTIONS), Store(tmp_path / "a"), progress=False)
+    raw = {k: v for k, v in SERIES_AND_SECTIONS.items()}
+    raw["observe"] = {k: v for k, v in SERIES_AND_SECTIONS["observe"].items() if k != "series"}
+    alone = runner.run(study_mod.parse(raw), Store(tmp_path / "b"), progress=False)
+    pts, ref = pd.read_parquet(both / "poincare.parquet"), pd.read_parquet(alone / "poincare.parquet")
+    series = pd.read_parquet(both / "series.parquet")
+    assert set(series.trajectory) == {0, 2}  # replica 0 of groups 0 and 1
+    assert set(series.trajectory) <= set(pts.trajectory)
+    assert len(pts) > 20 * 4  # every trajectory crosses dw3 = 0 every ~3.6 time units
+    pd.testing.assert_frame_equal(pts, ref, check_exact=True)
+
+
+# ----------------------------------------------------------------------------- a new observable, one module
+
+class ThetaMeanConfig(ob.Observable):
+    """A test observable: the time average of theta1 over the sample points, per trajectory and group."""
+
+    name: ClassVar[str] = "theta_mean_test"
+
+    def build(self, sample_dt, params):
+        return _theta_sum_kernel()
+
+    def readout(self, kernel, acc, result, sample_dt):
+        return ThetaMeanReadout(acc[:, kernel.offset] / result.samples)
+
+
+class ThetaMeanReadout(ob.Readout):
+    def __init__(self, mean):
+        self.mean = mean
+
+    def trajectory_columns(self):
+        return {"theta_mean": self.mean}
+
+    def group_summary(self, members, fit, summary):
+        return {"theta_mean": float(self.mean[members].mean())}
+
+
+def _theta_sum_kernel():
+    import taichi as ti
+
+    from engine.kernels.observers import Observer
+
+    @ti.data_oriented
+    class ThetaSum(Observer):
+        n_columns = 1
+        key = ("theta_sum_test",)
+
+        def initial_columns(self, start):
+            return np.zeros((start.theta0.size, 1))
+
+        @ti.func
+        def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
+            for l in range(self.lanes):
+                acc[it, self.offset, l] += th[l]
+
+    return ThetaSum()
+
+
+def test_a_new_observable_is_one_module():
+    """Registered by subclassing: columns laid out after the built-in observables, inlined in the kernel,
+    read back into the trajectories and summary tables -- and equal to the mean of the strobed series."""
+    assert ob.REGISTRY["theta_mean_test"] is ThetaMeanConfig
+    prm = Parameters()
+    q, v, _ = initial.rescale_to_energy(prm, "normal_modes", [[1.3, 1.3, 1.3]], [[0, np.pi / 8, 0]], [0.5])
+    q, v, group, replica = initial.replicas(prm, q, v, 3)
+    cfg = ob.ObserveConfig(msd=ob.MSDConfig(segment=20.0, window=(1.0, 5.0)), bouts=ob.BoutsConfig(),
+                           series=ob.SeriesConfig(stride=0.1, capacity=512), theta_mean_test=ThetaMeanConfig())
+    tables = measure(q, v, group=group, replica=replica, dt=0.01, duration=100.0, observe=cfg)
+    expected = tables.series.groupby("trajectory").theta.mean().to_numpy()
+    np.testing.assert_allclose(tables.trajectories.theta_mean, expected, rtol=1e-12, atol=1e-12)
+    assert tables.summary.theta_mean[0] == pytest.approx(expected.mean(), rel=1e-12, abs=1e-12)
+    assert {"alpha", "nu"} <= set(tables.summary.columns)  # the others still read their own columns
+
+
+def test_unknown_or_mistyped_observables_are_refused():
+    with pytest.raises(ValueError, match="unknown observable"):
+        ob.ObserveConfig(msdd=ob.MSDConfig())
+    with pytest.raises(TypeError, match="MSDConfig"):
+        ob.ObserveConfig(msd=ob.BoutsConfig())
+
+
+# ----------------------------------------------------------------------------- layering
+
+ANALYSIS_LAYER = ["engine.study", "engine.observables", "engine.tables", "engine.analysis", "engine.results",
+                  "engine.plan", "engine.store", "engine.model", "engine.initial", "reproduction.claims",
+                  "reproduction.report", "dashboard.data", "dashboard.figures"]
+
+
+def test_the_analysis_layer_does_not_load_taichi():
+    code = ("import sys\n" + "".join(f"import {m}\n" for m in ANALYSIS_LAYER) +
+            "from engine import study\nstudy.load('tests/studies/tiny.toml').observe_config()\n"
+            "print('taichi' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "False"
+
+
+def _module_level_imports(path: Path):
+    tree = ast.parse(path.read_text())
+    for node in tree.body:
+        if isinstance(node, ast.Import):
+            yield from (a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            yield ("." * node.level) + (node.module or "")
+
+
+def test_analysis_never_imports_kernels_at_module_level():
+    """The rule of docs/architecture.md: fits, tables, claims, store and dashboard import neither
+    Taichi nor the kernels nor the device-side ensemble (an observable's build() imports its kernel part
+    lazily, when a run needs it)."""
+    files = [ROOT / "engine" / f for f in ("study.py", "tables.py", "analysis.py", "results.py", "plan.py",
+                                            "store.py", "model.py", "initial.py")]
+    files += sorted((ROOT / "engine" / "observables").glob("*.py"))
+    files += sorted((ROOT / "reproduction").glob("*.py")) + sorted((ROOT / "dashboard").rglob("*.py"))
+    for path in files:
+        for name in _module_level_imports(path):
+            assert not any(bad in name for bad in ("taichi", "kernels", "ensemble", "runner", "api")), (path, name)
+
+
+# ----------------------------------------------------------------------------- results and store types
+
+def test_status_flags_match_the_kernel_bits_and_carry_messages():
+    from engine.kernels.advance import UNDERSAMPLED
+    from engine.kernels.diagnostics import NON_FINITE
+
+    assert (Status.NON_FINITE, Status.UNDERSAMPLED) == (NON_FINITE, UNDERSAMPLED)
+    assert "NaN" in Status.describe(1) and "sample_stride" in Status.describe(2)
+    assert "NaN" in Status.describe(3) and "sample_stride" in Status.describe(3)
+
+
+def test_checkpoint_round_trip(tmp_path):
+    rng = np.random.default_rng(0)
+    ck = Checkpoint(state=rng.random((2, 12, 16)).astype(np.float32), theta=rng.random((2, 16)),
+                    diag=rng.random((2, 4, 16)), status=np.zeros((2, 16), np.int32), acc=rng.random((2, 5, 16)),
+                    samples=123, series=rng.random((20, 7, 7)), crossings=rng.random((4, 8)), crossings_dropped=2)
+    path = tmp_path / "c.npz"
+    path.write_bytes(ck.to_bytes())
+    back = Checkpoint.load(path)
+    for name in Checkpoint.DEVICE + ("series", "crossings"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(ck, name))
+        assert getattr(back, name).dtype == getattr(ck, name).dtype
+    assert (back.samples, back.crossings_dropped) == (123, 2)
+    per = back.per_trajectory(20)
+    assert per.state.shape == (20, 12) and per.acc.shape == (20, 5)
+    np.testing.assert_array_equal(per.state[17], ck.state[1, :, 1])  # trajectory 17 = iteration 1, lane 1
+
+
+def test_manifest_keeps_unknown_keys_and_the_catalogue_skips_unreadable_ones(tmp_path):
+    store = Store(tmp_path)
+    run_id, path = store.new_run("x")
+    m = Manifest(study_name="x", run_id=run_id, status="complete", future_field=3)
+    store.write_manifest(path, m)
+    back = store.manifest("x", run_id)
+    assert back.status == "complete" and back.model_extra == {"future_field": 3} and back.ref == f"x/{run_id}"
+    _, other = store.new_run("y")
+    (other / "manifest.json").write_text("[1, 2]")
+    assert store.catalogue().study.tolist() == ["x"]
