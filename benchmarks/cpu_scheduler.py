@@ -4,7 +4,7 @@
    ``ti.loop_config(block_dim=...)`` says (engine.ensemble.spread_factor works around it).
 2. Late second worker: on the project's VM a launch of a few milliseconds often gains nothing from a
    second thread -- the 12 ms case runs first (in a fresh runtime) and again after the long
-   two-thread kernels; engine.bench.MIN_LAUNCH_WORK gives every timed launch more work.
+   two-thread kernels; benchmarks.throughput.MIN_LAUNCH_WORK gives every timed launch more work.
 
 Each row is a sqrt-chain micro-kernel timed with one and with two threads (each in its own process),
 in the order listed.

@@ -1,4 +1,4 @@
-"""Check a GPU arch against the CPU on the same initial conditions (``python -m engine.gpucheck``).
+"""Check a GPU arch against the CPU on the same initial conditions (``python -m benchmarks.gpucheck``).
 
 Runs ``n`` trajectories from the energy shell at E = 0.3 for ``duration`` on the CPU (its default lanes) and on
 the requested arch (one trajectory per thread) and prints the largest differences of the final state

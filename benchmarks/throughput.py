@@ -27,7 +27,7 @@ from engine import observables as ob
 OBSERVER_SETS = {
     "off": ob.ObserveConfig(msd=None),
     "msd": ob.ObserveConfig(),
-    "msd+bouts+sections+lyapunov": ob.ObserveConfig(bouts=ob.BoutsConfig(), lyapunov=ob.LyapunovConfig(),
+    "msd+bouts+poincare+lyapunov": ob.ObserveConfig(bouts=ob.BoutsConfig(), lyapunov=ob.LyapunovConfig(),
                                                      poincare=ob.PoincareConfig()),
 }
 
@@ -208,7 +208,7 @@ def main(args) -> int:
                 if args.quick and integ != "euler":
                     continue
                 row[f"engine {prec} {integ} off"] = time_engine(q, v, steps, repeat, integ, prec, "off")
-            for obs in ("msd", "msd+bouts+sections+lyapunov"):
+            for obs in ("msd", "msd+bouts+poincare+lyapunov"):
                 if args.quick and obs != "msd":
                     continue
                 row[f"engine {prec} euler {obs}"] = time_engine(q, v, steps, repeat, "euler", prec, obs)

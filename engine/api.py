@@ -12,9 +12,9 @@ With statistics (on-the-fly MSD, moments, bouts, Lyapunov) merged per group of r
 
 >>> from engine import observables as ob
 >>> q, v, group, replica = initial.replicas(prm, q, v, 4, perturbation=1e-8)
->>> cfg = ob.ObserveConfig(msd=ob.MSDConfig(segment=500.0))
->>> tables = measure(q, v, group=group, replica=replica, dt=0.01, duration=2000.0, observe=cfg)
->>> round(float(tables.summary.alpha[0]))
+>>> cfg = ob.ObserveConfig(msd=ob.MSDConfig(segment=2000.0, window=(200.0, 1000.0)))
+>>> tables = measure(q, v, group=group, replica=replica, dt=0.01, duration=10000.0, observe=cfg)
+>>> round(float(tables.summary.alpha[0]))        # steady rotation: ballistic at lags >> the period
 2
 """
 from __future__ import annotations

@@ -88,6 +88,3 @@ def _supports_f64(ti) -> bool:
     except Exception:  # the device rejects f64 code
         return False
 
-
-def current() -> BackendConfig | None:
-    return _current

@@ -1,4 +1,4 @@
-"""Initial-condition families (PHYSICS.md "Initial-condition families").
+"""Initial-condition families (docs/physics.md, "Readings of the paper" and "Initial conditions").
 
 Every function returns ``(q, v)`` arrays of shape (N, 3, 2) with the centre of mass at the origin,
 zero linear momentum P and zero angular momentum L; :func:`check_rest_frame` asserts it.

@@ -8,7 +8,7 @@ A state is a pair of arrays ``q, v`` of shape ``(N, 3, 2)``: positions and veloc
 masses (index 0, 1, 2 are masses 1, 2, 3), for ``N`` independent triangles.  Pairs are ordered
 ``(1,2), (1,3), (2,3)`` everywhere (stiffness, rest lengths, distances).
 
-Coordinates (SI "Reduction to Shape Space", with the typo in rho2 corrected, see PHYSICS.md):
+Coordinates (SI "Reduction to Shape Space", with the typo in rho2 corrected, see docs/physics.md):
 
 * mass-weighted Jacobi vectors
   ``rho1 = sqrt(mu1) (r1 - r2)``,  ``mu1 = m1 m2 / (m1 + m2)``,
@@ -155,7 +155,7 @@ def to_rest_frame(params: Parameters, q: np.ndarray, v: np.ndarray) -> tuple[np.
     """Move the centre of mass to the origin at rest, and remove the rigid rotation ``Omega = L / I``.
 
     This is how the linear-mode initial conditions lose the second-order angular momentum the
-    linear map leaves (PHYSICS.md, family `normal_modes`).
+    linear map leaves (docs/physics.md, "Readings of the paper").
     """
     q = q - centre_of_mass(params, q)[:, None]
     v = v - centre_of_mass(params, v)[:, None]

@@ -36,10 +36,6 @@ class ChunkSpec:
     observe: ObserveConfig
     seed: int
 
-    @property
-    def sample_dt(self) -> float:
-        return self.dt * self.sample_stride
-
 
 @dataclass
 class Plan:

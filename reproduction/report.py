@@ -1,7 +1,7 @@
 """The reproduction report: every claim of the paper beside our numbers, from stored runs.
 
 ``threebody report [RUN ...]`` picks the runs of the paper's studies (``studies/paper_*.toml``), evaluates
-the claims of :mod:`engine.claims` on their tables, and writes
+the claims of :mod:`reproduction.claims` on their tables, and writes
 
 * a self-contained HTML page (plotly.js inlined once, so it opens without a network), with the claims
   table and the figures behind it, and
@@ -242,7 +242,7 @@ def to_html(rep: Report) -> str:
 td,th{{border:1px solid #ccc;padding:4px 8px;vertical-align:top;font-size:14px}}</style></head><body>
 <h1>Reproduction of Katz-Saporta &amp; Efrati, "Rotational random walk of the harmonic three body system"</h1>
 <p>Generated {time.strftime('%Y-%m-%d %H:%M')} by <code>threebody report</code>. Each row sets a claim of the paper
-beside our number and states the criterion used to call it agreeing (engine/claims.py).  The criteria were
+beside our number and states the criterion used to call it agreeing (reproduction/claims.py).  The criteria were
 written before the runs; four were revised after the first CPU-size run (three of those revisions turned a
 disagreement into an agreement), each listed with its reason and first outcome in docs/REPRODUCTION.md.</p>
 <table><tr><th>topic</th><th>the paper</th><th>ours</th><th>criterion</th><th>verdict</th><th>runs</th></tr>{rows}</table>

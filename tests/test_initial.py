@@ -61,7 +61,7 @@ def test_replicas(paper):
 
 
 def test_msd_example_lands_in_the_levy_window(paper):
-    """PHYSICS.md: with Cartesian amplitudes, the SI's MSD example (A = 1.3, phi2 = pi/8) has
+    """docs/physics.md: with Cartesian amplitudes, the SI's MSD example (A = 1.3, phi2 = pi/8) has
     0.35 < E < 0.7, the window of 1 < alpha < 2."""
     q, v = initial.normal_modes(paper, [[1.3, 1.3, 1.3]], [[0, np.pi / 8, 0]])
     assert 0.35 < model.energy(paper, q, v)[0] < 0.7

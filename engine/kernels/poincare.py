@@ -75,7 +75,7 @@ class Crossings(Observer):
     def compile_for(self, real, acceleration) -> None:
         """Specialise the hooks to the kernel's precision and force."""
         self.real = real
-        self.jacobi_constants, self.g, self.check = make_sections(real, self.axis, self.value, self.capacity,
+        self.jacobi_constants, self.g, self.check = make_crossing_funcs(real, self.axis, self.value, self.capacity,
                                                                   acceleration)
 
     def initial_columns(self, start):
@@ -117,7 +117,7 @@ class Crossings(Observer):
             gp[l] = gn[l]
 
 
-def make_sections(real, axis: int, value: float, capacity: int, acceleration):
+def make_crossing_funcs(real, axis: int, value: float, capacity: int, acceleration):
     """ti.funcs for the kernel: ``jacobi_constants(prm)`` once per iteration, ``g(x, jc)`` = g of
     positions x at every sample point, and ``check(...)``, which records a crossing between two samples."""
 
