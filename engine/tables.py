@@ -2,8 +2,8 @@
 
 A *group* is one initial condition and its replicas.  Trajectories flagged by the kernel (status != 0,
 engine.results.Status) are excluded from every group statistic and counted in ``n_excluded``.  Each
-observable contributes its own columns and rows (engine.observables: ``Readout``); this module only
-merges them, in column order.
+observable contributes its own columns and rows (engine.observables: ``Readout``), for all groups at
+once (engine.groups.Groups); this module only merges them, in column order.
 """
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from .analysis import FitConfig
+from .groups import Groups
 from .observables import Observers
 from .results import EnsembleResult
 
@@ -50,7 +51,8 @@ def group_tables(res: EnsembleResult, acc: np.ndarray, observers: Observers, gro
                  replica: np.ndarray, energy: np.ndarray, params: pd.DataFrame | None = None,
                  fit: FitConfig = FitConfig()) -> Tables:
     """Merge per-trajectory results and accumulators (acc: (N, columns) in the layout of ``observers``)
-    into per-group statistics and fits (the summary, trajectories, msd and bouts tables).
+    into per-group statistics and fits (the summary, trajectories, msd and bouts tables), vectorised
+    over groups (engine.groups).
 
     ``params`` (optional) has one row per group (index = group id) with the initial-condition
     parameters, copied into the summary.  The series and poincare tables come from what the host
@@ -58,22 +60,25 @@ def group_tables(res: EnsembleResult, acc: np.ndarray, observers: Observers, gro
     """
     readouts = observers.readouts(acc, res)
     traj = trajectories_table(res, group, replica, energy, readouts)
-    ok = traj["status"].to_numpy() == 0
-    rows, parts = [], defaultdict(list)
-    for g in np.unique(group):
-        members = (group == g) & ok
-        row = {"group": int(g), "energy": float(np.mean(energy[group == g])), "n_trajectories": int((group == g).sum()),
-               "n_excluded": int(((group == g) & ~ok).sum())}
-        for r in readouts:
-            row.update(r.group_summary(members, fit, row))
-            if r.table is not None and (part := r.group_rows(members, g)) is not None:
-                parts[r.table].append(part)
-        rows.append(row)
-    summary = pd.DataFrame(rows)
+    ok = res.status == 0
+    groups = Groups(group, ok)
+    summary = {"group": groups.ids.astype(np.int64), "energy": groups.mean_all(np.asarray(energy, float)),
+               "n_trajectories": groups.size.astype(np.int64), "n_excluded": (groups.size - groups.n_ok).astype(np.int64)}
+    parts = defaultdict(list)
+    for r in readouts:
+        summary.update(r.group_summary(groups, fit, summary))
+        if r.table is not None and (part := r.group_rows(groups)) is not None:
+            parts[r.table].append(part)
+    summary = pd.DataFrame(summary)
     if params is not None and len(summary):
         summary = summary.merge(params, left_on="group", right_index=True, how="left")
 
     def joined(name):
-        return pd.concat(parts[name], ignore_index=True) if parts[name] else pd.DataFrame()
+        if not parts[name]:
+            return pd.DataFrame()
+        df = pd.concat(parts[name], ignore_index=True)
+        if len(parts[name]) > 1:  # interleave the parts group by group (each part is group-major)
+            df = df.iloc[np.argsort(df["group"].to_numpy(), kind="stable")].reset_index(drop=True)
+        return df
 
     return Tables(summary=summary, trajectories=traj, msd=joined("msd"), bouts=joined("bouts"))

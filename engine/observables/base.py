@@ -62,8 +62,8 @@ class Observable(Strict):
 
 
 class Readout:
-    """What one observable contributes to the tables (engine.tables): per-trajectory columns, and
-    per group a summary row and rows of its own table."""
+    """What one observable contributes to the tables (engine.tables): per-trajectory columns, and for
+    all groups at once (an engine.groups.Groups) summary columns and rows of its own table."""
 
     table: ClassVar[str | None] = None
     """Name of the stored table its group rows go to (None: summary only)."""
@@ -71,12 +71,13 @@ class Readout:
     def trajectory_columns(self) -> dict[str, np.ndarray]:
         return {}
 
-    def group_summary(self, members: np.ndarray, fit: Any, summary: dict) -> dict:
-        """Summary columns of the group whose good trajectories are ``members`` (a boolean mask);
-        ``summary`` holds the columns earlier observables already gave this group."""
+    def group_summary(self, groups, fit: Any, summary: dict) -> dict[str, np.ndarray]:
+        """Summary columns, arrays (G,) over ``groups`` (NaN for a group without good trajectories);
+        ``summary`` holds the columns earlier observables already gave."""
         return {}
 
-    def group_rows(self, members: np.ndarray, group: int) -> pd.DataFrame | None:
+    def group_rows(self, groups) -> pd.DataFrame | None:
+        """Rows of its table for every group with good trajectories, group by group."""
         return None
 
 

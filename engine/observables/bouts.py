@@ -72,18 +72,31 @@ class BoutsReadout(Readout):
 
     def __init__(self, edges, hist, first, running, t_min):
         self.edges, self.hist, self.first, self.running, self.t_min = edges, hist, first, running, t_min
+        self._pooled = None
 
-    def group_summary(self, members, fit, summary):
-        if not members.any():
+    def pooled(self, groups) -> np.ndarray:
+        """Per-group histogram over the good trajectories, (G, n_bins)."""
+        if self._pooled is None:
+            self._pooled = groups.sum(self.hist)
+        return self._pooled
+
+    def group_summary(self, groups, fit, summary):
+        if not groups.has_members.any():
             return {}
-        hist = self.hist[members].sum(axis=0)
-        nu = analysis.fit_nu(self.edges, hist, self.t_min)
-        return dict(nu=nu.nu, nu_lo=nu.nu - 1.96 * nu.nu_err, nu_hi=nu.nu + 1.96 * nu.nu_err, nu_t_min=nu.t_min,
-                    n_bouts_tail=nu.n_tail, n_bouts=int(hist.sum()),
-                    n_bouts_censored=int((self.first[members] > 0).sum() + (self.running[members] > 0).sum()))
+        hist = self.pooled(groups)
+        nu = analysis.fit_nu_rows(self.edges, hist, self.t_min)
+        censored = groups.sum((self.first > 0).astype(np.int64) + (self.running > 0).astype(np.int64))
+        return {"nu": groups.masked(nu.nu), "nu_lo": groups.masked(nu.nu - 1.96 * nu.nu_err),
+                "nu_hi": groups.masked(nu.nu + 1.96 * nu.nu_err),
+                "nu_t_min": groups.masked(np.full(len(groups), nu.t_min)),
+                "n_bouts_tail": groups.masked(nu.n_tail.astype(np.int64)),
+                "n_bouts": groups.masked(hist.sum(axis=1).astype(np.int64)),
+                "n_bouts_censored": groups.masked(censored.astype(np.int64))}
 
-    def group_rows(self, members, group):
-        if not members.any():
+    def group_rows(self, groups):
+        has = groups.has_members
+        if not has.any():
             return None
-        return pd.DataFrame({"group": int(group), "t_lo": self.edges[:-1], "t_hi": self.edges[1:],
-                             "count": self.hist[members].sum(axis=0)})
+        ids, n_bins = groups.ids[has], self.hist.shape[1]
+        return pd.DataFrame({"group": np.repeat(ids.astype(np.int64), n_bins), "t_lo": np.tile(self.edges[:-1], ids.size),
+                             "t_hi": np.tile(self.edges[1:], ids.size), "count": self.pooled(groups)[has].reshape(-1)})

@@ -38,5 +38,5 @@ class LyapunovReadout(Readout):
     def trajectory_columns(self):
         return {"lyapunov": self.lam}
 
-    def group_summary(self, members, fit, summary):
-        return {"lyapunov": float(np.mean(self.lam[members])) if members.any() else np.nan}
+    def group_summary(self, groups, fit, summary):
+        return {"lyapunov": groups.mean(self.lam)}

@@ -61,39 +61,62 @@ class Moments:
 
 class MomentsReadout(Readout):
     """Group rows of the ``msd`` table (one per lag: count, S_q, msd) and the summary fits: alpha and D
-    with bootstrap intervals and the window-halves check (analysis.fit_msd), zeta(q) and its bilinear
-    fit.  A secondary estimator (``summarise=False`` when another already fitted) adds rows only."""
+    with bootstrap intervals and the window-halves check (analysis.fit_msd_groups), zeta(q) and its
+    bilinear fit.  A second moment estimator adds rows only (the first one fitted the summary)."""
 
     table = "msd"
 
     def __init__(self, moments: Moments, estimator: str, window):
         self.m, self.estimator, self.window = moments, estimator, tuple(window)
+        self._means = None
 
-    def group_rows(self, members, group):
-        m = self.m
-        mean = m.mean(members)
-        df = pd.DataFrame({"group": int(group), "estimator": self.estimator, "lag": m.lags,
-                           "count": m.counts * members.sum()})
+    def means(self, groups) -> np.ndarray:
+        """Per-group S_q(lag), (G, n_lags, n_q): sums over the good trajectories / (counts x their number)."""
+        if self._means is None:
+            with np.errstate(invalid="ignore", divide="ignore"):
+                self._means = groups.sum(self.m.sums) / (self.m.counts[None, :, None] * groups.n_ok[:, None, None])
+        return self._means
+
+    def group_rows(self, groups):
+        has = groups.has_members
+        if not has.any():
+            return None
+        m, n_lags = self.m, len(self.m.lags)
+        ids, n_ok = groups.ids[has], groups.n_ok[has]
+        mean = self.means(groups)[has]
+        rows = ids.size * n_lags
+        df = pd.DataFrame({"group": np.repeat(ids.astype(np.int64), n_lags),
+                           "estimator": pd.Categorical.from_codes(np.zeros(rows, np.int8), [self.estimator]),
+                           "lag": np.tile(m.lags, ids.size), "count": (n_ok[:, None] * m.counts[None, :]).reshape(-1)})
         for j, q in enumerate(m.moments):
-            df[moment_column(q)] = mean[:, j]
+            df[moment_column(q)] = mean[:, :, j].reshape(-1)
         if 2.0 in m.moments:
             df["msd"] = df[moment_column(2.0)]
         return df
 
-    def group_summary(self, members, fit, summary):
-        if "alpha" in summary:  # the other moment estimator already fitted this group
+    def group_summary(self, groups, fit, summary):
+        if "alpha" in summary:  # the other moment estimator already fitted these groups
             return {}
-        m, out = self.m, {}
+        m, out, n = self.m, {}, len(groups)
         if 2.0 in m.moments:
             j = list(m.moments).index(2.0)
-            f = analysis.fit_msd(m.lags, m.sums[members][:, :, j], m.counts, self.window, fit.n_boot, fit.seed)
-            out.update(alpha=f.alpha, alpha_lo=f.alpha_lo, alpha_hi=f.alpha_hi, D=f.D, D_lo=f.D_lo, D_hi=f.D_hi,
-                       alpha_first_half=f.alpha_first_half, alpha_second_half=f.alpha_second_half,
-                       halves_agree=f.halves_agree)
-        z = analysis.zeta(m.lags, m.mean(members), self.window)
-        for q, zq in zip(m.moments, z):
-            out[f"zeta_{q:g}"] = zq
-        if len(m.moments) >= 3 and np.all(np.isfinite(z)):
-            b = analysis.bilinear_zeta(m.moments, z)
-            out.update(zeta_slope_low=b.slope_low, zeta_slope_high=b.slope_high, zeta_q_c=b.q_c)
+            cols = {c: np.full(n, np.nan) for c in ("alpha", "alpha_lo", "alpha_hi", "D", "D_lo", "D_hi",
+                                                    "alpha_first_half", "alpha_second_half", "halves_agree")}
+            msd = m.sums[:, :, j]
+            for where, members in groups.blocks():
+                f = analysis.fit_msd_groups(m.lags, msd[members], m.counts, self.window, fit.n_boot, fit.seed)
+                for c in cols:
+                    cols[c][where] = getattr(f, c)
+            if groups.has_members.all():
+                cols["halves_agree"] = cols["halves_agree"].astype(bool)
+            out.update(cols)
+        z = analysis.zeta(m.lags, self.means(groups), self.window)  # (G, n_q)
+        for k, q in enumerate(m.moments):
+            out[f"zeta_{q:g}"] = z[:, k]
+        finite = np.isfinite(z).all(axis=1)
+        if len(m.moments) >= 3 and finite.any():
+            b = analysis.bilinear_zeta_rows(m.moments, z[finite])
+            for col, values in (("zeta_slope_low", b.slope_low), ("zeta_slope_high", b.slope_high), ("zeta_q_c", b.q_c)):
+                out[col] = np.full(n, np.nan)
+                out[col][finite] = values
         return out

@@ -1,0 +1,163 @@
+"""The fits vectorised over groups against a plain per-group loop written from the definitions
+(np.polyfit per group, scipy's bounded minimiser for nu, the breakpoint scan one group at a time), on a
+few hundred groups of real accumulators: the same numbers to round-off (nu to the loop's optimiser
+tolerance), groups without good trajectories included."""
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import optimize
+
+from engine import analysis, observables as ob
+from engine.groups import Groups
+from engine.replay import replay
+from engine.results import EnsembleResult
+from engine.tables import group_tables
+
+DT_S = 0.1
+N_GROUPS, REPLICAS = 200, 3
+
+
+def loop_loglog(t, values):
+    good = np.isfinite(values) & (values > 0)
+    if good.sum() < 2:
+        return np.nan, np.nan
+    slope, intercept = np.polyfit(np.log(t[good]), np.log(values[good]), 1)
+    return slope, np.exp(intercept) / 2
+
+
+def loop_fit_msd(lags, sums, counts, window, n_boot, seed):
+    mask = (lags >= window[0]) & (lags <= window[1]) & (counts > 0)
+    t, s, c = lags[mask], sums[:, mask], counts[mask]
+    n = s.shape[0]
+    alpha, D = loop_loglog(t, s.mean(axis=0) / c)
+    half = len(t) // 2
+    first = loop_loglog(t[: half + 1], s[:, : half + 1].mean(axis=0) / c[: half + 1])[0]
+    second = loop_loglog(t[half:], s[:, half:].mean(axis=0) / c[half:])[0]
+    out = dict(alpha=alpha, D=D, alpha_first_half=first, alpha_second_half=second)
+    if n >= 2 and n_boot > 0:
+        rng = np.random.default_rng(seed)
+        boots = np.array([loop_loglog(t, s[rng.integers(0, n, n)].mean(axis=0) / c) for _ in range(n_boot)])
+        out["alpha_lo"], out["alpha_hi"] = np.nanpercentile(boots[:, 0], [2.5, 97.5])
+        out["D_lo"], out["D_hi"] = np.nanpercentile(boots[:, 1], [2.5, 97.5])
+    return out
+
+
+def loop_bilinear(q, z, n_breaks=401):
+    best = (np.inf, None)
+    for qc in np.linspace(q.min(), q.max(), n_breaks):
+        b1, b2 = np.minimum(q, qc), np.maximum(q - qc, 0.0)
+        coef, *_ = np.linalg.lstsq(np.column_stack([b1, b2]), z, rcond=None)
+        rms = np.sqrt(np.mean((b1 * coef[0] + b2 * coef[1] - z) ** 2))
+        if rms < best[0] - 1e-12:
+            best = (rms, (coef[0], coef[1], qc))
+    return best[1]
+
+
+def loop_nu(edges, counts, t_min):
+    lo, hi = edges[:-1], edges[1:].copy()
+    hi[-1] = np.inf
+    use = lo >= t_min
+    n, a, b = counts[use], lo[use], hi[use]
+    keep = n > 0
+    if n.sum() < 5 or keep.sum() < 2:
+        return np.nan
+    t0 = a[0]
+
+    def nll(nu):
+        p = (a / t0) ** -nu - np.where(np.isinf(b), 0.0, (b / t0) ** -nu)
+        return -np.sum(n[keep] * np.log(np.maximum(p[keep], 1e-300)))
+
+    return optimize.minimize_scalar(nll, bounds=(0.05, 10.0), method="bounded", options={"xatol": 1e-10}).x
+
+
+@pytest.fixture(scope="module")
+def accumulators():
+    """Replicas of Levy walks with a different tail exponent per group, replayed through the kernel's
+    msd, multitau and bouts observers; group 7's trajectories are all flagged, and one of group 3's."""
+    rng = np.random.default_rng(3)
+    k = 4000
+    t = np.arange(k + 1) * DT_S
+    theta = np.empty((N_GROUPS * REPLICAS, k + 1))
+    for i in range(theta.shape[0]):
+        nu = 1.2 + 0.6 * (i // REPLICAS) / N_GROUPS
+        durations = 0.5 * rng.uniform(size=400) ** (-1 / nu)
+        ends = np.cumsum(durations)
+        signs = np.where(np.arange(durations.size) % 2 == 0, 1.0, -1.0)
+        idx = np.searchsorted(ends, t, side="right").clip(max=durations.size - 1)
+        start = np.concatenate([[0.0], np.cumsum(signs * durations)[:-1]])
+        theta[i] = start[idx] + signs[idx] * (t - (ends - durations)[idx])
+    cfg = ob.ObserveConfig(msd=ob.MSDConfig(segment=100.0, window=(1.0, 40.0)),
+                           multitau=ob.MultiTauConfig(p=8, levels=6, moments=(1.0, 2.0)), bouts=ob.BoutsConfig(window=0.5))
+    observers, acc, res = replay(cfg, theta, DT_S)
+    status = np.zeros(theta.shape[0], np.int32)
+    status[7 * REPLICAS: 8 * REPLICAS] = 1
+    status[3 * REPLICAS] = 2
+    n = theta.shape[0]
+    result = EnsembleResult(q=np.zeros((n, 3, 2)), v=np.zeros((n, 3, 2)), theta=theta[:, -1], energy0=np.zeros(n),
+                            energy_error_max=np.zeros(n), angular_momentum_max=np.zeros(n),
+                            linear_momentum_max=np.zeros(n), status=status, time=res.time, steps=10 * res.samples,
+                            samples=res.samples)
+    group = np.repeat(np.arange(N_GROUPS), REPLICAS)
+    return observers, acc, result, group
+
+
+def test_vectorised_tables_equal_a_per_group_loop(accumulators):
+    observers, acc, res, group = accumulators
+    fit = analysis.FitConfig(n_boot=30, seed=4)
+    tables = group_tables(res, acc, observers, group, np.tile(np.arange(REPLICAS), N_GROUPS), np.ones(group.size), fit=fit)
+    summary = tables.summary.set_index("group")
+    seg = observers.readout("msd", acc, res).m
+    bouts = observers.readout("bouts", acc, res)
+    window = observers.config.msd.window
+    ok = res.status == 0
+    assert np.isnan(summary.loc[7, "alpha"]) and summary.loc[7, "n_excluded"] == REPLICAS
+    assert summary.loc[3, "n_excluded"] == 1
+    checked = 0
+    for g in range(N_GROUPS):
+        members = (group == g) & ok
+        if not members.any():
+            continue
+        ref = loop_fit_msd(seg.lags, seg.sums[members][:, :, 3], seg.counts, window, fit.n_boot, fit.seed)
+        for col, value in ref.items():
+            assert summary.loc[g, col] == pytest.approx(value, rel=1e-10, abs=1e-12), (g, col)
+        mean = seg.sums[members].sum(axis=0) / (seg.counts[:, None] * members.sum())
+        mask = (seg.lags >= window[0]) & (seg.lags <= window[1])
+        z = np.array([loop_loglog(seg.lags[mask], mean[mask, j])[0] for j in range(len(seg.moments))])
+        np.testing.assert_allclose(summary.loc[g, [f"zeta_{q:g}" for q in seg.moments]].to_numpy(float), z, rtol=1e-10)
+        s1, s2, qc = loop_bilinear(seg.moments, z)
+        assert (summary.loc[g, "zeta_slope_low"], summary.loc[g, "zeta_slope_high"], summary.loc[g, "zeta_q_c"]) == \
+            pytest.approx((s1, s2, qc), rel=1e-8, abs=1e-10)
+        hist = bouts.hist[members].sum(axis=0)
+        nu = loop_nu(bouts.edges, hist, bouts.t_min)
+        assert summary.loc[g, "nu"] == pytest.approx(nu, rel=1e-7, nan_ok=True), g
+        assert summary.loc[g, "n_bouts"] == hist.sum()
+        rows = tables.msd[(tables.msd.group == g) & (tables.msd.estimator == "segments")]
+        np.testing.assert_allclose(rows.msd.to_numpy(), mean[:, 3], rtol=1e-13)
+        checked += 1
+    assert checked == N_GROUPS - 1
+    assert np.isfinite(summary.nu).sum() > N_GROUPS / 2  # the tail fits are exercised, not skipped
+    # the msd table interleaves the two estimators group by group, as the loop wrote it
+    first = tables.msd.drop_duplicates("group", keep="first")
+    assert (first.estimator == "segments").all() and first.group.is_monotonic_increasing
+
+
+def test_groups_sums_and_blocks():
+    group = np.array([5, 2, 5, 2, 9, 5])
+    ok = np.array([True, True, False, True, False, True])
+    g = Groups(group, ok)
+    assert g.ids.tolist() == [2, 5, 9] and g.size.tolist() == [2, 3, 1] and g.n_ok.tolist() == [2, 2, 0]
+    values = np.arange(6.0)
+    assert g.sum(values).tolist() == [1 + 3, 0 + 5, 0]
+    assert np.isnan(g.mean(values)[2]) and g.mean(values)[0] == 2.0
+    assert g.mean_all(values).tolist() == [2.0, (0 + 2 + 5) / 3, 4.0]
+    (where, members), = list(g.blocks())
+    assert where.tolist() == [0, 1] and members.tolist() == [[1, 3], [0, 5]]
+
+
+def test_nu_of_an_exact_power_law_histogram():
+    """Counts proportional to the bin probabilities of nu = 1.4: the MLE returns 1.4 to round-off."""
+    edges = 2.0 ** (np.arange(41) / 4)
+    p = edges[:-1] ** -1.4 - np.append(edges[1:-1] ** -1.4, 0.0)
+    f = analysis.fit_nu(edges, 1e6 * p / p.sum(), t_min=1.0)
+    assert f.nu == pytest.approx(1.4, abs=1e-10)
+    assert 0 < f.nu_err < 0.01
