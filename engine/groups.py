@@ -3,11 +3,15 @@
 A *group* is one initial condition and its replicas.  :class:`Groups` sorts the good trajectories
 (status 0) by group once; every per-group sum, mean and the blocks of equal-sized groups that the
 bootstrap needs are then array operations, linear in the number of trajectories (no Python loop over
-groups, no scan of all trajectories per group).
+groups, no scan of all trajectories per group).  Work on many groups goes in slices of
+:data:`GROUP_BLOCK` groups (:meth:`Groups.slices`), so temporaries stay bounded whatever the run size.
 """
 from __future__ import annotations
 
 import numpy as np
+
+GROUP_BLOCK = 1 << 16
+"""Groups per slice of per-group work."""
 
 
 class Groups:
@@ -22,26 +26,34 @@ class Groups:
         good = np.flatnonzero(ok)
         self.order = good[np.argsort(self.inverse[good], kind="stable")]  # good trajectories, by group
         self.n_ok = np.bincount(self.inverse[good], minlength=g)
-        self.starts = np.concatenate([[0], np.cumsum(self.n_ok)[:-1]]).astype(np.int64)
+        self.starts = np.concatenate([[0], np.cumsum(self.n_ok)]).astype(np.int64)  # G + 1 offsets into order
         self.has_members = self.n_ok > 0
+        self._in_order = bool(self.order.size == self.inverse.size and np.all(self.order == np.arange(self.order.size)))
 
     def __len__(self) -> int:
         return self.ids.size
 
-    def sum(self, values: np.ndarray) -> np.ndarray:
-        """Per-group sum over the good trajectories of ``values`` (N, ...) -> (G, ...); 0 for a group
-        without any."""
+    def slices(self, block: int = GROUP_BLOCK):
+        """Consecutive slices of at most ``block`` group positions, covering all groups."""
+        return [slice(a, min(a + block, len(self))) for a in range(0, len(self), block)]
+
+    def sum(self, values: np.ndarray, sel: slice = slice(None)) -> np.ndarray:
+        """Per-group sum over the good trajectories of ``values`` (N, ...) for the groups in ``sel`` ->
+        (g, ...); 0 for a group without any.  Trajectories already in group order are not gathered."""
+        a, b, _ = sel.indices(len(self))
+        lo, hi = self.starts[a], self.starts[b]
+        has = self.has_members[a:b]
         values = np.asarray(values)
-        out = np.zeros((len(self),) + values.shape[1:], dtype=np.result_type(values.dtype, np.float64))
-        if self.order.size:
-            sums = np.add.reduceat(values[self.order], self.starts[self.has_members], axis=0)
-            out[self.has_members] = sums
+        out = np.zeros((b - a,) + values.shape[1:], dtype=np.result_type(values.dtype, np.float64))
+        if hi > lo:
+            taken = values[lo:hi] if self._in_order else values[self.order[lo:hi]]
+            out[has] = np.add.reduceat(taken, self.starts[a:b][has] - lo, axis=0)
         return out
 
-    def mean(self, values: np.ndarray) -> np.ndarray:
+    def mean(self, values: np.ndarray, sel: slice = slice(None)) -> np.ndarray:
         """Per-group mean over the good trajectories; NaN for a group without any."""
-        s = self.sum(values)
-        n = self.n_ok.reshape((-1,) + (1,) * (s.ndim - 1))
+        s = self.sum(values, sel)
+        n = self.n_ok[sel].reshape((-1,) + (1,) * (s.ndim - 1))
         with np.errstate(invalid="ignore", divide="ignore"):
             return np.where(n > 0, s / np.maximum(n, 1), np.nan)
 
@@ -49,11 +61,13 @@ class Groups:
         """Per-group mean over all trajectories (good or not) of a 1-D array."""
         return np.bincount(self.inverse, weights=values, minlength=len(self)) / self.size
 
-    def blocks(self):
+    def blocks(self, sel: slice = slice(None)):
         """(group positions (g,), member trajectory indices (g, n)) for each n of good trajectories per
-        group that occurs (groups without any are left out)."""
-        for n in np.unique(self.n_ok[self.has_members]):
-            where = np.flatnonzero(self.n_ok == n)
+        group that occurs among the groups in ``sel`` (groups without any are left out)."""
+        a, b, _ = sel.indices(len(self))
+        n_ok = self.n_ok[a:b]
+        for n in np.unique(n_ok[n_ok > 0]):
+            where = a + np.flatnonzero(n_ok == n)
             yield where, self.order[self.starts[where][:, None] + np.arange(n)]
 
     def masked(self, values: np.ndarray) -> np.ndarray:

@@ -7,7 +7,6 @@ once (engine.groups.Groups); this module only merges them, in column order.
 """
 from __future__ import annotations
 
-from collections import defaultdict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -47,38 +46,58 @@ def trajectories_table(res: EnsembleResult, group: np.ndarray, replica: np.ndarr
     return df
 
 
+class GroupStatistics:
+    """The per-group statistics of one ensemble (or a whole run): the summary and trajectories tables,
+    computed for all groups at once (engine.groups), and the rows of the per-group tables (msd, bouts)
+    produced slice by slice of groups, so that a run of a million groups streams them to the store.
+
+    ``acc`` (N, columns) is in the layout of ``observers``; ``params`` (optional) has one row per group
+    (index = group id) with the initial-condition parameters, copied into the summary.
+    """
+
+    def __init__(self, res: EnsembleResult, acc: np.ndarray, observers: Observers, group: np.ndarray,
+                 replica: np.ndarray, energy: np.ndarray, params: pd.DataFrame | None = None,
+                 fit: FitConfig = FitConfig()):
+        self.readouts = observers.readouts(acc, res)
+        self.trajectories = trajectories_table(res, group, replica, energy, self.readouts)
+        self.groups = groups = Groups(group, res.status == 0)
+        summary = {"group": groups.ids.astype(np.int64), "energy": groups.mean_all(np.asarray(energy, float)),
+                   "n_trajectories": groups.size.astype(np.int64),
+                   "n_excluded": (groups.size - groups.n_ok).astype(np.int64)}
+        for r in self.readouts:
+            summary.update(r.group_summary(groups, fit, summary))
+        self.summary = pd.DataFrame(summary)
+        if params is not None and len(self.summary):
+            self.summary = self.summary.merge(params, left_on="group", right_index=True, how="left")
+
+    def tables_with_rows(self) -> list[str]:
+        return sorted({r.table for r in self.readouts if r.table is not None})
+
+    def rows(self, name: str):
+        """The rows of table ``name``, one DataFrame per slice of groups, group by group (the parts of
+        two observables writing the same table interleaved per group, as in one loop over groups)."""
+        for sel in self.groups.slices():
+            parts = [p for r in self.readouts if r.table == name and (p := r.group_rows(self.groups, sel)) is not None]
+            if not parts:
+                continue
+            df = pd.concat(parts, ignore_index=True) if len(parts) > 1 else parts[0]
+            if len(parts) > 1:
+                df = df.iloc[np.argsort(df["group"].to_numpy(), kind="stable")].reset_index(drop=True)
+            yield df
+
+    def table(self, name: str) -> pd.DataFrame:
+        parts = list(self.rows(name))
+        return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
+
+    def tables(self) -> Tables:
+        return Tables(summary=self.summary, trajectories=self.trajectories, msd=self.table("msd"),
+                      bouts=self.table("bouts"))
+
+
 def group_tables(res: EnsembleResult, acc: np.ndarray, observers: Observers, group: np.ndarray,
                  replica: np.ndarray, energy: np.ndarray, params: pd.DataFrame | None = None,
                  fit: FitConfig = FitConfig()) -> Tables:
-    """Merge per-trajectory results and accumulators (acc: (N, columns) in the layout of ``observers``)
-    into per-group statistics and fits (the summary, trajectories, msd and bouts tables), vectorised
-    over groups (engine.groups).
-
-    ``params`` (optional) has one row per group (index = group id) with the initial-condition
-    parameters, copied into the summary.  The series and poincare tables come from what the host
-    drained (engine.observables.series, engine.observables.poincare).
-    """
-    readouts = observers.readouts(acc, res)
-    traj = trajectories_table(res, group, replica, energy, readouts)
-    ok = res.status == 0
-    groups = Groups(group, ok)
-    summary = {"group": groups.ids.astype(np.int64), "energy": groups.mean_all(np.asarray(energy, float)),
-               "n_trajectories": groups.size.astype(np.int64), "n_excluded": (groups.size - groups.n_ok).astype(np.int64)}
-    parts = defaultdict(list)
-    for r in readouts:
-        summary.update(r.group_summary(groups, fit, summary))
-        if r.table is not None and (part := r.group_rows(groups)) is not None:
-            parts[r.table].append(part)
-    summary = pd.DataFrame(summary)
-    if params is not None and len(summary):
-        summary = summary.merge(params, left_on="group", right_index=True, how="left")
-
-    def joined(name):
-        if not parts[name]:
-            return pd.DataFrame()
-        df = pd.concat(parts[name], ignore_index=True)
-        if len(parts[name]) > 1:  # interleave the parts group by group (each part is group-major)
-            df = df.iloc[np.argsort(df["group"].to_numpy(), kind="stable")].reset_index(drop=True)
-        return df
-
-    return Tables(summary=summary, trajectories=traj, msd=joined("msd"), bouts=joined("bouts"))
+    """The summary, trajectories, msd and bouts tables in memory (:class:`GroupStatistics`).  The
+    series and poincare tables come from what the host drained (engine.observables.series,
+    engine.observables.poincare)."""
+    return GroupStatistics(res, acc, observers, group, replica, energy, params, fit).tables()

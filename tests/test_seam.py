@@ -85,8 +85,8 @@ class ThetaMeanReadout(ob.Readout):
     def trajectory_columns(self):
         return {"theta_mean": self.mean}
 
-    def group_summary(self, members, fit, summary):
-        return {"theta_mean": float(self.mean[members].mean())}
+    def group_summary(self, groups, fit, summary):
+        return {"theta_mean": groups.mean(self.mean)}
 
 
 def _theta_sum_kernel():

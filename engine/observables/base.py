@@ -76,8 +76,9 @@ class Readout:
         ``summary`` holds the columns earlier observables already gave."""
         return {}
 
-    def group_rows(self, groups) -> pd.DataFrame | None:
-        """Rows of its table for every group with good trajectories, group by group."""
+    def group_rows(self, groups, sel: slice) -> pd.DataFrame | None:
+        """Rows of its table for the groups in ``sel`` (a slice of group positions) that have good
+        trajectories, group by group."""
         return None
 
 

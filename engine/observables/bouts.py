@@ -72,31 +72,28 @@ class BoutsReadout(Readout):
 
     def __init__(self, edges, hist, first, running, t_min):
         self.edges, self.hist, self.first, self.running, self.t_min = edges, hist, first, running, t_min
-        self._pooled = None
-
-    def pooled(self, groups) -> np.ndarray:
-        """Per-group histogram over the good trajectories, (G, n_bins)."""
-        if self._pooled is None:
-            self._pooled = groups.sum(self.hist)
-        return self._pooled
 
     def group_summary(self, groups, fit, summary):
         if not groups.has_members.any():
             return {}
-        hist = self.pooled(groups)
-        nu = analysis.fit_nu_rows(self.edges, hist, self.t_min)
+        n = len(groups)
+        nu, err, n_tail, n_bouts = (np.full(n, np.nan) for _ in range(4))
+        t0 = self.t_min
+        for sel in groups.slices():
+            hist = groups.sum(self.hist, sel)
+            f = analysis.fit_nu_rows(self.edges, hist, self.t_min)
+            nu[sel], err[sel], n_tail[sel], n_bouts[sel], t0 = f.nu, f.nu_err, f.n_tail, hist.sum(axis=1), f.t_min
         censored = groups.sum((self.first > 0).astype(np.int64) + (self.running > 0).astype(np.int64))
-        return {"nu": groups.masked(nu.nu), "nu_lo": groups.masked(nu.nu - 1.96 * nu.nu_err),
-                "nu_hi": groups.masked(nu.nu + 1.96 * nu.nu_err),
-                "nu_t_min": groups.masked(np.full(len(groups), nu.t_min)),
-                "n_bouts_tail": groups.masked(nu.n_tail.astype(np.int64)),
-                "n_bouts": groups.masked(hist.sum(axis=1).astype(np.int64)),
+        return {"nu": groups.masked(nu), "nu_lo": groups.masked(nu - 1.96 * err), "nu_hi": groups.masked(nu + 1.96 * err),
+                "nu_t_min": groups.masked(np.full(n, t0)), "n_bouts_tail": groups.masked(n_tail.astype(np.int64)),
+                "n_bouts": groups.masked(n_bouts.astype(np.int64)),
                 "n_bouts_censored": groups.masked(censored.astype(np.int64))}
 
-    def group_rows(self, groups):
-        has = groups.has_members
+    def group_rows(self, groups, sel):
+        has = groups.has_members[sel]
         if not has.any():
             return None
-        ids, n_bins = groups.ids[has], self.hist.shape[1]
+        ids, n_bins = groups.ids[sel][has], self.hist.shape[1]
         return pd.DataFrame({"group": np.repeat(ids.astype(np.int64), n_bins), "t_lo": np.tile(self.edges[:-1], ids.size),
-                             "t_hi": np.tile(self.edges[1:], ids.size), "count": self.pooled(groups)[has].reshape(-1)})
+                             "t_hi": np.tile(self.edges[1:], ids.size),
+                             "count": groups.sum(self.hist, sel)[has].reshape(-1)})

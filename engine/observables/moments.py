@@ -20,6 +20,10 @@ DEFAULT_MOMENTS = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0)
 
 
 
+ESTIMATORS = ("segments", "multitau")
+"""Values of the msd table's ``estimator`` column (a categorical with these categories)."""
+
+
 def half_integer_orders(moments) -> tuple[int, ...]:
     """2q for each q; raises unless every q is a distinct positive multiple of 1/2."""
     twice = []
@@ -62,31 +66,31 @@ class Moments:
 class MomentsReadout(Readout):
     """Group rows of the ``msd`` table (one per lag: count, S_q, msd) and the summary fits: alpha and D
     with bootstrap intervals and the window-halves check (analysis.fit_msd_groups), zeta(q) and its
-    bilinear fit.  A second moment estimator adds rows only (the first one fitted the summary)."""
+    bilinear fit.  A second moment estimator adds rows only (the first one fitted the summary).
+    Work goes slice by slice of groups (engine.groups), so memory stays bounded."""
 
     table = "msd"
 
     def __init__(self, moments: Moments, estimator: str, window):
         self.m, self.estimator, self.window = moments, estimator, tuple(window)
-        self._means = None
 
-    def means(self, groups) -> np.ndarray:
-        """Per-group S_q(lag), (G, n_lags, n_q): sums over the good trajectories / (counts x their number)."""
-        if self._means is None:
-            with np.errstate(invalid="ignore", divide="ignore"):
-                self._means = groups.sum(self.m.sums) / (self.m.counts[None, :, None] * groups.n_ok[:, None, None])
-        return self._means
+    def means(self, groups, sel: slice) -> np.ndarray:
+        """Per-group S_q(lag) of the groups in ``sel``, (g, n_lags, n_q): sums over the good
+        trajectories / (counts x their number)."""
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return groups.sum(self.m.sums, sel) / (self.m.counts[None, :, None] * groups.n_ok[sel, None, None])
 
-    def group_rows(self, groups):
-        has = groups.has_members
+    def group_rows(self, groups, sel):
+        has = groups.has_members[sel]
         if not has.any():
             return None
         m, n_lags = self.m, len(self.m.lags)
-        ids, n_ok = groups.ids[has], groups.n_ok[has]
-        mean = self.means(groups)[has]
+        ids, n_ok = groups.ids[sel][has], groups.n_ok[sel][has]
+        mean = self.means(groups, sel)[has]
         rows = ids.size * n_lags
         df = pd.DataFrame({"group": np.repeat(ids.astype(np.int64), n_lags),
-                           "estimator": pd.Categorical.from_codes(np.zeros(rows, np.int8), [self.estimator]),
+                           "estimator": pd.Categorical.from_codes(
+                               np.full(rows, ESTIMATORS.index(self.estimator), np.int8), ESTIMATORS),
                            "lag": np.tile(m.lags, ids.size), "count": (n_ok[:, None] * m.counts[None, :]).reshape(-1)})
         for j, q in enumerate(m.moments):
             df[moment_column(q)] = mean[:, :, j].reshape(-1)
@@ -97,26 +101,30 @@ class MomentsReadout(Readout):
     def group_summary(self, groups, fit, summary):
         if "alpha" in summary:  # the other moment estimator already fitted these groups
             return {}
-        m, out, n = self.m, {}, len(groups)
-        if 2.0 in m.moments:
-            j = list(m.moments).index(2.0)
-            cols = {c: np.full(n, np.nan) for c in ("alpha", "alpha_lo", "alpha_hi", "D", "D_lo", "D_hi",
-                                                    "alpha_first_half", "alpha_second_half", "halves_agree")}
-            msd = m.sums[:, :, j]
-            for where, members in groups.blocks():
-                f = analysis.fit_msd_groups(m.lags, msd[members], m.counts, self.window, fit.n_boot, fit.seed)
-                for c in cols:
-                    cols[c][where] = getattr(f, c)
-            if groups.has_members.all():
-                cols["halves_agree"] = cols["halves_agree"].astype(bool)
-            out.update(cols)
-        z = analysis.zeta(m.lags, self.means(groups), self.window)  # (G, n_q)
-        for k, q in enumerate(m.moments):
-            out[f"zeta_{q:g}"] = z[:, k]
-        finite = np.isfinite(z).all(axis=1)
-        if len(m.moments) >= 3 and finite.any():
-            b = analysis.bilinear_zeta_rows(m.moments, z[finite])
-            for col, values in (("zeta_slope_low", b.slope_low), ("zeta_slope_high", b.slope_high), ("zeta_q_c", b.q_c)):
-                out[col] = np.full(n, np.nan)
-                out[col][finite] = values
+        m, n = self.m, len(groups)
+        fits = ("alpha", "alpha_lo", "alpha_hi", "D", "D_lo", "D_hi", "alpha_first_half", "alpha_second_half",
+                "halves_agree") if 2.0 in m.moments else ()
+        zetas = ["zeta_" + format(q, "g") for q in m.moments]
+        bilinear = ("zeta_slope_low", "zeta_slope_high", "zeta_q_c") if len(m.moments) >= 3 else ()
+        out = {c: np.full(n, np.nan) for c in (*fits, *zetas, *bilinear)}
+        msd = m.sums[:, :, list(m.moments).index(2.0)] if fits else None
+        for sel in groups.slices():
+            z = analysis.zeta(m.lags, self.means(groups, sel), self.window)  # (g, n_q)
+            for k, name in enumerate(zetas):
+                out[name][sel] = z[:, k]
+            finite = np.flatnonzero(np.isfinite(z).all(axis=1))
+            if bilinear and finite.size:
+                b = analysis.bilinear_zeta_rows(m.moments, z[finite])
+                at = sel.start + finite
+                out["zeta_slope_low"][at], out["zeta_slope_high"][at], out["zeta_q_c"][at] = b.slope_low, b.slope_high, b.q_c
+            if msd is not None:
+                for where, members in groups.blocks(sel):
+                    f = analysis.fit_msd_groups(m.lags, msd[members], m.counts, self.window, fit.n_boot, fit.seed)
+                    for c in fits:
+                        out[c][where] = getattr(f, c)
+        if msd is not None and groups.has_members.all():
+            out["halves_agree"] = out["halves_agree"].astype(bool)
+        if bilinear and np.isnan(out["zeta_q_c"]).all():
+            for c in bilinear:
+                del out[c]
         return out
