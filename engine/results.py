@@ -145,10 +145,14 @@ class Checkpoint:
 
     DEVICE = ("state", "theta", "diag", "status", "acc")
 
+    def write(self, f) -> None:
+        """Write as .npz to the binary file object ``f`` (streamed: no copy of the whole in memory)."""
+        np.savez(f, **{k: getattr(self, k) for k in self.DEVICE}, samples=np.array(self.samples),
+                 series=self.series, crossings=self.crossings, crossings_dropped=np.array(self.crossings_dropped))
+
     def to_bytes(self) -> bytes:
         buf = io.BytesIO()
-        np.savez(buf, **{k: getattr(self, k) for k in self.DEVICE}, samples=np.array(self.samples),
-                 series=self.series, crossings=self.crossings, crossings_dropped=np.array(self.crossings_dropped))
+        self.write(buf)
         return buf.getvalue()
 
     @classmethod
@@ -157,35 +161,37 @@ class Checkpoint:
             return cls(**{k: z[k] for k in cls.DEVICE}, samples=int(z["samples"]), series=z["series"],
                        crossings=z["crossings"], crossings_dropped=int(z["crossings_dropped"]))
 
-    def per_trajectory(self, n: int) -> "TrajectoryArrays":
-        """The device arrays as (n, ...) per-trajectory arrays (padding lanes dropped)."""
-        layout = LaneLayout(n, self.theta.shape[1])
-        return TrajectoryArrays(state=layout.from_lanes(self.state), theta=layout.from_lanes(self.theta),
-                                diag=layout.from_lanes(self.diag), status=layout.from_lanes(self.status),
-                                acc=layout.from_lanes(self.acc))
+    @property
+    def lanes(self) -> int:
+        return self.theta.shape[1]
 
 
-@dataclass
-class TrajectoryArrays:
-    """Per-trajectory arrays of one or more checkpoints: state (N, 12), theta (N,), diag (N, 4),
-    status (N,), acc (N, columns)."""
+class RunArrays:
+    """Per-trajectory arrays of a whole run, filled chunk by chunk from checkpoints: ``state`` (N, 12),
+    ``theta`` (N,), ``diag`` (N, 4), ``status`` (N,), ``acc`` (N, columns) in the run's standard
+    accumulator layout.  Each chunk is copied lane by lane, so no transposed copy of it is made."""
 
-    state: np.ndarray
-    theta: np.ndarray
-    diag: np.ndarray
-    status: np.ndarray
-    acc: np.ndarray
+    def __init__(self, n: int, n_acc: int):
+        self.n = n
+        self.state = np.zeros((n, STATE_COLUMNS))
+        self.theta = np.zeros(n)
+        self.diag = np.zeros((n, len(DIAG_COLUMNS)))
+        self.status = np.zeros(n, dtype=np.int32)
+        self.acc = np.zeros((n, max(1, n_acc)))
+
+    def add(self, trajectories: np.ndarray, ckpt: Checkpoint, columns: np.ndarray | None = None) -> None:
+        """Copy a chunk holding run trajectories ``trajectories`` (in its order); ``columns`` picks and
+        orders its accumulator columns (None: all)."""
+        lanes = ckpt.lanes
+        for l in range(lanes):
+            rows = trajectories[l::lanes]
+            k = rows.size
+            self.state[rows] = ckpt.state[:k, :, l]
+            self.theta[rows] = ckpt.theta[:k, l]
+            self.diag[rows] = ckpt.diag[:k, :, l]
+            self.status[rows] = ckpt.status[:k, l]
+            acc = ckpt.acc[:k, :, l]
+            self.acc[rows] = acc if columns is None else acc[:, columns]
 
     def result(self, samples: int, sample_stride: int, dt: float) -> EnsembleResult:
         return EnsembleResult.from_arrays(self.state, self.theta, self.diag, self.status, samples, sample_stride, dt)
-
-
-def merge_chunks(parts, n: int, n_acc: int) -> TrajectoryArrays:
-    """Per-trajectory arrays of a whole run from its chunks: ``parts`` yields (trajectory indices,
-    TrajectoryArrays with accumulator columns already in the run's standard layout)."""
-    out = TrajectoryArrays(state=np.zeros((n, STATE_COLUMNS)), theta=np.zeros(n), diag=np.zeros((n, len(DIAG_COLUMNS))),
-                           status=np.zeros(n, dtype=np.int32), acc=np.zeros((n, max(1, n_acc))))
-    for members, arrays in parts:
-        for name in ("state", "theta", "diag", "status", "acc"):
-            getattr(out, name)[members] = getattr(arrays, name)
-    return out

@@ -1,15 +1,22 @@
-"""Run a study: time slices, checkpoints, resume, local or Dask execution, progress.
+"""Run a study: time slices, checkpoints by wall time, resume, local or Dask execution, progress.
 
-Flow: study -> plan (engine.plan: groups, initial states, chunks) -> executor -> chunk checkpoints ->
-tables -> store.  A *slice* advances one chunk by ``slice_steps``.  After every slice the chunk's
-complete state (engine.results.Checkpoint: device arrays, drained series and crossings) is written to
-``chunks/chunk_NNNNN.npz`` atomically, and the manifest's progress with it.  A run killed at any moment
-resumes from the last checkpoint of every chunk and ends with exactly the numbers of an uninterrupted
-run: the kernel is deterministic and the checkpoint is the full state, bit for bit.
+Flow: study -> plan (engine.plan: groups, initial states, chunks) -> executor -> tables -> store.  A
+*slice* advances one chunk by ``slice_steps`` (automatic: about a second of kernel time); progress and
+the manifest are updated after every slice.  The complete state of every chunk
+(engine.results.Checkpoint: device arrays, drained series and crossings) is written to
+``chunks/chunk_NNNNN.npz`` atomically every ``run.checkpoint_every`` seconds of wall time, and when the
+run is interrupted (Ctrl-C, SIGTERM).  A run killed at any moment resumes from the last checkpoint of
+every chunk and ends with exactly the numbers of an uninterrupted run: the kernel is deterministic and
+the checkpoint is the full state, bit for bit.
 
-Executors: in-process (default), a ``dask.distributed.LocalCluster`` of N single-threaded worker
-processes (``workers=N``), or an existing cluster (``scheduler="tcp://host:port"``).  Chunks are the
-tasks, results come back as NumPy, and only this process writes the store.
+Executors: in-process (default: the ensembles stay live between slices, and a checkpoint is a copy
+taken only when one is due), a ``dask.distributed.LocalCluster`` of N single-threaded worker processes
+(``workers=N``), or an existing cluster (``scheduler="tcp://host:port"``); on a cluster every slice
+returns its chunk's checkpoint, since the next slice may run on another worker.  Chunks are the tasks,
+results come back as NumPy, and only this process writes the store.
+
+The manifest records the wall time of each phase (``phases``: integrate, checkpoint, fit, store) and
+the checkpoint bytes written; ``wall_s`` is the whole run.
 """
 from __future__ import annotations
 
@@ -26,36 +33,39 @@ from . import __version__
 from .analysis import FitConfig
 from .observables.poincare import crossings_table
 from .plan import ChunkSpec, Plan, plan
-from .results import CROSSING_COLUMNS, Checkpoint, merge_chunks
-from .store import Manifest, Store, atomic_write_bytes
+from .results import CROSSING_COLUMNS, Checkpoint, RunArrays
+from .store import Manifest, Store, atomic_write, atomic_write_bytes
 from .study import Study, StudyError
-from .tables import group_tables
+from .tables import GroupStatistics
 
 SLICE_TARGET = 2e8
 """Triangle-steps per slice at most when the study does not set slice_steps (~1-2 s on a 2-core CPU)."""
 
 
 class Interrupted(RuntimeError):
-    """Ctrl-C: the run stopped cleanly after saving its last slice."""
+    """Ctrl-C or SIGTERM: the run stopped cleanly after checkpointing its last slice."""
 
 
 _live: dict = {}
 """Per process: chunk key -> live Ensemble, so consecutive slices skip the host round trip."""
 
 
-def advance_chunk(spec: ChunkSpec, ckpt: Checkpoint | None, n_steps: int, threads: int | None = None,
-                  run_key: str = "") -> Checkpoint:
-    """Advance one chunk by n_steps from its checkpoint (None = from the initial states) and return
-    the new checkpoint.  A kept series is trimmed to ``observe.series.until``."""
+def advance_chunk(spec: ChunkSpec, ckpt: Checkpoint | None, samples: int, n_steps: int, threads: int | None = None,
+                  run_key: str = "", checkpoint: bool = True):
+    """Advance one chunk, now at ``samples`` sample points, by n_steps: its live ensemble in this process
+    if there is one at that point, else one rebuilt from ``ckpt`` (None: from the initial states).  A
+    kept series is trimmed to ``observe.series.until``.  Returns (samples reached, the new Checkpoint
+    or None if ``checkpoint`` is False)."""
     from .ensemble import Ensemble
     from .model import Parameters
 
     key = (run_key, spec.index)
     ens = _live.get(key)
-    samples = 0 if ckpt is None else ckpt.samples
     if ens is None or ens.samples != samples:
         from . import backend
 
+        if (ckpt.samples if ckpt is not None else 0) != samples:
+            raise RuntimeError(f"chunk {spec.index}: no state at sample {samples} in this process")
         backend.ensure(spec.arch, spec.precision, threads)
         ens = Ensemble(Parameters(*spec.params), spec.q, spec.v, dt=spec.dt, integrator=spec.integrator,
                        precision=spec.precision, arch=spec.arch, sample_stride=spec.sample_stride,
@@ -68,27 +78,37 @@ def advance_chunk(spec: ChunkSpec, ckpt: Checkpoint | None, n_steps: int, thread
         kept = ens.series_points()
         ens.series = [kept[:, : series.points_until(kept.shape[1])]]
     _live[key] = ens
-    return ens.checkpoint()
+    return ens.samples, (ens.checkpoint() if checkpoint else None)
+
+
+def live_checkpoint(spec: ChunkSpec, run_key: str) -> Checkpoint:
+    """The checkpoint of a chunk's live ensemble in this process."""
+    return _live[(run_key, spec.index)].checkpoint()
 
 
 # ----------------------------------------------------------------------------- executors
 
 
 class LocalExecutor:
-    """Runs slices one after another in this process (all CPU threads to Taichi)."""
+    """Runs slices one after another in this process (all CPU threads to Taichi); the ensembles stay
+    live, so a checkpoint is taken only when asked for."""
 
     threads = None
 
     def run_slices(self, tasks):
-        for spec, ckpt, n, key in tasks:
-            yield spec.index, advance_chunk(spec, ckpt, n, self.threads, key)
+        for spec, ckpt, samples, n, key in tasks:
+            yield spec.index, *advance_chunk(spec, ckpt, samples, n, self.threads, key, checkpoint=False)
+
+    def checkpoint(self, spec: ChunkSpec, run_key: str) -> Checkpoint:
+        return live_checkpoint(spec, run_key)
 
     def close(self):
         pass
 
 
 class DaskExecutor:
-    """Runs slices as Dask tasks, one per chunk at a time, as they complete."""
+    """Runs slices as Dask tasks, one per chunk at a time, as they complete; each returns its chunk's
+    checkpoint (the next slice may run on another worker)."""
 
     def __init__(self, workers: int | None = None, scheduler: str | None = None):
         from dask.distributed import Client, LocalCluster
@@ -103,10 +123,13 @@ class DaskExecutor:
     def run_slices(self, tasks):
         from dask.distributed import as_completed
 
-        futures = {self.client.submit(advance_chunk, spec, ckpt, n, 1, key, pure=False): spec.index
-                   for spec, ckpt, n, key in tasks}
+        futures = {self.client.submit(advance_chunk, spec, ckpt, samples, n, 1, key, True, pure=False): spec.index
+                   for spec, ckpt, samples, n, key in tasks}
         for fut in as_completed(futures):
-            yield futures[fut], fut.result()
+            yield futures[fut], *fut.result()
+
+    def checkpoint(self, spec: ChunkSpec, run_key: str) -> Checkpoint:
+        raise RuntimeError("a Dask slice returns its checkpoint; there is no live ensemble here")
 
     def close(self):
         self.client.close()
@@ -115,6 +138,27 @@ class DaskExecutor:
 
 
 # ----------------------------------------------------------------------------- the run loop
+
+
+def _state(spec: ChunkSpec, ckpts: dict, executor, run_key: str) -> Checkpoint:
+    """A chunk's latest state: the checkpoint in hand (read at resume, or returned by a Dask slice),
+    else a copy of its live ensemble (the local executor keeps no checkpoint between slices)."""
+    c = ckpts[spec.index]
+    return c if c is not None else executor.checkpoint(spec, run_key)
+
+
+class _Clock:
+    """Wall time by phase (seconds), added to what a resumed run had already spent."""
+
+    PHASES = ("integrate", "checkpoint", "fit", "store")
+
+    def __init__(self, before: dict | None):
+        self.spent = {p: float((before or {}).get(p, 0.0)) for p in self.PHASES}
+
+    def add(self, phase: str, since: float) -> float:
+        now = time.time()
+        self.spent[phase] += now - since
+        return now
 
 
 def _versions() -> dict:
@@ -135,7 +179,7 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
     prep = plan(study, source)
     it = study.integrate
     n_steps = it.n_steps
-    n_traj = prep.q.shape[0]
+    n_traj = prep.n_trajectories
     if not (workers or scheduler):  # an unavailable arch or precision fails before anything is stored
         from . import backend
 
@@ -156,46 +200,68 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
     for spec in prep.chunks:
         f = _checkpoint_path(path, spec.index)
         ckpts[spec.index] = Checkpoint.load(f) if f.exists() else None
-    done_steps = {i: 0 if c is None else c.samples * it.sample_stride for i, c in ckpts.items()}
+    samples = {i: 0 if c is None else c.samples for i, c in ckpts.items()}
+    saved = dict(samples)  # sample reached by each chunk's checkpoint on disk
+    target = n_steps // it.sample_stride
     slice_steps = it.slice_steps or _auto_slice(n_steps, max(len(s.trajectories) for s in prep.chunks), it.sample_stride)
     executor = DaskExecutor(workers, scheduler) if (workers or scheduler) else LocalExecutor()
     stop = {"flag": False}
-    previous = signal.signal(signal.SIGINT, lambda *_: stop.update(flag=True)) \
-        if signal.getsignal(signal.SIGINT) is signal.default_int_handler else None
-    bar = _progress_bar(progress, n_traj * n_steps, sum(len(s.trajectories) * d for s, d in
-                                                         zip(prep.chunks, done_steps.values())), n_traj, it.dt)
-    t_start, wall0, slices = time.time(), float(manifest.wall_s or 0.0), 0
-    steps_at_start = sum(len(s.trajectories) * done_steps[s.index] for s in prep.chunks)
+    previous = _catch_signals(stop)
+    done_steps = sum(len(s.trajectories) * samples[s.index] for s in prep.chunks) * it.sample_stride
+    bar = _progress_bar(progress, n_traj * n_steps, done_steps, n_traj)
+    clock = _Clock(manifest.phases)
+    wall0, steps_at_start, t_start, slices = float(manifest.wall_s or 0.0), done_steps, time.time(), 0
+    last_saved, key = time.time(), str(path)
+
+    def save_checkpoints():
+        """Write the checkpoint of every chunk that advanced since its last one."""
+        nonlocal last_saved
+        t = time.time()
+        for spec in prep.chunks:
+            if samples[spec.index] > saved[spec.index]:
+                c = _state(spec, ckpts, executor, key)
+                atomic_write(_checkpoint_path(path, spec.index), c.write)
+                manifest.checkpoint_bytes = (manifest.checkpoint_bytes or 0) + _checkpoint_path(path, spec.index).stat().st_size
+                saved[spec.index] = samples[spec.index]
+        last_saved = clock.add("checkpoint", t)
+
+    def record_progress():
+        total = sum(len(s.trajectories) * samples[s.index] for s in prep.chunks) * it.sample_stride
+        elapsed = time.time() - t_start
+        manifest.progress, manifest.wall_s, manifest.phases = total / (n_traj * n_steps), wall0 + elapsed, clock.spent
+        manifest.steps_per_s = (total - steps_at_start) / clock.spent["integrate"] if clock.spent["integrate"] > 0 else None
+        store.write_manifest(path, manifest)
+
     try:
         manifest.status = "running"
         store.write_manifest(path, manifest)
-        while any(done_steps[s.index] < n_steps for s in prep.chunks):
+        while any(samples[s.index] < target for s in prep.chunks):
             if stop["flag"] or (stop_after_slices is not None and slices >= stop_after_slices):
                 raise Interrupted
-            tasks = [(s, ckpts[s.index], min(slice_steps, n_steps - done_steps[s.index]), str(path))
-                     for s in prep.chunks if done_steps[s.index] < n_steps]
+            tasks = [(s, ckpts[s.index], samples[s.index], min(slice_steps, n_steps - samples[s.index] * it.sample_stride),
+                      key) for s in prep.chunks if samples[s.index] < target]
             if isinstance(executor, LocalExecutor):
                 tasks = tasks[:1]  # one slice at a time, so Ctrl-C is answered within a slice
-            for index, ckpt in executor.run_slices(tasks):
+            t = time.time()
+            for index, reached, ckpt in executor.run_slices(tasks):
+                t = clock.add("integrate", t)
                 spec = prep.chunks[index]
-                atomic_write_bytes(_checkpoint_path(path, index), ckpt.to_bytes())
-                advanced = ckpt.samples * it.sample_stride - done_steps[index]
-                ckpts[index], done_steps[index] = ckpt, done_steps[index] + advanced
+                advanced = (reached - samples[index]) * it.sample_stride
+                samples[index] = reached
+                ckpts[index] = ckpt  # None on the local executor: the live ensemble holds the state
                 slices += 1
-                total = sum(len(s.trajectories) * done_steps[s.index] for s in prep.chunks)
-                elapsed = time.time() - t_start
-                manifest.progress, manifest.wall_s = total / (n_traj * n_steps), wall0 + elapsed
-                manifest.steps_per_s = (total - steps_at_start) / elapsed if elapsed > 0 else None
-                store.write_manifest(path, manifest)
+                record_progress()
                 if bar is not None:
                     bar.update(len(spec.trajectories) * advanced)
-                    bar.set_postfix_str(f"t={min(done_steps.values()) * it.dt:.4g}/{it.duration:g}")
-        _release(path)  # the live ensembles hold a copy of everything in ckpts
-        _finish(prep, ckpts, path, store, manifest)
+                    bar.set_postfix_str(f"t={min(samples.values()) * it.sample_dt:.4g}/{it.duration:g}")
+            if time.time() - last_saved >= study.run.checkpoint_every:
+                save_checkpoints()
+        _finish(prep, executor, ckpts, path, store, manifest, clock, lambda: wall0 + time.time() - t_start)
         return path
     except Interrupted:
+        save_checkpoints()
         manifest.status = "interrupted"
-        store.write_manifest(path, manifest)
+        record_progress()
         raise
     except BaseException as e:
         manifest.status, manifest.error = "failed", f"{type(e).__name__}: {e}"
@@ -205,9 +271,27 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
         if bar is not None:
             bar.close()
         executor.close()
-        if previous is not None:
-            signal.signal(signal.SIGINT, previous)
+        _restore_signals(previous)
         _release(path)
+
+
+HANDLED_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+def _catch_signals(stop: dict) -> dict:
+    """Turn Ctrl-C and SIGTERM into a clean stop after the current slice (where this process still has
+    the default handlers); returns the handlers to put back."""
+    previous = {}
+    defaults = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL}
+    for sig in HANDLED_SIGNALS:
+        if signal.getsignal(sig) is defaults[sig]:
+            previous[sig] = signal.signal(sig, lambda *_: stop.update(flag=True))
+    return previous
+
+
+def _restore_signals(previous: dict) -> None:
+    for sig, handler in previous.items():
+        signal.signal(sig, handler)
 
 
 def _checkpoint_path(path: Path, index: int) -> Path:
@@ -226,7 +310,7 @@ def _auto_slice(n_steps: int, chunk: int, stride: int) -> int:
     return max(stride, int(steps) // stride * stride)
 
 
-def _progress_bar(enabled: bool, total: int, initial_steps: int, n_traj: int, dt: float):
+def _progress_bar(enabled: bool, total: int, initial_steps: int, n_traj: int):
     if not enabled:
         return None
     from tqdm import tqdm
@@ -246,50 +330,67 @@ def _resumable(store: Store, study: Study):
                      f"{store.root}")
 
 
-def _finish(prep: Plan, ckpts: dict, path: Path, store: Store, manifest: Manifest) -> None:
-    """Reassemble per-trajectory arrays in trajectory order, compute the tables, write them."""
+def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifest: Manifest, clock: _Clock,
+            wall) -> None:
+    """Gather every chunk's final state into per-trajectory arrays (one chunk in memory at a time),
+    compute the tables and stream them to the store."""
     study, it = prep.study, prep.study.integrate
-    n = prep.n_trajectories
+    t = time.time()
     cfg = study.observe_config()
     params = study.params()
     run_observers = cfg.replace(series=None).build(it.sample_dt, params)  # the standard accumulator layout
-
-    def chunk_arrays():
-        for spec in prep.chunks:
-            arrays = ckpts[spec.index].per_trajectory(len(spec.trajectories))
-            arrays.acc = spec.observe.build(it.sample_dt, params).without_drained(arrays.acc)
-            yield spec.trajectories, arrays
-
-    merged = merge_chunks(chunk_arrays(), n, run_observers.n_columns)
-    res = merged.result(it.n_steps // it.sample_stride, it.sample_stride, it.dt)
-    fit = FitConfig(n_boot=study.run.n_boot, seed=study.initial.seed)
-    tables = group_tables(res, merged.acc, run_observers, prep.group, prep.replica, prep.energy,
-                          params=prep.groups.drop(columns=["energy"]), fit=fit)
-    if cfg.series is not None and prep.series_trajectories.size:  # chunk 0 kept them
-        kept = ckpts[0].series
-        if kept.size:
-            series = np.full((n,) + kept.shape[1:], np.nan)
-            series[prep.series_trajectories] = kept
-            tables.series = cfg.series.table(series, it.sample_dt, prep.group, prep.replica)
-    for name in ("summary", "trajectories", "msd", "bouts", "series"):
-        df = getattr(tables, name)
-        if len(df):
-            store.write_table(path, name, df)
+    arrays = RunArrays(prep.n_trajectories, run_observers.n_columns)
+    series = crossings = None
+    dropped = 0
+    for spec in prep.chunks:
+        c = _state(spec, ckpts, executor, str(path))
+        ckpts[spec.index] = None
+        _live.pop((str(path), spec.index), None)  # the ensemble's memory goes before the next chunk's copy
+        arrays.add(spec.trajectories, c, spec.observe.build(it.sample_dt, params).standard_columns())
+        if c.series.size:  # chunk 0 keeps the series
+            series = np.full((prep.n_trajectories,) + c.series.shape[1:], np.nan)
+            series[spec.trajectories] = c.series
+        if c.crossings.size:  # chunk-local trajectory ids -> run ids
+            rows = np.column_stack([spec.trajectories[c.crossings[:, 0].astype(int)], c.crossings[:, 1:]])
+            crossings = rows if crossings is None else np.concatenate([crossings, rows])
+        dropped += c.crossings_dropped
+        del c
+    res = arrays.result(it.n_steps // it.sample_stride, it.sample_stride, it.dt)
+    stats = GroupStatistics(res, arrays.acc, run_observers, prep.group, prep.replica, prep.energy,
+                            params=prep.groups.drop(columns=["energy"]),
+                            fit=FitConfig(n_boot=study.run.n_boot, seed=study.initial.seed))
+    t = clock.add("fit", t)
+    fit_before = clock.spent["fit"]
+    store.write_table(path, "summary", stats.summary)
+    store.write_table(path, "trajectories", stats.trajectories)
+    for name in stats.tables_with_rows():  # rows are computed slice by slice of groups as they are written
+        store.write_table(path, name, _timed(stats.rows(name), clock), allow_empty=True)
+    if cfg.series is not None and series is not None:
+        store.write_table(path, "series", cfg.series.table(series, it.sample_dt, prep.group, prep.replica))
     if cfg.poincare is not None:
-        crossings = []
-        for spec in prep.chunks:  # chunk-local trajectory ids -> run ids; each checkpoint's copy released
-            c = ckpts[spec.index]
-            if c.crossings.size:
-                crossings.append(np.column_stack([spec.trajectories[c.crossings[:, 0].astype(int)], c.crossings[:, 1:]]))
-                c.crossings = np.zeros((0, len(CROSSING_COLUMNS)))
-        pts = np.concatenate(crossings) if crossings else np.zeros((0, len(CROSSING_COLUMNS)))
+        pts = crossings if crossings is not None else np.zeros((0, len(CROSSING_COLUMNS)))
         del crossings
         pts = pts[np.lexsort((pts[:, 1], pts[:, 0]))]
         store.write_table(path, "poincare", _poincare_parts(pts, prep, params))
-        manifest.poincare_dropped = sum(ckpts[s.index].crossings_dropped for s in prep.chunks)
+        manifest.poincare_dropped = dropped
+    clock.add("store", t)
+    clock.spent["store"] -= clock.spent["fit"] - fit_before  # row computation is fitting, not storing
     manifest.status, manifest.progress, manifest.finished = "complete", 1.0, time.strftime("%Y-%m-%dT%H:%M:%S")
+    manifest.phases, manifest.wall_s = clock.spent, wall()
     store.write_manifest(path, manifest)
     shutil.rmtree(path / "chunks", ignore_errors=True)  # the tables are written: checkpoints are spent
+
+
+def _timed(parts, clock: _Clock):
+    """Yield ``parts``, counting the time spent producing them as fitting."""
+    it = iter(parts)
+    while True:
+        t = time.time()
+        part = next(it, None)
+        clock.add("fit", t)
+        if part is None:
+            return
+        yield part
 
 
 POINCARE_ROWS_PER_PART = 1 << 21

@@ -8,6 +8,7 @@ directory is created with ``exist_ok=False``.  This module does not import Taich
 """
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import re
@@ -61,6 +62,10 @@ class Manifest(BaseModel):
     steps_per_s: float | None = None
     error: str | None = None
     poincare_dropped: int | None = None
+    phases: dict | None = None
+    """Wall seconds by phase: integrate, checkpoint, fit, store (summed over resumed sessions)."""
+    checkpoint_bytes: int | None = None
+    """Bytes of checkpoints written."""
 
     @property
     def ref(self) -> str:
@@ -104,9 +109,14 @@ def _atomic(path: Path):
         raise
 
 
-def atomic_write_bytes(path: Path, data: bytes) -> None:
+def atomic_write(path: Path, write) -> None:
+    """Write ``path`` atomically by calling ``write(f)`` on a binary file object (streamed to disk)."""
     with _atomic(path) as tmp, open(tmp, "wb") as f:
-        f.write(data)
+        write(f)
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    atomic_write(path, lambda f: f.write(data))
 
 
 def atomic_write_json(path: Path, obj) -> None:
@@ -229,11 +239,16 @@ class Store:
         return hit.iloc[0].study, hit.iloc[0].run_id
 
     # ------------------------------------------------------------------ tables
-    def write_table(self, path: Path, name: str, df) -> None:
-        """Write table ``name`` of the run at ``path``: a DataFrame, or an iterable of DataFrame parts."""
+    def write_table(self, path: Path, name: str, df, allow_empty: bool = False) -> None:
+        """Write table ``name`` of the run at ``path``: a DataFrame, or an iterable of DataFrame parts
+        (one row group each).  No parts at all is an error unless ``allow_empty`` (then nothing is written)."""
         if name not in TABLES:
             raise StoreError(f"unknown table {name!r}")
-        atomic_write_parquet(path / f"{name}.parquet", df)
+        parts = iter([df] if isinstance(df, pd.DataFrame) else df)
+        first = next(parts, None)
+        if first is None and allow_empty:
+            return
+        atomic_write_parquet(path / f"{name}.parquet", itertools.chain([first] if first is not None else [], parts))
 
     def table_path(self, study: str, run_id: str, name: str) -> Path:
         """Where table ``name`` of a run is (whether or not it exists yet)."""

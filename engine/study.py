@@ -171,6 +171,7 @@ class RunSection(_Strict):
     chunk_size: int = Field(default=65536, ge=1, description="trajectories per chunk (a Dask task, one "
                             "ensemble on the device)")
     n_boot: int = Field(default=200, ge=0)
+    checkpoint_every: float = Field(default=300.0, gt=0, description="seconds of wall time between checkpoints")
 
 
 class Study(_Strict):

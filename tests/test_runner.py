@@ -116,12 +116,35 @@ def test_kill_and_resume_gives_the_same_summary(reference_run, tmp_path):
     proc.wait()
     m = json.loads(manifests[0].read_text())
     assert m["status"] == "running" and 0.3 < m["progress"] < 1.0  # killed mid-way, no cleanup ran
+    assert list((manifests[0].parent / "chunks").glob("chunk_*.npz"))  # the resume continues from these
     out = cli("run", str(TINY), "--store", str(store), "--resume", "--quiet")
     assert out.returncode == 0, out.stderr
     path = Path(out.stdout.strip().splitlines()[-1])
     assert path == manifests[0].parent  # the same run was continued
     pd.testing.assert_frame_equal(read_summary(path), read_summary(ref_path))
     pd.testing.assert_frame_equal(pd.read_parquet(path / "series.parquet"), pd.read_parquet(ref_path / "series.parquet"))
+
+
+def test_interrupt_checkpoints_then_resume_continues(reference_run, tmp_path):
+    """With checkpoints due only every 5 minutes, a run stopped after 4 slices (as by Ctrl-C or SIGTERM)
+    writes the checkpoint of the chunk it advanced (the local executor runs chunk 0's slices first)
+    before it stops; the resumed run starts from it and ends with the reference run's numbers."""
+    _, ref_path = reference_run
+    st = study_mod.load(TINY, ["run.checkpoint_every=300.0"])
+    store = Store(tmp_path)
+    with pytest.raises(runner.Interrupted):
+        runner.run(st, store, progress=False, stop_after_slices=4)
+    (run_dir,) = [p.parent for p in tmp_path.glob("*/*/manifest.json")]
+    manifest = store.manifest("tiny", run_dir.name)
+    assert manifest.status == "interrupted" and manifest.checkpoint_bytes > 0
+    assert [p.name for p in (run_dir / "chunks").glob("chunk_*.npz")] == ["chunk_00000.npz"]
+    assert 0 < manifest.progress < 1
+    path = runner.run(st, store, resume=True, progress=False)
+    assert path == run_dir
+    done = store.manifest("tiny", run_dir.name)
+    assert done.status == "complete" and set(done.phases) == {"integrate", "checkpoint", "fit", "store"}
+    assert done.wall_s >= sum(done.phases.values()) * 0.99
+    pd.testing.assert_frame_equal(read_summary(path), read_summary(ref_path))
 
 
 def test_dask_local_cluster_gives_the_same_summary(reference_run, tmp_path):

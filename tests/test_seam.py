@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 
 from engine import Parameters, initial, measure, observables as ob, runner, study as study_mod
-from engine.results import Checkpoint, Status
+from engine.results import Checkpoint, RunArrays, Status
 from engine.store import Manifest, Store
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -194,9 +194,13 @@ def test_checkpoint_round_trip(tmp_path):
         np.testing.assert_array_equal(getattr(back, name), getattr(ck, name))
         assert getattr(back, name).dtype == getattr(ck, name).dtype
     assert (back.samples, back.crossings_dropped) == (123, 2)
-    per = back.per_trajectory(20)
-    assert per.state.shape == (20, 12) and per.acc.shape == (20, 5)
-    np.testing.assert_array_equal(per.state[17], ck.state[1, :, 1])  # trajectory 17 = iteration 1, lane 1
+    run = RunArrays(40, 3)
+    members = np.arange(20) * 2  # the chunk holds the run's even trajectories
+    run.add(members, back, columns=np.array([4, 0, 1]))
+    assert run.state.shape == (40, 12) and run.acc.shape == (40, 3)
+    np.testing.assert_array_equal(run.state[34], ck.state[1, :, 1])  # chunk trajectory 17 = iteration 1, lane 1
+    np.testing.assert_array_equal(run.acc[34], ck.acc[1, [4, 0, 1], 1])
+    assert not run.state[35].any()
 
 
 def test_manifest_keeps_unknown_keys_and_the_catalogue_skips_unreadable_ones(tmp_path):

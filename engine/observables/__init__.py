@@ -112,8 +112,8 @@ class Observers:
         """Every observable's read-back, in column order."""
         return [self.readout(name, acc, result) for name in self.kernels]
 
-    def without_drained(self, acc: np.ndarray) -> np.ndarray:
-        """``acc`` without the columns of observables that drain to the host (the series buffer): the
-        layout of the same config without them."""
-        pieces = [acc[:, k.offset: k.offset + k.n_columns] for k in self.kernels.values() if not k.needs_drain]
-        return np.concatenate(pieces, axis=1) if pieces else np.zeros((acc.shape[0], 1))
+    def standard_columns(self) -> np.ndarray:
+        """Indices of the accumulator columns of the observables that do not drain to the host (all
+        but the series buffer): the layout of the same config without them."""
+        return np.concatenate([np.arange(k.offset, k.offset + k.n_columns) for k in self.kernels.values()
+                               if not k.needs_drain] + [np.zeros(0, int)]).astype(int)
