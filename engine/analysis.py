@@ -154,33 +154,35 @@ class BilinearZeta:
     rms: np.ndarray
 
 
-BILINEAR_BLOCK = 4096
-"""Groups per block of the breakpoint scan (block x n_breaks x n_q residuals at once)."""
-
-
 def bilinear_zeta_rows(q: np.ndarray, z: np.ndarray, n_breaks: int = 401) -> BilinearZeta:
     """Least-squares two-piece line through the origin for every row of z (groups, n_q), the breakpoint
-    scanned on a grid of n_breaks values over [min q, max q]; the 2x2 normal equations of every
-    breakpoint and group are solved at once."""
+    scanned on a grid of n_breaks values over [min q, max q].
+
+    For breakpoint c the basis is b1 = min(q, c), b2 = max(q - c, 0); the 2x2 normal equations of every
+    breakpoint and group are solved at once, and the mean squared residual follows from the same sums,
+    (|z|^2 - s1 r1 - s2 r2) / n_q (at the solution s.A.s = s.r), so no (groups x breakpoints x n_q)
+    array is formed.  Of breakpoints whose residual is within round-off (1e-12 |z|^2) of the
+    least, the first is taken."""
     q, z = np.asarray(q, float), np.atleast_2d(np.asarray(z, float))
-    qc = np.linspace(q.min(), q.max(), n_breaks)[:, None]
-    b1, b2 = np.minimum(q, qc), np.maximum(q - qc, 0.0)  # (n_breaks, n_q)
+    qc = np.linspace(q.min(), q.max(), n_breaks)
+    b1, b2 = np.minimum(q, qc[:, None]), np.maximum(q - qc[:, None], 0.0)  # (n_breaks, n_q)
     a11, a12, a22 = (b1 * b1).sum(1), (b1 * b2).sum(1), (b2 * b2).sum(1)
     det = a11 * a22 - a12 * a12
-    out = np.full((4, z.shape[0]), np.nan)
-    for a in range(0, z.shape[0], BILINEAR_BLOCK):
-        zb = z[a: a + BILINEAR_BLOCK, None, :]  # (block, 1, n_q)
-        r1, r2 = (b1 * zb).sum(2), (b2 * zb).sum(2)  # (block, n_breaks)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            s1 = np.where(det > 1e-12, (a22 * r1 - a12 * r2) / det, r1 / a11)
-            s2 = np.where(det > 1e-12, (a11 * r2 - a12 * r1) / det, 0.0)
-        rms = np.sqrt(np.mean((b1 * s1[:, :, None] + b2 * s2[:, :, None] - zb) ** 2, axis=2))
-        finite = np.isfinite(rms).any(axis=1)
-        best = np.argmin(np.where(np.isfinite(rms), rms, np.inf), axis=1)
-        rows = np.arange(len(best))
-        block = np.stack([s1[rows, best], s2[rows, best], qc[best, 0], rms[rows, best]])
-        out[:, a: a + BILINEAR_BLOCK] = np.where(finite, block, np.nan)
-    return BilinearZeta(*out)
+    r1, r2 = z @ b1.T, z @ b2.T  # (groups, n_breaks)
+    zz = (z * z).sum(axis=1, keepdims=True)
+    one = det <= 1e-12  # the breakpoint at max q: b2 = 0, a one-slope line
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s1 = (a22 * r1 - a12 * r2) / det
+        s2 = (a11 * r2 - a12 * r1) / det
+        s1[:, one], s2[:, one] = r1[:, one] / a11[one], 0.0
+        # at the least-squares solution s.A.s = s.r, so the residual is |z|^2 - s.r
+        msr = np.maximum((zz - s1 * r1 - s2 * r2) / q.size, 0.0)
+    msr[~np.isfinite(msr)] = np.inf
+    best = np.argmax(msr <= msr.min(axis=1, keepdims=True) + 1e-12 * zz / q.size, axis=1)
+    rows = np.arange(z.shape[0])
+    finite = np.isfinite(z).all(axis=1)
+    pick = np.stack([s1[rows, best], s2[rows, best], qc[best], np.sqrt(msr[rows, best])])
+    return BilinearZeta(*np.where(finite, pick, np.nan))
 
 
 def bilinear_zeta(q: np.ndarray, z: np.ndarray, n_breaks: int = 401) -> BilinearZeta:

@@ -39,11 +39,14 @@ class Groups:
 
     def sum(self, values: np.ndarray, sel: slice = slice(None)) -> np.ndarray:
         """Per-group sum over the good trajectories of ``values`` (N, ...) for the groups in ``sel`` ->
-        (g, ...); 0 for a group without any.  Trajectories already in group order are not gathered."""
+        (g, ...); 0 for a group without any.  Trajectories already in group order are not gathered, and
+        where each group has one, its values are returned as they are (a view: do not modify it)."""
         a, b, _ = sel.indices(len(self))
         lo, hi = self.starts[a], self.starts[b]
         has = self.has_members[a:b]
         values = np.asarray(values)
+        if self._in_order and hi - lo == b - a:  # one good trajectory per group, in order: the values themselves
+            return values[lo:hi].astype(np.result_type(values.dtype, np.float64), copy=False)
         out = np.zeros((b - a,) + values.shape[1:], dtype=np.result_type(values.dtype, np.float64))
         if hi > lo:
             taken = values[lo:hi] if self._in_order else values[self.order[lo:hi]]
