@@ -41,6 +41,9 @@ class Data:
         path = self.store.table_path(study, run_id, name)
         if not path.exists():
             return None
+        if columns:  # those the table has
+            have = set(self.columns(ref, name))
+            columns = tuple(c for c in columns if c in have)
         return _read(str(path), path.stat().st_mtime_ns, tuple(columns) if columns else None).copy()
 
     def params(self, ref: str):
@@ -53,6 +56,20 @@ class Data:
     def manifest(self, ref: str):
         """The run's engine.store.Manifest."""
         return self.store.manifest(*parse_run_ref(ref))
+
+    def columns(self, ref: str, name: str) -> list[str]:
+        """Column names of a run's table (from the Parquet schema; nothing else is read); [] if none."""
+        import pyarrow.parquet as pq
+
+        path = self.store.table_path(*parse_run_ref(ref), name)
+        return list(pq.read_schema(path).names) if path.exists() else []
+
+    def complete(self, refs) -> bool:
+        """Whether every run in refs has finished (its tables will not change)."""
+        try:
+            return bool(refs) and all(self.manifest(ref).status == "complete" for ref in refs)
+        except StoreError:
+            return False
 
     def tables(self, refs, name: str, columns: tuple | None = None) -> pd.DataFrame:
         """The named table of several runs, concatenated with a ``run`` column; empty if none has it."""

@@ -40,14 +40,41 @@ def _error(df, col):
     return None
 
 
+MAX_POINTS = 20_000
+"""Points of one trace at most; a run with more groups is drawn as its median per energy."""
+
+
+def _per_energy(df: pd.DataFrame, col: str) -> pd.DataFrame:
+    """Median of ``col`` and its 16-84% quantiles over the groups of each energy (the energy_target of a
+    grid, or 500 bins of energy), for runs with more groups than MAX_POINTS."""
+    key = df["energy_target"] if "energy_target" in df and df["energy_target"].notna().all() else \
+        pd.cut(df["energy"], 500)
+    g = df.groupby(key, observed=True)
+    out = pd.DataFrame({"energy": g["energy"].median(), col: g[col].median(),
+                        f"{col}_lo": g[col].quantile(0.16), f"{col}_hi": g[col].quantile(0.84), "n": g[col].count()})
+    return out.reset_index(drop=True)
+
+
+def _energy_traces(fig: go.Figure, summary: pd.DataFrame, col: str) -> None:
+    """One trace per run of ``col`` against energy with its interval; large runs as medians per energy."""
+    for key, df in summary.sort_values("energy").groupby(_series_key(summary), sort=False):
+        df = df.dropna(subset=[col])
+        if len(df) > MAX_POINTS:
+            df = _per_energy(df, col)
+            fig.add_trace(go.Scattergl(x=df.energy, y=df[col], error_y=_error(df, col), mode="markers+lines",
+                                       name=f"{key} (median and 16-84% of the groups at each energy)",
+                                       text=[f"{n} groups" for n in df.n]))
+        else:
+            fig.add_trace(go.Scattergl(x=df.energy, y=df[col], error_y=_error(df, col), mode="markers+lines",
+                                       name=str(key)))
+
+
 def alpha_energy_figure(summary: pd.DataFrame, log_x: bool = False) -> go.Figure:
     """alpha(E) with bootstrap intervals, one series per run, the paper's regimes shaded."""
     if summary.empty or "alpha" not in summary:
         return empty_figure("no alpha in the selected runs")
     fig = go.Figure()
-    for key, df in summary.sort_values("energy").groupby(_series_key(summary), sort=False):
-        fig.add_trace(go.Scatter(x=df.energy, y=df.alpha, error_y=_error(df, "alpha"), mode="markers+lines",
-                                 name=str(key)))
+    _energy_traces(fig, summary, "alpha")
     _shade_regimes(fig)
     fig.add_hline(y=2, line_dash="dash", line_color="lightgray")
     fig.add_hline(y=1, line_dash="dash", line_color="lightgray")
@@ -61,11 +88,10 @@ def d_energy_figure(summary: pd.DataFrame, log_axes: bool = False, reference: bo
     if summary.empty or "D" not in summary:
         return empty_figure("no D in the selected runs")
     fig = go.Figure()
-    for key, df in summary.sort_values("energy").groupby(_series_key(summary), sort=False):
-        fig.add_trace(go.Scatter(x=df.energy, y=df.D, error_y=_error(df, "D"), mode="markers+lines", name=str(key)))
-    high = summary[summary.energy > 0.7]
+    _energy_traces(fig, summary, "D")
+    high = summary[summary.energy > REGIME_HIGH]
     if reference and len(high):
-        e = np.linspace(0.7, max(summary.energy.max(), 0.8), 20)
+        e = np.linspace(REGIME_HIGH, max(summary.energy.max(), 0.8), 20)
         offset = float(np.mean(high.D - D_SLOPE * high.energy))
         fig.add_trace(go.Scatter(x=e, y=D_SLOPE * e + offset, mode="lines", name="paper: slope 0.32",
                                  line=dict(dash="dash", color="black")))
@@ -91,19 +117,45 @@ def nu_alpha_figure(summary: pd.DataFrame) -> go.Figure:
     return fig
 
 
+MAX_CELLS = 250_000
+"""Heatmap cells sent to the browser at most; finer grids are averaged over blocks of cells."""
+
+
+def _grid(summary: pd.DataFrame, x: str, y: str, value: str):
+    """The (y, x) grid of ``value`` (mean over groups sharing a cell) and of a representative group id,
+    with the axis values; coarsened by block means when it has more than MAX_CELLS cells."""
+    xs, ix = np.unique(summary[x].to_numpy(), return_inverse=True)
+    ys, iy = np.unique(summary[y].to_numpy(), return_inverse=True)
+    fx = fy = 1
+    while (xs.size // fx) * (ys.size // fy) > MAX_CELLS:
+        fx, fy = (fx * 2, fy) if xs.size / fx >= ys.size / fy else (fx, fy * 2)
+    nx, ny = -(-xs.size // fx), -(-ys.size // fy)
+    cell = (iy // fy) * nx + ix // fx
+    v = summary[value].to_numpy(float)
+    good = np.isfinite(v)
+    total = np.bincount(cell[good], weights=v[good], minlength=nx * ny)
+    count = np.bincount(cell[good], minlength=nx * ny)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        z = np.where(count > 0, total / count, np.nan).reshape(ny, nx)
+    group = np.full(nx * ny, -1)
+    group[cell[::-1]] = summary["group"].to_numpy()[::-1]  # the first group of each cell
+    centre = lambda a, f, n: np.array([a[i * f: (i + 1) * f].mean() for i in range(n)])  # noqa: E731
+    return z, group.reshape(ny, nx), centre(xs, fx, nx), centre(ys, fy, ny), fx * fy
+
+
 def phase_map_figure(summary: pd.DataFrame, x: str, y: str, value: str = "alpha") -> go.Figure:
-    """Heatmap of value over two grid columns; hover shows the cell's initial condition and values."""
+    """Heatmap of value over two grid columns; hover shows the cell's initial condition and values.  A
+    grid of more than MAX_CELLS cells is drawn as means over blocks of cells (said in the title)."""
     if summary.empty or not {x, y, value} <= set(summary.columns):
         return empty_figure("no phase map: the run needs a 2-D grid ([[initial.grid]] twice, or energy and one axis)")
-    grid = summary.pivot_table(index=y, columns=x, values=value, aggfunc="mean")
-    group = summary.pivot_table(index=y, columns=x, values="group", aggfunc="first")
-    fig = go.Figure(go.Heatmap(z=grid.to_numpy(), x=grid.columns.to_numpy(), y=grid.index.to_numpy(),
-                               customdata=group.to_numpy(), colorscale="RdBu_r" if value == "alpha" else "Viridis",
+    z, group, xs, ys, block = _grid(summary, x, y, value)
+    fig = go.Figure(go.Heatmap(z=z, x=xs, y=ys, customdata=group, colorscale="RdBu_r" if value == "alpha" else "Viridis",
                                zmin=0.0 if value == "alpha" else None, zmax=2.2 if value == "alpha" else None,
                                colorbar=dict(title=value),
                                hovertemplate=f"{x} = %{{x:.4g}}<br>{y} = %{{y:.4g}}<br>{value} = %{{z:.4g}}"
                                              "<br>group %{customdata}<extra></extra>"))
-    fig.update_layout(xaxis_title=x, yaxis_title=y, template="plotly_white")
+    title = f"means over blocks of {block} cells ({len(summary)} groups)" if block > 1 else None
+    fig.update_layout(xaxis_title=x, yaxis_title=y, template="plotly_white", title=title)
     return fig
 
 

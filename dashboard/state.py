@@ -15,6 +15,14 @@ def data() -> Data:
     return _data
 
 
+def unchanged_on_poll(refs) -> bool:
+    """True when the callback was fired by the poll alone and the runs it shows are complete: the
+    figure would be redrawn identically (and a user's zoom lost), so the callback should not update."""
+    from dash import ctx
+
+    return ctx.triggered_id == "poll" and _data.complete(selected(refs))
+
+
 def selected(refs) -> list[str]:
     """Valid run references from the selection; by default the latest run that has a summary."""
     out = []

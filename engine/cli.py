@@ -18,6 +18,7 @@ EPILOG = """examples:
   threebody show smoke                          # summary table of the latest smoke run
   threebody dashboard                           # browse the results on http://127.0.0.1:8050
   threebody report --out report.html            # the paper's claims beside the stored paper_* runs
+  threebody bench --end-to-end                  # whole studies against the kernel alone, 1e4..1e6 cells
 """
 
 
@@ -81,6 +82,10 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--repeat", type=int, default=3, help="repetitions (median reported)")
     b.add_argument("--quick", action="store_true", help="a small, fast subset: Euler only, 1000 steps, 2 repeats")
     b.add_argument("--json", metavar="FILE", help="also write the results as JSON")
+    b.add_argument("--end-to-end", action="store_true",
+                   help="time whole studies (plan, integration, checkpoints, fits, store) beside the kernel alone "
+                        "(default sizes 1e4,1e5,1e6)")
+    b.add_argument("--keep", metavar="DIR", help="--end-to-end: keep the runs in this store")
     return ap
 
 
@@ -182,6 +187,10 @@ def cmd_report(args) -> int:
 
 
 def cmd_bench(args) -> int:
+    if args.end_to_end:
+        from benchmarks.end_to_end import main as end_to_end_main
+
+        return end_to_end_main(args)
     from benchmarks.throughput import main as bench_main
 
     return bench_main(args)

@@ -23,6 +23,7 @@ import numpy as np
 from . import backend
 from .kernels.advance import build_kernels
 from .kernels.integrators import INTEGRATORS
+from .kernels.layout import build_set_column
 from .model import Parameters
 from .observables import ObserveConfig, Observers, assign_offsets
 from .results import CROSSING_COLUMNS, DIAG_COLUMNS, STATE_COLUMNS, Checkpoint, EnsembleResult, LaneLayout
@@ -125,9 +126,12 @@ class Ensemble:
         self._status.fill(0)
         start = SimpleNamespace(params=params, q=flat[:, :6].reshape(-1, 3, 2), v=flat[:, 6:].reshape(-1, 3, 2),
                                 theta0=theta0, seed=seed)
-        cols = [k.initial_columns(start) for k in kernels]
-        self._acc.from_numpy(self.layout.to_lanes(np.concatenate(cols, axis=1) if cols else np.zeros((flat.shape[0], 0)))
-                             if self.observers.n_columns else np.zeros((self.n_iter, 1, lanes)))
+        self._acc.fill(0.0)
+        column = ti.ndarray(ti.f64, shape=(self.n_iter, lanes))
+        for k in kernels:  # the columns that do not start at 0, one at a time
+            for c, values in k.initial_columns(start).items():
+                column.from_numpy(self.layout.to_lanes(np.asarray(values, float)[:, None])[:, 0, :].copy())
+                build_set_column()(self._acc, k.offset + c, column)
         self._crossings = self.observers["poincare"]
         self._points = ti.ndarray(ti.f64, shape=(self._crossings.capacity if self._crossings else 1,
                                                  len(CROSSING_COLUMNS)))

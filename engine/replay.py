@@ -36,7 +36,10 @@ def replay(cfg: ObserveConfig, theta: np.ndarray, sample_dt: float, lanes: int =
     layout = LaneLayout(n, lanes)
     padded = layout.pad(theta)
     start = SimpleNamespace(theta0=padded[:, 0])
-    acc0 = np.concatenate([k.initial_columns(start) for k in kernels], axis=1)
+    acc0 = np.zeros((padded.shape[0], max(1, observers.n_columns)))
+    for k in kernels:
+        for c, values in k.initial_columns(start).items():
+            acc0[:, k.offset + c] = values
     series = ti.ndarray(ti.f64, shape=(layout.n_iter, k1, lanes))
     series.from_numpy(layout.to_lanes(padded))
     acc = ti.ndarray(ti.f64, shape=(layout.n_iter, acc0.shape[1], lanes))

@@ -15,8 +15,8 @@ taken only when one is due), a ``dask.distributed.LocalCluster`` of N single-thr
 returns its chunk's checkpoint, since the next slice may run on another worker.  Chunks are the tasks,
 results come back as NumPy, and only this process writes the store.
 
-The manifest records the wall time of each phase (``phases``: integrate, checkpoint, fit, store) and
-the checkpoint bytes written; ``wall_s`` is the whole run.
+The manifest records the wall time of each phase (``phases``: plan, integrate, checkpoint, fit, store)
+and the checkpoint bytes written; ``wall_s`` is the whole run (summed over resumed sessions).
 """
 from __future__ import annotations
 
@@ -150,7 +150,7 @@ def _state(spec: ChunkSpec, ckpts: dict, executor, run_key: str) -> Checkpoint:
 class _Clock:
     """Wall time by phase (seconds), added to what a resumed run had already spent."""
 
-    PHASES = ("integrate", "checkpoint", "fit", "store")
+    PHASES = ("plan", "integrate", "checkpoint", "fit", "store")
 
     def __init__(self, before: dict | None):
         self.spent = {p: float((before or {}).get(p, 0.0)) for p in self.PHASES}
@@ -176,6 +176,7 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
 
     ``stop_after_slices`` stops after that many slices as if interrupted (for tests of resume).
     """
+    t_start = time.time()
     prep = plan(study, source)
     it = study.integrate
     n_steps = it.n_steps
@@ -210,7 +211,8 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
     done_steps = sum(len(s.trajectories) * samples[s.index] for s in prep.chunks) * it.sample_stride
     bar = _progress_bar(progress, n_traj * n_steps, done_steps, n_traj)
     clock = _Clock(manifest.phases)
-    wall0, steps_at_start, t_start, slices = float(manifest.wall_s or 0.0), done_steps, time.time(), 0
+    clock.add("plan", t_start)  # initial states, chunks, memory check, backend start
+    wall0, steps_at_start, slices = float(manifest.wall_s or 0.0), done_steps, 0
     last_saved, key = time.time(), str(path)
 
     def save_checkpoints():
@@ -339,13 +341,14 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
     cfg = study.observe_config()
     params = study.params()
     run_observers = cfg.replace(series=None).build(it.sample_dt, params)  # the standard accumulator layout
-    arrays = RunArrays(prep.n_trajectories, run_observers.n_columns)
-    series = crossings = None
+    arrays = series = crossings = None
     dropped = 0
     for spec in prep.chunks:
         c = _state(spec, ckpts, executor, str(path))
         ckpts[spec.index] = None
-        _live.pop((str(path), spec.index), None)  # the ensemble's memory goes before the next chunk's copy
+        _live.pop((str(path), spec.index), None)  # the ensemble's memory goes before the run's copy
+        if arrays is None:  # at most the device state and one copy in memory (one chunk's checkpoint + the run's)
+            arrays = RunArrays(prep.n_trajectories, run_observers.n_columns)
         arrays.add(spec.trajectories, c, spec.observe.build(it.sample_dt, params).standard_columns())
         if c.series.size:  # chunk 0 keeps the series
             series = np.full((prep.n_trajectories,) + c.series.shape[1:], np.nan)

@@ -63,7 +63,7 @@ class Manifest(BaseModel):
     error: str | None = None
     poincare_dropped: int | None = None
     phases: dict | None = None
-    """Wall seconds by phase: integrate, checkpoint, fit, store (summed over resumed sessions)."""
+    """Wall seconds by phase: plan, integrate, checkpoint, fit, store (summed over resumed sessions)."""
     checkpoint_bytes: int | None = None
     """Bytes of checkpoints written."""
 

@@ -9,7 +9,6 @@ import hashlib
 import json
 import math
 import re
-from itertools import product
 from pathlib import Path
 from typing import Literal
 
@@ -206,14 +205,14 @@ class Study(_Strict):
         names = [n for n, _ in axes]
         if len(set(names)) != len(names):
             raise ValueError(f"a parameter appears twice among energy and the grid axes: {names}")
-        rows = []
-        for combo in product(*[pts for _, pts in axes]) if axes else [()]:
-            row = dict(base, energy_target=np.nan)
-            for (name, _), value in zip(axes, combo):
-                row[name if name != "energy" else "energy_target"] = value
-                _apply(row, name, value, ini.family)
-            rows.append(row)
-        df = pd.DataFrame(rows)
+        values = np.meshgrid(*[pts for _, pts in axes], indexing="ij") if axes else []  # product order
+        n = values[0].size if axes else 1
+        cols = {k: np.full(n, float(v)) for k, v in base.items()}
+        cols["energy_target"] = np.full(n, np.nan)
+        for (name, _), v in zip(axes, values):
+            cols[name if name != "energy" else "energy_target"] = v.reshape(-1).astype(float)
+            _apply(cols, name, v.reshape(-1).astype(float), ini.family)
+        df = pd.DataFrame(cols)
         if ini.family == "energy_shell":
             if df["energy_target"].isna().any():
                 raise ValueError("energy_shell needs energies: set initial.energy or an energy grid axis")
@@ -223,7 +222,8 @@ class Study(_Strict):
         return df
 
 
-def _apply(row: dict, name: str, value: float, family: str) -> None:
+def _apply(row: dict, name: str, value, family: str) -> None:
+    """Set the initial-condition columns that grid axis ``name`` at ``value`` (arrays) determines."""
     m = re.match(r"(amplitudes|phases)\[(\d)\]", name)
     if m:
         key = ("amplitude_" if m.group(1) == "amplitudes" else "phase_") + str(int(m.group(2)) + 1)

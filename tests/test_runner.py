@@ -142,7 +142,7 @@ def test_interrupt_checkpoints_then_resume_continues(reference_run, tmp_path):
     path = runner.run(st, store, resume=True, progress=False)
     assert path == run_dir
     done = store.manifest("tiny", run_dir.name)
-    assert done.status == "complete" and set(done.phases) == {"integrate", "checkpoint", "fit", "store"}
+    assert done.status == "complete" and set(done.phases) == {"plan", "integrate", "checkpoint", "fit", "store"}
     assert done.wall_s >= sum(done.phases.values()) * 0.99
     pd.testing.assert_frame_equal(read_summary(path), read_summary(ref_path))
 

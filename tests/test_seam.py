@@ -100,7 +100,7 @@ def _theta_sum_kernel():
         key = ("theta_sum_test",)
 
         def initial_columns(self, start):
-            return np.zeros((start.theta0.size, 1))
+            return {}
 
         @ti.func
         def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):

@@ -1,11 +1,15 @@
 """alpha(E) and D(E) with their intervals, the paper's regimes and the D slope 0.32."""
 import dash
 from dash import Input, Output, callback, dcc, html
+from dash.exceptions import PreventUpdate
 
 from dashboard import figures, state
 from dashboard.data import StoreError
 
 dash.register_page(__name__, path="/alpha-energy", name="alpha(E), D(E)", order=1)
+
+COLUMNS = ("group", "energy", "energy_target", "alpha", "alpha_lo", "alpha_hi", "D", "D_lo", "D_hi")
+"""The summary columns this page reads (a million-group summary has ~40)."""
 
 layout = html.Div([
     html.H2("alpha(E) and D(E)"),
@@ -22,9 +26,11 @@ layout = html.Div([
 @callback(Output("alpha-graph", "figure"), Output("d-graph", "figure"), Output("ae-message", "children"),
           Input("selected-runs", "data"), Input("ae-options", "value"), Input("poll", "n_intervals"))
 def update(refs, options, _):
+    if state.unchanged_on_poll(refs):
+        raise PreventUpdate
     try:
         refs = state.selected(refs)
-        summary = state.data().tables(refs, "summary")
+        summary = state.data().tables(refs, "summary", COLUMNS)
     except StoreError as e:
         return figures.empty_figure(str(e)), figures.empty_figure(str(e)), str(e)
     if summary.empty:

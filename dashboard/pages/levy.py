@@ -1,11 +1,14 @@
 """nu against alpha, with the Levy-walk line alpha = 3 - nu."""
 import dash
 from dash import Input, Output, callback, dcc, html
+from dash.exceptions import PreventUpdate
 
 from dashboard import figures, state
 from dashboard.data import StoreError
 
 dash.register_page(__name__, path="/levy", name="nu vs alpha", order=2)
+
+COLUMNS = ("group", "energy", "alpha", "alpha_lo", "alpha_hi", "nu", "nu_lo", "nu_hi")
 
 layout = html.Div([html.H2("Bout exponent nu against alpha"), html.Div(id="levy-message"), dcc.Graph(id="levy-graph")])
 
@@ -13,8 +16,10 @@ layout = html.Div([html.H2("Bout exponent nu against alpha"), html.Div(id="levy-
 @callback(Output("levy-graph", "figure"), Output("levy-message", "children"), Input("selected-runs", "data"),
           Input("poll", "n_intervals"))
 def update(refs, _):
+    if state.unchanged_on_poll(refs):
+        raise PreventUpdate
     try:
-        summary = state.data().tables(state.selected(refs), "summary")
+        summary = state.data().tables(state.selected(refs), "summary", COLUMNS)
     except StoreError as e:
         return figures.empty_figure(str(e)), str(e)
     return figures.nu_alpha_figure(summary), "" if len(summary) else "No summary table in the selected runs."

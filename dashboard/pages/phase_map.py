@@ -24,22 +24,35 @@ layout = html.Div([
 ])
 
 
-def _summary(refs):
+def _summary(refs, columns=None):
+    """The first selected run's summary (only ``columns``, those it has), and its reference."""
     refs = state.selected(refs)
-    return (state.data().table(refs[0], "summary") if refs else None), (refs[0] if refs else None)
+    if not refs:
+        return None, None
+    if columns is not None:
+        have = state.data().columns(refs[0], "summary")
+        columns = [c for c in columns if c in have]
+    return state.data().table(refs[0], "summary", columns), refs[0]
+
+
+def _candidates(names) -> list[str]:
+    """Summary columns that can be a map axis: grid parameters, not statistics."""
+    return [c for c in names if (c == "energy_target" or c not in STANDARD)
+            and not c.startswith(("alpha", "D", "nu", "zeta", "lyapunov", "halves"))]
 
 
 @callback(Output("pm-x", "options"), Output("pm-y", "options"), Output("pm-x", "value"), Output("pm-y", "value"),
           Input("selected-runs", "data"))
 def axes(refs):
     try:
-        summary, _ = _summary(refs)
+        refs = state.selected(refs)
+        names = state.data().columns(refs[0], "summary") if refs else []
+        summary, _ = _summary(refs, _candidates(names))
     except StoreError:
         return [], [], None, None
     if summary is None:
         return [], [], None, None
-    cols = [c for c in summary.columns if (c == "energy_target" or c not in STANDARD) and summary[c].nunique() > 1
-            and summary[c].dtype.kind == "f" and not c.startswith(("alpha", "D", "nu", "zeta", "lyapunov", "halves"))]
+    cols = [c for c in summary.columns if summary[c].dtype.kind == "f" and summary[c].nunique() > 1]
     x = cols[0] if cols else None
     y = cols[1] if len(cols) > 1 else None
     return cols, cols, x, y
@@ -48,8 +61,10 @@ def axes(refs):
 @callback(Output("pm-graph", "figure"), Output("pm-message", "children"), Input("pm-x", "value"),
           Input("pm-y", "value"), Input("pm-value", "value"), Input("selected-runs", "data"), Input("poll", "n_intervals"))
 def update(x, y, value, refs, _):
+    if state.unchanged_on_poll(refs):
+        raise PreventUpdate
     try:
-        summary, ref = _summary(refs)
+        summary, ref = _summary(refs, ["group", x, y, value] if x and y else None)
     except StoreError as e:
         return figures.empty_figure(str(e)), str(e)
     if summary is None:

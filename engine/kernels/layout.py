@@ -33,3 +33,23 @@ def store(state: ti.template(), it, q: ti.template(), v: ti.template(), lanes: t
         for r in ti.static(range(6)):
             state[it, r, l] = q[r, l]
             state[it, 6 + r, l] = v[r, l]
+
+
+_set_column_cache: dict = {}
+
+
+def build_set_column():
+    """``set_column(acc, col, values)``: column ``col`` of a (n_iter, columns, lanes) f64 array from
+    (n_iter, lanes) values, so accumulators start on the device without a full host copy."""
+    key = id(ti.lang.impl.get_runtime().prog)
+    if key not in _set_column_cache:
+        acc_t = ti.types.ndarray(dtype=ti.f64, ndim=3)
+        values_t = ti.types.ndarray(dtype=ti.f64, ndim=2)
+
+        @ti.kernel
+        def set_acc_column(acc: acc_t, col: ti.i32, values: values_t):
+            for it, l in ti.ndrange(values.shape[0], values.shape[1]):
+                acc[it, col, l] = values[it, l]
+
+        _set_column_cache[key] = set_acc_column
+    return _set_column_cache[key]

@@ -16,13 +16,16 @@ Each observer's configuration, read-back and tables live in :mod:`engine.observa
 only their device code.  Observers with state beside the accumulators (the Lyapunov shadow) own the
 kernel hooks that load, advance and store it; engine.kernels.advance calls them.
 """
+import numpy as np
 import taichi as ti
 
 
 @ti.data_oriented
 class Observer:
     """Base: column bookkeeping.  Subclasses define ``key``, ``n_columns``, ``sample`` and
-    ``initial_columns(start)`` (``start`` has params, q, v, theta0 and seed of the padded ensemble)."""
+    ``initial_columns(start)``: {column (from the observer's offset): initial values per trajectory}
+    for the columns that do not start at 0 (``start`` has params, q, v, theta0 and seed of the padded
+    ensemble), so no full-size host copy of the accumulators is made."""
 
     offset = 0
     lanes = 1
@@ -82,13 +85,7 @@ class SegmentMoments(Observer):
         return ("segment", self.segment, self.lags, self.twice, self.offset)
 
     def initial_columns(self, start):
-        import numpy as np
-
-        theta0 = start.theta0
-
-        cols = np.zeros((theta0.size, self.n_columns))
-        cols[:, 0] = theta0
-        return cols
+        return {0: start.theta0}
 
     @ti.func
     def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
@@ -140,14 +137,7 @@ class MultiTauMoments(Observer):
         return out
 
     def initial_columns(self, start):
-        import numpy as np
-
-        theta0 = start.theta0
-
-        cols = np.zeros((theta0.size, self.n_columns))
-        for h in range(self.levels):
-            cols[:, h * self.p] = theta0  # theta(0) sits at ring index 0 of every level
-        return cols
+        return {h * self.p: start.theta0 for h in range(self.levels)}  # theta(0) at ring index 0 of every level
 
     @ti.func
     def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
@@ -195,9 +185,7 @@ class Bouts(Observer):
         return ("bouts", self.window, self.n_bins, self.offset)
 
     def initial_columns(self, start):
-        import numpy as np
-
-        return np.zeros((start.theta0.size, self.n_columns))
+        return {}
 
     @ti.func
     def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
@@ -276,12 +264,11 @@ class Lyapunov(Observer):
         self.real = real
 
     def initial_columns(self, start):
-        import numpy as np
-
         from ..initial import shadow
 
         qs, vs = shadow(start.params, start.q, start.v, self.d0, seed=start.seed)
-        return np.concatenate([qs.reshape(-1, 6), vs.reshape(-1, 6), np.zeros((qs.shape[0], 1))], axis=1)
+        state = np.concatenate([qs.reshape(-1, 6), vs.reshape(-1, 6)], axis=1)
+        return {c: state[:, c] for c in range(12)}
 
     @ti.func
     def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
@@ -338,9 +325,7 @@ class Series(Observer):
         return ("series", self.stride, self.capacity, self.offset)
 
     def initial_columns(self, start):
-        import numpy as np
-
-        return np.zeros((start.theta0.size, self.n_columns))
+        return {}
 
     @ti.func
     def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):

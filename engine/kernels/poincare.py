@@ -79,9 +79,7 @@ class Crossings(Observer):
                                                                   acceleration)
 
     def initial_columns(self, start):
-        import numpy as np
-
-        return np.zeros((start.theta0.size, 0))
+        return {}
 
     @ti.func
     def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
