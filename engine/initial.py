@@ -59,17 +59,19 @@ def check_rest_frame(params: Parameters, q: np.ndarray, v: np.ndarray, tol: floa
         )
 
 
-def _finish(params: Parameters, q: np.ndarray, v: np.ndarray):
+def _finish(params: Parameters, q: np.ndarray, v: np.ndarray, check: bool = True):
     q, v = model.to_rest_frame(params, q, v)
-    check_rest_frame(params, q, v)
+    if check:
+        check_rest_frame(params, q, v)
     return q, v
 
 
-def normal_modes(params: Parameters, amplitudes, phases):
+def normal_modes(params: Parameters, amplitudes, phases, check: bool = True):
     """The paper's initial conditions: u_l(t) = A_l cos(omega_l t + phi_l) for l = 1..3, u4..u6 = 0.
 
     dr = B^-1 u(0) and dv = B^-1 u'(0) about :func:`engine.model.equilibrium_positions`, then the
-    centre-of-mass motion and the second-order rigid rotation Omega = L / I are removed.
+    centre-of-mass motion and the second-order rigid rotation Omega = L / I are removed.  ``check``
+    asserts the rest frame (the exact-energy search skips it for its trial states).
     """
     a, ph = _broadcast(amplitudes, phases)
     modes = model.normal_modes(params)
@@ -83,10 +85,10 @@ def normal_modes(params: Parameters, amplitudes, phases):
     def to_xy(flat):
         return np.stack([flat[:, :3], flat[:, 3:]], axis=-1)
 
-    return _finish(params, model.equilibrium_positions(params) + to_xy(dr), to_xy(dv))
+    return _finish(params, model.equilibrium_positions(params) + to_xy(dr), to_xy(dv), check)
 
 
-def shape_modes(params: Parameters, amplitudes, phases):
+def shape_modes(params: Parameters, amplitudes, phases, check: bool = True):
     """dw_l = A_l cos(omega_l t + phi_l) about w_eq at t = 0, p = w'/(2w), theta1 = 0, L = 0.
 
     For the paper's parameters w_eq = (0, 0, 2), omega = (sqrt(3/2), sqrt(3/2), sqrt 3); the mean
@@ -100,7 +102,7 @@ def shape_modes(params: Parameters, amplitudes, phases):
     w_dot = -a * sm.frequencies * np.sin(ph)
     p = w_dot / (2 * np.linalg.norm(w, axis=-1)[:, None])
     q, v = model.shape_to_cartesian(params, w, p, 0.0, 0.0)
-    return _finish(params, q, v)
+    return _finish(params, q, v, check)
 
 
 Builder = Callable[[Parameters, np.ndarray, np.ndarray], tuple]
@@ -134,7 +136,7 @@ def rescale_to_energy(params: Parameters, builder: Builder | str, amplitudes, ph
 
     def energy_at(s):
         try:
-            q, v = builder(params, a * s[:, None], ph)
+            q, v = builder(params, a * s[:, None], ph, check=False)  # trial states: checked once at the end
         except ValueError:
             return np.full(n, np.inf)
         return model.energy(params, q, v)
