@@ -251,6 +251,29 @@ class Ensemble:
                                           self.layout.from_lanes(self._status.to_numpy()),
                                           self.samples, self.sample_stride, self.dt)
 
+    READ_BLOCK = 1 << 26
+    """Bytes of device arrays read back per block by :meth:`copy_into`."""
+
+    def copy_into(self, arrays, trajectories: np.ndarray, columns: np.ndarray | None = None) -> None:
+        """Copy the device state into an engine.results.RunArrays, block by block of iterations (the
+        host never holds a second full copy); ensemble trajectory i is run trajectory trajectories[i]."""
+        import taichi as ti
+
+        from .kernels.layout import build_copy_block
+
+        device = {name: getattr(self, "_" + name) for name in Checkpoint.DEVICE}
+        row_bytes = sum(8 * int(np.prod(a.shape[1:])) for a in device.values())
+        step = max(1, min(self.n_iter, self.READ_BLOCK // row_bytes))
+        staging = {name: ti.ndarray(a.dtype, shape=(step,) + tuple(a.shape[1:])) for name, a in device.items()}
+        for it0 in range(0, self.n_iter, step):
+            b = min(step, self.n_iter - it0)
+            block = {}
+            for name, a in device.items():
+                dst = staging[name] if b == step else ti.ndarray(a.dtype, shape=(b,) + tuple(a.shape[1:]))
+                build_copy_block(a.dtype, len(a.shape))(a, dst, it0)
+                block[name] = dst.to_numpy()
+            arrays.add_block(trajectories, it0, block, columns)
+
     def checkpoint(self) -> Checkpoint:
         """Everything needed to continue bit-for-bit: device arrays, the sample counter, and what the
         host drained (series, crossings)."""

@@ -182,15 +182,21 @@ class RunArrays:
     def add(self, trajectories: np.ndarray, ckpt: Checkpoint, columns: np.ndarray | None = None) -> None:
         """Copy a chunk holding run trajectories ``trajectories`` (in its order); ``columns`` picks and
         orders its accumulator columns (None: all)."""
-        lanes = ckpt.lanes
+        self.add_block(trajectories, 0, {k: getattr(ckpt, k) for k in Checkpoint.DEVICE}, columns)
+
+    def add_block(self, trajectories: np.ndarray, it0: int, block: dict, columns: np.ndarray | None = None) -> None:
+        """Copy iterations it0 .. it0 + b of a chunk's device arrays in the lane layout (``block``: state,
+        theta, diag, status, acc, each (b, ..., lanes)); chunk trajectory i = it * lanes + l is run
+        trajectory ``trajectories[i]``."""
+        b, lanes = block["theta"].shape
         for l in range(lanes):
-            rows = trajectories[l::lanes]
+            rows = trajectories[it0 * lanes + l:(it0 + b) * lanes:lanes]
             k = rows.size
-            self.state[rows] = ckpt.state[:k, :, l]
-            self.theta[rows] = ckpt.theta[:k, l]
-            self.diag[rows] = ckpt.diag[:k, :, l]
-            self.status[rows] = ckpt.status[:k, l]
-            acc = ckpt.acc[:k, :, l]
+            self.state[rows] = block["state"][:k, :, l]
+            self.theta[rows] = block["theta"][:k, l]
+            self.diag[rows] = block["diag"][:k, :, l]
+            self.status[rows] = block["status"][:k, l]
+            acc = block["acc"][:k, :, l]
             self.acc[rows] = acc if columns is None else acc[:, columns]
 
     def result(self, samples: int, sample_stride: int, dt: float) -> EnsembleResult:

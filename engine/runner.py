@@ -344,20 +344,26 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
     arrays = series = crossings = None
     dropped = 0
     for spec in prep.chunks:
-        c = _state(spec, ckpts, executor, str(path))
-        ckpts[spec.index] = None
-        _live.pop((str(path), spec.index), None)  # the ensemble's memory goes before the run's copy
-        if arrays is None:  # at most the device state and one copy in memory (one chunk's checkpoint + the run's)
+        columns = spec.observe.build(it.sample_dt, params).standard_columns()
+        if arrays is None:  # the device state and this one copy: no checkpoint-sized copy in between
             arrays = RunArrays(prep.n_trajectories, run_observers.n_columns)
-        arrays.add(spec.trajectories, c, spec.observe.build(it.sample_dt, params).standard_columns())
-        if c.series.size:  # chunk 0 keeps the series
-            series = np.full((prep.n_trajectories,) + c.series.shape[1:], np.nan)
-            series[spec.trajectories] = c.series
-        if c.crossings.size:  # chunk-local trajectory ids -> run ids
-            rows = np.column_stack([spec.trajectories[c.crossings[:, 0].astype(int)], c.crossings[:, 1:]])
+        c = ckpts[spec.index]
+        ckpts[spec.index] = None
+        ens = _live.pop((str(path), spec.index), None)
+        if c is not None:  # read at resume, or returned by a Dask slice
+            arrays.add(spec.trajectories, c, columns)
+            kept, points, n_dropped = c.series, c.crossings, c.crossings_dropped
+        else:  # the live ensemble, read back block by block
+            ens.copy_into(arrays, spec.trajectories, columns)
+            kept, points, n_dropped = ens.series_points(), ens.crossing_points(), ens.crossings_dropped
+        del c, ens
+        if kept.size:  # chunk 0 keeps the series
+            series = np.full((prep.n_trajectories,) + kept.shape[1:], np.nan)
+            series[spec.trajectories] = kept
+        if points.size:  # chunk-local trajectory ids -> run ids
+            rows = np.column_stack([spec.trajectories[points[:, 0].astype(int)], points[:, 1:]])
             crossings = rows if crossings is None else np.concatenate([crossings, rows])
-        dropped += c.crossings_dropped
-        del c
+        dropped += n_dropped
     res = arrays.result(it.n_steps // it.sample_stride, it.sample_stride, it.dt)
     stats = GroupStatistics(res, arrays.acc, run_observers, prep.group, prep.replica, prep.energy,
                             params=prep.groups.drop(columns=["energy"]),

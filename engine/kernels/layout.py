@@ -53,3 +53,26 @@ def build_set_column():
 
         _set_column_cache[key] = set_acc_column
     return _set_column_cache[key]
+
+
+_copy_block_cache: dict = {}
+
+
+def build_copy_block(dtype, ndim: int):
+    """``copy_block(src, dst, start)``: iterations start .. start + len(dst) of a device array
+    (n_iter, ...) into a smaller one, so the host reads a large ensemble back block by block."""
+    key = (id(ti.lang.impl.get_runtime().prog), dtype, ndim)
+    if key not in _copy_block_cache:
+        arr = ti.types.ndarray(dtype=dtype, ndim=ndim)
+        if ndim == 3:
+            @ti.kernel
+            def copy_block(src: arr, dst: arr, start: ti.i32):
+                for i, c, l in ti.ndrange(dst.shape[0], dst.shape[1], dst.shape[2]):
+                    dst[i, c, l] = src[start + i, c, l]
+        else:
+            @ti.kernel
+            def copy_block(src: arr, dst: arr, start: ti.i32):
+                for i, l in ti.ndrange(dst.shape[0], dst.shape[1]):
+                    dst[i, l] = src[start + i, l]
+        _copy_block_cache[key] = copy_block
+    return _copy_block_cache[key]
