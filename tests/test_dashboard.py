@@ -36,6 +36,31 @@ def test_alpha_and_d_figures_plot_every_group():
     assert not any("0.32" in (t.name or "") for t in figures.d_energy_figure(summary, reference=False).data)
 
 
+def test_a_large_run_is_drawn_as_medians_per_energy_and_a_coarsened_map(rng):
+    """A 100 x 600 map (6e4 groups, more than figures.MAX_POINTS): alpha(E) becomes one point per energy,
+    the median over the row with its 16-84% quantiles; with MAX_CELLS lowered below the grid, the heatmap
+    holds block means of the cells, each block's mean exactly."""
+    energies, phases = np.linspace(0.1, 1.5, 100), np.linspace(0, 3, 600)
+    e, p = np.meshgrid(energies, phases, indexing="ij")
+    alpha = 1 + e + 0.1 * rng.standard_normal(e.shape)
+    summary = pd.DataFrame({"group": np.arange(e.size), "energy": e.ravel(), "energy_target": e.ravel(),
+                            "phase_difference": p.ravel(), "alpha": alpha.ravel()})
+    fig = figures.alpha_energy_figure(summary)
+    (trace,) = fig.data
+    assert len(trace.x) == 100 and "median" in trace.name
+    np.testing.assert_allclose(trace.y, np.median(alpha, axis=1))
+    old = figures.MAX_CELLS
+    try:
+        figures.MAX_CELLS = 20_000
+        heat = figures.phase_map_figure(summary, "energy_target", "phase_difference", "alpha").data[0]
+    finally:
+        figures.MAX_CELLS = old
+    z = np.asarray(heat.z)
+    assert z.size <= 20_000 and z.shape == (150, 100)  # the longer axis coarsened by 2 until it fits: 4
+    np.testing.assert_allclose(z[:, 7], alpha[7].reshape(150, 4).mean(axis=1))
+    np.testing.assert_allclose(heat.y, phases.reshape(150, 4).mean(axis=1))
+
+
 def test_nu_alpha_and_phase_map_figures():
     summary = pd.DataFrame({"group": range(4), "energy": [0.4, 0.5, 0.6, 0.65], "alpha": [1.8, 1.6, 1.4, 1.3],
                             "nu": [1.2, 1.4, 1.6, 1.7], "x": [0, 1, 0, 1.0], "y": [0, 0, 1, 1.0]})
