@@ -26,7 +26,7 @@ from .kernels.integrators import INTEGRATORS
 from .kernels.layout import build_set_column
 from .model import Parameters
 from .observables import ObserveConfig, Observers, assign_offsets
-from .results import CROSSING_COLUMNS, DIAG_COLUMNS, STATE_COLUMNS, Checkpoint, EnsembleResult, LaneLayout
+from .results import CROSSING_COLUMNS, DIAG_COLUMNS, DIAG_EVERY, STATE_COLUMNS, Checkpoint, EnsembleResult, LaneLayout
 
 
 def default_lanes(arch: str) -> int:
@@ -72,7 +72,8 @@ class Ensemble:
     observe: what to record (engine.observables.ObserveConfig, or kernel parts already built from one:
         Observers); None records nothing but theta1 and the diagnostics.
     diag_every: sample points between evaluations of |E - E0|, |L|, |P| and finiteness (and at the end
-        of every advance call); 1 checks at every sample point.
+        of every launch: advance calls of a multiple of diag_every samples keep the maxima independent of
+        the slicing); 1 checks at every sample point.
     lanes: trajectories per outer-loop iteration (compile-time; default 16 on CPU, 1 on GPU).
     block_dim: GPU threads per block.  (On the CPU, Taichi 1.7.4 hands each thread 512 outer iterations
         at a time whatever loop_config says -- measured; :func:`spread_factor` works around it.)
@@ -82,7 +83,7 @@ class Ensemble:
     def __init__(self, params: Parameters, q, v, *, dt: float, integrator: str = "euler", precision: str = "f64",
                  arch: str = "cpu", sample_stride: int = 10, observe: ObserveConfig | Observers | None = None,
                  lanes: int | None = None, threads: int | None = None, block_dim: int = 128, seed: int = 0,
-                 diag_every: int = 100):
+                 diag_every: int = DIAG_EVERY):
         _positive("dt", dt)
         _positive("sample_stride", sample_stride, integer=True)
         if integrator not in INTEGRATORS:
@@ -169,12 +170,15 @@ class Ensemble:
         if self.samples + blocks >= 2**31:
             raise ValueError("more than 2^31 sample points in one ensemble; use a larger sample_stride")
         series = self.observers["series"]
-        per_launch = series.stride * series.capacity if series is not None else blocks
+        limits = [series.stride * series.capacity] if series is not None else []  # the series buffer
         sec = self._crossings
         if sec is not None:  # launches short enough for the crossing buffer
-            per_launch = min(per_launch, max(1, sec.min_interval * sec.capacity // self.layout.padded))
+            limits.append(max(1, sec.min_interval * sec.capacity // self.layout.padded))
+        per_launch = min(limits, default=None)
         while blocks > 0:
-            todo = min(blocks, per_launch)
+            # launches end at whole multiples of per_launch samples, wherever the call starts: the end of a
+            # launch checks the diagnostics, so this keeps them independent of how a run is sliced
+            todo = blocks if per_launch is None else min(blocks, per_launch - self.samples % per_launch)
             self._advance(self._state, self._theta, self._diag, self._status, self._acc, self._prm,
                           todo, self.sample_stride, self.dt, self.samples, self.diag_every, self._points, self._counter,
                           self.spread, self.n)

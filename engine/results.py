@@ -47,6 +47,9 @@ _MESSAGES = {Status.NON_FINITE: "the state became NaN or infinite; excluded from
 DIAG_COLUMNS = ("energy0", "energy_error_max", "angular_momentum_max", "linear_momentum_max")
 """Diagnostics per trajectory: E at t = 0 and the maxima of |E - E0|, |L| and |P| over the checks."""
 
+DIAG_EVERY = 100
+"""Sample points between two evaluations of the diagnostics (engine.ensemble.Ensemble's default)."""
+
 STATE_COLUMNS = 12
 """x1, y1, x2, y2, x3, y3, then the six velocity components."""
 

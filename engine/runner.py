@@ -1,7 +1,8 @@
 """Run a study: time slices, checkpoints by wall time, resume, local or Dask execution, progress.
 
 Flow: study -> plan (engine.plan: groups, initial states, chunks) -> executor -> tables -> store.  A
-*slice* advances one chunk by ``slice_steps`` (automatic: about a second of kernel time); progress and
+*slice* advances one chunk by ``slice_steps`` (automatic: resized to about a second of wall time, in
+whole multiples of the diagnostics interval so that the numbers do not depend on it); progress and
 the manifest are updated after every slice.  The complete state of every chunk
 (engine.results.Checkpoint: device arrays, drained series and crossings) is written to
 ``chunks/chunk_NNNNN.npz`` atomically every ``run.checkpoint_every`` seconds of wall time, and when the
@@ -33,13 +34,17 @@ from . import __version__
 from .analysis import FitConfig
 from .observables.poincare import crossings_table
 from .plan import ChunkSpec, Plan, plan
-from .results import CROSSING_COLUMNS, Checkpoint, RunArrays
+from .results import CROSSING_COLUMNS, DIAG_EVERY, Checkpoint, RunArrays
 from .store import Manifest, Store, atomic_write, atomic_write_bytes
 from .study import Study, StudyError
 from .tables import GroupStatistics
 
 SLICE_TARGET = 2e8
-"""Triangle-steps per slice at most when the study does not set slice_steps (~1-2 s on a 2-core CPU)."""
+"""Triangle-steps of the first slice at most when the study does not set slice_steps (~1.5 s on a 2-core
+CPU); later slices are resized towards SLICE_SECONDS of wall time (a GPU gets long launches)."""
+
+SLICE_SECONDS = 1.0
+"""Wall time of one automatic slice on the local executor: progress stays live, launches amortise."""
 
 
 class Interrupted(RuntimeError):
@@ -204,8 +209,10 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
     samples = {i: 0 if c is None else c.samples for i, c in ckpts.items()}
     saved = dict(samples)  # sample reached by each chunk's checkpoint on disk
     target = n_steps // it.sample_stride
-    slice_steps = it.slice_steps or _auto_slice(n_steps, max(len(s.trajectories) for s in prep.chunks), it.sample_stride)
+    first = it.slice_steps or _auto_slice(n_steps, max(len(s.trajectories) for s in prep.chunks), it.sample_stride)
+    slice_of = {s.index: first for s in prep.chunks}  # steps of each chunk's next slice
     executor = DaskExecutor(workers, scheduler) if (workers or scheduler) else LocalExecutor()
+    adapt = it.slice_steps is None and isinstance(executor, LocalExecutor)
     stop = {"flag": False}
     previous = _catch_signals(stop)
     done_steps = sum(len(s.trajectories) * samples[s.index] for s in prep.chunks) * it.sample_stride
@@ -240,13 +247,16 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
         while any(samples[s.index] < target for s in prep.chunks):
             if stop["flag"] or (stop_after_slices is not None and slices >= stop_after_slices):
                 raise Interrupted
-            tasks = [(s, ckpts[s.index], samples[s.index], min(slice_steps, n_steps - samples[s.index] * it.sample_stride),
+            tasks = [(s, ckpts[s.index], samples[s.index], min(slice_of[s.index], n_steps - samples[s.index] * it.sample_stride),
                       key) for s in prep.chunks if samples[s.index] < target]
             if isinstance(executor, LocalExecutor):
                 tasks = tasks[:1]  # one slice at a time, so Ctrl-C is answered within a slice
             t = time.time()
             for index, reached, ckpt in executor.run_slices(tasks):
+                took = time.time() - t
                 t = clock.add("integrate", t)
+                if adapt:
+                    slice_of[index] = _resized_slice(slice_of[index], took, it.sample_stride)
                 spec = prep.chunks[index]
                 advanced = (reached - samples[index]) * it.sample_stride
                 samples[index] = reached
@@ -306,10 +316,24 @@ def _release(path: Path) -> None:
         del _live[key]
 
 
+def _slice_unit(stride: int) -> int:
+    """Automatic slices are whole multiples of the diagnostics interval, so that slicing does not change
+    where the diagnostics are evaluated (engine.ensemble.Ensemble.advance)."""
+    return stride * DIAG_EVERY
+
+
 def _auto_slice(n_steps: int, chunk: int, stride: int) -> int:
-    """SLICE_TARGET triangle-steps per slice, but at least 20 slices per run (progress, checkpoints)."""
+    """The first slice: SLICE_TARGET triangle-steps, but at most a twentieth of the run (progress)."""
+    unit = _slice_unit(stride)
     steps = min(SLICE_TARGET / max(1, chunk), n_steps / 20)
-    return max(stride, int(steps) // stride * stride)
+    return max(unit, int(steps) // unit * unit)
+
+
+def _resized_slice(steps: int, took: float, stride: int) -> int:
+    """The next slice, scaled towards SLICE_SECONDS of wall time (by 1/2 to 4 at a time)."""
+    unit = _slice_unit(stride)
+    factor = min(4.0, max(0.5, SLICE_SECONDS / max(took, 1e-6)))
+    return max(unit, int(steps * factor) // unit * unit)
 
 
 def _progress_bar(enabled: bool, total: int, initial_steps: int, n_traj: int):

@@ -1,6 +1,7 @@
 """The observables seam: numbers unchanged by the refactoring (stored reference outputs), a series and
 Poincare sections in one study, a new observable in one module, and an analysis layer without Taichi."""
 import ast
+import json
 import importlib.util
 import subprocess
 import sys
@@ -213,3 +214,41 @@ def test_manifest_keeps_unknown_keys_and_the_catalogue_skips_unreadable_ones(tmp
     _, other = store.new_run("y")
     (other / "manifest.json").write_text("[1, 2]")
     assert store.catalogue().study.tolist() == ["x"]
+
+
+def test_slicing_does_not_change_any_table(tmp_path):
+    """Slices of 1000, 3000 steps and the automatic (wall-time) slicing give bit-identical tables,
+    diagnostics included: launches end at whole multiples of the buffers' limits and of the diagnostics
+    interval, wherever a slice starts (a series chunk and Poincare crossings exercise both limits)."""
+    raw = json.loads(json.dumps(SERIES_AND_SECTIONS))
+    raw["observe"]["lyapunov"] = {}
+    tables = []
+    for i, slice_steps in enumerate((1000, 3000, None)):
+        raw["integrate"].pop("slice_steps", None)
+        if slice_steps:
+            raw["integrate"]["slice_steps"] = slice_steps
+        path = runner.run(study_mod.parse(raw), Store(tmp_path / str(i)), progress=False)
+        tables.append({t: pd.read_parquet(path / f"{t}.parquet") for t in ("summary", "trajectories", "msd", "series",
+                                                                             "poincare")})
+    for other in tables[1:]:
+        for name, df in other.items():
+            pd.testing.assert_frame_equal(df, tables[0][name], check_exact=True, obj=name)
+
+
+def test_launch_boundaries_do_not_depend_on_how_advance_is_called():
+    """The series buffer splits launches; the splits fall at whole multiples of its limit whatever the
+    call sizes, so calls of 50 or 150 samples (multiples of diag_every = 50) check the diagnostics at
+    the same sample points and give the same maxima, bit for bit."""
+    from engine import Ensemble
+
+    prm = Parameters()
+    q, v, _, _ = initial.energy_shell(prm, 0.9, 32, seed=8)
+    cfg = ob.ObserveConfig(msd=None, series=ob.SeriesConfig(stride=0.1, capacity=16))
+    out = []
+    for call in (50, 150):
+        ens = Ensemble(prm, q, v, dt=0.01, observe=cfg, diag_every=50)
+        for _ in range(900 // call):
+            ens.advance(call * ens.sample_stride)
+        out.append(ens.result())
+    for name in ("energy_error_max", "angular_momentum_max", "theta", "q"):
+        np.testing.assert_array_equal(getattr(out[0], name), getattr(out[1], name), err_msg=name)
