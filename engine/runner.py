@@ -5,10 +5,11 @@ Flow: study -> plan (engine.plan: groups, initial states, chunks) -> executor ->
 whole multiples of the diagnostics interval so that the numbers do not depend on it); progress and
 the manifest are updated after every slice.  The complete state of every chunk
 (engine.results.Checkpoint: device arrays, drained series and crossings) is written to
-``chunks/chunk_NNNNN.npz`` atomically every ``run.checkpoint_every`` seconds of wall time, and when the
-run is interrupted (Ctrl-C, SIGTERM).  A run killed at any moment resumes from the last checkpoint of
-every chunk and ends with exactly the numbers of an uninterrupted run: the kernel is deterministic and
-the checkpoint is the full state, bit for bit.
+``chunks/chunk_NNNNN.npz`` atomically every ``run.checkpoint_every`` seconds of wall time, when the
+run is interrupted (Ctrl-C, SIGTERM), and before the fits of a run that integrated for longer than
+that.  A run killed at any moment resumes from the last checkpoint of every chunk and ends with
+exactly the numbers of an uninterrupted run: the kernel is deterministic and the checkpoint is the
+full state, bit for bit.
 
 Executors: in-process (default: the ensembles stay live between slices, and a checkpoint is a copy
 taken only when one is due), a ``dask.distributed.LocalCluster`` of N single-threaded worker processes
@@ -268,6 +269,8 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
                     bar.set_postfix_str(f"t={min(samples.values()) * it.sample_dt:.4g}/{it.duration:g}")
             if time.time() - last_saved >= study.run.checkpoint_every:
                 save_checkpoints()
+        if clock.spent["integrate"] >= study.run.checkpoint_every:  # a long integration is saved before the fits
+            save_checkpoints()
         _finish(prep, executor, ckpts, path, store, manifest, clock, lambda: wall0 + time.time() - t_start)
         return path
     except Interrupted:
