@@ -14,6 +14,7 @@ zero linear momentum P and zero angular momentum L; :func:`check_rest_frame` ass
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
@@ -115,13 +116,51 @@ def family(name: str) -> Builder:
         raise ValueError(f"family must be one of {', '.join(FAMILIES)}; got {name!r}") from None
 
 
-def rescale_to_energy(params: Parameters, builder: Builder | str, amplitudes, phases, energies,
-                      max_scale: float = 1e3):
-    """Scale each amplitude vector by s > 0 so that the exact energy of builder(s A, phi) equals E.
+SCAN_BUDGET = 4_000_000
+"""Energy evaluations of the scan along the amplitude rays at most (K points per distinct ray)."""
+SCAN_POINTS = (16, 256)
+"""Scan points per ray, at least and at most."""
+ROW_BLOCK = 1 << 16
 
-    Solved by vectorised bisection on s in (0, s_hi], with s_hi found by doubling; 200 halvings
-    bring s to round-off, so E is hit to ~1e-15 relative (the tests ask for 1e-10).
-    Returns (q, v, scaled_amplitudes).
+
+@dataclass
+class Rescaled:
+    """What :func:`rescale_to_energy` found per state: the amplitude ``scale`` s, and ``branch``, the
+    number of maxima of E(s) along the ray below s (0: the first rising branch from the equilibrium)."""
+
+    scale: np.ndarray
+    branch: np.ndarray
+
+
+def _energies(params, builder, a, ph, s) -> np.ndarray:
+    """Exact energy of builder(s a, ph) per row; inf where the family cannot build the state (a family
+    raises for the whole batch, so a failing batch is split until the failing rows are found)."""
+    try:
+        q, v = builder(params, a * s[:, None], ph, check=False)  # trial states: checked once at the end
+        return model.energy(params, q, v)
+    except ValueError:
+        if s.size == 1:
+            return np.full(1, np.inf)
+        h = s.size // 2
+        return np.concatenate([_energies(params, builder, a[:h], ph[:h], s[:h]),
+                               _energies(params, builder, a[h:], ph[h:], s[h:])])
+
+
+def rescale_to_energy(params: Parameters, builder: Builder | str, amplitudes, phases, energies,
+                      max_scale: float = 1e3, return_info: bool = False):
+    """Scale each amplitude vector by the *smallest* s > 0 at which the exact energy of builder(s A, phi)
+    equals E.
+
+    Along an amplitude ray E(s) is not monotonic (phases (0, pi/8, 0): a maximum of 0.797 at s = 2.45,
+    a dip to 0.701 at 3.57), so an energy can have several roots on different branches.  Each distinct
+    ray (amplitude direction and phases: an (E, phase) grid of a million cells has a thousand) is
+    scanned at K points of (0, s_hi] (s_hi by doubling until every target of the ray is reached; K from
+    16 to 256 within SCAN_BUDGET evaluations); a state's bracket is the first scan interval where the
+    running maximum of E reaches its target, so E(lo) < E <= E(hi) there, and the Illinois method
+    (bracketing regula falsi) refines it to round-off in ~10 evaluations instead of bisection's ~55.
+    Of the two final bracket ends the one closer in energy is taken (E hit to ~1e-15 relative).
+
+    Returns (q, v, scaled_amplitudes), and with ``return_info`` also a :class:`Rescaled`.
     """
     builder = family(builder) if isinstance(builder, str) else builder
     a, ph = _broadcast(amplitudes, phases)
@@ -133,36 +172,72 @@ def rescale_to_energy(params: Parameters, builder: Builder | str, amplitudes, ph
     e_target = np.broadcast_to(e_target, (n,))
     if np.any(np.all(a == 0, axis=1)):
         raise ValueError("cannot rescale an all-zero amplitude vector to an energy")
-
-    def energy_at(s):
-        try:
-            q, v = builder(params, a * s[:, None], ph, check=False)  # trial states: checked once at the end
-        except ValueError:
-            return np.full(n, np.inf)
-        return model.energy(params, q, v)
-
-    lo, hi = np.zeros(n), np.ones(n)
+    rays, ray = np.unique(np.concatenate([a, ph], axis=1), axis=0, return_inverse=True)
+    ray = ray.reshape(-1)
+    ra, rp = rays[:, :3], rays[:, 3:]
+    need = np.zeros(rays.shape[0])
+    np.maximum.at(need, ray, e_target)
+    hi_ray = np.ones(rays.shape[0])
     for _ in range(60):
-        below = energy_at(hi) < e_target
+        below = _energies(params, builder, ra, rp, hi_ray) < need
         if not below.any():
             break
-        hi = np.where(below, hi * 2, hi)
+        hi_ray = np.where(below, hi_ray * 2, hi_ray)
     else:
-        raise ValueError("rescale_to_energy: the requested energy is not reached below scale "
-                         f"{hi.max():.3g}")
-    if hi.max() > max_scale:
-        raise ValueError(f"rescale_to_energy: energies {e_target.max():.3g} need amplitude scale {hi.max():.3g}")
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if np.all((mid == lo) | (mid == hi)):
-            break
-        over = energy_at(mid) >= e_target
-        hi, lo = np.where(over, mid, hi), np.where(over, lo, mid)
-    # of the two bracket ends take the closer one in energy
-    e_lo, e_hi = energy_at(lo), energy_at(hi)
-    s = np.where(np.abs(e_hi - e_target) <= np.abs(e_lo - e_target), hi, lo)
+        raise ValueError(f"rescale_to_energy: the requested energy is not reached below scale {hi_ray.max():.3g}")
+    if hi_ray.max() > max_scale:
+        raise ValueError(f"rescale_to_energy: energies {e_target.max():.3g} need amplitude scale {hi_ray.max():.3g}")
+    k_points = int(np.clip(SCAN_BUDGET // rays.shape[0], *SCAN_POINTS))
+    grid = hi_ray[:, None] * (np.arange(1, k_points + 1) / k_points)  # (rays, K)
+    scan = _energies(params, builder, np.repeat(ra, k_points, axis=0), np.repeat(rp, k_points, axis=0),
+                     grid.reshape(-1)).reshape(grid.shape)
+    running = np.maximum.accumulate(scan, axis=1)
+    peaks = np.zeros_like(scan, dtype=np.int64)  # maxima of E(s) at or below each scan point
+    peaks[:, 1:-1] = (scan[:, 1:-1] > scan[:, :-2]) & (scan[:, 1:-1] > scan[:, 2:])
+    peaks = np.cumsum(peaks, axis=1)
+    lo, hi, e_lo, e_hi, branch = (np.empty(n) for _ in range(5))
+    for b in range(0, n, ROW_BLOCK):
+        rows = slice(b, min(n, b + ROW_BLOCK))
+        r = ray[rows]
+        k = np.argmax(running[r] >= e_target[rows, None], axis=1)  # first scan point that reaches E
+        lo[rows] = np.where(k > 0, grid[r, np.maximum(k - 1, 0)], 0.0)
+        e_lo[rows] = np.where(k > 0, scan[r, np.maximum(k - 1, 0)], 0.0)
+        hi[rows], e_hi[rows] = grid[r, k], scan[r, k]
+        branch[rows] = np.where(k > 0, peaks[r, np.maximum(k - 1, 0)], 0)
+    s, e_s = _illinois(lambda idx, x: _energies(params, builder, a[idx], ph[idx], x), e_target, lo, hi, e_lo, e_hi)
     q, v = builder(params, a * s[:, None], ph)
-    return q, v, a * s[:, None]
+    out = (q, v, a * s[:, None])
+    return out + (Rescaled(scale=s, branch=branch.astype(np.int64)),) if return_info else out
+
+
+def _illinois(energy_of, target, lo, hi, e_lo, e_hi, iterations: int = 100):
+    """Refine brackets E(lo) < target <= E(hi) by the Illinois method to round-off; returns the end
+    closer in energy and its energy.  ``energy_of(rows, s)`` evaluates the rows given."""
+    lo, hi, e_lo, e_hi = lo.copy(), hi.copy(), e_lo.copy(), e_hi.copy()
+    f_lo, f_hi = e_lo - target, e_hi - target  # Illinois weights these; e_lo, e_hi stay true
+    side = np.zeros(lo.size, np.int8)
+    active = np.flatnonzero(hi - lo > 0)
+    for _ in range(iterations):
+        if not active.size:
+            break
+        l, h, fl, fh = lo[active], hi[active], f_lo[active], f_hi[active]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            x = (l * fh - h * fl) / (fh - fl)
+        x = np.where((x > l) & (x < h), x, 0.5 * (l + h))
+        e = energy_of(active, x)
+        f = e - target[active]
+        up = f >= 0  # x becomes the upper end
+        for arr, new in ((hi, np.where(up, x, h)), (lo, np.where(up, l, x)), (e_hi, np.where(up, e, e_hi[active])),
+                         (e_lo, np.where(up, e_lo[active], e))):
+            arr[active] = new
+        f_hi[active] = np.where(up, f, np.where(side[active] == -1, 0.5 * fh, fh))
+        f_lo[active] = np.where(up, np.where(side[active] == 1, 0.5 * fl, fl), f)
+        side[active] = np.where(up, 1, -1)
+        mid = 0.5 * (lo[active] + hi[active])
+        done = (f == 0) | (mid <= lo[active]) | (mid >= hi[active])
+        active = active[~done]
+    closer = np.abs(e_hi - target) <= np.abs(e_lo - target)
+    return np.where(closer, hi, lo), np.where(closer, e_hi, e_lo)
 
 
 def energy_shell(params: Parameters, energy: float, n: int, seed: int = 0):

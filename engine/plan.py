@@ -88,7 +88,9 @@ def plan(study: Study, source: str = "<study>") -> Plan:
 
 def _initial_states(study: Study, groups: pd.DataFrame, source: str):
     """Initial (q, v) of every group; energy_shell and rescaled groups get their amplitudes (and phases)
-    written back into ``groups``."""
+    written back into ``groups``, rescaled groups their ``amplitude_scale`` and ``branch`` (maxima of E
+    along the amplitude ray below their start: 0 is the first rising branch), every group ``w3_0``
+    (w3 at t = 0: negative for an inverted triangle)."""
     params, ini = study.params(), study.initial
     amps = groups[[f"amplitude_{i}" for i in (1, 2, 3)]].to_numpy(copy=True)
     phases = groups[[f"phase_{i}" for i in (1, 2, 3)]].to_numpy(copy=True)
@@ -109,12 +111,16 @@ def _initial_states(study: Study, groups: pd.DataFrame, source: str):
             if (~rescale).any():
                 q[~rescale], v[~rescale] = initial.family(ini.family)(params, amps[~rescale], phases[~rescale])
             if rescale.any():
-                q[rescale], v[rescale], scaled = initial.rescale_to_energy(params, ini.family, amps[rescale],
-                                                                           phases[rescale], target[rescale])
+                q[rescale], v[rescale], scaled, found = initial.rescale_to_energy(
+                    params, ini.family, amps[rescale], phases[rescale], target[rescale], return_info=True)
                 for i in range(3):
                     groups.loc[rescale, f"amplitude_{i + 1}"] = scaled[:, i]
+                groups["amplitude_scale"], groups["branch"] = np.nan, np.nan
+                groups.loc[rescale, "amplitude_scale"] = found.scale
+                groups.loc[rescale, "branch"] = found.branch
     except ValueError as e:
         raise StudyError(f"{source}: [initial]: {e}") from None
+    groups["w3_0"] = model.cartesian_to_shape(params, q, v).w[:, 2]
     return q, v
 
 

@@ -90,3 +90,31 @@ def test_bad_energy_and_family(paper):
         initial.rescale_to_energy(paper, "normal_modes", [[1, 1, 1]], [[0, 0, 0]], [-1.0])
     with pytest.raises(ValueError, match="family"):
         initial.family("spherical_cows")
+
+
+def test_rescale_takes_the_smallest_root_and_flags_the_branch(paper):
+    """Along the (0, pi/8, 0) ray E(s) rises to a maximum (~0.8), dips and rises again: 0.3 and 0.75 are
+    reached on the first rising branch, 0.85 and 1.0 only past the maximum (branch 1, an inverted
+    triangle: w3 < 0 at t = 0).  Each scale is the first root of a fine scan of the ray."""
+    energies = np.array([0.3, 0.75, 0.85, 1.0])
+    q, v, _, found = initial.rescale_to_energy(paper, "normal_modes", [[1.3, 1.3, 1.3]], [[0, np.pi / 8, 0]],
+                                               energies, return_info=True)
+    np.testing.assert_allclose(model.energy(paper, q, v), energies, rtol=1e-13)
+    assert found.branch.tolist() == [0, 0, 1, 1]
+    w3 = model.cartesian_to_shape(paper, q, v).w[:, 2]
+    assert (w3[:2] > 0).all() and (w3[2:] < 0).all()
+    s = np.linspace(1e-3, 4.0, 20_001)
+    qq, vv = initial.normal_modes(paper, 1.3 * s[:, None] * np.ones(3), np.tile([0, np.pi / 8, 0], (s.size, 1)))
+    e = model.energy(paper, qq, vv)
+    first = np.array([s[np.argmax(e >= target)] for target in energies])
+    np.testing.assert_allclose(found.scale, first, atol=s[1] - s[0])
+
+
+def test_study_groups_record_scale_branch_and_w3(tmp_path):
+    from engine import study
+    from engine.plan import plan
+
+    st = study.parse({"study": {"name": "b"}, "initial": {"energy": [0.3, 0.85], "replicas": 1}})
+    groups = plan(st).groups
+    assert groups.branch.tolist() == [0, 1] and (groups.amplitude_scale > 0).all()
+    assert groups.w3_0.iloc[0] > 0 > groups.w3_0.iloc[1]

@@ -9,7 +9,7 @@ from dashboard.data import StoreError
 dash.register_page(__name__, path="/phase-map", name="Phase map", order=3)
 
 STANDARD = {"group", "energy", "n_trajectories", "n_excluded", "amplitude_1", "amplitude_2", "amplitude_3",
-            "phase_1", "phase_2", "phase_3", "shell_sample"}
+            "phase_1", "phase_2", "phase_3", "shell_sample", "amplitude_scale", "branch", "w3_0"}
 VALUES = ["alpha", "D", "nu", "lyapunov"]
 
 layout = html.Div([
