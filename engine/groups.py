@@ -8,10 +8,17 @@ groups, no scan of all trajectories per group).  Work on many groups goes in sli
 """
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 
-GROUP_BLOCK = 1 << 16
-"""Groups per slice of per-group work."""
+GROUP_BLOCK = 1 << 13
+"""Groups per slice of per-group work: small enough for the fits' temporaries to stay in cache (8192
+groups fit 2.5x faster per group than 2e5 at once, measured), large enough to amortise NumPy's calls."""
+
+FIT_THREADS = os.cpu_count() or 1
+"""Threads that work on slices of groups at once (NumPy releases the GIL in its array loops)."""
 
 
 class Groups:
@@ -36,6 +43,16 @@ class Groups:
     def slices(self, block: int = GROUP_BLOCK):
         """Consecutive slices of at most ``block`` group positions, covering all groups."""
         return [slice(a, min(a + block, len(self))) for a in range(0, len(self), block)]
+
+    def each_slice(self, work) -> list:
+        """``work(sel)`` for every slice of groups, on FIT_THREADS threads; results in slice order.  Each
+        slice's work is independent of the others (disjoint groups), so the results do not depend on
+        the threads."""
+        slices = self.slices()
+        if FIT_THREADS <= 1 or len(slices) <= 1:
+            return [work(sel) for sel in slices]
+        with ThreadPoolExecutor(min(FIT_THREADS, len(slices))) as pool:
+            return list(pool.map(work, slices))
 
     def sum(self, values: np.ndarray, sel: slice = slice(None)) -> np.ndarray:
         """Per-group sum over the good trajectories of ``values`` (N, ...) for the groups in ``sel`` ->

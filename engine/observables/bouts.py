@@ -78,11 +78,14 @@ class BoutsReadout(Readout):
             return {}
         n = len(groups)
         nu, err, n_tail, n_bouts = (np.full(n, np.nan) for _ in range(4))
-        t0 = self.t_min
-        for sel in groups.slices():
+
+        def fit_slice(sel):  # writes only its own groups' entries
             hist = groups.sum(self.hist, sel)
             f = analysis.fit_nu_rows(self.edges, hist, self.t_min)
-            nu[sel], err[sel], n_tail[sel], n_bouts[sel], t0 = f.nu, f.nu_err, f.n_tail, hist.sum(axis=1), f.t_min
+            nu[sel], err[sel], n_tail[sel], n_bouts[sel] = f.nu, f.nu_err, f.n_tail, hist.sum(axis=1)
+            return f.t_min
+
+        t0 = groups.each_slice(fit_slice)[-1]
         censored = groups.sum((self.first > 0).astype(np.int64) + (self.running > 0).astype(np.int64))
         return {"nu": groups.masked(nu), "nu_lo": groups.masked(nu - 1.96 * err), "nu_hi": groups.masked(nu + 1.96 * err),
                 "nu_t_min": groups.masked(np.full(n, t0)), "n_bouts_tail": groups.masked(n_tail.astype(np.int64)),

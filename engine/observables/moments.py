@@ -108,7 +108,8 @@ class MomentsReadout(Readout):
         bilinear = ("zeta_slope_low", "zeta_slope_high", "zeta_q_c") if len(m.moments) >= 3 else ()
         out = {c: np.full(n, np.nan) for c in (*fits, *zetas, *bilinear)}
         msd = m.sums[:, :, list(m.moments).index(2.0)] if fits else None
-        for sel in groups.slices():
+
+        def fit_slice(sel):  # writes only its own groups' entries of out
             z = analysis.zeta(m.lags, self.means(groups, sel), self.window)  # (g, n_q)
             for k, name in enumerate(zetas):
                 out[name][sel] = z[:, k]
@@ -122,6 +123,8 @@ class MomentsReadout(Readout):
                     f = analysis.fit_msd_groups(m.lags, msd[members], m.counts, self.window, fit.n_boot, fit.seed)
                     for c in fits:
                         out[c][where] = getattr(f, c)
+
+        groups.each_slice(fit_slice)
         if msd is not None and groups.has_members.all():
             out["halves_agree"] = out["halves_agree"].astype(bool)
         if bilinear and np.isnan(out["zeta_q_c"]).all():
