@@ -46,6 +46,10 @@ def trajectories_table(res: EnsembleResult, group: np.ndarray, replica: np.ndarr
     return df
 
 
+ROW_BLOCK = 1 << 16
+"""Groups per part of a streamed table (one Parquet row group each: fewer, larger parts write faster)."""
+
+
 class GroupStatistics:
     """The per-group statistics of one ensemble (or a whole run): the summary and trajectories tables,
     computed for all groups at once (engine.groups), and the rows of the per-group tables (msd, bouts)
@@ -76,7 +80,7 @@ class GroupStatistics:
     def rows(self, name: str):
         """The rows of table ``name``, one DataFrame per slice of groups, group by group (the parts of
         two observables writing the same table interleaved per group, as in one loop over groups)."""
-        for sel in self.groups.slices():
+        for sel in self.groups.slices(ROW_BLOCK):
             parts = [p for r in self.readouts if r.table == name and (p := r.group_rows(self.groups, sel)) is not None]
             if not parts:
                 continue
