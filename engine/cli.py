@@ -120,14 +120,23 @@ def cmd_run(args) -> int:
         path = runner.run(st, Store(args.store), source=args.study, study_text=text, resume=args.resume,
                           workers=args.workers, scheduler=args.scheduler, progress=not args.quiet)
     except runner.Interrupted:
-        print(f"threebody: interrupted after saving; resume with: threebody run {args.study} --resume",
-              file=sys.stderr)
+        print(f"threebody: interrupted after saving; resume with: {_resume_command(args)}", file=sys.stderr)
         return 130
     except ValueError as e:  # a value only the engine could check (for example an observer window)
         raise study_mod.StudyError(f"{args.study}: {e}") from None
     _print_summary(Store(args.store), st.study.name, path.name, brief=True)
     print(path)
     return 0
+
+
+def _resume_command(args) -> str:
+    """The command that continues this run: the same study file, store and overrides, plus --resume."""
+    import shlex
+
+    parts = ["threebody", "run", args.study, "--store", args.store]
+    parts += [x for o in args.overrides for x in ("--set", o)]
+    parts += [x for k in ("arch", "precision") if getattr(args, k) for x in (f"--{k}", getattr(args, k))]
+    return shlex.join(parts + ["--resume"])
 
 
 def cmd_list(args) -> int:

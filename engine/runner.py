@@ -49,7 +49,7 @@ SLICE_SECONDS = 1.0
 
 
 class Interrupted(RuntimeError):
-    """Ctrl-C or SIGTERM: the run stopped cleanly after checkpointing its last slice."""
+    """Ctrl-C, SIGTERM or SIGHUP: the run stopped cleanly after checkpointing its last slice."""
 
 
 _live: dict = {}
@@ -290,14 +290,15 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
         _release(path)
 
 
-HANDLED_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+HANDLED_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+"""Ctrl-C, what SLURM, systemd and docker send, and a closed terminal."""
 
 
 def _catch_signals(stop: dict) -> dict:
-    """Turn Ctrl-C and SIGTERM into a clean stop after the current slice (where this process still has
-    the default handlers); returns the handlers to put back."""
+    """Turn Ctrl-C, SIGTERM and SIGHUP into a clean stop after the current slice (where this process
+    still has the default handlers); returns the handlers to put back."""
     previous = {}
-    defaults = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL}
+    defaults = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL, signal.SIGHUP: signal.SIG_DFL}
     for sig in HANDLED_SIGNALS:
         if signal.getsignal(sig) is defaults[sig]:
             previous[sig] = signal.signal(sig, lambda *_: stop.update(flag=True))

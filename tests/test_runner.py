@@ -217,3 +217,35 @@ def test_series_until_keeps_the_first_points_and_changes_nothing_else(reference_
     assert len(short) == 500 and short.time.max() == 500.0
     pd.testing.assert_frame_equal(short, full.iloc[:500])
     pd.testing.assert_frame_equal(read_summary(path), read_summary(ref_path))
+
+
+@pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
+def test_sigterm_and_sighup_save_and_the_printed_command_resumes(reference_run, tmp_path, sig):
+    """What SLURM/docker (SIGTERM) or a closed terminal (SIGHUP) send: the run checkpoints, is marked
+    interrupted, and the command it prints -- with its store and overrides -- resumes it to the
+    reference numbers."""
+    import shlex
+
+    _, ref_path = reference_run
+    store = tmp_path / "my store"
+    proc = subprocess.Popen(THREEBODY + ["run", str(TINY), "--store", str(store), "--set", "run.n_boot=50"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 600
+    manifests = []
+    while time.time() < deadline:
+        manifests = list(store.glob("*/*/manifest.json"))
+        if manifests and json.loads(manifests[0].read_text()).get("progress", 0) > 0.2:
+            break
+        time.sleep(0.05)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 130, err
+    assert json.loads(manifests[0].read_text())["status"] == "interrupted"
+    hint = err.strip().splitlines()[-1].split("resume with: ", 1)[1]
+    argv = shlex.split(hint)
+    assert argv[:2] == ["threebody", "run"] and "--resume" in argv and str(store) in argv and "run.n_boot=50" in argv
+    out = cli(*argv[1:], "--quiet")
+    assert out.returncode == 0, out.stderr
+    path = Path(out.stdout.strip().splitlines()[-1])
+    assert path == manifests[0].parent
+    pd.testing.assert_frame_equal(read_summary(path), read_summary(ref_path))
