@@ -122,6 +122,8 @@ def cmd_run(args) -> int:
     except runner.Interrupted:
         print(f"threebody: interrupted after saving; resume with: {_resume_command(args)}", file=sys.stderr)
         return 130
+    except study_mod.StudyError:
+        raise  # already names the file
     except ValueError as e:  # a value only the engine could check (for example an observer window)
         raise study_mod.StudyError(f"{args.study}: {e}") from None
     _print_summary(Store(args.store), st.study.name, path.name, brief=True)

@@ -47,6 +47,7 @@ def test_bad_study_fails_with_one_line(tmp_path, case):
     lines = [ln for ln in out.stderr.splitlines() if ln.strip() and not ln.startswith("[Taichi]")]
     assert len(lines) == 1, out.stderr
     assert str(path) in lines[0] and expected in lines[0]
+    assert lines[0].count(str(path)) == 1  # named once, not "f.toml: f.toml: ..."
     assert "Traceback" not in out.stderr
     assert not store.exists() or not any(store.rglob("*"))
 
