@@ -14,7 +14,6 @@ on this module, never on the kernels.
 from __future__ import annotations
 
 import enum
-import io
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -152,11 +151,6 @@ class Checkpoint:
         """Write as .npz to the binary file object ``f`` (streamed: no copy of the whole in memory)."""
         np.savez(f, **{k: getattr(self, k) for k in self.DEVICE}, samples=np.array(self.samples),
                  series=self.series, crossings=self.crossings, crossings_dropped=np.array(self.crossings_dropped))
-
-    def to_bytes(self) -> bytes:
-        buf = io.BytesIO()
-        self.write(buf)
-        return buf.getvalue()
 
     @classmethod
     def load(cls, path) -> "Checkpoint":

@@ -189,7 +189,8 @@ def test_checkpoint_round_trip(tmp_path):
                     diag=rng.random((2, 4, 16)), status=np.zeros((2, 16), np.int32), acc=rng.random((2, 5, 16)),
                     samples=123, series=rng.random((20, 7, 7)), crossings=rng.random((4, 8)), crossings_dropped=2)
     path = tmp_path / "c.npz"
-    path.write_bytes(ck.to_bytes())
+    with open(path, "wb") as f:
+        ck.write(f)
     back = Checkpoint.load(path)
     for name in Checkpoint.DEVICE + ("series", "crossings"):
         np.testing.assert_array_equal(getattr(back, name), getattr(ck, name))
