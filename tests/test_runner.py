@@ -230,7 +230,8 @@ def test_sigterm_and_sighup_save_and_the_printed_command_resumes(reference_run, 
     _, ref_path = reference_run
     store = tmp_path / "my store"
     proc = subprocess.Popen(THREEBODY + ["run", str(TINY), "--store", str(store), "--set", "run.n_boot=50"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(sig, signal.SIG_DFL))  # not ignored, even under nohup
     deadline = time.time() + 600
     manifests = []
     while time.time() < deadline:
