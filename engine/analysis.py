@@ -283,11 +283,3 @@ def spectra(theta: np.ndarray, sample_dt: float, nperseg: int = 4096):
     vel = np.diff(theta) / sample_dt
     _, p_vel = signal.welch(vel - vel.mean(), fs=1 / sample_dt, nperseg=min(nperseg, vel.size))
     return 2 * np.pi * f, p_theta, p_vel[: f.size]
-
-
-@dataclass(frozen=True)
-class FitConfig:
-    """Bootstrap of the fits: ``n_boot`` resamples of the trajectories (0: no intervals), ``seed``."""
-
-    n_boot: int = 200
-    seed: int = 0

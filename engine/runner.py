@@ -87,11 +87,6 @@ def advance_chunk(spec: ChunkSpec, ckpt: Checkpoint | None, samples: int, n_step
     return ens.samples, (ens.checkpoint() if checkpoint else None)
 
 
-def live_checkpoint(spec: ChunkSpec, run_key: str) -> Checkpoint:
-    """The checkpoint of a chunk's live ensemble in this process."""
-    return _live[(run_key, spec.index)].checkpoint()
-
-
 # ----------------------------------------------------------------------------- executors
 
 
@@ -106,7 +101,8 @@ class LocalExecutor:
             yield spec.index, *advance_chunk(spec, ckpt, samples, n, self.threads, key, checkpoint=False)
 
     def checkpoint(self, spec: ChunkSpec, run_key: str) -> Checkpoint:
-        return live_checkpoint(spec, run_key)
+        """The checkpoint of a chunk's live ensemble in this process."""
+        return _live[(run_key, spec.index)].checkpoint()
 
     def close(self):
         pass

@@ -3,7 +3,6 @@
 few hundred groups of real accumulators: the same numbers to round-off (nu to the loop's optimiser
 tolerance), groups without good trajectories included."""
 import numpy as np
-import pandas as pd
 import pytest
 from scipy import optimize
 

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..results import DIAG_COLUMNS, STATE_COLUMNS
 from .base import REGISTRY, Observable, Readout, assign_offsets, whole_samples
 from .msd import MSDConfig
 from .multitau import MultiTauConfig
@@ -34,7 +35,8 @@ from .bouts import BoutsConfig
 from .series import SeriesConfig
 from .lyapunov import LyapunovConfig
 from .poincare import PoincareConfig
-from .moments import DEFAULT_MOMENTS, DEFAULT_WINDOW, Moments, moment_column
+from ..analysis import DEFAULT_WINDOW
+from .moments import DEFAULT_MOMENTS, Moments, moment_column
 
 __all__ = ["REGISTRY", "Observable", "Readout", "ObserveConfig", "Observers", "MSDConfig", "MultiTauConfig",
            "BoutsConfig", "SeriesConfig", "LyapunovConfig", "PoincareConfig", "DEFAULT_MOMENTS", "DEFAULT_WINDOW",
@@ -102,7 +104,7 @@ class Observers:
 
     def bytes_per_trajectory(self) -> int:
         """Device memory per trajectory: state, theta, diagnostics, status and accumulators."""
-        return 8 * (12 + 1 + 4 + self.n_columns) + 4
+        return 8 * (STATE_COLUMNS + 1 + len(DIAG_COLUMNS) + self.n_columns) + 4
 
     def readout(self, name: str, acc: np.ndarray, result) -> Readout:
         """One observable's read-back of ``acc`` (N, columns) at the end of ``result``."""

@@ -12,7 +12,6 @@ import numpy as np
 import pandas as pd
 
 from .. import analysis
-from ..analysis import DEFAULT_WINDOW  # noqa: F401 (the fits' default window, re-exported)
 from .base import Readout
 
 DEFAULT_MOMENTS = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0)

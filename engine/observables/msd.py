@@ -14,7 +14,8 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from .base import Observable, whole_samples
-from .moments import DEFAULT_MOMENTS, DEFAULT_WINDOW, Moments, MomentsReadout, check_window, half_integer_orders
+from ..analysis import DEFAULT_WINDOW
+from .moments import DEFAULT_MOMENTS, Moments, MomentsReadout, check_window, half_integer_orders
 
 
 def log_lags(max_lag: int, n: int) -> tuple[int, ...]:

@@ -12,7 +12,8 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from .base import Observable
-from .moments import DEFAULT_WINDOW, Moments, MomentsReadout, check_window, half_integer_orders
+from ..analysis import DEFAULT_WINDOW
+from .moments import Moments, MomentsReadout, check_window, half_integer_orders
 
 
 class MultiTauConfig(Observable):
