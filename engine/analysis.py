@@ -3,16 +3,16 @@
 Every fit is vectorised over groups (rows): a million initial conditions are fitted in one pass of
 array operations, not a Python loop.  The single-group functions are the same code with one row.
 
-* :func:`fit_msd_groups` / :func:`fit_msd` -- alpha and D from sigma^2(t) = 2 D t^alpha (SI
-  "Calculating the MSD"), an ordinary least-squares line in log-log over a lag window, with a
-  bootstrap confidence interval over trajectories and a check that the two halves of the window agree.
+* :func:`fit_msd_groups` / :func:`fit_msd` -- alpha from sigma^2(t) = 2 K t^alpha (SI "Calculating the
+  MSD"), an ordinary least-squares line in log-log over a lag window stated relative to the segment
+  (:data:`DEFAULT_WINDOW_FRACTION`), refitted on a shorter and a longer window for the window systematic
+  ``alpha_sys``; the diffusion coefficient D = MSD / (2 t) where alpha ~ 1; bootstrap intervals over
+  trajectories.
 * :func:`zeta` and :func:`bilinear_zeta_rows` / :func:`bilinear_zeta` -- the exponents of the fractional
   moments S_q(t) ~ t^zeta(q) and a two-piece linear fit of zeta(q) (Levy-walk diagnostic, Rebenshtok
-  et al., PRL 112, 110601 (2014)); named zeta, not nu: nu is the bout exponent.
-* :func:`fit_nu_rows` / :func:`fit_nu` -- the bout-length tail psi(T) ~ T^-(nu+1) by maximum likelihood
-  on the binned histogram above a cutoff (own implementation of the binned power-law MLE of Virkar &
-  Clauset, Ann. Appl. Stat. 8, 89 (2014)), error from the observed Fisher information.
-* :func:`spectra` -- Welch power spectra of theta and of the angular velocity (paper Fig. 2 e-h).
+  et al., PRL 112, 110601 (2014)); named zeta, not nu: nu is the bout exponent (engine.tails).
+* :func:`spectra` and :func:`spectral_slope` -- Welch power spectra of theta and of the angular velocity
+  (paper Fig. 2 e-h), and a log-log slope over a band.
 """
 from __future__ import annotations
 
@@ -21,12 +21,35 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import signal
 
-DEFAULT_WINDOW = (10.0, 500.0)
-"""Lag window of the fits (time): above the oscillation period (~5.1) and a tenth of the paper's
-segment d = 5000.  The default of the msd and multitau observables' ``window``."""
+DEFAULT_WINDOW_FRACTION = (1 / 20, 1 / 2)
+"""Default fit window of the segment estimator, as fractions of the segment d: [d/20, d/2] (for the
+paper's d = 5000, lags 250-2500).  The paper fits "when t is big enough" that the short-time
+oscillations have died out (SI "Calculating the MSD"): at d/20 = 50 oscillation periods for d = 5000.
+The window moves with ``segment``; an absolute window stays possible."""
+
+SYSTEMATIC_SCALES = (0.4, 2.0)
+"""The window is refitted scaled by these factors (for the default, [d/50, d/5] and [d/10, d]); half the
+spread of the three alphas is ``alpha_sys``, the window systematic."""
+
+DIFFUSIVE_TOLERANCE = 0.1
+"""D = MSD / (2 t) is a diffusion coefficient only where |alpha - 1| <= this (else NaN)."""
+
+COLLAPSED_WIDTH = 1e-3
+"""A bootstrap interval of alpha narrower than this is flagged ``alpha_ci_collapsed``: the replicas did not
+separate (a regular orbit, Lyapunov exponent ~ 0), so the interval measures nothing."""
 
 BOOTSTRAP_BLOCK = 2**24
 """Bootstrap means computed at once at most (groups x replicates x lags), bounding the memory."""
+
+
+def default_window(segment: float) -> tuple[float, float]:
+    """[d/20, d/2] for segment d (DEFAULT_WINDOW_FRACTION)."""
+    return segment * DEFAULT_WINDOW_FRACTION[0], segment * DEFAULT_WINDOW_FRACTION[1]
+
+
+def systematic_windows(window) -> tuple[tuple[float, float], ...]:
+    """The shorter and the longer window of the window systematic (SYSTEMATIC_SCALES)."""
+    return tuple((f * window[0], f * window[1]) for f in SYSTEMATIC_SCALES)
 
 
 @dataclass(frozen=True)
@@ -43,9 +66,9 @@ def _window_mask(lags, window):
 
 
 def loglog_fit_rows(t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Least-squares line log v = log(2 D) + alpha log t through every row of ``values`` (R, L) at the
+    """Least-squares line log v = log(2 K) + alpha log t through every row of ``values`` (R, L) at the
     abscissae ``t`` (L,).  Entries that are not finite or not > 0 are left out of their row; a row
-    with fewer than two left gives NaN.  Returns (alpha, D), arrays (R,)."""
+    with fewer than two left gives NaN.  Returns (alpha, K), arrays (R,)."""
     values = np.atleast_2d(values)
     x = np.log(np.asarray(t, float))
     good = np.isfinite(values) & (values > 0)
@@ -63,56 +86,89 @@ def loglog_fit_rows(t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.n
     return slope, np.where(n >= 2, np.exp(intercept) / 2, np.nan)
 
 
+def diffusion_rows(t: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """D = MSD(t) / (2 t) averaged over the lags t (log-spaced lags: an average in log t), per row."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.nanmean(np.where(np.isfinite(values), values, np.nan) / (2 * np.asarray(t, float)), axis=-1)
+
+
 @dataclass
 class PowerLawFit:
-    """sigma^2(t) = 2 D t^alpha on the window, per group (arrays, or floats for one group); interval
-    bounds are bootstrap percentiles (95%).  ``alpha_first_half``/``alpha_second_half`` are fits on the
-    two halves of the window (in log t)."""
+    """sigma^2(t) = 2 K t^alpha on the window, per group (arrays, or floats for one group).
+
+    ``alpha``/``K`` are the fit on the window, ``alpha_shorter``/``alpha_longer`` on the windows of the
+    systematic (:func:`systematic_windows`); ``D`` is MSD/(2t) averaged over the window where
+    |alpha - 1| <= DIFFUSIVE_TOLERANCE, NaN elsewhere; ``rms_turn`` the root-mean-square turning angle at
+    the window's longest lag.  ``*_lo``/``*_hi`` are 95% bootstrap percentiles over trajectories."""
 
     alpha: np.ndarray
-    D: np.ndarray
     alpha_lo: np.ndarray
     alpha_hi: np.ndarray
+    alpha_shorter: np.ndarray
+    alpha_longer: np.ndarray
+    K: np.ndarray
+    K_lo: np.ndarray
+    K_hi: np.ndarray
+    D: np.ndarray
     D_lo: np.ndarray
     D_hi: np.ndarray
-    alpha_first_half: np.ndarray
-    alpha_second_half: np.ndarray
+    rms_turn: np.ndarray
     n_lags: int = 0
 
+    FIELDS = ("alpha", "alpha_lo", "alpha_hi", "alpha_shorter", "alpha_longer", "K", "K_lo", "K_hi", "D", "D_lo",
+              "D_hi", "rms_turn")
+
     @property
-    def halves_agree(self):
-        """The halves agree when each lies within the bootstrap interval widened by 0.05."""
-        lo, hi = self.alpha_lo - 0.05, self.alpha_hi + 0.05
-        return (lo <= self.alpha_first_half) & (self.alpha_first_half <= hi) & \
-            (lo <= self.alpha_second_half) & (self.alpha_second_half <= hi)
+    def alpha_sys(self):
+        """Window systematic: half the spread of alpha over the window and the two of the systematic
+        (0 for an exact power law)."""
+        a = np.stack(np.broadcast_arrays(self.alpha, self.alpha_shorter, self.alpha_longer))
+        with np.errstate(all="ignore"):
+            return np.where(np.isfinite(self.alpha), (np.nanmax(a, axis=0) - np.nanmin(a, axis=0)) / 2, np.nan)
+
+    @property
+    def alpha_ci_collapsed(self):
+        """The bootstrap interval is narrower than COLLAPSED_WIDTH (replicas that never separated)."""
+        return np.asarray(self.alpha_hi - self.alpha_lo) < COLLAPSED_WIDTH
+
+    @property
+    def diffusive(self):
+        """|alpha - 1| <= DIFFUSIVE_TOLERANCE: where D is reported."""
+        return np.abs(np.asarray(self.alpha) - 1) <= DIFFUSIVE_TOLERANCE
 
     def row(self, i: int) -> "PowerLawFit":
         """Group i alone, as floats."""
-        return PowerLawFit(*(float(np.asarray(getattr(self, f))[i]) for f in
-                             ("alpha", "D", "alpha_lo", "alpha_hi", "D_lo", "D_hi", "alpha_first_half",
-                              "alpha_second_half")), n_lags=self.n_lags)
+        return PowerLawFit(*(float(np.asarray(getattr(self, f))[i]) for f in self.FIELDS), n_lags=self.n_lags)
 
 
-def fit_msd_groups(lags: np.ndarray, sums: np.ndarray, counts: np.ndarray, window=DEFAULT_WINDOW,
+def fit_msd_groups(lags: np.ndarray, sums: np.ndarray, counts: np.ndarray, window,
                    n_boot: int = 200, seed: int = 0) -> PowerLawFit:
-    """Fit sigma^2(t) = 2 D t^alpha for g groups of n trajectories each, with a bootstrap over trajectories.
+    """Fit sigma^2(t) = 2 K t^alpha for g groups of n trajectories each, with a bootstrap over trajectories.
 
     ``sums`` (g, n, n_lags) are per-trajectory sums of dtheta^2 with ``counts`` terms per lag; a group's
     MSD is the mean over its trajectories / counts.  Each bootstrap replicate resamples the n
-    trajectories with replacement (the same n_boot index sets, from ``seed``, for every group) and refits.
+    trajectories with replacement (the same n_boot index sets, from ``seed``, for every group) and refits
+    alpha, K and D on the window.
     """
     mask = _window_mask(lags, window) & (counts > 0)
     if mask.sum() < 2:
-        raise ValueError(f"fit window {window} holds fewer than two lags with data (lags {lags.min():g}..{lags.max():g}); "
-                         "run longer or widen the window")
+        raise ValueError(f"fit window {tuple(window)} holds fewer than two lags with data (lags {lags.min():g}.."
+                         f"{lags.max():g}); run longer or widen the window")
+    have = counts > 0
+    t_all, c_all = lags[have], counts[have]
+    g, n, _ = sums.shape
+    mean_all = sums[:, :, have].mean(axis=1) / c_all
+    inside = mask[have]
     t, s, c = lags[mask], sums[:, :, mask], counts[mask]
-    g, n, L = s.shape
-    mean = s.mean(axis=1) / c
-    alpha, D = loglog_fit_rows(t, mean)
-    half = len(t) // 2
-    first = loglog_fit_rows(t[: half + 1], mean[:, : half + 1])[0]
-    second = loglog_fit_rows(t[half:], mean[:, half:])[0]
-    lo = np.full((4, g), np.nan)
+    L = t.size
+    alpha, K = loglog_fit_rows(t, mean_all[:, inside])
+    variants = []
+    for w in systematic_windows(window):
+        m = _window_mask(t_all, w)
+        variants.append(loglog_fit_rows(t_all[m], mean_all[:, m])[0] if m.sum() >= 2 else np.full(g, np.nan))
+    D = diffusion_rows(t, mean_all[:, inside])
+    rms = np.sqrt(mean_all[:, inside][:, -1])
+    lo = np.full((6, g), np.nan)
     if n >= 2 and n_boot > 0:
         idx = np.random.default_rng(seed).integers(0, n, (n_boot, n))
         weights = np.zeros((n_boot, n))
@@ -121,20 +177,24 @@ def fit_msd_groups(lags: np.ndarray, sums: np.ndarray, counts: np.ndarray, windo
         step = max(1, BOOTSTRAP_BLOCK // (n_boot * max(n, L)))
         for a in range(0, g, step):
             boot = np.einsum("bn,gnl->gbl", weights, s[a: a + step]) / c  # (groups, replicates, lags)
-            ab, Db = (x.reshape(-1, n_boot) for x in loglog_fit_rows(t, boot.reshape(-1, L)))
+            ab, Kb = (x.reshape(-1, n_boot) for x in loglog_fit_rows(t, boot.reshape(-1, L)))
+            Db = diffusion_rows(t, boot)
             with np.errstate(all="ignore"):
-                lo[0:2, a: a + step] = np.nanpercentile(ab, [2.5, 97.5], axis=1)
-                lo[2:4, a: a + step] = np.nanpercentile(Db, [2.5, 97.5], axis=1)
-    return PowerLawFit(alpha, D, lo[0], lo[1], lo[2], lo[3], first, second, n_lags=int(mask.sum()))
+                for k, x in enumerate((ab, Kb, Db)):
+                    lo[2 * k: 2 * k + 2, a: a + step] = np.nanpercentile(x, [2.5, 97.5], axis=1)
+    diffusive = np.abs(alpha - 1) <= DIFFUSIVE_TOLERANCE
+    D_lo, D_hi = (np.where(diffusive, x, np.nan) for x in (lo[4], lo[5]))
+    return PowerLawFit(alpha, lo[0], lo[1], variants[0], variants[1], K, lo[2], lo[3], np.where(diffusive, D, np.nan),
+                       D_lo, D_hi, rms, n_lags=int(mask.sum()))
 
 
-def fit_msd(lags: np.ndarray, sums: np.ndarray, counts: np.ndarray, window=DEFAULT_WINDOW,
-            n_boot: int = 200, seed: int = 0) -> PowerLawFit:
+def fit_msd(lags: np.ndarray, sums: np.ndarray, counts: np.ndarray, window, n_boot: int = 200,
+            seed: int = 0) -> PowerLawFit:
     """:func:`fit_msd_groups` for one group: ``sums`` (n_traj, n_lags); returns floats."""
     return fit_msd_groups(lags, sums[None], counts, window, n_boot, seed).row(0)
 
 
-def zeta(lags: np.ndarray, moments_mean: np.ndarray, window=DEFAULT_WINDOW) -> np.ndarray:
+def zeta(lags: np.ndarray, moments_mean: np.ndarray, window) -> np.ndarray:
     """zeta(q): log-log slope of S_q on the window, for moments_mean (n_lags, n_q) -> (n_q,), or
     (groups, n_lags, n_q) -> (groups, n_q)."""
     mask = _window_mask(lags, window)
@@ -191,95 +251,35 @@ def bilinear_zeta(q: np.ndarray, z: np.ndarray, n_breaks: int = 401) -> Bilinear
     return BilinearZeta(*(float(getattr(b, f)[0]) for f in ("slope_low", "slope_high", "q_c", "rms")))
 
 
-@dataclass
-class NuFit:
-    """Tail exponent nu of psi(T) ~ T^-(nu+1) above t_min, its standard error, and the bouts used;
-    arrays per group (floats for one)."""
-
-    nu: np.ndarray
-    nu_err: np.ndarray
-    t_min: float
-    n_tail: np.ndarray
-
-    @property
-    def levy_alpha(self):
-        """The Levy-walk prediction alpha = 3 - nu (valid for 1 < nu < 2)."""
-        return 3.0 - self.nu
+def welch_length(n_samples: int, segments: int = 8, shortest: int = 256) -> int:
+    """Welch segment length: the largest power of two that gives at least ``segments`` segments (at 50%
+    overlap about twice as many), so the lowest resolved frequency is as low as the series allows."""
+    return max(min(shortest, n_samples), 1 << max(0, int(np.log2(max(1, n_samples // segments)))))
 
 
-NU_BOUNDS = (0.05, 10.0)
-NU_ITERATIONS = 60
-
-
-def fit_nu_rows(edges: np.ndarray, counts: np.ndarray, t_min: float) -> NuFit:
-    """Binned power-law MLE for every row of counts (groups, n_bins): P(bin [a, b)) = (a/t0)^-nu - (b/t0)^-nu
-    for bins with a >= t_min (t0 the first such edge), the last bin open to infinity.
-
-    The negative log-likelihood -sum_i n_i log P_i is convex in nu (each term is nu log(a_i/t0) -
-    log(1 - (b_i/a_i)^-nu)), so its minimum in NU_BOUNDS is found by safeguarded Newton steps on the
-    derivative (bisection where Newton leaves the bracket), to round-off; the error is
-    1/sqrt(d^2 NLL / d nu^2) there (observed Fisher information).  Groups with fewer than 5 tail bouts
-    or fewer than two occupied tail bins give NaN."""
-    edges = np.asarray(edges, float)
-    counts = np.atleast_2d(np.asarray(counts, float))
-    lo, hi = edges[:-1], edges[1:].copy()
-    hi[-1] = np.inf
-    use = lo >= t_min
-    n = counts[:, use]
-    a, b = lo[use], hi[use]
-    n_tail = n.sum(axis=1)
-    valid = (n_tail >= 5) & ((n > 0).sum(axis=1) >= 2)
-    if not use.any():
-        return NuFit(np.full(counts.shape[0], np.nan), np.full(counts.shape[0], np.nan), float(t_min), n_tail)
-    t0 = a[0]
-    u = np.log(a / t0)  # log x_i, x = a / t0 >= 1
-    v = np.where(np.isinf(b), np.inf, np.log(b / t0))
-
-    def derivatives(nu):
-        """d NLL/d nu and d^2 NLL/d nu^2 at nu (groups,)."""
-        nu = nu[:, None]
-        ex, ey = np.exp(-nu * u), np.where(np.isinf(v), 0.0, np.exp(-nu * np.where(np.isinf(v), 0.0, v)))
-        lv = np.where(np.isinf(v), 0.0, v)
-        p = np.maximum(ex - ey, 1e-300)
-        d1 = -u * ex + lv * ey
-        d2 = u * u * ex - lv * lv * ey
-        g1 = -(n * d1 / p).sum(axis=1)
-        g2 = -(n * (d2 / p - (d1 / p) ** 2)).sum(axis=1)
-        return g1, g2
-
-    left = np.full(counts.shape[0], NU_BOUNDS[0])
-    right = np.full(counts.shape[0], NU_BOUNDS[1])
-    nu = np.full(counts.shape[0], 1.5)
-    with np.errstate(all="ignore"):
-        for _ in range(NU_ITERATIONS):
-            g1, g2 = derivatives(nu)
-            left = np.where(g1 < 0, nu, left)
-            right = np.where(g1 >= 0, nu, right)
-            newton = nu - g1 / g2
-            inside = np.isfinite(newton) & (newton > left) & (newton < right) & (g2 > 0)
-            step = np.where(inside, newton, 0.5 * (left + right))
-            done = np.all((np.abs(step - nu) <= 1e-14 * nu) | ~valid)
-            nu = step
-            if done:
-                break
-        g1, g2 = derivatives(nu)
-        err = np.where(g2 > 0, 1 / np.sqrt(g2), np.nan)
-    return NuFit(np.where(valid, nu, np.nan), np.where(valid, err, np.nan), float(t0), n_tail)
-
-
-def fit_nu(edges: np.ndarray, counts: np.ndarray, t_min: float) -> NuFit:
-    """:func:`fit_nu_rows` for one histogram; returns floats."""
-    f = fit_nu_rows(edges, np.asarray(counts, float)[None], t_min)
-    return NuFit(float(f.nu[0]), float(f.nu_err[0]), f.t_min, int(f.n_tail[0]))
-
-
-def spectra(theta: np.ndarray, sample_dt: float, nperseg: int = 4096):
-    """Welch spectra of theta(t) and of the angular velocity (finite differences), per angular frequency.
+def spectra(theta: np.ndarray, sample_dt: float, nperseg: int | None = None):
+    """Welch spectra of theta(t) and of the angular velocity (finite differences), per angular frequency;
+    ``nperseg`` None: :func:`welch_length`.
 
     Returns (omega, P_theta, P_velocity); omega = 2 pi f."""
     theta = np.asarray(theta, float)
-    nperseg = min(nperseg, theta.size)
+    nperseg = min(nperseg or welch_length(theta.size), theta.size)
     f, p_theta = signal.welch(theta - theta.mean(), fs=1 / sample_dt, nperseg=nperseg)
     vel = np.diff(theta) / sample_dt
     _, p_vel = signal.welch(vel - vel.mean(), fs=1 / sample_dt, nperseg=min(nperseg, vel.size))
     return 2 * np.pi * f, p_theta, p_vel[: f.size]
+
+
+def spectral_slope(omega: np.ndarray, power: np.ndarray, lo: float, hi: float) -> float:
+    """Least-squares slope of log P against log omega over lo < omega < hi (NaN with fewer than 3 bins)."""
+    band = (omega > lo) & (omega < hi) & (power > 0)
+    if band.sum() < 3:
+        return np.nan
+    return float(np.polyfit(np.log(omega[band]), np.log(power[band]), 1)[0])
+
+
+def lowest_decade(omega: np.ndarray) -> tuple[float, float]:
+    """The lowest decade of frequency a Welch spectrum resolves: from twice its frequency spacing (the
+    first bin is distorted by the window and the mean removal) to ten times that."""
+    d = float(omega[1] - omega[0])
+    return 2 * d, 20 * d

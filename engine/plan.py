@@ -89,8 +89,8 @@ def plan(study: Study, source: str = "<study>") -> Plan:
 def _initial_states(study: Study, groups: pd.DataFrame, source: str):
     """Initial (q, v) of every group; energy_shell and rescaled groups get their amplitudes (and phases)
     written back into ``groups``, rescaled groups their ``amplitude_scale`` and ``branch`` (maxima of E
-    along the amplitude ray below their start: 0 is the first rising branch), every group ``w3_0``
-    (w3 at t = 0: negative for an inverted triangle)."""
+    along the amplitude ray below their start: 0 is the first rising branch) and ``branch_changed``
+    (:func:`branch_changed`), every group ``w3_0`` (w3 at t = 0: negative for an inverted triangle)."""
     params, ini = study.params(), study.initial
     amps = groups[[f"amplitude_{i}" for i in (1, 2, 3)]].to_numpy(copy=True)
     phases = groups[[f"phase_{i}" for i in (1, 2, 3)]].to_numpy(copy=True)
@@ -118,10 +118,28 @@ def _initial_states(study: Study, groups: pd.DataFrame, source: str):
                 groups["amplitude_scale"], groups["branch"] = np.nan, np.nan
                 groups.loc[rescale, "amplitude_scale"] = found.scale
                 groups.loc[rescale, "branch"] = found.branch
+                groups["branch_changed"] = branch_changed(np.hstack([amps, phases]), target, groups["branch"].to_numpy())
     except ValueError as e:
         raise StudyError(f"{source}: [initial]: {e}") from None
     groups["w3_0"] = model.cartesian_to_shape(params, q, v).w[:, 2]
     return q, v
+
+
+def branch_changed(ray: np.ndarray, energy: np.ndarray, branch: np.ndarray) -> np.ndarray:
+    """True for a group whose start is on another branch than that of the next lower energy on the same
+    ray (the same unscaled amplitudes and phases, rows of ``ray``): an energy sweep that crossed a maximum
+    of E along the ray, so neighbouring energies start from different kinds of triangle.  NaN energies
+    (not rescaled) are never flagged."""
+    out = np.zeros(energy.size, bool)
+    rescaled = np.flatnonzero(np.isfinite(energy))
+    if rescaled.size == 0:
+        return out
+    _, family = np.unique(np.round(ray[rescaled], 12), axis=0, return_inverse=True)
+    order = np.lexsort((energy[rescaled], family.ravel()))
+    fam, br = family.ravel()[order], branch[rescaled][order]
+    changed = np.r_[False, (fam[1:] == fam[:-1]) & (br[1:] != br[:-1])]
+    out[rescaled[order]] = changed
+    return out
 
 
 def memory_needed(study: Study, cfg: ObserveConfig, group: np.ndarray, replica: np.ndarray) -> tuple[int, str]:

@@ -1,12 +1,13 @@
 """The fits vectorised over groups against a plain per-group loop written from the definitions
-(np.polyfit per group, scipy's bounded minimiser for nu, the breakpoint scan one group at a time), on a
+(np.polyfit per group, scipy's bounded minimiser for nu at every cutoff of the KS scan, the breakpoint
+scan one group at a time), on a
 few hundred groups of real accumulators: the same numbers to round-off (nu to the loop's optimiser
 tolerance), groups without good trajectories included."""
 import numpy as np
 import pytest
 from scipy import optimize
 
-from engine import analysis, observables as ob
+from engine import analysis, observables as ob, tails
 from engine.groups import Groups
 from engine.replay import replay
 from engine.results import EnsembleResult
@@ -25,19 +26,31 @@ def loop_loglog(t, values):
 
 
 def loop_fit_msd(lags, sums, counts, window, n_boot, seed):
-    mask = (lags >= window[0]) & (lags <= window[1]) & (counts > 0)
+    """alpha, K on the window, alpha on the shorter and longer windows, D = mean MSD/(2t) where
+    |alpha - 1| <= 0.1, and bootstrap percentiles, one group at a time."""
+    have = counts > 0
+    mask = (lags >= window[0]) & (lags <= window[1]) & have
     t, s, c = lags[mask], sums[:, mask], counts[mask]
     n = s.shape[0]
-    alpha, D = loop_loglog(t, s.mean(axis=0) / c)
-    half = len(t) // 2
-    first = loop_loglog(t[: half + 1], s[:, : half + 1].mean(axis=0) / c[: half + 1])[0]
-    second = loop_loglog(t[half:], s[:, half:].mean(axis=0) / c[half:])[0]
-    out = dict(alpha=alpha, D=D, alpha_first_half=first, alpha_second_half=second)
+    alpha, K = loop_loglog(t, s.mean(axis=0) / c)
+    out = dict(alpha=alpha, K_alpha=K)
+    for name, f in (("alpha_shorter", 0.4), ("alpha_longer", 2.0)):
+        m = (lags >= f * window[0]) & (lags <= f * window[1]) & have
+        out[name] = loop_loglog(lags[m], sums[:, m].mean(axis=0) / counts[m])[0]
+    spread = [out["alpha"], out["alpha_shorter"], out["alpha_longer"]]
+    out["alpha_sys"] = (np.nanmax(spread) - np.nanmin(spread)) / 2
+    diffusive = abs(alpha - 1) <= 0.1
+    out["D"] = np.mean(s.mean(axis=0) / c / (2 * t)) if diffusive else np.nan
     if n >= 2 and n_boot > 0:
         rng = np.random.default_rng(seed)
-        boots = np.array([loop_loglog(t, s[rng.integers(0, n, n)].mean(axis=0) / c) for _ in range(n_boot)])
+        boots = []
+        for _ in range(n_boot):
+            msd = s[rng.integers(0, n, n)].mean(axis=0) / c
+            boots.append((*loop_loglog(t, msd), np.mean(msd / (2 * t))))
+        boots = np.array(boots)
         out["alpha_lo"], out["alpha_hi"] = np.nanpercentile(boots[:, 0], [2.5, 97.5])
-        out["D_lo"], out["D_hi"] = np.nanpercentile(boots[:, 1], [2.5, 97.5])
+        out["K_alpha_lo"], out["K_alpha_hi"] = np.nanpercentile(boots[:, 1], [2.5, 97.5])
+        out["D_lo"], out["D_hi"] = np.nanpercentile(boots[:, 2], [2.5, 97.5]) if diffusive else (np.nan, np.nan)
     return out
 
 
@@ -52,21 +65,28 @@ def loop_bilinear(q, z, n_breaks=401):
     return best[1]
 
 
-def loop_nu(edges, counts, t_min):
+def loop_nu(edges, counts, first_bin, min_tail=50):
+    """nu at the cutoff of least KS distance, scanning every bin from first_bin that leaves min_tail
+    bouts above it; scipy's bounded minimiser per cutoff."""
     lo, hi = edges[:-1], edges[1:].copy()
     hi[-1] = np.inf
-    use = lo >= t_min
-    n, a, b = counts[use], lo[use], hi[use]
-    keep = n > 0
-    if n.sum() < 5 or keep.sum() < 2:
-        return np.nan
-    t0 = a[0]
+    best = (np.inf, np.nan)
+    for k in range(first_bin, lo.size):
+        n, a, b = counts[k:], lo[k:], hi[k:]
+        if n.sum() < min_tail or (n > 0).sum() < 2:
+            continue
+        t0 = a[0]
 
-    def nll(nu):
-        p = (a / t0) ** -nu - np.where(np.isinf(b), 0.0, (b / t0) ** -nu)
-        return -np.sum(n[keep] * np.log(np.maximum(p[keep], 1e-300)))
+        def nll(nu):
+            p = (a / t0) ** -nu - np.where(np.isinf(b), 0.0, (b / t0) ** -nu)
+            return -np.sum(n[n > 0] * np.log(np.maximum(p[n > 0], 1e-300)))
 
-    return optimize.minimize_scalar(nll, bounds=(0.05, 10.0), method="bounded", options={"xatol": 1e-10}).x
+        nu = optimize.minimize_scalar(nll, bounds=(0.05, 10.0), method="bounded", options={"xatol": 1e-10}).x
+        observed = 1 - np.cumsum(n) / n.sum()
+        ks = np.max(np.abs(observed[:-1] - (b[:-1] / t0) ** -nu))
+        if ks < best[0]:
+            best = (ks, nu)
+    return best[1]
 
 
 @pytest.fixture(scope="module")
@@ -107,7 +127,7 @@ def test_vectorised_tables_equal_a_per_group_loop(accumulators):
     summary = tables.summary.set_index("group")
     seg = observers.readout("msd", acc, res).m
     bouts = observers.readout("bouts", acc, res)
-    window = observers.config.msd.window
+    window = observers.config.msd.fit_window
     ok = res.status == 0
     assert np.isnan(summary.loc[7, "alpha"]) and summary.loc[7, "n_excluded"] == REPLICAS
     assert summary.loc[3, "n_excluded"] == 1
@@ -118,7 +138,7 @@ def test_vectorised_tables_equal_a_per_group_loop(accumulators):
             continue
         ref = loop_fit_msd(seg.lags, seg.sums[members][:, :, 3], seg.counts, window, fit.n_boot, fit.seed)
         for col, value in ref.items():
-            assert summary.loc[g, col] == pytest.approx(value, rel=1e-10, abs=1e-12), (g, col)
+            assert summary.loc[g, col] == pytest.approx(value, rel=1e-10, abs=1e-12, nan_ok=True), (g, col)
         mean = seg.sums[members].sum(axis=0) / (seg.counts[:, None] * members.sum())
         mask = (seg.lags >= window[0]) & (seg.lags <= window[1])
         z = np.array([loop_loglog(seg.lags[mask], mean[mask, j])[0] for j in range(len(seg.moments))])
@@ -127,8 +147,9 @@ def test_vectorised_tables_equal_a_per_group_loop(accumulators):
         assert (summary.loc[g, "zeta_slope_low"], summary.loc[g, "zeta_slope_high"], summary.loc[g, "zeta_q_c"]) == \
             pytest.approx((s1, s2, qc), rel=1e-8, abs=1e-10)
         hist = bouts.hist[members].sum(axis=0)
-        nu = loop_nu(bouts.edges, hist, bouts.t_min)
+        nu = loop_nu(bouts.edges, hist, bouts.first_bin)
         assert summary.loc[g, "nu"] == pytest.approx(nu, rel=1e-7, nan_ok=True), g
+        assert np.isnan(nu) or 0 <= summary.loc[g, "nu_gof_p"] <= 1
         assert summary.loc[g, "n_bouts"] == hist.sum()
         rows = tables.msd[(tables.msd.group == g) & (tables.msd.estimator == "segments")]
         np.testing.assert_allclose(rows.msd.to_numpy(), mean[:, 3], rtol=1e-13)
@@ -157,6 +178,6 @@ def test_nu_of_an_exact_power_law_histogram():
     """Counts proportional to the bin probabilities of nu = 1.4: the MLE returns 1.4 to round-off."""
     edges = 2.0 ** (np.arange(41) / 4)
     p = edges[:-1] ** -1.4 - np.append(edges[1:-1] ** -1.4, 0.0)
-    f = analysis.fit_nu(edges, 1e6 * p / p.sum(), t_min=1.0)
+    f = tails.fit_nu(edges, 1e6 * p / p.sum(), t_min=1.0)
     assert f.nu == pytest.approx(1.4, abs=1e-10)
     assert 0 < f.nu_err < 0.01

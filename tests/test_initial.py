@@ -114,7 +114,19 @@ def test_study_groups_record_scale_branch_and_w3(tmp_path):
     from engine import study
     from engine.plan import plan
 
-    st = study.parse({"study": {"name": "b"}, "initial": {"energy": [0.3, 0.85], "replicas": 1}})
+    st = study.parse({"study": {"name": "b"}, "initial": {"energy": [0.3, 0.85, 0.79], "replicas": 1}})
     groups = plan(st).groups
-    assert groups.branch.tolist() == [0, 1] and (groups.amplitude_scale > 0).all()
+    assert groups.branch.tolist() == [0, 1, 0] and (groups.amplitude_scale > 0).all()
     assert groups.w3_0.iloc[0] > 0 > groups.w3_0.iloc[1]
+    # the sweep crosses the ray's energy maximum (0.797) between 0.79 and 0.85: flagged at 0.85 only
+    assert groups.branch_changed.tolist() == [False, True, False]
+
+
+def test_branch_changes_are_flagged_per_ray():
+    from engine.plan import branch_changed
+
+    ray = np.array([[1, 0], [1, 0], [2, 0], [2, 0], [1, 0]], float)
+    energy = np.array([0.5, 0.9, 0.5, 0.9, 0.7])
+    branch = np.array([0, 1, 1, 1, 0])
+    assert branch_changed(ray, energy, branch).tolist() == [False, True, False, False, False]
+    assert not branch_changed(ray, np.full(5, np.nan), branch).any()

@@ -4,10 +4,12 @@ the observables seam (one module per observable, no Taichi in the analysis layer
 import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
-from engine import Ensemble, Parameters, analysis, initial, measure, observables as ob
+from engine import Ensemble, Parameters, analysis, initial, measure, observables as ob, tails
 from engine.replay import replay
+from engine.groups import Groups
 
 DT_S = 0.1  # sample interval of the synthetic series
 
@@ -16,57 +18,140 @@ def levy_walk(rng, n, k, nu, t0, speed=1.0, alternate=False):
     """theta at samples 0..k of n Levy walks: bouts of constant velocity +-speed with Pareto(nu, t0)
     durations (P(T > x) = (x / t0)^-nu); random directions, or alternating ones (every bout a reversal)."""
     total = k * DT_S
-    out = np.empty((n, k + 1))
     t = np.arange(k + 1) * DT_S
+    out = np.empty((n, k + 1))
     for i in range(n):
-        durations = []
-        while sum(durations) < total:
-            durations.append(t0 * rng.uniform() ** (-1 / nu))
-        ends = np.cumsum(durations)
-        starts = ends - durations
-        signs = np.where(np.arange(len(durations)) % 2 == 0, 1.0, -1.0) if alternate else rng.choice([-1.0, 1.0], len(durations))
-        idx = np.searchsorted(ends, t, side="right").clip(max=len(durations) - 1)
-        pos_at_start = np.concatenate([[0.0], np.cumsum(signs * speed * np.asarray(durations))[:-1]])
-        out[i] = pos_at_start[idx] + signs[idx] * speed * (t - starts[idx])
+        d = t0 * rng.uniform(size=int(2 * total * (nu - 1) / (nu * t0)) + 100) ** (-1 / nu)
+        while d.sum() < total:
+            d = np.concatenate([d, t0 * rng.uniform(size=d.size) ** (-1 / nu)])
+        ends = np.cumsum(d)
+        m = int(np.searchsorted(ends, total)) + 1
+        d, ends = d[:m], ends[:m]
+        signs = np.where(np.arange(m) % 2 == 0, 1.0, -1.0) * rng.choice([-1.0, 1.0]) if alternate \
+            else rng.choice([-1.0, 1.0], m)
+        idx = np.searchsorted(ends, t, side="right").clip(max=m - 1)
+        pos_at_start = np.concatenate([[0.0], np.cumsum(signs * speed * d)[:-1]])
+        out[i] = pos_at_start[idx] + signs[idx] * speed * (t - (ends - d)[idx])
     return out
 
 
-def fit_of(cfg, theta, window):
+def fit_of(cfg, theta, window=None):
     obs, acc, res = replay(cfg, theta, DT_S)
     m = obs.readout("msd", acc, res).m
     j = list(m.moments).index(2.0)
-    return m, analysis.fit_msd(m.lags, m.sums[:, :, j], m.counts, window, n_boot=300)
+    return m, analysis.fit_msd(m.lags, m.sums[:, :, j], m.counts, window or cfg.msd.fit_window, n_boot=300)
 
 
-def test_ballistic_gives_alpha_two_and_2D_equal_v_squared():
+def summary_of(cfg, *batches):
+    """The one-group summary row of synthetic series (batches of trajectories of one length, replayed
+    one batch at a time to bound memory) through the observers, with the defaults of the fits (the
+    KS-chosen nu cutoff, its goodness of fit)."""
+    parts = [replay(cfg, theta, DT_S) for theta in batches]
+    obs, res = parts[0][0], parts[0][2]
+    acc = np.concatenate([acc for _, acc, _ in parts])
+    n = acc.shape[0]
+    groups, summary = Groups(np.zeros(n, int), np.ones(n, bool)), {}
+    for r in obs.readouts(acc, res):
+        summary.update(r.group_summary(groups, analysis.FitConfig(n_boot=200), summary))
+    return pd.Series({k: v[0] for k, v in summary.items()})
+
+
+def test_ballistic_gives_alpha_two_and_2K_equal_v_squared():
+    """SI: sigma^2 = 2 D t^alpha with alpha = 2 gives 2 D = v^2 for steady rotation; that coefficient is
+    the generalised K_alpha (rad^2/t^alpha), and D (a diffusion coefficient) is not reported.  An exact
+    power law has no window systematic."""
     v = 0.37
     theta = v * np.arange(20_001)[None, :] * DT_S * np.ones((3, 1)) + np.array([[0.1], [2.0], [-1.0]])
-    _, f = fit_of(ob.ObserveConfig(msd=ob.MSDConfig(segment=500.0)), theta, (1.0, 200.0))
+    _, f = fit_of(ob.ObserveConfig(msd=ob.MSDConfig(segment=500.0)), theta)
     assert f.alpha == pytest.approx(2.0, abs=1e-9)
-    assert 2 * f.D == pytest.approx(v**2, rel=1e-9)
+    assert 2 * f.K == pytest.approx(v**2, rel=1e-9)
+    assert f.alpha_sys == pytest.approx(0.0, abs=1e-9) and f.alpha_ci_collapsed
+    assert np.isnan(f.D) and not f.diffusive
 
 
 def test_gaussian_random_walk_gives_alpha_one_and_its_D(rng):
-    sigma = 0.1  # per sample: MSD = sigma^2 t / DT_S, so 2 D = 0.1
+    """Brownian motion with D = 0.05: alpha = 1 within its interval and D = MSD / (2 t) within 5%."""
+    sigma = 0.1  # per sample: MSD = sigma^2 t / DT_S, so D = 0.05
     theta = np.concatenate([np.zeros((32, 1)), np.cumsum(sigma * rng.standard_normal((32, 100_000)), axis=1)], axis=1)
-    _, f = fit_of(ob.ObserveConfig(msd=ob.MSDConfig(segment=1000.0)), theta, (1.0, 100.0))
-    assert f.alpha_lo <= 1.0 <= f.alpha_hi and abs(f.alpha - 1) < 0.05
+    _, f = fit_of(ob.ObserveConfig(msd=ob.MSDConfig(segment=200.0)), theta)  # 16000 segments: window [10, 100]
+    assert f.alpha_lo <= 1.0 <= f.alpha_hi and abs(f.alpha - 1) < 0.05 and f.diffusive
+    assert f.D == pytest.approx(sigma**2 / DT_S / 2, rel=0.05)
     assert f.D_lo <= sigma**2 / DT_S / 2 <= f.D_hi
-    assert f.halves_agree
+    assert f.alpha_sys < 0.05
 
 
-def test_levy_walk_alpha_and_bilinear_zeta(rng):
-    """nu = 1.5: alpha -> 3 - nu = 1.5; zeta(q) = q / nu below q = nu and q + 1 - nu above (Rebenshtok et
-    al. 2014), so the high-q slope is 1 and the low-q slope 1/nu < 1."""
-    theta = levy_walk(rng, 48, 200_000, nu=1.5, t0=1.0)
-    cfg = ob.ObserveConfig(msd=ob.MSDConfig(segment=5000.0))
-    m, f = fit_of(cfg, theta, (10.0, 500.0))
-    assert f.alpha == pytest.approx(1.5, abs=0.15)
-    z = analysis.zeta(m.lags, m.mean(), (10.0, 500.0))
-    bl = analysis.bilinear_zeta(m.moments, z)
-    assert bl.slope_high == pytest.approx(1.0, abs=0.12)
-    assert bl.slope_low < bl.slope_high - 0.15
-    assert 0.8 < bl.q_c < 2.5
+def test_the_default_window_moves_with_the_segment():
+    assert ob.MSDConfig().fit_window == (250.0, 2500.0)
+    assert ob.MSDConfig(segment=1000.0).fit_window == (50.0, 500.0)
+    assert ob.MSDConfig(segment=1000.0, window=(10.0, 20.0)).fit_window == (10.0, 20.0)
+    assert analysis.systematic_windows((250.0, 2500.0)) == ((100.0, 1000.0), (500.0, 5000.0))
+    obs, acc, res = replay(ob.ObserveConfig(msd=ob.MSDConfig(segment=200.0)), np.zeros((1, 2001)), DT_S)
+    r = obs.readout("msd", acc, res)
+    assert r.window == (10.0, 100.0) and r.m.lags.max() == pytest.approx(200.0 - DT_S)
+
+
+LEVY = ob.ObserveConfig(msd=ob.MSDConfig(segment=500.0), bouts=ob.BoutsConfig(window=0.1))
+"""Levy walks of t0 = 0.1 (one sample): the default window [25, 250] spans 250-2500 t0, 40 segments per walk."""
+
+
+def test_levy_walk_exponents_recovered(rng):
+    """Levy walks (ballistic bouts, Pareto durations, every bout a reversal) with known nu: the
+    KS-chosen binned MLE recovers nu within 0.1, alpha (default window) is within 0.05 of 3 - nu, and
+    zeta(q) has the Levy-walk shape (Rebenshtok et al. 2014): slope 1/nu below q = nu, 1 above.  (Near
+    nu = 1 and nu = 2 the approach to 3 - nu is slow, corrections ~ t^-(nu-1) and t^-(2-nu): at 2500 t0,
+    nu = 1.3 gives alpha 1.65-1.66 and nu = 1.7 gives 1.39, so alpha = 3 - nu is tested at nu = 1.5,
+    and nu alone near the edges below.)  512 walks: the 95% interval of alpha is +-0.03 (four seeds:
+    1.488-1.520)."""
+    nu = 1.5
+    s = summary_of(LEVY, *[levy_walk(rng, 128, 200_000, nu=nu, t0=0.1, alternate=True) for _ in range(4)])
+    assert s.nu == pytest.approx(nu, abs=0.1)
+    assert s.alpha == pytest.approx(3 - nu, abs=0.05)
+    assert s.zeta_slope_high == pytest.approx(1.0, abs=0.1)
+    assert s.zeta_slope_low == pytest.approx(1 / nu, abs=0.1)
+    assert s.zeta_q_c == pytest.approx(nu, abs=0.5)
+
+
+@pytest.mark.parametrize("nu", [1.2, 1.8])
+def test_levy_walk_tail_exponent_near_the_edges(rng, nu):
+    """nu within 0.1 near both ends of the Levy-walk range, from the KS-chosen cutoff."""
+    s = summary_of(LEVY, levy_walk(rng, 64, 200_000, nu=nu, t0=0.1, alternate=True))
+    assert s.nu == pytest.approx(nu, abs=0.1) and s.n_bouts_tail >= 1000
+
+
+def test_nu_cutoff_chosen_above_a_non_power_law_body(rng):
+    """Bouts uniform below 20 and Pareto(nu = 1.5) above: the least-KS cutoff lands near 20, nu within
+    0.1, the power law fits (p > 0.05), and the scan in the bouts table shows nu drifting below the
+    cutoff."""
+    from engine.observables.bouts import bout_bin, bout_bin_edges
+
+    edges = bout_bin_edges(64)
+    lengths = np.concatenate([20 * rng.uniform(size=5000) ** (-1 / 1.5), rng.uniform(1, 20, 5000)])
+    counts = np.bincount([min(bout_bin(int(x)), 63) for x in lengths], minlength=64).astype(float)
+    scan = tails.scan_nu_rows(edges, counts[None])
+    f = scan.chosen()
+    assert 14 <= f.t_min[0] <= 40 and f.nu[0] == pytest.approx(1.5, abs=0.1)
+    assert tails.gof_rows(edges, counts[None], scan, 100)[0] > 0.05
+    assert scan.nu[0, 4] < 1.2  # the cutoff at 4: the flat body drags nu down
+
+
+def test_lognormal_bouts_lose_the_likelihood_ratio_and_drift_in_the_scan(rng):
+    """Bout lengths log-normal (median e^4 ~ 55, sigma = 1): above the median and above 3 medians the
+    likelihood ratio favours the log-normal decisively (R < 0, p < 1e-4), and nu(t_min) of the scan rises
+    by more than 0.5 between them (a curved tail, not a power law).  The KS choice itself retreats to the
+    last ~100 bouts (Clauset et al.: a small tail of anything looks like a power law), which is why the
+    scan and the ratio are stored beside it."""
+    from engine.observables.bouts import bout_bin, bout_bin_edges
+
+    edges = bout_bin_edges(64)
+    lengths = np.exp(rng.normal(4.0, 1.0, 20_000))
+    counts = np.bincount([min(bout_bin(int(x)), 63) for x in lengths if x >= 1], minlength=64).astype(float)[None]
+    for t_min in (55.0, 160.0):
+        R, p = tails.lognormal_lr_rows(edges, counts, tails.fit_nu_rows(edges, counts, t_min))
+        assert R[0] < 0 and p[0] < 1e-4, (t_min, R, p)
+    scan = tails.scan_nu_rows(edges, counts)
+    at = np.searchsorted(scan.t_min, [55.0, 160.0])
+    assert scan.nu[0, at[1]] - scan.nu[0, at[0]] > 0.5
+    assert scan.chosen().n_tail[0] < 0.01 * counts.sum()
 
 
 def test_bout_tail_exponent_recovered(rng):
@@ -75,7 +160,7 @@ def test_bout_tail_exponent_recovered(rng):
     cfg = ob.ObserveConfig(msd=None, bouts=ob.BoutsConfig(window=1.0))
     obs, acc, res = replay(cfg, theta, DT_S)
     b = obs.readout("bouts", acc, res)
-    fit = analysis.fit_nu(b.edges, b.hist.sum(axis=0), t_min=t0)
+    fit = tails.fit_nu(b.edges, b.hist.sum(axis=0), t_min=t0)
     assert fit.n_tail > 300
     assert abs(fit.nu - nu_true) < 3 * fit.nu_err + 0.05, fit
     assert fit.levy_alpha == pytest.approx(3 - fit.nu)
@@ -208,6 +293,14 @@ def test_paper_regimes_short_run():
     # symplectic Euler at dt = 0.01: a bounded O(dt) energy error, under 2% of E
     traj = tables.trajectories
     assert (traj.energy_error_max < 0.02 * traj.energy).all()
+
+
+def test_a_regular_slowly_rotating_orbit_is_ballistic_with_the_defaults():
+    """E = 0.1 on the (0, pi/8, 0) ray is a regular orbit that turns slowly; with the default window
+    [d/20, d/2] of d = 5000 its oscillations have averaged out and alpha >= 1.95 (the old [10, 500]
+    window gave 1.84-1.88)."""
+    s = regime_tables([0.1], 50_000.0, ob.ObserveConfig(), replicas=2).summary.iloc[0]
+    assert s.alpha >= 1.95 and s.alpha_sys < 0.05
 
 
 def test_lyapunov_regular_and_chaotic():

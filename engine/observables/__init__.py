@@ -35,11 +35,10 @@ from .bouts import BoutsConfig
 from .series import SeriesConfig
 from .lyapunov import LyapunovConfig
 from .poincare import PoincareConfig
-from ..analysis import DEFAULT_WINDOW
 from .moments import DEFAULT_MOMENTS, Moments, moment_column
 
 __all__ = ["REGISTRY", "Observable", "Readout", "ObserveConfig", "Observers", "MSDConfig", "MultiTauConfig",
-           "BoutsConfig", "SeriesConfig", "LyapunovConfig", "PoincareConfig", "DEFAULT_MOMENTS", "DEFAULT_WINDOW",
+           "BoutsConfig", "SeriesConfig", "LyapunovConfig", "PoincareConfig", "DEFAULT_MOMENTS",
            "Moments", "moment_column", "assign_offsets", "whole_samples"]
 
 

@@ -4,8 +4,11 @@ theta1 is smoothed by block means of ``window`` (time; default two periods of th
 modes, 2 x 2 pi / sqrt(3/2)); a bout ends where the smoothed angular velocity changes sign.  Completed
 bout lengths go to a histogram with 4 log bins per octave up to ``max_length``; the first bout (whose
 start is not a reversal) and the running last one are censored and counted apart.  The tail
-psi(T) ~ T^-(nu+1) above ``t_min`` (default 5 windows) is fitted by binned maximum likelihood
-(engine.analysis.fit_nu).  Kernel part: engine.kernels.observers.Bouts.
+psi(T) ~ T^-(nu+1) is fitted by binned maximum likelihood above a cutoff t_min chosen per group where
+the fitted and observed tails are closest (least Kolmogorov-Smirnov distance, Clauset, Shalizi & Newman
+2009), or above a fixed ``t_min``; the summary carries the goodness-of-fit p-value and the likelihood
+ratio against a log-normal tail, the bouts table the whole scan nu(t_min) (engine.tails).  Kernel part:
+engine.kernels.observers.Bouts.
 """
 from __future__ import annotations
 
@@ -16,7 +19,7 @@ import numpy as np
 import pandas as pd
 from pydantic import Field
 
-from .. import analysis
+from .. import tails
 from .base import Observable, Readout
 
 MEAN_PERIOD = 2 * math.pi / math.sqrt(1.5)
@@ -39,12 +42,15 @@ def bout_bin_edges(n_bins: int) -> np.ndarray:
 
 class BoutsConfig(Observable):
     """Smoothing ``window`` (time), histogram reach ``max_length`` (time), nu cutoff ``t_min`` (time;
-    None = 5 windows)."""
+    None: chosen per group by least KS distance among cutoffs of at least ``scan_from`` windows),
+    ``gof_samples`` synthetic histograms for the goodness-of-fit p-value (0: none)."""
 
     name: ClassVar[str] = "bouts"
     window: float = Field(default=2 * MEAN_PERIOD, gt=0)
     max_length: float = Field(default=1e7, gt=0)
-    t_min: float | None = Field(default=None, gt=0, description="nu fit cutoff (time); default 5 windows")
+    t_min: float | None = Field(default=None, gt=0, description="nu fit cutoff (time); None: KS-chosen per group")
+    scan_from: float = Field(default=2.0, ge=1, description="shortest candidate cutoff (smoothing windows)")
+    gof_samples: int = Field(default=100, ge=0, le=10_000)
 
     def window_samples(self, sample_dt: float) -> int:
         return max(1, round(self.window / sample_dt))  # a smoothing width: rounded to samples
@@ -58,45 +64,68 @@ class BoutsConfig(Observable):
 
     def readout(self, kernel, acc, result, sample_dt):
         o, block = kernel.offset, kernel.window * sample_dt
-        t_min = self.t_min if self.t_min is not None else 5 * kernel.window * sample_dt
         return BoutsReadout(edges=bout_bin_edges(kernel.n_bins) * block, hist=acc[:, o + 5: o + kernel.n_columns],
-                            first=acc[:, o + 4] * block, running=acc[:, o + 3] * block, t_min=t_min)
+                            first=acc[:, o + 4] * block, running=acc[:, o + 3] * block, t_min=self.t_min,
+                            scan_from=self.scan_from * block, gof_samples=self.gof_samples)
 
 
 class BoutsReadout(Readout):
     """Completed bouts per trajectory: ``hist`` (N, n_bins) over ``edges`` (n_bins + 1, time), and the
-    censored first and running last bout lengths (time; 0 if none).  Group rows: the pooled histogram
-    (``bouts`` table); summary: nu with its 95% interval, the cutoff and the counts."""
+    censored first and running last bout lengths (time; 0 if none).  Summary: nu with its 95% interval at
+    the chosen (or fixed) cutoff, the KS distance, the goodness-of-fit p-value, the log-normal likelihood
+    ratio and the counts.  Group rows (``bouts`` table): the pooled histogram, and per bin the fit with
+    the cutoff at the bin's lower edge (the scan nu(t_min); NaN where fewer than tails.MIN_TAIL bouts lie
+    above)."""
 
     table = "bouts"
 
-    def __init__(self, edges, hist, first, running, t_min):
-        self.edges, self.hist, self.first, self.running, self.t_min = edges, hist, first, running, t_min
+    def __init__(self, edges, hist, first, running, t_min, scan_from, gof_samples):
+        self.edges, self.hist, self.first, self.running = edges, hist, first, running
+        self.t_min, self.gof_samples = t_min, gof_samples
+        self.first_bin = int(np.searchsorted(edges[:-1], scan_from * (1 - 1e-12)))
+
+    def scan(self, hist) -> tails.NuScan:
+        return tails.scan_nu_rows(self.edges, hist, first_bin=self.first_bin)
 
     def group_summary(self, groups, fit, summary):
         if not groups.has_members.any():
             return {}
         n = len(groups)
-        nu, err, n_tail, n_bouts = (np.full(n, np.nan) for _ in range(4))
+        names = ("nu", "nu_err", "nu_t_min", "nu_ks", "nu_gof_p", "nu_lr_lognormal", "nu_lr_p", "n_tail", "n_bouts")
+        out = {k: np.full(n, np.nan) for k in names}
 
         def fit_slice(sel):  # writes only its own groups' entries
             hist = groups.sum(self.hist, sel)
-            f = analysis.fit_nu_rows(self.edges, hist, self.t_min)
-            nu[sel], err[sel], n_tail[sel], n_bouts[sel] = f.nu, f.nu_err, f.n_tail, hist.sum(axis=1)
-            return f.t_min
+            if self.t_min is None:
+                scan = self.scan(hist)
+                f = scan.chosen()
+                out["nu_gof_p"][sel] = tails.gof_rows(self.edges, hist, scan, self.gof_samples, fit.seed)
+            else:
+                f = tails.fit_nu_rows(self.edges, hist, self.t_min)
+            R, p = tails.lognormal_lr_rows(self.edges, hist, f)
+            for k, x in (("nu", f.nu), ("nu_err", f.nu_err), ("nu_t_min", f.t_min), ("nu_ks", f.ks),
+                         ("nu_lr_lognormal", R), ("nu_lr_p", p), ("n_tail", f.n_tail), ("n_bouts", hist.sum(axis=1))):
+                out[k][sel] = x
 
-        t0 = groups.each_slice(fit_slice)[-1]
+        groups.each_slice(fit_slice)
         censored = groups.sum((self.first > 0).astype(np.int64) + (self.running > 0).astype(np.int64))
-        return {"nu": groups.masked(nu), "nu_lo": groups.masked(nu - 1.96 * err), "nu_hi": groups.masked(nu + 1.96 * err),
-                "nu_t_min": groups.masked(np.full(n, t0)), "n_bouts_tail": groups.masked(n_tail.astype(np.int64)),
-                "n_bouts": groups.masked(n_bouts.astype(np.int64)),
-                "n_bouts_censored": groups.masked(censored.astype(np.int64))}
+        nu, err = out.pop("nu"), out.pop("nu_err")
+        cols = {"nu": nu, "nu_lo": nu - 1.96 * err, "nu_hi": nu + 1.96 * err}
+        cols.update((k, out[k]) for k in ("nu_t_min", "nu_ks", "nu_gof_p", "nu_lr_lognormal", "nu_lr_p"))
+        cols = {k: groups.masked(v) for k, v in cols.items()}
+        cols.update({"n_bouts_tail": groups.masked(out["n_tail"].astype(np.int64)),
+                     "n_bouts": groups.masked(out["n_bouts"].astype(np.int64)),
+                     "n_bouts_censored": groups.masked(censored.astype(np.int64))})
+        return cols
 
     def group_rows(self, groups, sel):
         has = groups.has_members[sel]
         if not has.any():
             return None
         ids, n_bins = groups.ids[sel][has], self.hist.shape[1]
+        hist = groups.sum(self.hist, sel)[has]
+        scan = self.scan(hist)
         return pd.DataFrame({"group": np.repeat(ids.astype(np.int64), n_bins), "t_lo": np.tile(self.edges[:-1], ids.size),
-                             "t_hi": np.tile(self.edges[1:], ids.size),
-                             "count": groups.sum(self.hist, sel)[has].reshape(-1)})
+                             "t_hi": np.tile(self.edges[1:], ids.size), "count": hist.reshape(-1),
+                             "nu_above": scan.nu.reshape(-1), "nu_above_err": scan.nu_err.reshape(-1),
+                             "ks_above": scan.ks.reshape(-1), "n_above": scan.n_tail.reshape(-1)})

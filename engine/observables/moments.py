@@ -17,8 +17,6 @@ from .base import Readout
 DEFAULT_MOMENTS = (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0)
 """Orders q of the fractional moments recorded by default (q = 2 is the MSD)."""
 
-
-
 ESTIMATORS = ("segments", "multitau")
 """Values of the msd table's ``estimator`` column (a categorical with these categories)."""
 
@@ -62,10 +60,19 @@ class Moments:
             return sums.sum(axis=0) / (self.counts[:, None] * sums.shape[0])
 
 
+SUMMARY_FITS = {"alpha": "alpha", "alpha_lo": "alpha_lo", "alpha_hi": "alpha_hi", "alpha_sys": "alpha_sys",
+                "alpha_shorter": "alpha_shorter", "alpha_longer": "alpha_longer",
+                "alpha_ci_collapsed": "alpha_ci_collapsed", "K_alpha": "K", "K_alpha_lo": "K_lo", "K_alpha_hi": "K_hi",
+                "D": "D", "D_lo": "D_lo", "D_hi": "D_hi", "diffusive": "diffusive", "rms_turn": "rms_turn"}
+"""Summary column -> field of analysis.PowerLawFit."""
+FLAGS = ("alpha_ci_collapsed", "diffusive")
+
+
 class MomentsReadout(Readout):
-    """Group rows of the ``msd`` table (one per lag: count, S_q, msd) and the summary fits: alpha and D
-    with bootstrap intervals and the window-halves check (analysis.fit_msd_groups), zeta(q) and its
-    bilinear fit.  A second moment estimator adds rows only (the first one fitted the summary).
+    """Group rows of the ``msd`` table (one per lag: count, S_q, msd) and the summary fits
+    (analysis.fit_msd_groups): alpha with its bootstrap interval, the window systematic and the
+    collapsed-interval flag, the generalised coefficient K_alpha, D where the motion is diffusive, and
+    zeta(q) with its bilinear fit.  A second moment estimator adds rows only (the first one fitted the summary).
     Work goes slice by slice of groups (engine.groups), so memory stays bounded."""
 
     table = "msd"
@@ -101,8 +108,7 @@ class MomentsReadout(Readout):
         if "alpha" in summary:  # the other moment estimator already fitted these groups
             return {}
         m, n = self.m, len(groups)
-        fits = ("alpha", "alpha_lo", "alpha_hi", "D", "D_lo", "D_hi", "alpha_first_half", "alpha_second_half",
-                "halves_agree") if 2.0 in m.moments else ()
+        fits = SUMMARY_FITS if 2.0 in m.moments else ()
         zetas = ["zeta_" + format(q, "g") for q in m.moments]
         bilinear = ("zeta_slope_low", "zeta_slope_high", "zeta_q_c") if len(m.moments) >= 3 else ()
         out = {c: np.full(n, np.nan) for c in (*fits, *zetas, *bilinear)}
@@ -120,12 +126,13 @@ class MomentsReadout(Readout):
             if msd is not None:
                 for where, members in groups.blocks(sel):
                     f = analysis.fit_msd_groups(m.lags, msd[members], m.counts, self.window, fit.n_boot, fit.seed)
-                    for c in fits:
-                        out[c][where] = getattr(f, c)
+                    for c, field in fits.items():
+                        out[c][where] = getattr(f, field)
 
         groups.each_slice(fit_slice)
         if msd is not None and groups.has_members.all():
-            out["halves_agree"] = out["halves_agree"].astype(bool)
+            for c in FLAGS:
+                out[c] = out[c].astype(bool)
         if bilinear and np.isnan(out["zeta_q_c"]).all():
             for c in bilinear:
                 del out[c]

@@ -1,10 +1,11 @@
 """The paper's MSD estimator (SI "Calculating the MSD"): non-overlapping segments of length d.
 
 theta1(t) of each trajectory is cut into segments of ``segment`` time units, each treated as a
-trajectory from its own origin; at ``n_lags`` log-spaced lags from one sample to ``max_lag_fraction``
-of the segment, |theta(t0 + t) - theta(t0)|^q is summed per trajectory for every moment order q.
-The ensemble mean over segments and replicas is S_q(t); q = 2 is the MSD sigma^2(t), fitted to
-2 D t^alpha on ``window`` (engine.analysis.fit_msd).  Kernel part: engine.kernels.observers.SegmentMoments.
+trajectory from its own origin; at ``n_lags`` log-spaced lags from one sample to ``max_lag`` (default:
+the segment less one sample), |theta(t0 + t) - theta(t0)|^q is summed per trajectory for every moment
+order q.  The ensemble mean over segments and replicas is S_q(t); q = 2 is the MSD sigma^2(t), fitted to
+2 K t^alpha on ``window`` (default [d/20, d/2], engine.analysis.DEFAULT_WINDOW_FRACTION; the paper fits
+"when t is big enough" that the oscillations have died out) by engine.analysis.fit_msd.  Kernel part: engine.kernels.observers.SegmentMoments.
 """
 from __future__ import annotations
 
@@ -14,7 +15,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from .base import Observable, whole_samples
-from ..analysis import DEFAULT_WINDOW
+from ..analysis import default_window
 from .moments import DEFAULT_MOMENTS, Moments, MomentsReadout, check_window, half_integer_orders
 
 
@@ -24,29 +25,38 @@ def log_lags(max_lag: int, n: int) -> tuple[int, ...]:
 
 
 class MSDConfig(Observable):
-    """Segment d = ``segment`` (time; the paper's 5000), ``n_lags`` lags up to ``max_lag_fraction`` d,
-    moment orders q (must include 2), fit ``window`` [t_min, t_max] (time)."""
+    """Segment d = ``segment`` (time; the paper's 5000), ``n_lags`` lags up to ``max_lag`` (time; None:
+    d less one sample), moment orders q (must include 2), fit ``window`` [t_min, t_max] (time; None:
+    [d/20, d/2], moving with the segment)."""
 
     name: ClassVar[str] = "msd"
     segment: float = Field(default=5000.0, gt=0)
     n_lags: int = Field(default=40, ge=2, le=200)
-    max_lag_fraction: float = Field(default=0.5, gt=0, le=1)
+    max_lag: float | None = Field(default=None, gt=0, description="longest lag (time); None: the segment")
     moments: tuple[float, ...] = Field(default=DEFAULT_MOMENTS, min_length=1, max_length=16)
-    window: tuple[float, float] = Field(default=DEFAULT_WINDOW, description="fit window (time)")
+    window: tuple[float, float] | None = Field(default=None, description="fit window (time); None: [d/20, d/2]")
 
     @model_validator(mode="after")
     def _check(self):
         half_integer_orders(self.moments)
-        check_window(self.window)
+        check_window(self.fit_window)
         if 2.0 not in self.moments:
             raise ValueError("moments must include 2 (the MSD)")
+        if self.max_lag is not None and self.max_lag > self.segment:
+            raise ValueError(f"max_lag = {self.max_lag:g} exceeds the segment {self.segment:g}")
         return self
+
+    @property
+    def fit_window(self) -> tuple[float, float]:
+        """The fit window in time: ``window``, or [d/20, d/2] of the segment."""
+        return tuple(self.window) if self.window is not None else default_window(self.segment)
 
     def build(self, sample_dt, params):
         from ..kernels.observers import SegmentMoments
 
         seg = whole_samples("msd.segment", self.segment, sample_dt, minimum=4)
-        max_lag = max(1, min(seg - 1, int(seg * self.max_lag_fraction)))
+        longest = seg - 1 if self.max_lag is None else round(self.max_lag / sample_dt)
+        max_lag = max(1, min(seg - 1, longest))
         return SegmentMoments(seg, log_lags(max_lag, self.n_lags), half_integer_orders(self.moments))
 
     def readout(self, kernel, acc, result, sample_dt):
@@ -55,4 +65,4 @@ class MSDConfig(Observable):
         sums = acc[:, kernel.offset + 1: kernel.offset + kernel.n_columns].reshape(-1, len(lags), len(kernel.twice))
         counts = np.where(samples >= lags, (samples - lags) // kernel.segment + 1, 0)
         moments = Moments(lags * sample_dt, np.array(kernel.twice) / 2, sums, counts)
-        return MomentsReadout(moments, "segments", self.window)
+        return MomentsReadout(moments, "segments", self.fit_window)

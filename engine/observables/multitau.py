@@ -2,7 +2,8 @@
 154103): more origins per lag than the segment estimator, for the same memory.  Level h keeps the last
 ``p`` values of theta at spacing 2^h; lags are 1..p samples, then p/2 per octave up to p 2^(levels-1).
 Kernel part: engine.kernels.observers.MultiTauMoments.  Its rows go to the ``msd`` table with
-``estimator = "multitau"``; it is fitted in the summary only when the segment estimator is off.
+``estimator = "multitau"``; it is fitted in the summary only when the segment estimator is off, by
+default on [250, 2500] (the segment estimator's default window at the paper's d = 5000).
 """
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from .base import Observable
-from ..analysis import DEFAULT_WINDOW
+from ..analysis import default_window
 from .moments import Moments, MomentsReadout, check_window, half_integer_orders
 
 
@@ -23,7 +24,7 @@ class MultiTauConfig(Observable):
     p: int = Field(default=16, ge=2, le=64)
     levels: int = Field(default=14, ge=1, le=30)
     moments: tuple[float, ...] = Field(default=(2.0,), min_length=1, max_length=8)
-    window: tuple[float, float] = Field(default=DEFAULT_WINDOW, description="fit window (time)")
+    window: tuple[float, float] = Field(default=default_window(5000.0), description="fit window (time)")
 
     @model_validator(mode="after")
     def _check(self):
