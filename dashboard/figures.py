@@ -84,12 +84,15 @@ def alpha_energy_figure(summary: pd.DataFrame, log_x: bool = False) -> go.Figure
 
 
 def d_energy_figure(summary: pd.DataFrame, log_axes: bool = False, reference: bool = True) -> go.Figure:
-    """D(E) with intervals; the paper's slope 0.32 as a line through the alpha ~ 1 points (E > 0.7)."""
+    """D(E) with intervals, for the diffusive groups (D = MSD / 2t is stored only where |alpha - 1| <= 0.1);
+    the paper's slope 0.32 as a line through the points with E > 0.7."""
     if summary.empty or "D" not in summary:
         return empty_figure("no D in the selected runs")
+    if summary.D.isna().all():
+        return empty_figure("no diffusive groups: D is reported where |alpha - 1| <= 0.1 (K_alpha elsewhere)")
     fig = go.Figure()
     _energy_traces(fig, summary, "D")
-    high = summary[summary.energy > REGIME_HIGH]
+    high = summary[(summary.energy > REGIME_HIGH) & summary.D.notna()]
     if reference and len(high):
         e = np.linspace(REGIME_HIGH, max(summary.energy.max(), 0.8), 20)
         offset = float(np.mean(high.D - D_SLOPE * high.energy))

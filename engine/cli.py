@@ -155,8 +155,8 @@ def cmd_list(args) -> int:
     return 0
 
 
-SHOW_COLUMNS = ["group", "energy", "alpha", "alpha_lo", "alpha_hi", "D", "D_lo", "D_hi", "nu", "nu_lo", "nu_hi",
-                "lyapunov", "n_trajectories", "n_excluded"]
+SHOW_COLUMNS = ["group", "energy", "alpha", "alpha_lo", "alpha_hi", "alpha_sys", "K_alpha", "D", "D_lo", "D_hi", "nu",
+                "nu_lo", "nu_hi", "nu_gof_p", "lyapunov", "n_trajectories", "n_excluded"]
 
 
 def _print_summary(store, study: str, run_id: str, brief: bool = False, all_columns: bool = False,

@@ -248,7 +248,13 @@ def test_every_page_loads_with_data(browser, store, tmp_path):
     browser.get(browser.base + "/alpha-energy")
     points = trace_points(browser, "alpha-graph")
     assert max(points) == 2  # default: the latest run with a summary (tiny-b, two energies)
-    assert trace_points(browser, "d-graph")[0] == 2  # the data; the paper slope line follows
+    cat = store.catalogue()
+    tiny_b = store.read_table("tiny-b", cat[cat.study == "tiny-b"].run_id.iloc[0], "summary")
+    diffusive = int(tiny_b.D.notna().sum())  # D only where |alpha - 1| <= 0.1
+    if diffusive:
+        assert trace_points(browser, "d-graph")[0] == diffusive  # the data; the paper slope line follows
+    else:
+        wait_for(browser, "return document.querySelector('#d-graph').textContent.includes('no diffusive groups')")
     shot(browser, "alpha_energy", tmp_path)
     browser.get(browser.base + "/levy")
     assert trace_points(browser, "levy-graph")[0] >= 1

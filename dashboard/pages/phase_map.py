@@ -1,4 +1,4 @@
-"""Phase map: a heatmap of alpha (or D, nu, Lyapunov) over a run's 2-D grid of initial conditions."""
+"""Phase map: a heatmap of alpha (or its window systematic, K_alpha, D, nu, Lyapunov) over a run's 2-D grid of initial conditions."""
 import dash
 from dash import Input, Output, State, callback, dcc, html
 from dash.exceptions import PreventUpdate
@@ -9,8 +9,9 @@ from dashboard.data import StoreError
 dash.register_page(__name__, path="/phase-map", name="Phase map", order=3)
 
 STANDARD = {"group", "energy", "n_trajectories", "n_excluded", "amplitude_1", "amplitude_2", "amplitude_3",
-            "phase_1", "phase_2", "phase_3", "shell_sample", "amplitude_scale", "branch", "w3_0"}
-VALUES = ["alpha", "D", "nu", "lyapunov"]
+            "phase_1", "phase_2", "phase_3", "shell_sample", "amplitude_scale", "branch", "branch_changed", "w3_0",
+            "diffusive", "rms_turn"}
+VALUES = ["alpha", "alpha_sys", "K_alpha", "D", "nu", "lyapunov"]
 
 layout = html.Div([
     html.H2("Phase map"),
@@ -38,7 +39,7 @@ def _summary(refs, columns=None):
 def _candidates(names) -> list[str]:
     """Summary columns that can be a map axis: grid parameters, not statistics."""
     return [c for c in names if (c == "energy_target" or c not in STANDARD)
-            and not c.startswith(("alpha", "D", "nu", "zeta", "lyapunov", "halves"))]
+            and not c.startswith(("alpha", "D", "K_alpha", "nu", "n_bouts", "zeta", "lyapunov"))]
 
 
 @callback(Output("pm-x", "options"), Output("pm-y", "options"), Output("pm-x", "value"), Output("pm-y", "value"),
