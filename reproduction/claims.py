@@ -4,7 +4,9 @@ Every function here is pure: stored tables (pandas) in, :class:`Claim` rows out.
 paper's statement and number, ours with an interval, the criterion used to call it agreeing (stated, so a
 reader can disagree with it), and the verdict.  The criteria were written before the CPU-size runs;
 the few revised after the first run are listed, with the reason and the first outcome, in
-docs/REPRODUCTION.md.
+docs/REPRODUCTION.md.  A second revision came with the long-window estimators (relative fit window,
+window systematic, D where alpha ~ 1, KS-chosen nu cutoff): written down here before the studies were
+rerun, and listed there too.
 
 Sources of the claims: main text (regimes, D slope, alpha = 3 - nu, Fig. 2 spectra, eq. constVel),
 SI "Calculating the MSD" (alpha = 1.85), SI "Poincare sections" (fixed points), SI Methods (robustness).
@@ -16,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from engine.analysis import spectra
+from engine.analysis import lowest_decade, spectra, spectral_slope
 from engine.store import Manifest
 
 AGREES, DISAGREES, NO_DATA = "agrees", "disagrees", "no data"
@@ -64,34 +66,61 @@ def _fmt(x: float, lo: float | None = None, hi: float | None = None, digits: int
     return s
 
 
+# ----------------------------------------------------------------------------- motion classes
+
+BALLISTIC_FROM, DIFFUSIVE_WITHIN = 1.9, 0.1
+"""alpha >= 1.9 is ballistic, |alpha - 1| <= 0.1 diffusive (engine.analysis.DIFFUSIVE_TOLERANCE)."""
+NON_ROTATING_ALPHA = 0.5
+"""alpha below this with an rms turning angle under pi (half a turn) at the fit window's longest lag: an
+orbit that librates instead of rotating, its own class (not anomalous diffusion)."""
+
+
+def non_rotating(summary: pd.DataFrame) -> pd.Series:
+    """Orbits that do not rotate: alpha < NON_ROTATING_ALPHA and rms turning angle < pi."""
+    alpha = summary.get("alpha", pd.Series(np.nan, index=summary.index))
+    turn = summary.get("rms_turn", pd.Series(0.0, index=summary.index))
+    return (alpha < NON_ROTATING_ALPHA) & (turn < np.pi)
+
+
+def combined(lo: float, hi: float, sys: float) -> tuple[float, float]:
+    """A 95% interval widened by a systematic on each side (linear addition: conservative)."""
+    sys = sys if np.isfinite(sys) else 0.0
+    return lo - sys, hi + sys
+
+
 # ----------------------------------------------------------------------------- alpha(E) and D(E)
 
 def regime_claims(summary: pd.DataFrame, source: str = "") -> list[Claim]:
     """alpha ~ 2 below E = 0.35, 1 < alpha < 2 for 0.35 < E < 0.7, alpha ~ 1 above (main text, Fig. alpha&D).
 
-    Ours: the median alpha over the initial conditions in each regime, with a 95% bootstrap interval over
-    initial conditions.  Criteria: "~ 2" is a median in [1.8, 2.1] (ballistic up to the short-time
-    oscillations left in the fit window), "between" is a median in (1, 2), "~ 1" a median in [0.85, 1.15].
-    """
+    Ours: the median alpha over the rotating initial conditions in each regime (non-rotating orbits,
+    :func:`non_rotating`, counted apart), with a 95% bootstrap interval over initial conditions widened
+    by the median window systematic alpha_sys (:func:`combined`).  Criteria: that interval meets the
+    regime's range: [1.9, 2.1] for "~ 2", (1.1, 1.9) for "between", [0.9, 1.1] for "~ 1" (the 0.1 of
+    the motion classes)."""
     out = []
-    bands = ((None, REGIME_LOW, "alpha ~ 2 (ballistic) for E < 0.35", (1.8, 2.1), "median in [1.8, 2.1]"),
-             (REGIME_LOW, REGIME_HIGH, "1 < alpha < 2 (Levy walk) for 0.35 < E < 0.7", (1.0, 2.0),
-              "median strictly inside (1, 2)"),
-             (REGIME_HIGH, None, "alpha ~ 1 (diffusion) for E > 0.7", (0.85, 1.15), "median in [0.85, 1.15]"))
-    for lo, hi, paper, (a, b), criterion in bands:
+    bands = ((None, REGIME_LOW, "alpha ~ 2 (ballistic) for E < 0.35", (BALLISTIC_FROM, 2.1)),
+             (REGIME_LOW, REGIME_HIGH, "1 < alpha < 2 (Levy walk) for 0.35 < E < 0.7", (1 + DIFFUSIVE_WITHIN, BALLISTIC_FROM)),
+             (REGIME_HIGH, None, "alpha ~ 1 (diffusion) for E > 0.7", (1 - DIFFUSIVE_WITHIN, 1 + DIFFUSIVE_WITHIN)))
+    for lo, hi, paper, (a, b) in bands:
+        criterion = f"median's interval (+- alpha_sys) meets [{a:g}, {b:g}]"
         sel = summary
         if lo is not None:
             sel = sel[sel.energy > lo]
         if hi is not None:
             sel = sel[sel.energy < hi]
-        med, mlo, mhi = _median_ci(sel.get("alpha", pd.Series(dtype=float)))
-        if not np.isfinite(med):
+        if sel.empty or "alpha" not in sel:
             out.append(Claim("regimes", paper, "no initial conditions in this range", criterion, NO_DATA, source))
             continue
-        strict = a < med < b if criterion.startswith("median strictly") else a <= med <= b
-        q16, q84 = np.nanpercentile(sel.alpha, [16, 84])
-        out.append(Claim("regimes", paper, f"median {_fmt(med, mlo, mhi)} over {len(sel)} initial conditions "
-                         f"(16-84%: {q16:.3g}-{q84:.3g})", criterion, _verdict(strict), source))
+        still = non_rotating(sel)
+        rot = sel[~still]
+        med, mlo, mhi = _median_ci(rot.alpha)
+        sys = float(np.nanmedian(rot.alpha_sys)) if "alpha_sys" in rot and rot.alpha_sys.notna().any() else np.nan
+        clo, chi = combined(mlo, mhi, sys)
+        q16, q84 = np.nanpercentile(rot.alpha, [16, 84])
+        out.append(Claim("regimes", paper, f"median {_fmt(med, mlo, mhi)}, alpha_sys {sys:.2g}, over {len(rot)} rotating "
+                         f"initial conditions (16-84%: {q16:.3g}-{q84:.3g}); {int(still.sum())} non-rotating apart",
+                         criterion, _verdict(clo <= b and chi >= a), source))
     out.extend(boundary_claims(summary, source))
     return out
 
@@ -101,26 +130,25 @@ def boundary_claims(summary: pd.DataFrame, source: str = "") -> list[Claim]:
     angular motion to anomalous diffusion ... at around E = 0.7 trajectories begin to change to regular
     diffusion").
 
-    Ours: the onset, i.e. the lowest energy from which, at every higher energy of the grid, at least one
-    initial condition has alpha below 1.9 (leaving ballistic motion), respectively below 1.15 (diffusion).
-    The energies where the *median* over initial conditions crosses the same levels are shown beside it,
-    and, when the summary has a ``run`` column (one label per initial-condition family), each family's onset.
-    Criterion: the onset within 0.1 of the paper's value (the paper reads its boundaries off a plot)."""
+    Ours: the onset from the median alpha over the rotating initial conditions of each energy: the
+    lowest energy from which, at every higher energy of the grid, the median is below 1.9 (no longer
+    ballistic), respectively below 1.1 (diffusive); each family's onset beside it when the summary has a
+    ``run`` column (one label per initial-condition family).  Criterion: the pooled onset within 0.1 of
+    the paper's value (the paper reads its boundaries off a plot)."""
     if summary.empty or "alpha" not in summary:
         return []
-    by_energy = summary.groupby(summary.energy.round(6)).alpha
-    lowest, median = by_energy.min().sort_index(), by_energy.median().sort_index()
-    spacing = float(np.median(np.diff(lowest.index))) if len(lowest) > 1 else np.nan
+    rot = summary[~non_rotating(summary)]
+    median = rot.groupby(rot.energy.round(6)).alpha.median().sort_index()
+    spacing = float(np.median(np.diff(median.index))) if len(median) > 1 else np.nan
     out = []
-    for level, paper, e_paper in ((1.9, "ballistic motion begins to end around E = 0.35", REGIME_LOW),
-                                  (1.15, "regular diffusion (alpha = 1) begins around E = 0.7", REGIME_HIGH)):
-        onset, crossing = _onset(lowest, level), _onset(median, level)
-        ours = (f"onset E = {onset:.3g} (some alpha < {level:g} at every E above); median below {level:g} from "
-                f"E = {crossing:.3g}; grid spacing {spacing:.2g}") if np.isfinite(onset) else "not reached"
-        if "run" in summary and summary.run.nunique() > 1:  # one series per initial-condition family
-            per = {k: _onset(g.groupby(g.energy.round(6)).alpha.min().sort_index(), level)
-                   for k, g in summary.groupby("run")}
-            ours += "; onset by family: " + ", ".join(f"{k}: {v:.3g}" for k, v in per.items())
+    for level, paper, e_paper in ((BALLISTIC_FROM, "ballistic motion begins to end around E = 0.35", REGIME_LOW),
+                                  (1 + DIFFUSIVE_WITHIN, "regular diffusion (alpha = 1) begins around E = 0.7", REGIME_HIGH)):
+        onset = _onset(median, level)
+        ours = (f"median alpha below {level:g} from E = {onset:.3g} on; grid spacing {spacing:.2g}"
+                if np.isfinite(onset) else f"the median never stays below {level:g}")
+        if "run" in rot and rot.run.nunique() > 1:  # one series per initial-condition family
+            per = {k: _onset(g.groupby(g.energy.round(6)).alpha.median().sort_index(), level) for k, g in rot.groupby("run")}
+            ours += "; by family: " + ", ".join(f"{k}: {v:.3g}" for k, v in per.items())
         out.append(Claim("regimes", paper, ours, "onset within 0.1 of the paper's value",
                          _verdict(np.isfinite(onset) and abs(onset - e_paper) <= 0.1), source))
     return out
@@ -133,99 +161,141 @@ def _onset(values: pd.Series, level: float) -> float:
     return float(values.index[np.argmax(run)]) if run.any() else np.nan
 
 
+D_RANGES = ((0.7, 1.5), (0.9, 1.5), (1.1, 1.5), (0.7, 1.1))
+"""Energy ranges of the D(E) slope: the first is the claim's, the others show its range dependence."""
+
+
+def line_slope(x: np.ndarray, y: np.ndarray, n_boot: int = 2000, seed: int = 0) -> tuple[float, float, float]:
+    """Unweighted least-squares slope of y on x, with a 95% bootstrap interval over the points."""
+    if np.unique(x).size < 3:
+        return np.nan, np.nan, np.nan
+    slope = float(np.polyfit(x, y, 1)[0])
+    rng = np.random.default_rng(seed)
+    idx = rng.integers(0, x.size, (n_boot, x.size))
+    xb, yb = x[idx], y[idx]
+    xm, ym = xb.mean(axis=1, keepdims=True), yb.mean(axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        boot = ((xb - xm) * (yb - ym)).sum(axis=1) / ((xb - xm) ** 2).sum(axis=1)
+    lo, hi = np.nanpercentile(boot, [2.5, 97.5])
+    return slope, float(lo), float(hi)
+
+
 def d_slope_claim(summary: pd.DataFrame, source: str = "") -> Claim:
     """D grows linearly with E with slope 0.32 where alpha = 1 (main text, Fig. alpha&D).
 
-    Ours: a weighted least-squares line D = a + b E through the initial conditions with E > 0.7 and
-    |alpha - 1| < 0.15 (where D has the units of a diffusion coefficient), weights from the bootstrap
-    intervals of D; b with its 95% interval (1.96 standard errors, scaled by the fit's reduced chi^2 when
-    that exceeds 1).  Criterion: 0.32 inside the interval widened by 0.005 (the paper's rounding)."""
+    Ours: D = MSD / (2 t) over the fit window, stored only where |alpha - 1| <= 0.1 (a diffusion
+    coefficient only there); an unweighted least-squares line D = a + b E through those initial
+    conditions with 0.7 <= E <= 1.5, b with a 95% bootstrap interval over initial conditions; the same
+    slope over the other D_RANGES, half their spread the range systematic.  Criterion: 0.32 inside the
+    interval widened by the range systematic and by 0.005 (the paper's rounding)."""
     paper = "D linear in E with slope 0.32 in the alpha = 1 regime"
-    crit = "0.32 inside our 95% interval (+- 0.005 rounding)"
+    crit = "0.32 inside our 95% interval +- range systematic (+- 0.005 rounding)"
     if summary.empty or "D" not in summary:
         return Claim("D(E)", paper, "no D in the runs", crit, NO_DATA, source)
-    sel = summary[(summary.energy > REGIME_HIGH) & ((summary.alpha - 1).abs() < 0.15)].dropna(subset=["D"])
-    if len(sel) < 3:
-        return Claim("D(E)", paper, f"only {len(sel)} initial conditions with E > 0.7 and alpha ~ 1", crit,
-                     NO_DATA, source)
-    slope, err, _ = weighted_line(sel.energy.to_numpy(), sel.D.to_numpy(),
-                                  ((sel.D_hi - sel.D_lo) / (2 * 1.96)).to_numpy())
-    lo, hi = slope - 1.96 * err, slope + 1.96 * err
-    upper = sel[sel.energy >= 1.0]
-    local = (f"; unweighted slope over E >= 1: {np.polyfit(upper.energy, upper.D, 1)[0]:.3g}"
-             if upper.energy.nunique() >= 3 else "")
-    return Claim("D(E)", paper, f"slope {_fmt(slope, lo, hi)} from {len(sel)} initial conditions, "
-                 f"E = {sel.energy.min():.2g}-{sel.energy.max():.2g}{local}", crit,
-                 _verdict(lo - 0.005 <= D_SLOPE <= hi + 0.005), source)
-
-
-def weighted_line(x: np.ndarray, y: np.ndarray, sigma: np.ndarray) -> tuple[float, float, float]:
-    """Weighted least squares y = a + b x; returns (b, standard error of b, a).  The standard error is
-    scaled by sqrt(reduced chi^2) when that exceeds 1 (scatter beyond the stated errors)."""
-    sigma = np.where(np.isfinite(sigma) & (sigma > 0), sigma, np.nanmedian(sigma[sigma > 0]) if (sigma > 0).any() else 1.0)
-    w = 1 / sigma**2
-    A = np.column_stack([np.ones_like(x), x])
-    cov = np.linalg.inv(A.T @ (A * w[:, None]))
-    coef = cov @ (A.T @ (w * y))
-    dof = max(1, len(x) - 2)
-    chi2 = float(np.sum(w * (y - A @ coef) ** 2)) / dof
-    return float(coef[1]), float(np.sqrt(cov[1, 1] * max(1.0, chi2))), float(coef[0])
+    ok = summary.dropna(subset=["D"])
+    slopes = {}
+    for lo, hi in D_RANGES:
+        sel = ok[(ok.energy >= lo - 1e-9) & (ok.energy <= hi + 1e-9)]
+        slopes[(lo, hi)] = (line_slope(sel.energy.to_numpy(), sel.D.to_numpy()), len(sel))
+    (slope, lo, hi), n = slopes[D_RANGES[0]]
+    if not np.isfinite(slope):
+        return Claim("D(E)", paper, f"only {n} diffusive initial conditions with 0.7 <= E <= 1.5", crit, NO_DATA, source)
+    others = [v[0][0] for v in slopes.values() if np.isfinite(v[0][0])]
+    sys = (max(others) - min(others)) / 2
+    clo, chi = combined(lo, hi, sys)
+    by_range = ", ".join(f"{a:g}-{b:g}: {v[0][0]:.3g} ({v[1]})" for (a, b), v in slopes.items())
+    return Claim("D(E)", paper, f"slope {_fmt(slope, lo, hi)} from {n} diffusive initial conditions, range "
+                 f"systematic {sys:.2g}; by energy range (initial conditions): {by_range}; "
+                 f"{len(summary[summary.energy >= 0.7]) - len(ok[ok.energy >= 0.7])} with E >= 0.7 not diffusive",
+                 crit, _verdict(clo - 0.005 <= D_SLOPE <= chi + 0.005), source)
 
 
 # ----------------------------------------------------------------------------- the MSD example
 
+def levy_zeta_shape(row, nu: float) -> tuple[bool, str]:
+    """zeta(q) of a Levy walk with 1 < nu < 2 (Rebenshtok et al. 2014): slope 1/nu below q = nu, 1 above.
+    Judged: high-q slope within 0.15 of 1, a kink (low-q slope at least 0.1 below it) and, with nu
+    known, low-q slope within 0.15 of 1/nu and the break within 0.5 of nu."""
+    high, low, qc = row.zeta_slope_high, row.zeta_slope_low, row.zeta_q_c
+    ok = abs(high - 1) <= 0.15 and high - low >= 0.1
+    text = f"zeta slopes {low:.3g} below q = {qc:.3g}, {high:.3g} above"
+    if np.isfinite(nu) and 1 < nu < 2:
+        ok = ok and abs(low - 1 / nu) <= 0.15 and abs(qc - nu) <= 0.5
+        text += f"; a Levy walk with this run's nu = {nu:.3g} has {1 / nu:.3g} below q = {nu:.3g}, 1 above"
+    elif np.isfinite(nu):
+        text += f"; this run's nu = {nu:.3g} is outside (1, 2)"
+    return bool(ok), text
+
+
 def msd_example_claims(summary: pd.DataFrame, source: str = "") -> list[Claim]:
     """SI "Calculating the MSD": alpha = 1.85 at A = 1.3, phi2 = pi/8, and a bilinear zeta(q).
 
-    Criteria: 1.85 inside our 95% bootstrap interval widened by 0.005 (rounding); bilinear means the
-    fitted high-q slope of zeta(q) exceeds the low-q slope by at least 0.2 (a clear kink)."""
+    Criteria: 1.85 inside our 95% bootstrap interval widened by alpha_sys (the window systematic) and by
+    0.005 (rounding); zeta(q) of the Levy-walk shape (:func:`levy_zeta_shape`)."""
     out = []
-    crit = "1.85 inside our 95% interval (+- 0.005 rounding)"
+    crit = "1.85 inside our 95% interval +- alpha_sys (+- 0.005 rounding)"
     if summary.empty or "alpha" not in summary:
         return [Claim("MSD example", "alpha = 1.85", "no summary", crit, NO_DATA, source)]
     row = summary.iloc[0]
+    sys = float(row.get("alpha_sys", 0.0))
+    lo, hi = combined(row.alpha_lo, row.alpha_hi, sys)
+    windows = (f"; shorter window {row.alpha_shorter:.3g}, longer {row.alpha_longer:.3g}"
+               if "alpha_shorter" in row else "")
+    collapsed = "; the bootstrap interval has collapsed (replicas never separated)" if row.get("alpha_ci_collapsed", False) else ""
     out.append(Claim("MSD example", "alpha = 1.85 (10 replicas, d = 5000, T = 1e7)",
-                     f"alpha = {_fmt(row.alpha, row.alpha_lo, row.alpha_hi)}", crit,
-                     _verdict(row.alpha_lo - 0.005 <= ALPHA_MSD_EXAMPLE <= row.alpha_hi + 0.005), source))
+                     f"alpha = {_fmt(row.alpha, row.alpha_lo, row.alpha_hi)} +- {sys:.2g} (window){windows}{collapsed}",
+                     crit, _verdict(lo - 0.005 <= ALPHA_MSD_EXAMPLE <= hi + 0.005), source))
     if "zeta_slope_low" in summary:
-        kink = row.zeta_slope_high - row.zeta_slope_low
-        out.append(Claim("MSD example", "the fractional moments' exponents zeta(q) are bilinear (Levy walk)",
-                         f"zeta slopes {row.zeta_slope_low:.3g} below q = {row.zeta_q_c:.3g}, "
-                         f"{row.zeta_slope_high:.3g} above", "high-q slope exceeds low-q slope by >= 0.2",
-                         _verdict(kink >= 0.2), source))
+        ok, text = levy_zeta_shape(row, float(row.get("nu", np.nan)))
+        out.append(Claim("MSD example", "the fractional moments' exponents zeta(q) are bilinear (Levy walk)", text,
+                         "high-q slope within 0.15 of 1, low-q slope >= 0.1 below it; with 1 < nu < 2: low-q slope "
+                         "within 0.15 of 1/nu, break within 0.5 of nu", _verdict(ok), source))
     return out
 
 
 # ----------------------------------------------------------------------------- Levy walks
 
+GOF_REJECT = 0.1
+"""Goodness-of-fit p below this: the power-law tail is ruled out (Clauset et al. 2009)."""
+
+
 def levy_claim(summary: pd.DataFrame, source: str = "") -> list[Claim]:
     """Main text, Fig. Levy: near the loss of integrability nu is close to 1 and alpha = 3 - nu holds well;
     at higher energy nu grows and alpha departs from 3 - nu.
 
-    Ours: the residual alpha - (3 - nu) over initial conditions with 0.4 < E < 0.67 and a fitted nu in
-    the relation's domain 1 < nu < 2 (for nu < 1 a Levy walk is ballistic, alpha = 2), median with 95%
-    bootstrap interval, in the lower half of that range (0.4 < E < 0.5, "near the loss of integrability")
-    and in all of it.  Criterion for the lower half: |median residual| <= 0.15."""
+    Ours: the residual alpha - (3 - nu), alpha on the default (long) window and nu above each group's
+    KS-chosen cutoff, over initial conditions with 0.4 <= E <= 0.67, a fitted nu in the relation's domain
+    1 < nu < 2 and a power-law tail not ruled out (goodness-of-fit p >= 0.1); median with 95% bootstrap
+    interval, in the lower half of that range (0.4 <= E < 0.5, "near the loss of integrability") and in
+    all of it.  Criterion for the lower half: |median residual| <= 0.15."""
     paper = "alpha = 3 - nu (1 < nu < 2) near the loss of integrability (0.4 < E < 0.5 here)"
     crit = "|median of alpha - (3 - nu)| <= 0.15"
     if summary.empty or "nu" not in summary:
         return [Claim("Levy walk", paper, "no bout exponents in the runs", crit, NO_DATA, source)]
     energy = summary.energy.round(6)
-    sel = summary[(energy >= 0.4) & (energy <= 0.67)].dropna(subset=["nu", "alpha"])
-    sel = sel[(sel.nu > 1) & (sel.nu < 2)]
+    inside = summary[(energy >= 0.4) & (energy <= 0.67)].dropna(subset=["nu", "alpha"])
+    plausible = inside.nu_gof_p >= GOF_REJECT if "nu_gof_p" in inside else pd.Series(True, index=inside.index)
+    sel = inside[plausible & (inside.nu > 1) & (inside.nu < 2)]
+    tails_note = (f"; of {len(inside)} fitted tails {int((~plausible).sum())} ruled out (p < {GOF_REJECT:g}), "
+                  f"{int(((inside.nu <= 1) | (inside.nu >= 2))[plausible].sum())} with nu outside (1, 2); median cutoff "
+                  f"t_min {np.nanmedian(inside.nu_t_min):.3g}" if "nu_t_min" in inside else "")
+    if "nu_lr_lognormal" in inside:
+        favour = inside[inside.nu_lr_p < 0.1]
+        tails_note += (f"; log-normal preferred (R < 0, p < 0.1) for {int((favour.nu_lr_lognormal < 0).sum())}, "
+                       f"power law for {int((favour.nu_lr_lognormal > 0).sum())}")
     resid = sel.alpha - (3 - sel.nu)
     low = resid[sel.energy < 0.5]
     med, lo, hi = _median_ci(low)
-    out = [Claim("Levy walk", paper, f"median residual {_fmt(med, lo, hi)} over {len(low)} initial conditions; "
-                 f"median nu there {np.median(sel.nu[sel.energy < 0.5]):.3g}" if len(low) else "none in range",
+    out = [Claim("Levy walk", paper, (f"median residual {_fmt(med, lo, hi)} over {len(low)} initial conditions; "
+                 f"median nu there {np.median(sel.nu[sel.energy < 0.5]):.3g}" if len(low) else "none in range") + tails_note,
                  crit, _verdict(np.isfinite(med) and abs(med) <= 0.15) if len(low) else NO_DATA, source)]
     m_all, lo_all, hi_all = _median_ci(resid)
     upper = sel[sel.energy >= 0.5]
     nu_trend = np.corrcoef(sel.energy, sel.nu)[0, 1] if len(sel) > 2 else np.nan
     departs = np.corrcoef(sel.energy, resid.abs())[0, 1] if len(sel) > 2 else np.nan
     out.append(Claim("Levy walk", "as E grows nu increases away from 1 and alpha departs from 3 - nu",
-                     f"residual over 0.4-0.67: median {_fmt(m_all, lo_all, hi_all)}; median nu "
-                     f"{np.median(sel.nu[sel.energy < 0.5]) if len(low) else np.nan:.3g} (E < 0.5) -> "
+                     f"residual over 0.4-0.67: median {_fmt(m_all, lo_all, hi_all)} ({len(sel)} initial conditions); "
+                     f"median nu {np.median(sel.nu[sel.energy < 0.5]) if len(low) else np.nan:.3g} (E < 0.5) -> "
                      f"{np.median(upper.nu) if len(upper) else np.nan:.3g} (E >= 0.5); corr(E, nu) = {nu_trend:.2f}, "
                      f"corr(E, |residual|) = {departs:.2f}", "corr(E, nu) > 0 and corr(E, |residual|) > 0",
                      _verdict(np.isfinite(nu_trend) and nu_trend > 0 and departs > 0), source))
@@ -238,12 +308,14 @@ def spectrum_claims(series: pd.DataFrame, source: str = "") -> list[Claim]:
     """Fig. 2 e-h: at E = 0.02 the spectrum peaks at the degenerate frequency sqrt(3/2); at E = 0.62 it
     has an omega^-2 slope (Brownian motion) and still a peak near sqrt(3/2).
 
-    Ours: Welch spectra (engine.analysis.spectra, segments of 4096 samples) of the kept series of the
-    E = 0.02 and the E = 0.62 trajectory (``series`` needs an ``energy`` column; an ``alpha`` column, the
-    group's MSD exponent, adds the Levy-walk expectation S(omega) ~ omega^-(1 + alpha) to the text).  The peak is the maximum of the angular-velocity spectrum
-    over 0.5 < omega < 3; the slope is a least-squares line of log P_theta against log omega over
-    0.01 < omega < 0.3.  Criteria: peak within 5% of sqrt(3/2) at E = 0.02 and 10% at 0.62 (the paper's
-    "around"); slope within 0.3 of -2."""
+    Ours: Welch spectra (engine.analysis.spectra, the longest segments that give 8, so the lowest
+    frequencies the run resolves) of the kept series of the E = 0.02 and the E = 0.62 trajectory
+    (``series`` needs an ``energy`` column; an ``alpha`` column, the group's MSD exponent on the long
+    window, adds the Levy-walk expectation S(omega) ~ omega^-(1 + alpha)).  The peak is the maximum of
+    the angular-velocity spectrum over 0.5 < omega < 3; the slope is a least-squares line of log P_theta
+    against log omega over the lowest decade resolved (engine.analysis.lowest_decade), shown beside the
+    slopes over the next decade and over 0.01 < omega < 0.3 (the band dependence).  Criteria: peak
+    within 5% of sqrt(3/2) at E = 0.02 and 10% at 0.62 (the paper's "around"); slope within 0.3 of -2."""
     if series.empty or "energy" not in series:
         return [Claim("spectra", "peak at sqrt(3/2); omega^-2 slope", "no series kept", "", NO_DATA, source)]
     out = []
@@ -263,20 +335,16 @@ def spectrum_claims(series: pd.DataFrame, source: str = "") -> list[Claim]:
                          f"peak of the d theta/dt spectrum at omega = {peak:.4g}", f"within {tol:.0%} of sqrt(3/2)",
                          _verdict(abs(peak / OMEGA_DEGENERATE - 1) <= tol), source))
         if e_paper == 0.62:
-            slope = loglog_slope(omega, p_theta, 0.01, 0.3)
+            lo, hi = lowest_decade(omega)
+            slope = spectral_slope(omega, p_theta, lo, hi)
+            bands = f"; next decade {spectral_slope(omega, p_theta, hi, 10 * hi):.3g}, 0.01-0.3: " \
+                    f"{spectral_slope(omega, p_theta, 0.01, 0.3):.3g}"
             levy = (f"; a Levy walk with this run's alpha = {one.alpha.iloc[0]:.3g} has -(1 + alpha) = "
                     f"{-1 - one.alpha.iloc[0]:.3g}" if "alpha" in one and np.isfinite(one.alpha.iloc[0]) else "")
             out.append(Claim("spectra", "E = 0.62: the theta spectrum has an omega^-2 slope (Brownian motion)",
-                             f"slope {slope:.3g} over 0.01 < omega < 0.3{levy}", "within 0.3 of -2",
-                             _verdict(abs(slope + 2) <= 0.3), source))
+                             f"slope {slope:.3g} over the lowest decade resolved, {lo:.2g} < omega < {hi:.2g}{bands}{levy}",
+                             "within 0.3 of -2", _verdict(abs(slope + 2) <= 0.3), source))
     return out
-
-
-def loglog_slope(omega: np.ndarray, power: np.ndarray, lo: float, hi: float) -> float:
-    band = (omega > lo) & (omega < hi) & (power > 0)
-    if band.sum() < 3:
-        return np.nan
-    return float(np.polyfit(np.log(omega[band]), np.log(power[band]), 1)[0])
 
 
 # ----------------------------------------------------------------------------- low energy
@@ -391,7 +459,8 @@ def robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim:
     parts, ok = [], True
     for name, manifest, summary in variants:
         s = summary.set_index("group").reindex(base.index)
-        overlap = (s.alpha_lo <= base.alpha_hi) & (s.alpha_hi >= base.alpha_lo)
+        sys_s, sys_b = (x.get("alpha_sys", pd.Series(0.0, index=x.index)).fillna(0.0) for x in (s, base))
+        overlap = (s.alpha_lo - sys_s <= base.alpha_hi + sys_b) & (s.alpha_hi + sys_s >= base.alpha_lo - sys_b)
         ok &= bool((overlap | ((s.alpha - base.alpha).abs() <= 0.02)).all())
         integrator, dt, precision = setting(manifest)
         parts.append(f"{integrator} dt={dt:g} {precision}: max |d alpha| {np.nanmax(np.abs(s.alpha - base.alpha)):.3g}, "

@@ -243,8 +243,8 @@ td,th{{border:1px solid #ccc;padding:4px 8px;vertical-align:top;font-size:14px}}
 <h1>Reproduction of Katz-Saporta &amp; Efrati, "Rotational random walk of the harmonic three body system"</h1>
 <p>Generated {time.strftime('%Y-%m-%d %H:%M')} by <code>threebody report</code>. Each row sets a claim of the paper
 beside our number and states the criterion used to call it agreeing (reproduction/claims.py).  The criteria were
-written before the runs; four were revised after the first CPU-size run (three of those revisions turned a
-disagreement into an agreement), each listed with its reason and first outcome in docs/REPRODUCTION.md.</p>
+written before the runs; every revision is listed with its reason and first outcome in docs/REPRODUCTION.md.  Errors
+are 95% bootstrap intervals; alpha_sys is the fit-window systematic beside them.</p>
 <table><tr><th>topic</th><th>the paper</th><th>ours</th><th>criterion</th><th>verdict</th><th>runs</th></tr>{rows}</table>
 <h2>Runs</h2><ul>{runs}</ul><h2>Figures</h2>{''.join(figs)}</body></html>"""
 

@@ -20,12 +20,14 @@ STUDIES = Path(__file__).parent.parent / "studies"
 # ----------------------------------------------------------------------------- synthetic: alpha(E) and D(E)
 
 def synthetic_summary(alpha_of_e, d_of_e=lambda e: 0.32 * e, n_per_energy=4, seed=0):
+    """Summary rows as the estimators write them: D only where |alpha - 1| <= 0.1."""
     rng = np.random.default_rng(seed)
     e = np.repeat(np.linspace(0.05, 1.5, 30), n_per_energy)
     alpha = np.array([alpha_of_e(x) for x in e]) + 0.01 * rng.standard_normal(e.size)
-    d = d_of_e(e) * (1 + 0.02 * rng.standard_normal(e.size))
+    d = np.where(np.abs(alpha - 1) <= 0.1, d_of_e(e) * (1 + 0.02 * rng.standard_normal(e.size)), np.nan)
     return pd.DataFrame({"group": np.arange(e.size), "energy": e, "alpha": alpha, "alpha_lo": alpha - 0.05,
-                         "alpha_hi": alpha + 0.05, "D": d, "D_lo": d * 0.96, "D_hi": d * 1.04})
+                         "alpha_hi": alpha + 0.05, "alpha_sys": 0.01, "rms_turn": 10.0, "D": d, "D_lo": d * 0.96,
+                         "D_hi": d * 1.04})
 
 
 def paper_profile(e):
@@ -39,6 +41,19 @@ def test_regimes_agree_on_the_paper_profile_and_disagree_otherwise():
     assert flat[0].verdict == C.DISAGREES and flat[2].verdict == C.DISAGREES  # not ~2 below, not ~1 above
 
 
+def test_non_rotating_orbits_are_their_own_class():
+    """Librating orbits (alpha ~ 0.1, never half a turn) added at every energy below 0.7 neither pull the
+    ballistic median down nor move the onsets; they are counted apart.  The same alpha with a large
+    rms turning angle is rotation, and does pull the onset."""
+    summary = synthetic_summary(paper_profile)
+    still = summary[summary.energy < 0.7].assign(alpha=0.1, alpha_lo=0.05, alpha_hi=0.15, rms_turn=0.5, D=np.nan)
+    claims = C.regime_claims(pd.concat([summary, still, still], ignore_index=True))
+    assert [c.verdict for c in claims] == [C.AGREES] * 5
+    assert f"{2 * (still.energy < 0.35).sum()} non-rotating apart" in claims[0].ours
+    turning = pd.concat([summary, still.assign(rms_turn=50.0), still.assign(rms_turn=50.0)], ignore_index=True)
+    assert C.boundary_claims(turning)[0].verdict == C.DISAGREES
+
+
 def test_boundaries_are_read_where_the_median_crosses():
     summary = synthetic_summary(lambda e: 1.95 if e < 0.55 else (1.5 if e < 1.0 else 1.0))
     low, high = C.boundary_claims(summary)
@@ -47,17 +62,21 @@ def test_boundaries_are_read_where_the_median_crosses():
     assert low.verdict == C.DISAGREES and high.verdict == C.DISAGREES  # 0.55 and 1.0 are > 0.1 off
 
 
-def test_d_slope_recovers_a_known_slope():
-    assert C.d_slope_claim(synthetic_summary(paper_profile)).verdict == C.AGREES
+def test_d_slope_recovers_a_known_slope_and_shows_its_range_dependence():
+    claim = C.d_slope_claim(synthetic_summary(paper_profile))
+    assert claim.verdict == C.AGREES and "0.9-1.5:" in claim.ours and "1.1-1.5:" in claim.ours
     steeper = C.d_slope_claim(synthetic_summary(paper_profile, d_of_e=lambda e: 0.5 * e))
     slope = float(re.search(r"slope ([\d.]+)", steeper.ours).group(1))
     assert steeper.verdict == C.DISAGREES and slope == pytest.approx(0.5, abs=0.02)
+    # a curved D(E): the slope depends on the range, and the range systematic says so
+    curved = C.d_slope_claim(synthetic_summary(paper_profile, d_of_e=lambda e: 0.3 * (e - 0.5) ** 2))
+    assert float(re.search(r"range systematic ([\d.]+)", curved.ours).group(1)) > 0.05
 
 
-def test_weighted_line_is_exact_on_a_line():
+def test_line_slope_is_exact_on_a_line():
     x = np.linspace(0, 1, 10)
-    slope, err, intercept = C.weighted_line(x, 0.2 + 0.32 * x, np.full(10, 0.01))
-    assert slope == pytest.approx(0.32, abs=1e-12) and intercept == pytest.approx(0.2, abs=1e-12) and err < 0.01
+    slope, lo, hi = C.line_slope(x, 0.2 + 0.32 * x)
+    assert slope == pytest.approx(0.32, abs=1e-12) and lo == pytest.approx(0.32) and hi == pytest.approx(0.32)
 
 
 # ----------------------------------------------------------------------------- synthetic: spectra, Levy, low energy
@@ -88,6 +107,24 @@ def test_levy_claim_on_the_papers_picture_and_on_an_exact_relation():
     converging = summary.assign(alpha=3 - nu - 0.5 * (0.66 - e))
     assert C.levy_claim(converging)[1].verdict == C.DISAGREES
     assert C.levy_claim(summary.assign(alpha=1.5))[0].verdict == C.DISAGREES
+    # tails whose power law is ruled out (goodness-of-fit p < 0.1) do not enter the relation
+    ruled_out = summary.assign(nu_gof_p=np.where(summary.energy < 0.5, 0.01, 0.5), nu_t_min=50.0)
+    near = C.levy_claim(ruled_out)[0]
+    assert near.verdict == C.NO_DATA and f"{int((summary.energy < 0.5).sum())} ruled out" in near.ours
+
+
+def test_msd_example_uses_the_window_systematic_and_the_levy_zeta_shape():
+    row = {"alpha": 1.80, "alpha_lo": 1.79, "alpha_hi": 1.81, "alpha_shorter": 1.76, "alpha_longer": 1.86,
+           "alpha_sys": 0.05, "alpha_ci_collapsed": False, "nu": 1.25,
+           "zeta_slope_low": 0.80, "zeta_slope_high": 0.98, "zeta_q_c": 1.4}
+    alpha, shape = C.msd_example_claims(pd.DataFrame([row]))
+    assert alpha.verdict == C.AGREES and shape.verdict == C.AGREES  # 1.85 within 1.79-0.05 .. 1.81+0.05
+    alpha, _ = C.msd_example_claims(pd.DataFrame([{**row, "alpha_sys": 0.0}]))
+    assert alpha.verdict == C.DISAGREES
+    _, straight = C.msd_example_claims(pd.DataFrame([{**row, "zeta_slope_low": 0.95}]))
+    assert straight.verdict == C.DISAGREES  # no kink
+    _, wrong_nu = C.msd_example_claims(pd.DataFrame([{**row, "nu": 1.9}]))
+    assert wrong_nu.verdict == C.DISAGREES  # low-q slope 0.8 is not 1/1.9
 
 
 def constvel_inputs(relative_error=0.0):
