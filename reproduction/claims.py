@@ -440,12 +440,12 @@ def robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim:
 
     ``runs``: (reference, manifest, summary) of runs of one study that differ only in [integrate].  The
     reference is the run with the paper's settings (euler, dt = 0.01, f64).  Ours: for every other run and
-    group, the alpha difference to the reference and whether their 95% intervals overlap.  Criterion:
-    for every group the two intervals overlap, or |d alpha| <= 0.02 (the paper
-    quotes alpha to two decimals; a regular orbit's replicas are nearly identical, so its bootstrap
-    interval is far narrower than that)."""
+    group, the alpha difference to the reference and whether their 95% intervals, each widened by its
+    alpha_sys (:func:`combined`), overlap.  Criterion: for every group the two widened intervals overlap,
+    or |d alpha| <= 0.02 (the paper quotes alpha to two decimals; a regular orbit's replicas are nearly
+    identical, so its bootstrap interval is far narrower than that)."""
     paper = "alpha and D do not depend on dt, integrator or precision (SI Methods)"
-    crit = "every group: the 95% alpha intervals overlap, or |d alpha| <= 0.02"
+    crit = "every group: the 95% alpha intervals +- alpha_sys overlap, or |d alpha| <= 0.02"
 
     def setting(m):
         return m.integrator, float(m.dt if m.dt is not None else np.nan), m.precision

@@ -2,7 +2,7 @@
 # Run the CPU-size reproduction studies of the paper and write the report (docs/REPRODUCTION.md).
 #   bash scripts/reproduce.sh [STORE]          # default store: results
 #   SIZE=full bash scripts/reproduce.sh STORE  # the paper's sizes (*_full.toml: a GPU or a cluster)
-# Runs one study after another (about 30 minutes on a 2-core CPU); extra arguments for `threebody run`
+# Runs one study after another (8-25 minutes on a 2-core CPU); extra arguments for `threebody run`
 # (for example --arch cuda or --workers 4) go in RUN_ARGS.
 set -euo pipefail
 cd "$(dirname "$0")/.."
