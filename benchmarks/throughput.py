@@ -121,20 +121,21 @@ def compile_times() -> dict:
     return out
 
 
-def divider_peak(precision: str, reps: int = 20000) -> float:
-    """The machine's measured peak of ``c / sqrt(x)`` per second, all cores, in the engine's SIMD pattern
-    (a runtime loop over 16 lanes of independent operands): the square-root/division pair every spring
-    of every step needs.  A symplectic Euler step needs three, so peak / 3 bounds its steps/s."""
+def divider_peak(precision: str, reps: int = 20000, kind: str = "divider") -> float:
+    """The machine's measured peak of L / r per second, all cores, in the engine's SIMD pattern (a runtime
+    loop over 16 lanes of independent operands): ``kind`` "divider" is ``c / sqrt(x)``, "rsqrt" the
+    engine's reciprocal square root with its Newton steps.  A symplectic Euler step needs three, so
+    peak / 3 bounds its steps/s."""
     import taichi as ti
 
     from engine import backend
 
-    from .peak import build_divider_peak
+    from .peak import build_peak
 
     backend.ensure("cpu", precision)
     real = ti.f64 if precision == "f64" else ti.f32
     lanes, n = 16, 4096
-    kernel = build_divider_peak(real, lanes)
+    kernel = build_peak(real, kind, lanes)
     arr = ti.ndarray(real, (n, lanes))
     arr.from_numpy(np.random.default_rng(0).uniform(0.5, 2.0, (n, lanes)).astype(np.float64 if precision == "f64"
                                                                                    else np.float32))
@@ -230,6 +231,7 @@ def main(args) -> int:
               "max_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
     result["precision"] = precision_check(n=32, duration=5000.0) if args.quick else precision_check()
     result["divider_peak"] = {p: divider_peak(p, 2000 if args.quick else 20000) for p in ("f64", "f32")}
+    result["rsqrt_peak"] = {p: divider_peak(p, 2000 if args.quick else 20000, "rsqrt") for p in ("f64", "f32")}
     if not args.quick:
         result["compile_s"] = compile_times()
     print(format_table(result))
@@ -260,10 +262,11 @@ def format_table(result: dict) -> str:
         a64, a32 = row["f64"], row["f32"]
         lines.append(f"alpha at E = {energy}: f64 {a64[0]:.3f} [{a64[1]:.3f}, {a64[2]:.3f}], f32 {a32[0]:.3f} "
                      f"[{a32[1]:.3f}, {a32[2]:.3f}]: {'agree' if row['agree'] else 'DISAGREE'}")
-    for prec, peak in result.get("divider_peak", {}).items():
-        bare = max(r[f"engine {prec} euler off"] for r in rows)
-        lines.append(f"c/sqrt(x) peak {prec}: {peak:.3g}/s -> Euler limit {peak / 3:.3g} steps/s; "
-                     f"engine reaches {3 * bare / peak:.0%}")
+    for key, name in (("divider_peak", "c/sqrt(x)"), ("rsqrt_peak", "rsqrt + Newton")):
+        for prec, peak in result.get(key, {}).items():
+            bare = max(r[f"engine {prec} euler off"] for r in rows)
+            lines.append(f"{name} peak {prec}: {peak:.3g}/s -> Euler limit {peak / 3:.3g} steps/s; "
+                         f"engine reaches {3 * bare / peak:.0%}")
     t = result["threads"]
     lines.append(f"threads: all/1 = {t['all threads'] / t['1 thread']:.2f} (f64 euler off, N = {t['N']})")
     lines.append("bytes per trajectory: " + ", ".join(f"{k} {v}" for k, v in result["bytes_per_trajectory"].items()))

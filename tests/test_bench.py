@@ -17,6 +17,7 @@ def test_bench_quick_runs_and_writes_json(tmp_path):
     assert "engine f64 euler off / numpy f64 euler" in out.stdout
     assert result["bytes_per_trajectory"]["msd"] < 4096
     assert result["divider_peak"]["f32"] > result["divider_peak"]["f64"] > 0
+    assert result["rsqrt_peak"]["f64"] > 0 and result["rsqrt_peak"]["f32"] > 0
     for energy, check in result["precision"].items():  # f32 against f64 on the same initial conditions
         lo, hi = check["f64"][1], check["f64"][2]
         assert lo < check["f64"][0] < hi and check["f32"][0] > 0
