@@ -175,13 +175,15 @@ def fit_msd_groups(lags: np.ndarray, sums: np.ndarray, counts: np.ndarray, windo
         np.add.at(weights, (np.arange(n_boot)[:, None], idx), 1.0)
         weights /= n
         step = max(1, BOOTSTRAP_BLOCK // (n_boot * max(n, L)))
+        d_traj = (s / (c * 2 * t)).mean(axis=2)  # D is linear in the MSD: its replicates are weights @ d_traj
         for a in range(0, g, step):
             boot = np.einsum("bn,gnl->gbl", weights, s[a: a + step]) / c  # (groups, replicates, lags)
             ab, Kb = (x.reshape(-1, n_boot) for x in loglog_fit_rows(t, boot.reshape(-1, L)))
-            Db = diffusion_rows(t, boot)
+            Db = d_traj[a: a + step] @ weights.T
             with np.errstate(all="ignore"):
                 for k, x in enumerate((ab, Kb, Db)):
-                    lo[2 * k: 2 * k + 2, a: a + step] = np.nanpercentile(x, [2.5, 97.5], axis=1)
+                    pct = np.percentile if np.isfinite(x).all() else np.nanpercentile
+                    lo[2 * k: 2 * k + 2, a: a + step] = pct(x, [2.5, 97.5], axis=1)
     diffusive = np.abs(alpha - 1) <= DIFFUSIVE_TOLERANCE
     D_lo, D_hi = (np.where(diffusive, x, np.nan) for x in (lo[4], lo[5]))
     return PowerLawFit(alpha, lo[0], lo[1], variants[0], variants[1], K, lo[2], lo[3], np.where(diffusive, D, np.nan),
