@@ -25,6 +25,7 @@ class Status(enum.IntFlag):
     OK = 0
     NON_FINITE = 1
     UNDERSAMPLED = 2
+    MOMENTUM_DRIFT = 4
 
     @property
     def message(self) -> str:
@@ -41,10 +42,14 @@ class Status(enum.IntFlag):
 
 _MESSAGES = {Status.NON_FINITE: "the state became NaN or infinite; excluded from statistics",
              Status.UNDERSAMPLED: "r12 turned by more than pi/2 between two sample points, so theta1 may be wrong; "
-                                  "use a smaller integrate.sample_stride"}
+                                  "use a smaller integrate.sample_stride",
+             Status.MOMENTUM_DRIFT: "L or P drifted by more than 1e-4 from its initial value (round-off; "
+                                    "engine.kernels.diagnostics); excluded from statistics"}
 
-DIAG_COLUMNS = ("energy0", "energy_error_max", "angular_momentum_max", "linear_momentum_max")
-"""Diagnostics per trajectory: E at t = 0 and the maxima of |E - E0|, |L| and |P| over the checks."""
+DIAG_COLUMNS = ("energy0", "energy_error_max", "angular_momentum_max", "linear_momentum_max", "angular_momentum0",
+                "momentum0_x", "momentum0_y")
+"""Diagnostics per trajectory: E at t = 0, the maxima of |E - E0|, |L - L0| and |P - P0| over the checks,
+and L0, P0 (the values at t = 0; zero for every study)."""
 
 DIAG_EVERY = 100
 """Sample points between two evaluations of the diagnostics (engine.ensemble.Ensemble's default)."""

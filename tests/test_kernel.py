@@ -200,3 +200,47 @@ def test_f32_runs_close_to_f64(shell_states):
     b = simulate(*shell_states, dt=0.01, duration=10.0, precision="f32")
     np.testing.assert_allclose(b.q, a.q, atol=1e-3)
     assert np.all(b.energy_error_max < 0.02)
+
+
+@pytest.mark.parametrize("energy", [0.6, 1.2])
+def test_f32_keeps_zero_momenta_over_long_runs(energy):
+    """In f32, L and P random-walk with round-off (|L| ~ 1e-4 after 2.5e7 steps without a correction,
+    1e-2 after 2e8); the projection at every diagnostics point keeps both below 1e-5, and the energy
+    error at the f64 level (the centre of mass no longer wanders off).  f64 needs no projection."""
+    prm = Parameters()
+    q, v, _ = initial.rescale_to_energy(prm, "normal_modes", [[1.3] * 3], [[0, np.pi / 8, 0]], [energy])
+    q, v, _, _ = initial.replicas(prm, q, v, 16)
+    runs = {}
+    for precision in ("f32", "f64"):
+        ens = Ensemble(prm, q, v, dt=0.01, precision=precision)
+        ens.advance(20_000_000)
+        runs[precision] = ens.result()
+    f32 = runs["f32"]
+    assert f32.ok.all()
+    assert f32.angular_momentum_max.max() < 1e-5 and f32.linear_momentum_max.max() < 1e-5
+    np.testing.assert_allclose(model.angular_momentum(prm, f32.q, f32.v), 0, atol=1e-5)
+    assert np.median(f32.energy_error_max) < 1.5 * np.median(runs["f64"].energy_error_max)
+    assert runs["f64"].angular_momentum_max.max() < 1e-11
+
+
+def test_momentum_drift_is_flagged_and_excluded(paper):
+    """A trajectory whose L has moved 0.01 from its initial value (here: the initial value in its
+    checkpoint altered) is flagged MOMENTUM_DRIFT and left out of its group's statistics; a state that
+    rotates rigidly from the start (L0 != 0) is not flagged, since only the drift counts."""
+    from engine.tables import group_tables
+
+    q, v, _, _ = initial.energy_shell(paper, 0.5, 4, seed=3)
+    ens = Ensemble(paper, q, v, dt=0.01)
+    ckpt = ens.checkpoint()
+    ckpt.diag[0, 4, 1] += 0.01  # trajectory 1 (iteration 0, lane 1): L0 said to be 0.01
+    ens.restore(ckpt)
+    ens.advance(10_000)
+    res = ens.result()
+    assert res.status[1] & Status.MOMENTUM_DRIFT and (res.status[[0, 2, 3]] == 0).all()
+    assert "drifted" in Status.describe(res.status[1])
+    tables = group_tables(res, ens.accumulators(), ens.observers, np.zeros(4, int), np.arange(4), np.full(4, 0.5))
+    assert tables.summary.n_excluded[0] == 1
+    spin = model.equilibrium_positions(paper)
+    turning = simulate(spin, 0.5 * np.stack([-spin[..., 1], spin[..., 0]], axis=-1), dt=0.01, duration=100.0)
+    assert turning.status[0] == 0 and abs(model.angular_momentum(paper, spin, 0.5 * np.stack(
+        [-spin[..., 1], spin[..., 0]], axis=-1))[0]) > 0.1

@@ -71,7 +71,7 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
     real = ti.f64 if precision == "f64" else ti.f32
     acceleration, potential = make_acceleration(real)
     step = make_step(integrator, acceleration)
-    energy, check_diagnostics = make_diagnostics(real, potential, lanes)
+    energy, momenta, check_diagnostics, project_momenta = make_diagnostics(real, potential, lanes)
     caches_acceleration = integrator != "euler"
     lyap = next((o for o in observers if o.has_shadow), None)
     sec = next((o for o in observers if o.records_crossings), None)
@@ -102,6 +102,7 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
             for l in range(lanes):
                 x, u = stored(state, it, l)
                 diag[it, 0, l] = ti.cast(energy(x, u, p), ti.f64)
+                diag[it, 5, l], diag[it, 6, l], diag[it, 4, l] = momenta(x, u, p)
 
     @ti.kernel
     def advance(
@@ -178,6 +179,9 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
                     if k % diag_every == 0 or b == n_blocks - 1:
                         store(state, it, q, v, lanes)  # read back from device memory: see the module docstring
                         check_diagnostics(state, diag, it, p, flags, emax, lmax, pmax)
+                        if ti.static(real == ti.f32):  # round-off drift of P and L: see engine.kernels.diagnostics
+                            if k % diag_every == 0:  # not at launch ends, so slicing cannot change the run
+                                project_momenta(q, v, diag, it, p)
                     if ti.static(has_sec):
                         store(state, it, q, v, lanes)  # read back from device memory, like the diagnostics
                         sec.at_sample(state, it, k, points, counter, qp, vp, gp, jc, p, h, n_traj)

@@ -1,20 +1,38 @@
-"""Running diagnostics of every trajectory: |E - E0|, |L|, |P| and finiteness (engine.results.DIAG_COLUMNS).
+"""Running diagnostics of every trajectory: |E - E0|, |L - L0|, |P - P0| and finiteness
+(engine.results.DIAG_COLUMNS; E0, L0 and P0 are the values at t = 0, kept in the same array).
 
 They cost about three steps, so the kernel evaluates them every ``diag_every`` sample points and at the
 last sample of every launch, from the device state (written back first: see engine.kernels.advance).
 L and P are summed in f64 whatever the precision.
+
+In f32 the kernel also projects the state back onto P = P0, L = L0 (zero for every study) at every
+diagnostics point (``project`` of :func:`make_diagnostics`): symplectic Euler, Verlet and Yoshida
+conserve both exactly in exact arithmetic (the forces are central and pairwise), so what drifts is
+round-off alone; in f32 it random-walks to |L| ~ 1e-2 over 2e8 steps, and the centre of mass wanders off
+so that the positions lose precision (the energy error grows 3-4x).  The projection subtracts only the
+drift, as a velocity change of the centre of mass and a rigid rotation: an impulse that changes the
+energy by O(drift^2) and leaves the shape, so the integrator stays symplectic on the constraint
+surface between projections (the same correction a RATTLE-type step applies to a holonomic constraint).
 """
 import taichi as ti
 
-from .layout import stored
+from .layout import column, stored
 
 NON_FINITE = 1
 """Status bit (engine.results.Status.NON_FINITE): the state became NaN or infinite."""
+MOMENTUM_DRIFT = 4
+"""Status bit (engine.results.Status.MOMENTUM_DRIFT): |L - L0| or |P - P0| exceeded MOMENTUM_LIMIT."""
+MOMENTUM_LIMIT = 1e-4
+"""A drift of L or P above this flags a trajectory (engine.results.Status.MOMENTUM_DRIFT): a rigid rotation
+L / I ~ 3e-5 rad per unit time, 0.15 rad over the paper's segment of 5000 (f64 drifts ~1e-12, f32 with
+the projection ~5e-6)."""
 
 
 def make_diagnostics(real, potential, lanes: int):
-    """Return ``energy(x, u, p)`` and ``check(state, diag, it, p, flags, emax, lmax, pmax)``, which folds
-    the current state of every lane into the running maxima and status flags (local lane vectors)."""
+    """Return ``energy(x, u, p)``, ``momenta(x, u, p) -> (px, py, L)``, ``check(state, diag, it, p, flags,
+    emax, lmax, pmax)``, which folds the current state of every lane into the running maxima and status
+    flags (local lane vectors), and ``project(q, v, diag, it, p)``, which removes the drift of P and L
+    from the lane matrices."""
 
     @ti.func
     def energy(x, u, p):
@@ -25,7 +43,7 @@ def make_diagnostics(real, potential, lanes: int):
 
     @ti.func
     def momenta(x, u, p):
-        """|P| and L about the centre of mass, in f64."""
+        """P = (px, py) and L about the centre of mass, in f64."""
         zero = ti.cast(0.0, ti.f64)
         mass_sum, px, py, rx, ry, ang = zero, zero, zero, zero, zero, zero
         for m in ti.static(range(3)):
@@ -41,7 +59,7 @@ def make_diagnostics(real, potential, lanes: int):
             mm = 1.0 / ti.cast(p[m], ti.f64)
             dx, dy = ti.cast(x[2 * m], ti.f64) - rx, ti.cast(x[2 * m + 1], ti.f64) - ry
             ang += mm * (dx * (ti.cast(u[2 * m + 1], ti.f64) - vy) - dy * (ti.cast(u[2 * m], ti.f64) - vx))
-        return ti.sqrt(px * px + py * py), ang
+        return px, py, ang
 
     @ti.func
     def check(state: ti.template(), diag: ti.template(), it, p, flags: ti.template(), emax: ti.template(),
@@ -49,10 +67,41 @@ def make_diagnostics(real, potential, lanes: int):
         for l in range(lanes):
             x, u = stored(state, it, l)
             err = ti.abs(ti.cast(energy(x, u, p), ti.f64) - diag[it, 0, l])
-            pabs, ang = momenta(x, u, p)
+            px, py, ang = momenta(x, u, p)
+            ang = ang - diag[it, 4, l]
+            pabs = ti.sqrt((px - diag[it, 5, l]) ** 2 + (py - diag[it, 6, l]) ** 2)
             flags[l] |= ti.select(err < 1e300, 0, NON_FINITE)  # NaN or infinite state
+            flags[l] |= ti.select((ti.abs(ang) > MOMENTUM_LIMIT) | (pabs > MOMENTUM_LIMIT), MOMENTUM_DRIFT, 0)
             emax[l] = ti.max(emax[l], err)
             lmax[l] = ti.max(lmax[l], ti.abs(ang))
             pmax[l] = ti.max(pmax[l], pabs)
 
-    return energy, check
+    @ti.func
+    def project(q: ti.template(), v: ti.template(), diag: ti.template(), it, p):
+        """v <- v - dV - d_omega x (r - R) for every lane (6 x lanes matrices), computed in f64: dV the drift
+        of the centre-of-mass velocity (P - P0) / M, d_omega = (L - L0) / I the drift of L as a rigid
+        rotation about the centre of mass R.  The positions are left alone (a drift of R changes no
+        shape or angle)."""
+        for l in range(lanes):
+            zero = ti.cast(0.0, ti.f64)
+            mass, rx, ry = zero, zero, zero
+            for m in ti.static(range(3)):
+                mm = 1.0 / ti.cast(p[m], ti.f64)
+                mass += mm
+                rx += mm * ti.cast(q[2 * m, l], ti.f64)
+                ry += mm * ti.cast(q[2 * m + 1, l], ti.f64)
+            rx, ry = rx / mass, ry / mass
+            px, py, ang = momenta(column(q, l), column(v, l), p)
+            inertia = zero
+            for m in ti.static(range(3)):
+                mm = 1.0 / ti.cast(p[m], ti.f64)
+                dx, dy = ti.cast(q[2 * m, l], ti.f64) - rx, ti.cast(q[2 * m + 1, l], ti.f64) - ry
+                inertia += mm * (dx * dx + dy * dy)
+            vx, vy = (px - diag[it, 5, l]) / mass, (py - diag[it, 6, l]) / mass
+            omega = (ang - diag[it, 4, l]) / inertia
+            for m in ti.static(range(3)):
+                dx, dy = ti.cast(q[2 * m, l], ti.f64) - rx, ti.cast(q[2 * m + 1, l], ti.f64) - ry
+                v[2 * m, l] = ti.cast(ti.cast(v[2 * m, l], ti.f64) - vx + omega * dy, real)
+                v[2 * m + 1, l] = ti.cast(ti.cast(v[2 * m + 1, l], ti.f64) - vy - omega * dx, real)
+
+    return energy, momenta, check, project
