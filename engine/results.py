@@ -159,7 +159,13 @@ class Checkpoint:
 
     @classmethod
     def load(cls, path) -> "Checkpoint":
+        """Read a checkpoint; ValueError if it holds another number of diagnostics columns than
+        DIAG_COLUMNS (written by an earlier version: L0 and P0 were added on 2026-12-14)."""
         with np.load(path) as z:
+            if z["diag"].shape[1] != len(DIAG_COLUMNS):
+                raise ValueError(f"{path}: checkpoint has {z['diag'].shape[1]} diagnostics columns, this version "
+                                 f"{len(DIAG_COLUMNS)}: it was written by an earlier version; resume it with that "
+                                 "version or start the run again")
             return cls(**{k: z[k] for k in cls.DEVICE}, samples=int(z["samples"]), series=z["series"],
                        crossings=z["crossings"], crossings_dropped=int(z["crossings_dropped"]))
 
@@ -170,7 +176,7 @@ class Checkpoint:
 
 class RunArrays:
     """Per-trajectory arrays of a whole run, filled chunk by chunk from checkpoints: ``state`` (N, 12),
-    ``theta`` (N,), ``diag`` (N, 4), ``status`` (N,), ``acc`` (N, columns) in the run's standard
+    ``theta`` (N,), ``diag`` (N, len(DIAG_COLUMNS)), ``status`` (N,), ``acc`` (N, columns) in the run's standard
     accumulator layout.  Each chunk is copied lane by lane, so no transposed copy of it is made."""
 
     def __init__(self, n: int, n_acc: int):

@@ -13,7 +13,7 @@ import pandas as pd
 import pytest
 
 from engine import Parameters, initial, measure, observables as ob, runner, study as study_mod
-from engine.results import Checkpoint, RunArrays, Status
+from engine.results import DIAG_COLUMNS, Checkpoint, RunArrays, Status
 from engine.store import Manifest, Store
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -186,7 +186,8 @@ def test_status_flags_match_the_kernel_bits_and_carry_messages():
 def test_checkpoint_round_trip(tmp_path):
     rng = np.random.default_rng(0)
     ck = Checkpoint(state=rng.random((2, 12, 16)).astype(np.float32), theta=rng.random((2, 16)),
-                    diag=rng.random((2, 4, 16)), status=np.zeros((2, 16), np.int32), acc=rng.random((2, 5, 16)),
+                    diag=rng.random((2, len(DIAG_COLUMNS), 16)), status=np.zeros((2, 16), np.int32),
+                    acc=rng.random((2, 5, 16)),
                     samples=123, series=rng.random((20, 7, 7)), crossings=rng.random((4, 8)), crossings_dropped=2)
     path = tmp_path / "c.npz"
     with open(path, "wb") as f:
@@ -203,6 +204,11 @@ def test_checkpoint_round_trip(tmp_path):
     np.testing.assert_array_equal(run.state[34], ck.state[1, :, 1])  # chunk trajectory 17 = iteration 1, lane 1
     np.testing.assert_array_equal(run.acc[34], ck.acc[1, [4, 0, 1], 1])
     assert not run.state[35].any()
+    old = dict(np.load(path))
+    old["diag"] = old["diag"][:, :4]  # a checkpoint of the version before L0 and P0
+    np.savez(tmp_path / "old.npz", **old)
+    with pytest.raises(ValueError, match="earlier version"):
+        Checkpoint.load(tmp_path / "old.npz")
 
 
 def test_manifest_keeps_unknown_keys_and_the_catalogue_skips_unreadable_ones(tmp_path):
