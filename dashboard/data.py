@@ -46,6 +46,22 @@ class Data:
             columns = tuple(c for c in columns if c in have)
         return _read(str(path), path.stat().st_mtime_ns, tuple(columns) if columns else None).copy()
 
+    def group_rows(self, ref: str, name: str, group: int) -> pd.DataFrame | None:
+        """The rows of one group of a per-group table (msd, bouts), read with a Parquet filter so a
+        million-group run is not loaded whole; None if the run has no such table."""
+        path = self.store.table_path(*parse_run_ref(ref), name)
+        if not path.exists():
+            return None
+        return pd.read_parquet(path, filters=[("group", "==", int(group))])
+
+    def fit_window(self, ref: str) -> tuple[float, float] | None:
+        """The MSD fit window (time) the run used: the study's ``observe.msd`` window or its default
+        [d/20, d/2]; None when the segment estimator was off."""
+        from engine.study import Study
+
+        msd = Study.model_validate(self.manifest(ref).study).observe.msd
+        return msd.fit_window if msd is not None else None
+
     def params(self, ref: str):
         """The run's model parameters from its manifest (the paper's if the manifest has none)."""
         from engine.model import Parameters

@@ -280,3 +280,95 @@ def constvel_figure(table: pd.DataFrame) -> go.Figure:
     fig.update_layout(xaxis_title="predicted rate (1/16) sqrt(3/2) A1 A2 sin(phi1 - phi2)",
                       yaxis_title="measured theta1(T) / T", template="plotly_white")
     return fig
+
+
+# ----------------------------------------------------------------------------- one group: MSD, moments, bouts
+
+def msd_fit_figure(msd: pd.DataFrame, row: pd.Series | None, window: tuple[float, float] | None) -> go.Figure:
+    """<dtheta^2>(t) of one group on log-log axes, one trace per estimator, with the fitted 2 K_alpha t^alpha
+    over the fit window (shaded) and t and t^2 guides through the first point of the window."""
+    if msd is None or msd.empty or "msd" not in msd:
+        return empty_figure("no MSD stored for this group")
+    fig = go.Figure()
+    for est, df in msd.groupby("estimator", observed=True):
+        df = df.sort_values("lag")
+        fig.add_trace(go.Scatter(x=df.lag, y=df.msd, mode="markers+lines", name=f"MSD ({est})"))
+    if window is not None:
+        fig.add_vrect(x0=window[0], x1=window[1], fillcolor="lightblue", opacity=0.25, line_width=0,
+                      annotation_text="fit window", annotation_position="top left")
+        if row is not None and np.isfinite(row.get("alpha", np.nan)) and "K_alpha" in row:
+            t = np.geomspace(window[0], window[1], 20)
+            fig.add_trace(go.Scatter(x=t, y=2 * row.K_alpha * t ** row.alpha, mode="lines",
+                                     name=f"fit: alpha = {row.alpha:.3g}", line=dict(color="black", width=3)))
+            t0 = window[0]
+            y0 = 2 * row.K_alpha * t0 ** row.alpha
+            lags = np.geomspace(msd.lag.min(), msd.lag.max(), 20)
+            for power, dash_ in ((1, "dot"), (2, "dash")):
+                fig.add_trace(go.Scatter(x=lags, y=y0 * (lags / t0) ** power, mode="lines", name=f"~ t^{power}",
+                                         line=dict(color="gray", dash=dash_, width=1)))
+    lo, hi = np.log10(msd.lag.min()), np.log10(msd.lag.max())
+    fig.update_layout(xaxis_type="log", yaxis_type="log", xaxis_title="lag t", yaxis_title="MSD (rad^2)",
+                      template="plotly_white", xaxis_exponentformat="power", yaxis_exponentformat="power",
+                      xaxis_range=[lo - 0.1, hi + 0.1])
+    return fig
+
+
+def zeta_figure(row: pd.Series | None) -> go.Figure:
+    """zeta(q) of one group with its bilinear fit (slope_low below q_c, slope_high above) and the
+    ballistic line zeta = q."""
+    cols = sorted((c for c in (row.index if row is not None else []) if c.startswith("zeta_") and c[5:6].isdigit()),
+                  key=lambda c: float(c[5:]))
+    if not cols:
+        return empty_figure("no fractional moments for this group")
+    q = np.array([float(c[5:]) for c in cols])
+    z = row[cols].to_numpy(float)
+    fig = go.Figure(go.Scatter(x=q, y=z, mode="markers", name="zeta(q)", marker=dict(size=9)))
+    fig.add_trace(go.Scatter(x=[0, q.max()], y=[0, q.max()], mode="lines", name="zeta = q (ballistic)",
+                             line=dict(color="gray", dash="dash")))
+    if np.isfinite(row.get("zeta_q_c", np.nan)):
+        s1, s2, qc = row.zeta_slope_low, row.zeta_slope_high, row.zeta_q_c
+        x = np.array([0, qc, q.max()])
+        fig.add_trace(go.Scatter(x=x, y=np.array([0, s1 * qc, s1 * qc + s2 * (q.max() - qc)]), mode="lines",
+                                 name=f"bilinear: {s1:.3g} below q = {qc:.3g}, {s2:.3g} above", line=dict(color="black")))
+    fig.update_layout(xaxis_title="q", yaxis_title="zeta(q)", template="plotly_white")
+    return fig
+
+
+def bouts_figure(bouts: pd.DataFrame, row: pd.Series | None) -> go.Figure:
+    """The bout-length density Psi(T) of one group (completed bouts, count / (bin width x total)) on
+    log-log axes, with the fitted tail T^-(nu+1) above the chosen cutoff t_min."""
+    if bouts is None or bouts.empty or bouts["count"].sum() == 0:
+        return empty_figure("no bouts for this group (add [observe.bouts] to the study)")
+    df = bouts[bouts["count"] > 0]
+    total = bouts["count"].sum()
+    width = np.where(np.isfinite(df.t_hi), df.t_hi - df.t_lo, df.t_lo)
+    mid = np.sqrt(df.t_lo * np.where(np.isfinite(df.t_hi), df.t_hi, 2 * df.t_lo))
+    density = df["count"] / (width * total)
+    fig = go.Figure(go.Scatter(x=mid, y=density, mode="markers", name="completed bouts"))
+    if row is not None and np.isfinite(row.get("nu", np.nan)):
+        t0, nu = row.nu_t_min, row.nu
+        tail = bouts[bouts.t_lo >= t0 * (1 - 1e-9)]["count"].sum() / total
+        t = np.geomspace(t0, float(mid.max()) * 1.5, 20)
+        fig.add_trace(go.Scatter(x=t, y=tail * nu / t0 * (t / t0) ** (-nu - 1), mode="lines",
+                                 name=f"fit: nu = {nu:.3g} above t_min = {t0:.3g}", line=dict(color="black")))
+        fig.add_vline(x=t0, line_dash="dot", line_color="gray")
+    fig.update_layout(xaxis_type="log", yaxis_type="log", xaxis_title="bout length T", yaxis_title="Psi(T)",
+                      template="plotly_white", xaxis_exponentformat="power", yaxis_exponentformat="power")
+    return fig
+
+
+def nu_scan_figure(bouts: pd.DataFrame, row: pd.Series | None) -> go.Figure:
+    """nu(t_min): the tail exponent with the cutoff at each bin edge (bouts table), with its error, the
+    KS-chosen cutoff marked: how much the exponent depends on the cutoff."""
+    if bouts is None or "nu_above" not in bouts or bouts.nu_above.isna().all():
+        return empty_figure("no tail scan for this group (fewer than 50 bouts above every cutoff)")
+    df = bouts.dropna(subset=["nu_above"])
+    fig = go.Figure(go.Scatter(x=df.t_lo, y=df.nu_above, mode="markers+lines", name="nu(t_min)",
+                               error_y=dict(type="data", array=1.96 * df.nu_above_err, visible=True),
+                               text=[f"{int(n)} bouts above, KS {k:.3g}" for n, k in zip(df.n_above, df.ks_above)]))
+    if row is not None and np.isfinite(row.get("nu_t_min", np.nan)):
+        fig.add_vline(x=row.nu_t_min, line_dash="dot", line_color="black",
+                      annotation_text=f"KS choice (p = {row.get('nu_gof_p', np.nan):.2g})")
+    fig.update_layout(xaxis_type="log", xaxis_title="cutoff t_min", yaxis_title="nu", template="plotly_white",
+                      xaxis_exponentformat="power")
+    return fig

@@ -103,7 +103,9 @@ def test_empty_inputs_give_a_message_not_an_error():
     for fig in (figures.alpha_energy_figure(pd.DataFrame()), figures.nu_alpha_figure(pd.DataFrame()),
                 figures.poincare_figure(pd.DataFrame()), figures.theta_figure(pd.DataFrame()),
                 figures.spectrum_figure(pd.DataFrame()), figures.moments_figure(pd.DataFrame()),
-                figures.constvel_figure(pd.DataFrame())):
+                figures.constvel_figure(pd.DataFrame()), figures.msd_fit_figure(pd.DataFrame(), None, None),
+                figures.zeta_figure(None), figures.bouts_figure(pd.DataFrame(), None),
+                figures.nu_scan_figure(pd.DataFrame(), None)):
         assert fig.layout.annotations and fig.layout.annotations[0].text
 
 
@@ -305,6 +307,30 @@ def test_phase_map_and_poincare_pages_show_a_sections_run(browser, store, tmp_pa
     assert density > 0
     assert all(n > 10 for n in trace_points(browser, "pc-graph")[1:])  # the highlighted trajectories' crossings
     shot(browser, "poincare", tmp_path)
+    assert severe_console_errors(browser) == []
+
+
+def test_group_page_shows_the_msd_fit_the_moments_and_the_bout_tail(browser, store, tmp_path):
+    """/group?run=...&group=G: the MSD of both estimators with the fitted line and the t, t^2 guides
+    (the fit window shaded), zeta(q) with its bilinear fit, the bout histogram and the nu(t_min) scan
+    where the tail has 50 bouts; the fit text states alpha with both errors."""
+    cat = store.catalogue()
+    run = cat[cat.study == "tiny"].run_id.iloc[0]
+    summary = store.read_table("tiny", run, "summary")
+    g = int(summary.sort_values("n_bouts").group.iloc[-1])  # the group with the most bouts
+    browser.get(browser.base + f"/group?run=tiny/{run}&group={g}")
+    names = wait_for(browser, """
+        const el = document.querySelector('#gr-msd .js-plotly-plot');
+        return el && el.data && el.data.length >= 4 && el.data.map(t => t.name);""")
+    assert names[0] == "MSD (segments)" and any(n.startswith("fit: alpha") for n in names) and "~ t^2" in names
+    assert wait_for(browser, "return document.querySelector('#gr-fit').textContent.includes('95% bootstrap')")
+    assert trace_points(browser, "gr-zeta")[0] == len([c for c in summary.columns if c.startswith("zeta_") and c[5].isdigit()])
+    assert trace_points(browser, "gr-bouts")[0] > 3
+    row = summary[summary.group == g].iloc[0]
+    if np.isfinite(row.nu):
+        assert any(n.startswith("fit: nu") for n in trace_names(browser, "gr-bouts"))
+        assert trace_points(browser, "gr-scan")[0] >= 1
+    shot(browser, "group", tmp_path)
     assert severe_console_errors(browser) == []
 
 

@@ -6,7 +6,7 @@ from dash import Input, Output, callback, dcc, html
 from dashboard import figures, state
 from dashboard.data import StoreError, decimate, parse_run_ref
 
-dash.register_page(__name__, path="/trajectory", name="Trajectory", order=5)
+dash.register_page(__name__, path="/trajectory", name="Trajectory", order=6)
 
 
 def layout(run=None, group=None, **_):

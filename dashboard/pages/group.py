@@ -1,0 +1,104 @@
+"""One group (an initial condition and its replicas): the MSD with its fit and window, zeta(q) with its
+bilinear fit, the bout-length distribution with the nu fit, and the scan nu(t_min) (the paper's Fig. 3
+and the SI's MSD figure).  ``/group?run=STUDY/RUN_ID&group=G`` opens a given group."""
+import dash
+import numpy as np
+import pandas as pd
+from dash import Input, Output, callback, dcc, html
+
+from dashboard import figures, state
+from dashboard.data import StoreError, parse_run_ref
+
+dash.register_page(__name__, path="/group", name="MSD and bouts", order=5)
+
+MAX_OPTIONS = 2000
+"""Groups listed in the picker at most (a million-group run opens a given group through the URL)."""
+
+
+def layout(run=None, group=None, **_):
+    return html.Div([
+        html.H2("MSD and bouts of one group"),
+        dcc.Store(id="gr-url", data={"run": run, "group": group}),
+        dcc.Dropdown(id="gr-pick", placeholder="group", style={"width": "30em"}),
+        html.Div(id="gr-message"),
+        html.Pre(id="gr-fit", style={"whiteSpace": "pre-wrap"}),
+        html.Div([dcc.Graph(id="gr-msd", style={"flex": 1}), dcc.Graph(id="gr-zeta", style={"flex": 1})],
+                 style={"display": "flex"}),
+        html.Div([dcc.Graph(id="gr-bouts", style={"flex": 1}), dcc.Graph(id="gr-scan", style={"flex": 1})],
+                 style={"display": "flex"}),
+    ])
+
+
+def _run(url, refs):
+    if url and url.get("run"):
+        parse_run_ref(url["run"])  # refuses anything that is not STUDY/RUN_ID
+        return url["run"]
+    refs = state.selected(refs)
+    return refs[0] if refs else None
+
+
+@callback(Output("gr-pick", "options"), Output("gr-pick", "value"), Output("gr-message", "children"),
+          Input("gr-url", "data"), Input("selected-runs", "data"))
+def options(url, refs):
+    try:
+        ref = _run(url, refs)
+        summary = state.data().table(ref, "summary", ("group", "energy")) if ref else None
+    except (StoreError, ValueError) as e:
+        return [], None, f"refused: {e}"
+    if summary is None or summary.empty:
+        return [], None, "No summary in this run."
+    wanted = url.get("group") if url else None
+    shown = summary.head(MAX_OPTIONS)
+    if wanted is not None and int(wanted) in set(summary.group) and int(wanted) not in set(shown.group):
+        shown = pd.concat([summary[summary.group == int(wanted)], shown])
+    opts = [{"label": f"group {int(g)}: E = {e:.4g}", "value": int(g)} for g, e in zip(shown.group, shown.energy)]
+    value = int(wanted) if wanted is not None and int(wanted) in set(summary.group) else opts[0]["value"]
+    more = f" (the first {MAX_OPTIONS} of {len(summary)} listed)" if len(summary) > MAX_OPTIONS else ""
+    return opts, value, f"run {ref}{more}"
+
+
+def _flag(row, name) -> bool:
+    value = row.get(name)
+    return isinstance(value, (bool, np.bool_)) and bool(value)
+
+
+def fit_text(row) -> str:
+    """The group's fits in words: alpha with both errors, the coefficients, and the tail."""
+    def f(x):
+        return f"{x:.4g}" if x is not None and np.isfinite(x) else "n/a"
+
+    lines = [f"E = {f(row.energy)}, {int(row.n_trajectories)} trajectories ({int(row.n_excluded)} excluded)"]
+    if "alpha" in row:
+        lines.append(f"alpha = {f(row.alpha)} [{f(row.alpha_lo)}, {f(row.alpha_hi)}] (95% bootstrap) "
+                     f"+- {f(row.get('alpha_sys'))} (window: {f(row.get('alpha_shorter'))} shorter, "
+                     f"{f(row.get('alpha_longer'))} longer)"
+                     + ("; the bootstrap interval has collapsed (replicas never separated)"
+                        if _flag(row, "alpha_ci_collapsed") else ""))
+        lines.append(f"K_alpha = {f(row.get('K_alpha'))} rad^2/t^alpha; D = {f(row.get('D'))} "
+                     + ("(diffusive)" if _flag(row, "diffusive") else "(not reported: |alpha - 1| > 0.1)"))
+    if "nu" in row and np.isfinite(row.get("nu", np.nan)):
+        lines.append(f"nu = {f(row.nu)} [{f(row.nu_lo)}, {f(row.nu_hi)}] above t_min = {f(row.nu_t_min)} "
+                     f"({int(row.n_bouts_tail)} of {int(row.n_bouts)} bouts); KS {f(row.get('nu_ks'))}, goodness of "
+                     f"fit p = {f(row.get('nu_gof_p'))}; against a log-normal R = {f(row.get('nu_lr_lognormal'))} "
+                     f"(p = {f(row.get('nu_lr_p'))}); Levy walk: 3 - nu = {f(3 - row.nu)}")
+    return "\n".join(lines)
+
+
+@callback(Output("gr-fit", "children"), Output("gr-msd", "figure"), Output("gr-zeta", "figure"),
+          Output("gr-bouts", "figure"), Output("gr-scan", "figure"), Input("gr-pick", "value"),
+          Input("gr-url", "data"), Input("selected-runs", "data"))
+def update(group, url, refs):
+    try:
+        ref = _run(url, refs)
+        summary = state.data().table(ref, "summary") if ref is not None and group is not None else None
+    except (StoreError, ValueError) as e:
+        msg = figures.empty_figure(f"refused: {e}")
+        return "", msg, msg, msg, msg
+    if summary is None or group not in set(summary.group):
+        msg = figures.empty_figure("choose a group")
+        return "", msg, msg, msg, msg
+    data = state.data()
+    row = summary[summary.group == group].iloc[0]
+    msd, bouts = data.group_rows(ref, "msd", group), data.group_rows(ref, "bouts", group)
+    return (fit_text(row), figures.msd_fit_figure(msd, row, data.fit_window(ref)), figures.zeta_figure(row),
+            figures.bouts_figure(bouts, row), figures.nu_scan_figure(bouts, row))
