@@ -65,8 +65,9 @@ def _energy_traces(fig: go.Figure, summary: pd.DataFrame, col: str) -> None:
                                        name=f"{key} (median and 16-84% of the groups at each energy)",
                                        text=[f"{n} groups" for n in df.n]))
         else:
+            custom = np.column_stack([df.group, df.run]) if {"group", "run"} <= set(df.columns) else None
             fig.add_trace(go.Scattergl(x=df.energy, y=df[col], error_y=_error(df, col), mode="markers+lines",
-                                       name=str(key)))
+                                       name=str(key), customdata=custom))
 
 
 def alpha_energy_figure(summary: pd.DataFrame, log_x: bool = False) -> go.Figure:
@@ -112,7 +113,8 @@ def nu_alpha_figure(summary: pd.DataFrame) -> go.Figure:
     fig = go.Figure(go.Scatter(
         x=df.alpha, y=df.nu, mode="markers", error_x=_error(df, "alpha"), error_y=_error(df, "nu"),
         marker=dict(color=df.energy, colorscale="Viridis", showscale=True, colorbar=dict(title="E"), size=9),
-        text=[f"E = {e:.3g}" for e in df.energy], name="groups"))
+        text=[f"E = {e:.3g}" for e in df.energy], name="groups",
+        customdata=np.column_stack([df.group, df.run]) if {"group", "run"} <= set(df.columns) else None))
     a = np.linspace(1, 2, 11)
     fig.add_trace(go.Scatter(x=a, y=3 - a, mode="lines", name="Levy walk: alpha = 3 - nu",
                              line=dict(dash="dash", color="red")))

@@ -260,6 +260,24 @@ def test_every_page_loads_with_data(browser, store, tmp_path):
     shot(browser, "alpha_energy", tmp_path)
     browser.get(browser.base + "/levy")
     assert trace_points(browser, "levy-graph")[0] >= 1
+    browser.execute_script("""
+        const el = document.querySelector('#levy-graph .js-plotly-plot');
+        const t = el.data[0], cd = t.customdata._inputArray || t.customdata;
+        el.emit('plotly_click', {points: [{curveNumber: 0, pointNumber: 0, pointIndex: 0, x: t.x[0], y: t.y[0],
+                                           customdata: cd[0], data: t, fullData: el._fullData[0]}]});""")
+    wait_for(browser, "return window.location.pathname === '/group' && window.location.search.includes('group=')")
+    assert trace_points(browser, "gr-msd")[0] > 5  # a point of nu vs alpha opens its group's MSD
+    browser.get(browser.base + "/alpha-energy")
+    trace_points(browser, "alpha-graph")
+    browser.execute_script("""
+        const el = document.querySelector('#alpha-graph .js-plotly-plot');
+        const t = el.data[0], cd = t.customdata._inputArray || t.customdata;
+        el.emit('plotly_click', {points: [{curveNumber: 0, pointNumber: 1, pointIndex: 1, x: t.x[1], y: t.y[1],
+                                           customdata: cd[1], data: t, fullData: el._fullData[0]}]});""")
+    wait_for(browser, "return window.location.pathname === '/group'")
+    assert trace_points(browser, "gr-msd")[0] > 5  # and a point of alpha(E)
+    browser.get(browser.base + "/levy")
+    trace_points(browser, "levy-graph")
     shot(browser, "levy", tmp_path)
     browser.get(browser.base + "/trajectory")
     assert trace_points(browser, "tr-theta")[0] > 100

@@ -20,6 +20,7 @@ layout = html.Div([
     html.Div(id="ae-message"),
     dcc.Graph(id="alpha-graph"),
     dcc.Graph(id="d-graph"),
+    dcc.Location(id="ae-location", refresh=True),
 ])
 
 
@@ -39,4 +40,17 @@ def update(refs, options, _):
     options = options or []
     return (figures.alpha_energy_figure(summary, log_x="log" in options),
             figures.d_energy_figure(summary, log_axes="dlog" in options, reference="ref" in options),
-            f"runs: {', '.join(refs)}")
+            f"runs: {', '.join(refs)}; click a point to open its MSD and bouts")
+
+
+@callback(Output("ae-location", "href"), Input("alpha-graph", "clickData"), Input("d-graph", "clickData"),
+          prevent_initial_call=True)
+def open_group(*clicks):
+    """A click on a group's point opens its page (points of a median per energy carry no group)."""
+    from dash import ctx
+
+    point = (ctx.triggered[0]["value"] or {}).get("points", [{}])[0] if ctx.triggered else {}
+    if "customdata" not in point:
+        raise PreventUpdate
+    group, run = point["customdata"]
+    return f"/group?run={run}&group={int(group)}"

@@ -10,7 +10,8 @@ dash.register_page(__name__, path="/levy", name="nu vs alpha", order=2)
 
 COLUMNS = ("group", "energy", "alpha", "alpha_lo", "alpha_hi", "nu", "nu_lo", "nu_hi")
 
-layout = html.Div([html.H2("Bout exponent nu against alpha"), html.Div(id="levy-message"), dcc.Graph(id="levy-graph")])
+layout = html.Div([html.H2("Bout exponent nu against alpha"), html.Div(id="levy-message"), dcc.Graph(id="levy-graph"),
+                   dcc.Location(id="levy-location", refresh=True)])
 
 
 @callback(Output("levy-graph", "figure"), Output("levy-message", "children"), Input("selected-runs", "data"),
@@ -22,4 +23,14 @@ def update(refs, _):
         summary = state.data().tables(state.selected(refs), "summary", COLUMNS)
     except StoreError as e:
         return figures.empty_figure(str(e)), str(e)
-    return figures.nu_alpha_figure(summary), "" if len(summary) else "No summary table in the selected runs."
+    return figures.nu_alpha_figure(summary), ("click a point to open its MSD and bouts" if len(summary)
+                                              else "No summary table in the selected runs.")
+
+
+@callback(Output("levy-location", "href"), Input("levy-graph", "clickData"), prevent_initial_call=True)
+def open_group(click):
+    point = (click or {}).get("points", [{}])[0]
+    if "customdata" not in point:
+        raise PreventUpdate
+    group, run = point["customdata"]
+    return f"/group?run={run}&group={int(group)}"
