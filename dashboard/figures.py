@@ -28,8 +28,20 @@ def _shade_regimes(fig: go.Figure) -> None:
     fig.add_vline(x=REGIME_HIGH, line_dash="dot", line_color="gray")
 
 
+FAMILY_COLUMNS = ("phase_difference", "amplitude_ratio")
+"""Grid parameters that make initial-condition families: alpha(E) and D(E) draw one series per value."""
+MAX_FAMILIES = 12
+"""A family column with more values than this is a map axis (a phase map), not a set of families."""
+
+
 def _series_key(df: pd.DataFrame) -> pd.Series:
-    return df["run"] if "run" in df else pd.Series(["run"] * len(df), index=df.index)
+    """One series per run and, where a family column takes 2..MAX_FAMILIES values within a run, per
+    family value."""
+    key = df["run"].astype(str) if "run" in df else pd.Series(["run"] * len(df), index=df.index)
+    for col in FAMILY_COLUMNS:
+        if col in df and 1 < df[col].nunique() <= MAX_FAMILIES and df.groupby(key.to_numpy())[col].nunique().max() > 1:
+            key = key + df[col].map(lambda v: f", {col.replace('_', ' ')} {v:.4g}")
+    return key
 
 
 def _error(df, col):
@@ -57,7 +69,8 @@ def _per_energy(df: pd.DataFrame, col: str) -> pd.DataFrame:
 
 def _energy_traces(fig: go.Figure, summary: pd.DataFrame, col: str) -> None:
     """One trace per run of ``col`` against energy with its interval; large runs as medians per energy."""
-    for key, df in summary.sort_values("energy").groupby(_series_key(summary), sort=False):
+    ordered = summary.sort_values("energy")
+    for key, df in ordered.groupby(_series_key(ordered).to_numpy(), sort=False):
         df = df.dropna(subset=[col])
         if len(df) > MAX_POINTS:
             df = _per_energy(df, col)

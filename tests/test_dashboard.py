@@ -34,6 +34,10 @@ def test_alpha_and_d_figures_plot_every_group():
     slope = np.diff(d.data[-1].y) / np.diff(d.data[-1].x)
     np.testing.assert_allclose(slope, 0.32)
     assert not any("0.32" in (t.name or "") for t in figures.d_energy_figure(summary, reference=False).data)
+    # families of one run (a phase-difference grid) are drawn apart, not zig-zagging through one line
+    families = pd.concat([summary.assign(phase_difference=0.39), summary.assign(phase_difference=1.0)])
+    names = [t.name for t in figures.alpha_energy_figure(families).data]
+    assert names == ["a/x, phase difference 0.39", "a/x, phase difference 1"]
 
 
 def test_a_large_run_is_drawn_as_medians_per_energy_and_a_coarsened_map(rng):
