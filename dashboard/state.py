@@ -23,8 +23,16 @@ def unchanged_on_poll(refs) -> bool:
     return ctx.triggered_id == "poll" and _data.complete(selected(refs))
 
 
-def selected(refs) -> list[str]:
-    """Valid run references from the selection; by default the latest run that has a summary."""
+def hold(fig, refs, *keys):
+    """Set the figure's ``uirevision`` to the runs (and ``keys``) it shows, so a redraw of the same view
+    (a poll while a run is writing) keeps the user's zoom, pan and hidden traces; another run or key
+    resets them."""
+    return fig.update_layout(uirevision="|".join([*map(str, refs or []), *map(str, keys)]))
+
+
+def selected(refs, table: str = "summary") -> list[str]:
+    """Valid run references from the selection; by default the latest run that has ``table`` (the one
+    the page needs: a Poincare page defaults to the latest run with sections)."""
     out = []
     for ref in refs or []:
         try:
@@ -35,5 +43,5 @@ def selected(refs) -> list[str]:
     if out:
         return out
     cat = _data.catalogue()
-    cat = cat[cat.tables.str.contains("summary", na=False)].sort_values("run_id")
+    cat = cat[cat.tables.str.contains(table, na=False)].sort_values("run_id")
     return [f"{cat.iloc[-1].study}/{cat.iloc[-1].run_id}"] if len(cat) else []

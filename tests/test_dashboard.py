@@ -148,6 +148,17 @@ def store(tmp_path_factory):
     return st
 
 
+def test_default_run_is_the_latest_with_the_needed_table_and_views_hold_still(store):
+    from dashboard import state
+
+    state.set_store(store.root)
+    assert state.selected(None)[0].startswith("tiny-b/")  # the latest run with a summary
+    assert state.selected(None, "poincare")[0].startswith("tiny-map/")  # the latest with sections
+    assert state.selected(["tiny/20260101-000000-abcdef"], "poincare") == ["tiny/20260101-000000-abcdef"]
+    fig = state.hold(figures.alpha_energy_figure(pd.DataFrame()), ["a/1", "b/2"], True)
+    assert fig.layout.uirevision == "a/1|b/2|True"  # the same view keeps its zoom across redraws
+
+
 def test_data_layer_reads_and_refuses(store):
     data = Data(store.root)
     cat = data.catalogue()
@@ -289,9 +300,12 @@ def test_every_page_loads_with_data(browser, store, tmp_path):
     assert trace_points(browser, "tr-sphere")[1] > 100  # the w/|w| path (trace 0 is the sphere)
     assert trace_points(browser, "tr-exposure") == [2000, 2000, 2000]  # three masses, every stored time
     shot(browser, "trajectory", tmp_path, full_page=True)
-    for page, text in (("/phase-map", "no 2-D grid"), ("/poincare", "No Poincare table")):
-        browser.get(browser.base + page)
-        wait_for(browser, f"return document.body.innerText.includes('{text}')")
+    browser.get(browser.base + "/phase-map")
+    wait_for(browser, "return document.body.innerText.includes('no 2-D grid')")
+    # with no selection each page shows the latest run that has the table it needs: the latest run
+    # (tiny-b) has no sections, so the Poincare page falls back to the one that does (tiny-map)
+    browser.get(browser.base + "/poincare")
+    assert all(n > 10 for n in trace_points(browser, "pc-graph")[1:])
     assert severe_console_errors(browser) == []
 
 

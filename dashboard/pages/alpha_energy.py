@@ -38,8 +38,9 @@ def update(refs, options, _):
         msg = "No summary table in the selected runs (still running, failed, or the store is empty)."
         return figures.empty_figure(msg), figures.empty_figure(msg), msg
     options = options or []
-    return (figures.alpha_energy_figure(summary, log_x="log" in options),
-            figures.d_energy_figure(summary, log_axes="dlog" in options, reference="ref" in options),
+    return (state.hold(figures.alpha_energy_figure(summary, log_x="log" in options), refs, "log" in options),
+            state.hold(figures.d_energy_figure(summary, log_axes="dlog" in options, reference="ref" in options), refs,
+                       "dlog" in options),
             f"runs: {', '.join(refs)}; click a point to open its MSD and bouts")
 
 

@@ -100,5 +100,6 @@ def update(group, url, refs):
     data = state.data()
     row = summary[summary.group == group].iloc[0]
     msd, bouts = data.group_rows(ref, "msd", group), data.group_rows(ref, "bouts", group)
-    return (fit_text(row), figures.msd_fit_figure(msd, row, data.fit_window(ref)), figures.zeta_figure(row),
+    figs = (figures.msd_fit_figure(msd, row, data.fit_window(ref)), figures.zeta_figure(row),
             figures.bouts_figure(bouts, row), figures.nu_scan_figure(bouts, row))
+    return (fit_text(row), *(state.hold(f, [ref], group) for f in figs))

@@ -20,10 +20,11 @@ def update(refs, _):
     if state.unchanged_on_poll(refs):
         raise PreventUpdate
     try:
-        summary = state.data().tables(state.selected(refs), "summary", COLUMNS)
+        refs = state.selected(refs, "bouts")
+        summary = state.data().tables(refs, "summary", COLUMNS)
     except StoreError as e:
         return figures.empty_figure(str(e)), str(e)
-    return figures.nu_alpha_figure(summary), ("click a point to open its MSD and bouts" if len(summary)
+    return state.hold(figures.nu_alpha_figure(summary), refs), ("click a point to open its MSD and bouts" if len(summary)
                                               else "No summary table in the selected runs.")
 
 

@@ -73,7 +73,8 @@ def update(x, y, value, refs, _):
     if not x or not y:
         return figures.phase_map_figure(summary, "", "", value), \
             f"{ref}: the run has no 2-D grid of initial conditions (see docs/study-format.md, [[initial.grid]])."
-    return figures.phase_map_figure(summary, x, y, value), f"{ref}: click a cell to open its trajectory"
+    return state.hold(figures.phase_map_figure(summary, x, y, value), [ref], x, y, value), \
+        f"{ref}: click a cell to open its trajectory"
 
 
 @callback(Output("pm-location", "href"), Input("pm-graph", "clickData"), State("selected-runs", "data"),

@@ -23,7 +23,7 @@ layout = html.Div([
           Input("selected-runs", "data"))
 def energies(refs):
     try:
-        points = state.data().tables(state.selected(refs), "poincare", COLUMNS)
+        points = state.data().tables(state.selected(refs, "poincare"), "poincare", COLUMNS)
     except StoreError as e:
         return [], None, str(e)
     if points.empty:
@@ -36,7 +36,7 @@ def energies(refs):
           Input("selected-runs", "data"))
 def update(energy, relayout, refs):
     try:
-        points = state.data().tables(state.selected(refs), "poincare", COLUMNS)
+        points = state.data().tables(state.selected(refs, "poincare"), "poincare", COLUMNS)
     except StoreError as e:
         return figures.empty_figure(str(e))
     if points.empty or energy is None:
@@ -47,4 +47,4 @@ def update(energy, relayout, refs):
         xr = (relayout["xaxis.range[0]"], relayout["xaxis.range[1]"])
         yr = (relayout.get("yaxis.range[0]", 0.0), relayout.get("yaxis.range[1]", 2 * np.pi))
     few = pts[pts.trajectory.isin(pts.trajectory.unique()[:3])]
-    return figures.poincare_figure(pts, few, x_range=xr, y_range=yr)
+    return state.hold(figures.poincare_figure(pts, few, x_range=xr, y_range=yr), state.selected(refs, "poincare"), energy)

@@ -26,7 +26,7 @@ def _run(url, refs):
     if url and url.get("run"):
         parse_run_ref(url["run"])  # refuses anything that is not STUDY/RUN_ID
         return url["run"]
-    refs = state.selected(refs)
+    refs = state.selected(refs, "series")
     return refs[0] if refs else None
 
 
@@ -66,5 +66,6 @@ def update(traj, url, refs):
         return msg, msg, msg, msg
     one = series[series.trajectory == traj]
     small = decimate(one)
-    return (figures.theta_figure(small), figures.spectrum_figure(one),
+    figs = (figures.theta_figure(small), figures.spectrum_figure(one),
             figures.shape_sphere_figure(small, state.data().params(ref)), figures.long_exposure_figure(small))
+    return tuple(state.hold(f, [ref], traj) for f in figs)
