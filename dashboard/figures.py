@@ -45,10 +45,13 @@ def _series_key(df: pd.DataFrame) -> pd.Series:
 
 
 def _error(df, col):
+    """Error bars of ``col``: its 95% interval, widened by ``<col>_sys`` (the window systematic of alpha)
+    where the table has it, the combined uncertainty the report judges claims with."""
     lo, hi = f"{col}_lo", f"{col}_hi"
     if lo in df and hi in df:
-        return dict(type="data", symmetric=False, array=(df[hi] - df[col]).clip(lower=0),
-                    arrayminus=(df[col] - df[lo]).clip(lower=0))
+        sys = df[f"{col}_sys"].fillna(0.0) if f"{col}_sys" in df else 0.0
+        return dict(type="data", symmetric=False, array=(df[hi] - df[col]).clip(lower=0) + sys,
+                    arrayminus=(df[col] - df[lo]).clip(lower=0) + sys)
     return None
 
 

@@ -38,6 +38,9 @@ def test_alpha_and_d_figures_plot_every_group():
     families = pd.concat([summary.assign(phase_difference=0.39), summary.assign(phase_difference=1.0)])
     names = [t.name for t in figures.alpha_energy_figure(families).data]
     assert names == ["a/x, phase difference 0.39", "a/x, phase difference 1"]
+    # error bars: the bootstrap interval widened by the window systematic
+    bars = figures.alpha_energy_figure(summary.assign(alpha_sys=0.05)).data[0].error_y
+    np.testing.assert_allclose(bars.array, summary.alpha_hi - summary.alpha + 0.05)
 
 
 def test_a_large_run_is_drawn_as_medians_per_energy_and_a_coarsened_map(rng):

@@ -8,7 +8,7 @@ from dashboard.data import StoreError
 
 dash.register_page(__name__, path="/alpha-energy", name="alpha(E), D(E)", order=1)
 
-COLUMNS = ("group", "energy", "energy_target", "alpha", "alpha_lo", "alpha_hi", "D", "D_lo", "D_hi") + figures.FAMILY_COLUMNS
+COLUMNS = ("group", "energy", "energy_target", "alpha", "alpha_lo", "alpha_hi", "alpha_sys", "D", "D_lo", "D_hi") + figures.FAMILY_COLUMNS
 """The summary columns this page reads (a million-group summary has ~40)."""
 
 layout = html.Div([

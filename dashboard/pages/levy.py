@@ -8,7 +8,7 @@ from dashboard.data import StoreError
 
 dash.register_page(__name__, path="/levy", name="nu vs alpha", order=2)
 
-COLUMNS = ("group", "energy", "alpha", "alpha_lo", "alpha_hi", "nu", "nu_lo", "nu_hi")
+COLUMNS = ("group", "energy", "alpha", "alpha_lo", "alpha_hi", "alpha_sys", "nu", "nu_lo", "nu_hi")
 
 layout = html.Div([html.H2("Bout exponent nu against alpha"), html.Div(id="levy-message"), dcc.Graph(id="levy-graph"),
                    dcc.Location(id="levy-location", refresh=True)])
