@@ -26,6 +26,7 @@ class Status(enum.IntFlag):
     NON_FINITE = 1
     UNDERSAMPLED = 2
     MOMENTUM_DRIFT = 4
+    INACCURATE_ENERGY = 8
 
     @property
     def message(self) -> str:
@@ -44,7 +45,9 @@ _MESSAGES = {Status.NON_FINITE: "the state became NaN or infinite; excluded from
              Status.UNDERSAMPLED: "r12 turned by more than pi/2 between two sample points, so theta1 may be wrong; "
                                   "use a smaller integrate.sample_stride",
              Status.MOMENTUM_DRIFT: "L or P drifted by more than 1e-4 from its initial value (round-off; "
-                                    "engine.kernels.diagnostics); excluded from statistics"}
+                                    "engine.kernels.diagnostics); excluded from statistics",
+             Status.INACCURATE_ENERGY: "the energy error exceeded 10% of E: the time step is too large for this "
+                                       "energy (use a smaller integrate.dt); excluded from statistics"}
 
 DIAG_COLUMNS = ("energy0", "energy_error_max", "angular_momentum_max", "linear_momentum_max", "angular_momentum0",
                 "momentum0_x", "momentum0_y")

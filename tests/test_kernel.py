@@ -152,6 +152,18 @@ def test_non_finite_trajectories_are_flagged_alone(paper):
     assert np.all(np.isfinite(res.theta[[0, 2]]))
 
 
+def test_a_time_step_too_large_for_the_energy_is_flagged(paper):
+    """dt = 0.5 at E = 0.3 gives an energy error of tens of per cent: flagged INACCURATE_ENERGY and so
+    excluded; dt = 0.01 stays near 1% and is not."""
+    q, v, _, _ = initial.energy_shell(paper, 0.3, 4, seed=5)
+    coarse = simulate(q, v, dt=0.5, duration=200.0, sample_stride=1)
+    fine = simulate(q, v, dt=0.01, duration=200.0)
+    assert (coarse.status & Status.INACCURATE_ENERGY).any() and (fine.status == 0).all()
+    flagged = (coarse.status & Status.INACCURATE_ENERGY) > 0
+    assert (coarse.energy_error_max[flagged] > 0.1 * np.abs(coarse.energy0[flagged])).all()
+    assert "time step is too large" in Status.describe(Status.INACCURATE_ENERGY)
+
+
 def test_undersampled_rotation_is_flagged(paper):
     q = model.equilibrium_positions(paper)
     v = 3.0 * np.stack([-q[..., 1], q[..., 0]], axis=-1)  # rigid rotation at 3 rad per time unit

@@ -1,4 +1,4 @@
-"""Running diagnostics of every trajectory: |E - E0|, |L - L0|, |P - P0| and finiteness
+"""Running diagnostics of every trajectory: |E - E0|, |L - L0|, |P - P0|, finiteness and the flags they raise
 (engine.results.DIAG_COLUMNS; E0, L0 and P0 are the values at t = 0, kept in the same array).
 
 They cost about three steps, so the kernel evaluates them every ``diag_every`` sample points and at the
@@ -22,6 +22,12 @@ NON_FINITE = 1
 """Status bit (engine.results.Status.NON_FINITE): the state became NaN or infinite."""
 MOMENTUM_DRIFT = 4
 """Status bit (engine.results.Status.MOMENTUM_DRIFT): |L - L0| or |P - P0| exceeded MOMENTUM_LIMIT."""
+ENERGY_DRIFT = 8
+"""Status bit (engine.results.Status.INACCURATE_ENERGY): |E - E0| exceeded ENERGY_LIMIT |E0|."""
+ENERGY_LIMIT = 0.1
+"""An energy error above this fraction of E0 flags a trajectory (engine.results.Status.INACCURATE_ENERGY):
+symplectic Euler at dt = 0.01 keeps it at 0.5-2% of E, so 10% means a time step far too large for the
+energy (dt = 1 at E = 0.3 gives 41%), whose statistics should not be trusted."""
 MOMENTUM_LIMIT = 1e-4
 """A drift of L or P above this flags a trajectory (engine.results.Status.MOMENTUM_DRIFT): a rigid rotation
 L / I ~ 3e-5 rad per unit time, 0.15 rad over the paper's segment of 5000 (f64 drifts ~1e-12, f32 with
@@ -71,6 +77,7 @@ def make_diagnostics(real, potential, lanes: int):
             ang = ang - diag[it, 4, l]
             pabs = ti.sqrt((px - diag[it, 5, l]) ** 2 + (py - diag[it, 6, l]) ** 2)
             flags[l] |= ti.select(err < 1e300, 0, NON_FINITE)  # NaN or infinite state
+            flags[l] |= ti.select(err > ENERGY_LIMIT * ti.abs(diag[it, 0, l]) + 1e-12, ENERGY_DRIFT, 0)
             flags[l] |= ti.select((ti.abs(ang) > MOMENTUM_LIMIT) | (pabs > MOMENTUM_LIMIT), MOMENTUM_DRIFT, 0)
             emax[l] = ti.max(emax[l], err)
             lmax[l] = ti.max(lmax[l], ti.abs(ang))
