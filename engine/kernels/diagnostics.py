@@ -22,7 +22,7 @@ NON_FINITE = 1
 """Status bit (engine.results.Status.NON_FINITE): the state became NaN or infinite."""
 MOMENTUM_DRIFT = 4
 """Status bit (engine.results.Status.MOMENTUM_DRIFT): |L - L0| or |P - P0| exceeded MOMENTUM_LIMIT."""
-ENERGY_DRIFT = 8
+INACCURATE_ENERGY = 8
 """Status bit (engine.results.Status.INACCURATE_ENERGY): |E - E0| exceeded ENERGY_LIMIT |E0|."""
 ENERGY_LIMIT = 0.1
 """An energy error above this fraction of E0 flags a trajectory (engine.results.Status.INACCURATE_ENERGY):
@@ -48,19 +48,28 @@ def make_diagnostics(real, potential, lanes: int):
         return kin + potential(x, p)
 
     @ti.func
-    def momenta(x, u, p):
-        """P = (px, py) and L about the centre of mass, in f64."""
+    def centre(x, p):
+        """Total mass M and centre of mass R = (rx, ry), in f64."""
         zero = ti.cast(0.0, ti.f64)
-        mass_sum, px, py, rx, ry, ang = zero, zero, zero, zero, zero, zero
+        mass, rx, ry = zero, zero, zero
         for m in ti.static(range(3)):
             mm = 1.0 / ti.cast(p[m], ti.f64)
-            mass_sum += mm
-            px += mm * ti.cast(u[2 * m], ti.f64)
-            py += mm * ti.cast(u[2 * m + 1], ti.f64)
+            mass += mm
             rx += mm * ti.cast(x[2 * m], ti.f64)
             ry += mm * ti.cast(x[2 * m + 1], ti.f64)
-        rx, ry = rx / mass_sum, ry / mass_sum
-        vx, vy = px / mass_sum, py / mass_sum
+        return mass, rx / mass, ry / mass
+
+    @ti.func
+    def momenta(x, u, p):
+        """P = (px, py) and L about the centre of mass, in f64."""
+        mass, rx, ry = centre(x, p)
+        zero = ti.cast(0.0, ti.f64)
+        px, py, ang = zero, zero, zero
+        for m in ti.static(range(3)):
+            mm = 1.0 / ti.cast(p[m], ti.f64)
+            px += mm * ti.cast(u[2 * m], ti.f64)
+            py += mm * ti.cast(u[2 * m + 1], ti.f64)
+        vx, vy = px / mass, py / mass
         for m in ti.static(range(3)):
             mm = 1.0 / ti.cast(p[m], ti.f64)
             dx, dy = ti.cast(x[2 * m], ti.f64) - rx, ti.cast(x[2 * m + 1], ti.f64) - ry
@@ -77,7 +86,7 @@ def make_diagnostics(real, potential, lanes: int):
             ang = ang - diag[it, 4, l]
             pabs = ti.sqrt((px - diag[it, 5, l]) ** 2 + (py - diag[it, 6, l]) ** 2)
             flags[l] |= ti.select(err < 1e300, 0, NON_FINITE)  # NaN or infinite state
-            flags[l] |= ti.select(err > ENERGY_LIMIT * ti.abs(diag[it, 0, l]) + 1e-12, ENERGY_DRIFT, 0)
+            flags[l] |= ti.select(err > ENERGY_LIMIT * ti.abs(diag[it, 0, l]) + 1e-12, INACCURATE_ENERGY, 0)
             flags[l] |= ti.select((ti.abs(ang) > MOMENTUM_LIMIT) | (pabs > MOMENTUM_LIMIT), MOMENTUM_DRIFT, 0)
             emax[l] = ti.max(emax[l], err)
             lmax[l] = ti.max(lmax[l], ti.abs(ang))
@@ -90,25 +99,18 @@ def make_diagnostics(real, potential, lanes: int):
         rotation about the centre of mass R.  The positions are left alone (a drift of R changes no
         shape or angle)."""
         for l in range(lanes):
-            zero = ti.cast(0.0, ti.f64)
-            mass, rx, ry = zero, zero, zero
+            x, u = column(q, l), column(v, l)
+            mass, rx, ry = centre(x, p)
+            px, py, ang = momenta(x, u, p)
+            inertia = ti.cast(0.0, ti.f64)
             for m in ti.static(range(3)):
-                mm = 1.0 / ti.cast(p[m], ti.f64)
-                mass += mm
-                rx += mm * ti.cast(q[2 * m, l], ti.f64)
-                ry += mm * ti.cast(q[2 * m + 1, l], ti.f64)
-            rx, ry = rx / mass, ry / mass
-            px, py, ang = momenta(column(q, l), column(v, l), p)
-            inertia = zero
-            for m in ti.static(range(3)):
-                mm = 1.0 / ti.cast(p[m], ti.f64)
-                dx, dy = ti.cast(q[2 * m, l], ti.f64) - rx, ti.cast(q[2 * m + 1, l], ti.f64) - ry
-                inertia += mm * (dx * dx + dy * dy)
+                dx, dy = ti.cast(x[2 * m], ti.f64) - rx, ti.cast(x[2 * m + 1], ti.f64) - ry
+                inertia += (1.0 / ti.cast(p[m], ti.f64)) * (dx * dx + dy * dy)
             vx, vy = (px - diag[it, 5, l]) / mass, (py - diag[it, 6, l]) / mass
             omega = (ang - diag[it, 4, l]) / inertia
             for m in ti.static(range(3)):
-                dx, dy = ti.cast(q[2 * m, l], ti.f64) - rx, ti.cast(q[2 * m + 1, l], ti.f64) - ry
-                v[2 * m, l] = ti.cast(ti.cast(v[2 * m, l], ti.f64) - vx + omega * dy, real)
-                v[2 * m + 1, l] = ti.cast(ti.cast(v[2 * m + 1, l], ti.f64) - vy - omega * dx, real)
+                dx, dy = ti.cast(x[2 * m], ti.f64) - rx, ti.cast(x[2 * m + 1], ti.f64) - ry
+                v[2 * m, l] = ti.cast(ti.cast(u[2 * m], ti.f64) - vx + omega * dy, real)
+                v[2 * m + 1, l] = ti.cast(ti.cast(u[2 * m + 1], ti.f64) - vy - omega * dx, real)
 
     return energy, momenta, check, project
