@@ -45,3 +45,25 @@ def selected(refs, table: str = "summary") -> list[str]:
     cat = _data.catalogue()
     cat = cat[cat.tables.str.contains(table, na=False)].sort_values("run_id")
     return [f"{cat.iloc[-1].study}/{cat.iloc[-1].run_id}"] if len(cat) else []
+
+
+def url_run(url, refs, table: str = "summary") -> str | None:
+    """The run a page with a ``?run=STUDY/RUN_ID`` URL shows: the URL's (refused unless it is a run
+    reference), else the first selected run or the default for ``table`` (:func:`selected`)."""
+    if url and url.get("run"):
+        parse_run_ref(url["run"])
+        return url["run"]
+    refs = selected(refs, table)
+    return refs[0] if refs else None
+
+
+def group_page(click) -> str:
+    """The address of the "MSD and bouts" page of the point in a graph's ``clickData`` (points carry
+    customdata (group, run)); PreventUpdate for a point without a group (a median per energy)."""
+    from dash.exceptions import PreventUpdate
+
+    point = (click or {}).get("points", [{}])[0]
+    if "customdata" not in point:
+        raise PreventUpdate
+    group, run = point["customdata"]
+    return f"/group?run={run}&group={int(group)}"

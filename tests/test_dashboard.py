@@ -1,6 +1,5 @@
 """The dashboard: pure figure functions, store access, and real headless Chromium on a store made by
 real small runs (every page, plotted points, the run selector, no console errors, path traversal)."""
-import json
 import os
 import shutil
 import socket
@@ -237,6 +236,16 @@ def trace_points(driver, graph_id):
         return el.data.map(t => t.x ? len(t.x) : len(t.z));""")
 
 
+def click_point(driver, graph_id, i):
+    """Emit Plotly's click on point i of the graph's first trace, as a mouse click would (with its
+    customdata), so the page's clickData callback runs."""
+    driver.execute_script(f"""
+        const el = document.querySelector('#{graph_id} .js-plotly-plot');
+        const t = el.data[0], cd = t.customdata._inputArray || t.customdata;
+        el.emit('plotly_click', {{points: [{{curveNumber: 0, pointNumber: {i}, pointIndex: {i}, x: t.x[{i}],
+                                             y: t.y[{i}], customdata: cd[{i}], data: t, fullData: el._fullData[0]}}]}});""")
+
+
 def trace_names(driver, graph_id):
     return driver.execute_script(f"return document.querySelector('#{graph_id} .js-plotly-plot').data.map(t => t.name)")
 
@@ -278,20 +287,12 @@ def test_every_page_loads_with_data(browser, store, tmp_path):
     shot(browser, "alpha_energy", tmp_path)
     browser.get(browser.base + "/levy")
     assert trace_points(browser, "levy-graph")[0] >= 1
-    browser.execute_script("""
-        const el = document.querySelector('#levy-graph .js-plotly-plot');
-        const t = el.data[0], cd = t.customdata._inputArray || t.customdata;
-        el.emit('plotly_click', {points: [{curveNumber: 0, pointNumber: 0, pointIndex: 0, x: t.x[0], y: t.y[0],
-                                           customdata: cd[0], data: t, fullData: el._fullData[0]}]});""")
+    click_point(browser, "levy-graph", 0)
     wait_for(browser, "return window.location.pathname === '/group' && window.location.search.includes('group=')")
     assert trace_points(browser, "gr-msd")[0] > 5  # a point of nu vs alpha opens its group's MSD
     browser.get(browser.base + "/alpha-energy")
     trace_points(browser, "alpha-graph")
-    browser.execute_script("""
-        const el = document.querySelector('#alpha-graph .js-plotly-plot');
-        const t = el.data[0], cd = t.customdata._inputArray || t.customdata;
-        el.emit('plotly_click', {points: [{curveNumber: 0, pointNumber: 1, pointIndex: 1, x: t.x[1], y: t.y[1],
-                                           customdata: cd[1], data: t, fullData: el._fullData[0]}]});""")
+    click_point(browser, "alpha-graph", 1)
     wait_for(browser, "return window.location.pathname === '/group'")
     assert trace_points(browser, "gr-msd")[0] > 5  # and a point of alpha(E)
     browser.get(browser.base + "/levy")

@@ -50,8 +50,4 @@ def open_group(*clicks):
     """A click on a group's point opens its page (points of a median per energy carry no group)."""
     from dash import ctx
 
-    point = (ctx.triggered[0]["value"] or {}).get("points", [{}])[0] if ctx.triggered else {}
-    if "customdata" not in point:
-        raise PreventUpdate
-    group, run = point["customdata"]
-    return f"/group?run={run}&group={int(group)}"
+    return state.group_page(ctx.triggered[0]["value"] if ctx.triggered else None)

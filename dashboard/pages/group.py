@@ -7,7 +7,7 @@ import pandas as pd
 from dash import Input, Output, callback, dcc, html
 
 from dashboard import figures, state
-from dashboard.data import StoreError, parse_run_ref
+from dashboard.data import StoreError
 
 dash.register_page(__name__, path="/group", name="MSD and bouts", order=5)
 
@@ -29,19 +29,11 @@ def layout(run=None, group=None, **_):
     ])
 
 
-def _run(url, refs):
-    if url and url.get("run"):
-        parse_run_ref(url["run"])  # refuses anything that is not STUDY/RUN_ID
-        return url["run"]
-    refs = state.selected(refs)
-    return refs[0] if refs else None
-
-
 @callback(Output("gr-pick", "options"), Output("gr-pick", "value"), Output("gr-message", "children"),
           Input("gr-url", "data"), Input("selected-runs", "data"))
 def options(url, refs):
     try:
-        ref = _run(url, refs)
+        ref = state.url_run(url, refs)
         summary = state.data().table(ref, "summary", ("group", "energy")) if ref else None
     except (StoreError, ValueError) as e:
         return [], None, f"refused: {e}"
@@ -89,7 +81,7 @@ def fit_text(row) -> str:
           Input("gr-url", "data"), Input("selected-runs", "data"))
 def update(group, url, refs):
     try:
-        ref = _run(url, refs)
+        ref = state.url_run(url, refs)
         summary = state.data().table(ref, "summary") if ref is not None and group is not None else None
     except (StoreError, ValueError) as e:
         msg = figures.empty_figure(f"refused: {e}")

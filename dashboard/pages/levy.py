@@ -30,8 +30,4 @@ def update(refs, _):
 
 @callback(Output("levy-location", "href"), Input("levy-graph", "clickData"), prevent_initial_call=True)
 def open_group(click):
-    point = (click or {}).get("points", [{}])[0]
-    if "customdata" not in point:
-        raise PreventUpdate
-    group, run = point["customdata"]
-    return f"/group?run={run}&group={int(group)}"
+    return state.group_page(click)

@@ -4,7 +4,7 @@ import dash
 from dash import Input, Output, callback, dcc, html
 
 from dashboard import figures, state
-from dashboard.data import StoreError, decimate, parse_run_ref
+from dashboard.data import StoreError, decimate
 
 dash.register_page(__name__, path="/trajectory", name="Trajectory", order=6)
 
@@ -22,19 +22,11 @@ def layout(run=None, group=None, **_):
     ])
 
 
-def _run(url, refs):
-    if url and url.get("run"):
-        parse_run_ref(url["run"])  # refuses anything that is not STUDY/RUN_ID
-        return url["run"]
-    refs = state.selected(refs, "series")
-    return refs[0] if refs else None
-
-
 @callback(Output("tr-pick", "options"), Output("tr-pick", "value"), Output("tr-message", "children"),
           Input("tr-url", "data"), Input("selected-runs", "data"))
 def options(url, refs):
     try:
-        ref = _run(url, refs)
+        ref = state.url_run(url, refs, "series")
         series = state.data().table(ref, "series") if ref else None
     except StoreError as e:
         return [], None, f"refused: {e}"
@@ -56,7 +48,7 @@ def options(url, refs):
           Input("selected-runs", "data"))
 def update(traj, url, refs):
     try:
-        ref = _run(url, refs)
+        ref = state.url_run(url, refs, "series")
         series = state.data().table(ref, "series") if ref else None
     except StoreError as e:
         msg = figures.empty_figure(f"refused: {e}")

@@ -124,7 +124,8 @@ class BoutsReadout(Readout):
             return None
         ids, n_bins = groups.ids[sel][has], self.hist.shape[1]
         hist = groups.sum(self.hist, sel)[has]
-        scan = self.scan(hist)
+        scan = self.scan(hist)  # refitted, not kept from group_summary: 4 x (groups x bins) floats at 1e6 groups
+
         return pd.DataFrame({"group": np.repeat(ids.astype(np.int64), n_bins), "t_lo": np.tile(self.edges[:-1], ids.size),
                              "t_hi": np.tile(self.edges[1:], ids.size), "count": hist.reshape(-1),
                              "nu_above": scan.nu.reshape(-1), "nu_above_err": scan.nu_err.reshape(-1),
