@@ -390,3 +390,104 @@ def nu_scan_figure(bouts: pd.DataFrame, row: pd.Series | None) -> go.Figure:
     fig.update_layout(xaxis_type="log", xaxis_title="cutoff t_min", yaxis_title="nu", template="plotly_white",
                       xaxis_exponentformat="power")
     return fig
+
+
+REGIME_COLOURS = {"ballistic": "#b2182b", "Levy-like": "#ef8a62", "diffusive": "#67a9cf", "subdiffusive": "#2166ac",
+                  "non-rotating": "#999999", "unfitted": "#dddddd"}
+"""One colour per motion class of engine.regimes (warm: fast transport, cool: slow)."""
+
+
+def regime_fractions_figure(fractions: pd.DataFrame) -> go.Figure:
+    """The fraction of the energy shell in each motion class against E, stacked, each segment with its
+    95% Clopper-Pearson interval (engine.atlas.regime_fractions); the hover says how many samples of
+    the class are resolved (their interval stays inside the class's band)."""
+    if fractions.empty:
+        return empty_figure("no atlas: run a study with the microcanonical family (studies/atlas_cpu.toml)")
+    fig = go.Figure()
+    for regime, df in fractions.groupby("regime", observed=True, sort=False):
+        if df["count"].sum() == 0:
+            continue
+        fig.add_trace(go.Bar(x=df.energy, y=df.fraction, name=str(regime), marker_color=REGIME_COLOURS.get(str(regime)),
+                             error_y=dict(type="data", symmetric=False, array=df.hi - df.fraction,
+                                          arrayminus=df.fraction - df.lo, thickness=1, width=2),
+                             customdata=np.column_stack([df["count"], df.n, df.get("resolved", df["count"])]),
+                             hovertemplate="E = %{x:.4g}<br>" + str(regime) + ": %{y:.3f} (%{customdata[0]} of "
+                                           "%{customdata[1]}; %{customdata[2]} resolved)<extra></extra>"))
+    _shade_regimes(fig)
+    fig.update_layout(barmode="stack", xaxis_title="energy E", yaxis_title="fraction of the energy shell",
+                      yaxis_range=[0, 1.02], template="plotly_white", legend_title="class")
+    return fig
+
+
+def alpha_distribution_figure(table: pd.DataFrame, column: str = "alpha", per_energy: int = 2000) -> go.Figure:
+    """Violins of ``column`` per shell energy (at most ``per_energy`` samples each, a seeded subsample)."""
+    if table.empty or column not in table or table[column].notna().sum() == 0:
+        return empty_figure(f"no {column} in this run")
+    fig = go.Figure()
+    for e, df in table.dropna(subset=[column]).groupby("shell_energy"):
+        if len(df) > per_energy:
+            df = df.sample(per_energy, random_state=0)
+        fig.add_trace(go.Violin(x=np.full(len(df), f"{e:.3g}"), y=df[column], name=f"{e:.3g}", showlegend=False,
+                                line_color="#444", points=False, spanmode="hard", scalemode="width", width=0.9))
+    if column == "alpha":
+        for y in (1, 2):
+            fig.add_hline(y=y, line_dash="dash", line_color="lightgray")
+    fig.update_layout(xaxis_title="energy E", yaxis_title=column, template="plotly_white")
+    return fig
+
+
+def alpha_lyapunov_figure(table: pd.DataFrame, bound: float | None = None) -> go.Figure:
+    """alpha against the Lyapunov exponent, coloured by energy, with the regular-orbit bound
+    (engine.regimes.regular_bound) as a vertical line: regular outliers sit left of it."""
+    df = table.dropna(subset=["alpha", "lyapunov"]) if {"alpha", "lyapunov"} <= set(table.columns) else pd.DataFrame()
+    df = df[df.lyapunov > 0] if len(df) else df
+    if df.empty:
+        return empty_figure("no Lyapunov exponents in this run: add [observe.lyapunov] to the study")
+    if len(df) > MAX_POINTS:
+        df = df.sample(MAX_POINTS, random_state=0)
+    fig = go.Figure(go.Scattergl(x=df.lyapunov, y=df.alpha, mode="markers",
+                                 marker=dict(size=4, color=df.shell_energy, colorscale="Viridis",
+                                             colorbar=dict(title="E")),
+                                 customdata=np.column_stack([df.group, df.run]) if "run" in df else df.group,
+                                 hovertemplate="lambda = %{x:.3g}<br>alpha = %{y:.3f}<br>E = %{marker.color:.3g}"
+                                               "<extra></extra>"))
+    if bound is not None:
+        fig.add_vline(x=bound, line_dash="dash", line_color="black",
+                      annotation_text="regular below", annotation_position="top left")
+    fig.update_layout(xaxis_title="Lyapunov exponent lambda", yaxis_title="alpha", xaxis_type="log",
+                      xaxis_exponentformat="power", template="plotly_white")
+    return fig
+
+
+def coloured_section_figure(crossings: pd.DataFrame, column: str = "alpha", bins: int = 150) -> go.Figure:
+    """The Poincare section (J1/J2, psi1) with each bin coloured by the mean ``column`` of the trajectories
+    whose crossings fall in it (engine.atlas.coloured_crossings; log10 for the Lyapunov exponent); a
+    bin's hover and click name one of its trajectories' groups."""
+    if crossings.empty:
+        return empty_figure("no section crossings at this energy: add [observe.poincare] to the study")
+    value = crossings.value.to_numpy(float)
+    label = column
+    if column == "lyapunov":
+        value, label = np.log10(np.clip(value, 1e-12, None)), "log10 lambda"
+    good = np.isfinite(value)
+    x, y, g = crossings.J1_over_J2.to_numpy()[good], crossings.psi1.to_numpy()[good], crossings.group.to_numpy()[good]
+    value = value[good]
+    rng = [[0.0, 1.0], [0.0, 2 * np.pi]]
+    count, xe, ye = np.histogram2d(x, y, bins=bins, range=rng)
+    total, _, _ = np.histogram2d(x, y, bins=bins, range=rng, weights=value)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.where(count > 0, total / count, np.nan)
+    ix = np.clip(np.digitize(x, xe) - 1, 0, bins - 1)
+    iy = np.clip(np.digitize(y, ye) - 1, 0, bins - 1)
+    group = np.full((bins, bins), -1)
+    group[ix, iy] = g
+    alpha = column == "alpha"
+    fig = go.Figure(go.Heatmap(z=mean.T, x=0.5 * (xe[1:] + xe[:-1]), y=0.5 * (ye[1:] + ye[:-1]), customdata=group.T,
+                               colorscale="RdBu_r" if alpha else "Viridis", zmin=0.0 if alpha else None,
+                               zmax=2.2 if alpha else None, colorbar=dict(title=label),
+                               hovertemplate="J1/J2 = %{x:.3f}<br>psi1 = %{y:.3f}<br>" + label +
+                                             " = %{z:.3g}<br>group %{customdata}<extra></extra>"))
+    fig.update_layout(xaxis_title="J1/J2", yaxis_title="psi1", template="plotly_white",
+                      title=f"E = {crossings.shell_energy.iloc[0]:.4g}: {crossings.group.nunique()} trajectories, "
+                            f"{len(crossings)} crossings, coloured by {label}")
+    return fig

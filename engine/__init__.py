@@ -11,7 +11,7 @@ __version__ = "0.1.0"
 
 _LAZY = {"Ensemble": "ensemble", "EnsembleResult": "results", "Parameters": "model", "measure": "api",
          "simulate": "api", "FitConfig": "analysis", "Tables": "tables", "ObserveConfig": "observables"}
-_MODULES = ("analysis", "initial", "model", "observables", "results", "tails")
+_MODULES = ("analysis", "atlas", "initial", "microcanonical", "model", "observables", "regimes", "results", "tails")
 __all__ = sorted(_LAZY) + list(_MODULES) + ["__version__"]
 
 

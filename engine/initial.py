@@ -10,6 +10,8 @@ zero linear momentum P and zero angular momentum L; :func:`check_rest_frame` ass
 * :func:`rescale_to_energy` -- keep amplitude ratios and phases, rescale the overall amplitude so that
   the exact (nonlinear) energy equals the requested E.
 * :func:`energy_shell` -- random states on the exact energy shell (sampling measure documented there).
+* :func:`engine.microcanonical.sample` -- the exact microcanonical measure at P = L = 0 (the atlas's).
+* :func:`section_states` -- states on the Poincare section dw3 = 0 at given Birkhoff coordinates.
 * :func:`replicas` -- copies of each state perturbed by ~1e-8 (paper: 10 replicas).
 """
 from __future__ import annotations
@@ -265,6 +267,42 @@ def energy_shell(params: Parameters, energy: float, n: int, seed: int = 0):
     amplitudes = np.sqrt(shares * energy / unit_energy)
     q, v, amplitudes = rescale_to_energy(params, normal_modes, amplitudes, phases, np.full(n, energy))
     return q, v, amplitudes, phases
+
+
+def section_states(params: Parameters, energy: float, j1_over_j2, psi1, pair_share: float = 0.5, psi2: float = 0.0):
+    """States on the section dw3 = 0 crossed upward (docs/poincare.md) at Birkhoff coordinates
+    (J1/J2, psi1), energy E, with the degenerate pair holding the linearised share ``pair_share`` of E
+    (omega J2 = pair_share E) and psi2 fixed: the seeds of an alpha map on the section's own coordinates.
+
+    Mode l of the pair gets H_l = omega I_l (I1 = (J1/J2) J2, I2 = J2 - I1), amplitude
+    sqrt(8 H_l) / omega and phase phi1 = psi1 + psi2, phi2 = psi2 (dw_l = A cos phi, dp_l = -(A omega/4)
+    sin phi); dw3 = 0 and p3 > 0 takes the rest of the exact energy, p3 = sqrt((E - V(w) - |w| (p1^2 +
+    p2^2)) / |w|).  The Birkhoff coordinates of the state are then exactly (J1/J2, psi1).  Returns
+    (q, v, reachable): rows where the pair alone exceeds E are NaN and reachable False.
+    """
+    sm = model.shape_modes(params)
+    x, psi1 = np.broadcast_arrays(np.asarray(j1_over_j2, float).reshape(-1), np.asarray(psi1, float).reshape(-1))
+    if np.any((x < 0) | (x > 1)):
+        raise ValueError("J1_over_J2 must lie in [0, 1]")
+    if not 0 < pair_share <= 1:
+        raise ValueError(f"pair_share must be in (0, 1]; got {pair_share}")
+    om = sm.frequencies[:2]
+    j2 = pair_share * energy / om[0]
+    actions = np.column_stack([x * j2, (1 - x) * j2])
+    phases = np.column_stack([psi1 + psi2, np.full(x.size, psi2)])
+    amp = np.sqrt(8 * om * actions) / om
+    w = np.tile(sm.w_eq, (x.size, 1))
+    p = np.zeros_like(w)
+    w[:, :2] += amp * np.cos(phases)
+    p[:, :2] = -amp * om / 4 * np.sin(phases)
+    wn = np.linalg.norm(w, axis=1)
+    rest = energy - model.shape_potential(params, w) - wn * np.sum(p[:, :2] ** 2, axis=1)
+    reachable = rest > 0
+    p[:, 2] = np.sqrt(np.clip(rest, 0, None) / wn)
+    q, v = model.shape_to_cartesian(params, w, p, 0.0)
+    q, v = _finish(params, q, v)
+    q[~reachable], v[~reachable] = np.nan, np.nan
+    return q, v, reachable
 
 
 def replicas(params: Parameters, q: np.ndarray, v: np.ndarray, n_replicas: int, perturbation: float = 1e-8,

@@ -285,10 +285,31 @@ def shape_to_cartesian(
     return jacobi_to_cartesian(params, rho1, rho2), jacobi_to_cartesian(params, rho1_dot, rho2_dot)
 
 
+def shape_squared_distances(params: Parameters, w: np.ndarray) -> np.ndarray:
+    """Squared pair distances r_ij^2 (N, 3) of shapes w (N, 3), pairs ordered (1,2), (1,3), (2,3).
+
+    From |rho1|^2 = w + w1, |rho2|^2 = w - w1, rho1.rho2 = w2 and r3 - r1 = rho2/sqrt(mu2) - (m2/m12)
+    rho1/sqrt(mu1), r3 - r2 = rho2/sqrt(mu2) + (m1/m12) rho1/sqrt(mu1): linear in (w, w1, w2), and
+    independent of w3's sign (a triangle and its mirror image have the same sides).
+    """
+    w = np.atleast_2d(w)
+    m1, m2, _ = params.masses
+    mu1, mu2 = params.jacobi_reduced_masses
+    wn = np.linalg.norm(w, axis=-1)
+    s1, s2, cross = (wn + w[:, 0]) / mu1, (wn - w[:, 0]) / mu2, w[:, 1] / math.sqrt(mu1 * mu2)
+    f1, f2 = m1 / (m1 + m2), m2 / (m1 + m2)
+    return np.stack([s1, s2 + f2**2 * s1 - 2 * f2 * cross, s2 + f1**2 * s1 + 2 * f1 * cross], axis=-1)
+
+
+def shape_potential(params: Parameters, w: np.ndarray) -> np.ndarray:
+    """V(w) = sum_<ij> k_ij/2 (r_ij(w) - L_ij)^2 on shape space."""
+    r = np.sqrt(np.clip(shape_squared_distances(params, w), 0.0, None))
+    return 0.5 * np.sum(params.stiffness * (r - params.rest_lengths) ** 2, axis=-1)
+
+
 def shape_energy(params: Parameters, w: np.ndarray, p: np.ndarray) -> np.ndarray:
     """Reduced Hamiltonian H_red = w |p|^2 + V(w) (zero angular momentum)."""
-    q, _ = shape_to_cartesian(params, w, np.zeros_like(w), 0.0)
-    return np.linalg.norm(w, axis=-1) * np.sum(p**2, -1) + potential_energy(params, q)
+    return np.linalg.norm(w, axis=-1) * np.sum(np.atleast_2d(p)**2, -1) + shape_potential(params, w)
 
 
 # ----------------------------------------------------------------------------- equilibrium and modes
@@ -392,8 +413,7 @@ def shape_modes(params: Parameters, step: float = 1e-4) -> ShapeModes:
     w_eq = equilibrium_shape(params)
 
     def v_of(w):
-        q, _ = shape_to_cartesian(params, w[None], np.zeros((1, 3)), 0.0)
-        return potential_energy(params, q)[0]
+        return shape_potential(params, w[None])[0]
 
     k = np.zeros((3, 3))
     for a in range(3):

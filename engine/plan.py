@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from . import initial, model
+from . import initial, microcanonical, model
 from .observables import ObserveConfig
 from .observables.poincare import BYTES_PER_CROSSING
 from .study import COLLISION_ENERGY, Study, StudyError
@@ -88,7 +88,9 @@ def plan(study: Study, source: str = "<study>") -> Plan:
 
 def _initial_states(study: Study, groups: pd.DataFrame, source: str):
     """Initial (q, v) of every group; energy_shell and rescaled groups get their amplitudes (and phases)
-    written back into ``groups``, rescaled groups their ``amplitude_scale`` and ``branch`` (maxima of E
+    written back into ``groups`` (microcanonical and section groups NaN: their states are not built from
+    mode amplitudes),
+    rescaled groups their ``amplitude_scale`` and ``branch`` (maxima of E
     along the amplitude ray below their start: 0 is the first rising branch) and ``branch_changed``
     (:func:`branch_changed`), every group ``w3_0`` (w3 at t = 0: negative for an inverted triangle)."""
     params, ini = study.params(), study.initial
@@ -98,7 +100,21 @@ def _initial_states(study: Study, groups: pd.DataFrame, source: str):
     q = np.empty((len(groups), 3, 2))
     v = np.empty_like(q)
     try:
-        if ini.family == "energy_shell":
+        if ini.family == "microcanonical":  # no mode amplitudes: the columns stay NaN
+            groups[[f"amplitude_{i}" for i in (1, 2, 3)] + [f"phase_{i}" for i in (1, 2, 3)]] = np.nan
+            for e in np.unique(target):
+                rows = np.flatnonzero(target == e)
+                q[rows], v[rows] = microcanonical.sample(params, e, rows.size, seed=ini.seed + int(1e6 * e))
+        elif ini.family == "section":
+            groups[[f"amplitude_{i}" for i in (1, 2, 3)] + [f"phase_{i}" for i in (1, 2, 3)]] = np.nan
+            for e in np.unique(target):
+                rows = np.flatnonzero(target == e)
+                q[rows], v[rows], ok = initial.section_states(params, e, groups.J1_over_J2.to_numpy()[rows],
+                                                              groups.psi1.to_numpy()[rows], ini.pair_share, ini.psi2)
+                if not ok.all():
+                    raise ValueError(f"{(~ok).sum()} section cells at E = {e:g} cannot be reached with pair_share = "
+                                     f"{ini.pair_share:g} (the pair alone exceeds E); use a smaller pair_share")
+        elif ini.family == "energy_shell":
             for e in np.unique(target):
                 rows = np.flatnonzero(target == e)
                 qq, vv, a, ph = initial.energy_shell(params, e, rows.size, seed=ini.seed + int(1e6 * e))

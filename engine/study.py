@@ -49,7 +49,12 @@ class ModelSection(_Strict):
         return v
 
 
-GRID_PARAMETER = re.compile(r"^(energy|amplitudes\[[0-2]\]|phases\[[0-2]\]|phase_difference|amplitude_ratio)$")
+RANDOM_FAMILIES = ("energy_shell", "microcanonical")
+"""Families that draw states_per_energy random states at each energy (no amplitudes or phases given)."""
+
+GRID_PARAMETER = re.compile(r"^(energy|amplitudes\[[0-2]\]|phases\[[0-2]\]|phase_difference|amplitude_ratio|J1_over_J2|psi1)$")
+SECTION_AXES = ("J1_over_J2", "psi1")
+"""The grid axes of the ``section`` family: Birkhoff coordinates on the section dw3 = 0."""
 
 
 class GridAxis(_Strict):
@@ -67,7 +72,8 @@ class GridAxis(_Strict):
         if not GRID_PARAMETER.match(v):
             raise ValueError("must be one of energy, amplitudes[0..2], phases[0..2], phase_difference "
                              "(phases[1] - phases[2] for normal_modes, phases[0] - phases[1] for shape_modes), "
-                             "amplitude_ratio (amplitudes[1] / amplitudes[0])")
+                             "amplitude_ratio (amplitudes[1] / amplitudes[0]), and for the section family "
+                             "J1_over_J2 and psi1")
         return v
 
     @field_validator("values", "start", "stop")
@@ -90,18 +96,22 @@ class GridAxis(_Strict):
 
 
 class InitialSection(_Strict):
-    family: Literal["normal_modes", "shape_modes", "energy_shell"] = "normal_modes"
+    family: Literal["normal_modes", "shape_modes", "energy_shell", "microcanonical", "section"] = "normal_modes"
     amplitudes: list[float] = Field(default=[1.3, 1.3, 1.3], min_length=3, max_length=3)
     phases: list[float] = Field(default=[0.0, math.pi / 8, 0.0], min_length=3, max_length=3)
     energy: list[float] | None = Field(default=None, description="rescale to these exact energies (a sweep)")
-    states_per_energy: int = Field(default=1, ge=1, description="energy_shell: random states per energy")
+    states_per_energy: int = Field(default=1, ge=1, description="energy_shell, microcanonical: random "
+                                   "states per energy")
     replicas: int = Field(default=10, ge=1, le=10_000)
     perturbation: float = Field(default=1e-8, ge=0)
     seed: int = Field(default=0, ge=0)
     allow_collisions: bool = Field(default=False, description="allow E >= 2, where two masses can collide")
+    pair_share: float = Field(default=0.5, gt=0, le=1, description="section: linearised share of E in the "
+                              "degenerate pair (omega J2 = pair_share E)")
+    psi2: float = Field(default=0.0, description="section: the fixed angle psi2")
     grid: list[GridAxis] = Field(default_factory=list, max_length=2)
 
-    @field_validator("amplitudes", "phases", "perturbation")
+    @field_validator("amplitudes", "phases", "perturbation", "pair_share", "psi2")
     @classmethod
     def _fin(cls, v):
         return _finite(v)
@@ -196,7 +206,8 @@ class Study(_Strict):
 
     def groups(self) -> pd.DataFrame:
         """One row per group (initial condition): amplitude_1..3, phase_1..3, energy_target (NaN = as
-        given), plus a column per grid axis.  energy_shell groups carry their sample index."""
+        given), plus a column per grid axis.  Groups of the random families (energy_shell, microcanonical)
+        carry their sample index ``shell_sample``."""
         ini = self.initial
         base = {f"amplitude_{i + 1}": a for i, a in enumerate(ini.amplitudes)}
         base.update({f"phase_{i + 1}": p for i, p in enumerate(ini.phases)})
@@ -213,9 +224,16 @@ class Study(_Strict):
             cols[name if name != "energy" else "energy_target"] = v.reshape(-1).astype(float)
             _apply(cols, name, v.reshape(-1).astype(float), ini.family)
         df = pd.DataFrame(cols)
-        if ini.family == "energy_shell":
+        if ini.family == "section":
+            if not set(SECTION_AXES) <= set(names) or df["energy_target"].isna().any():
+                raise ValueError("the section family needs grid axes J1_over_J2 and psi1 and an energy")
+            if ((df.J1_over_J2 < 0) | (df.J1_over_J2 > 1)).any():
+                raise ValueError("J1_over_J2 must lie in [0, 1]")
+        elif set(SECTION_AXES) & set(names):
+            raise ValueError("grid axes J1_over_J2 and psi1 belong to the section family")
+        if ini.family in RANDOM_FAMILIES:
             if df["energy_target"].isna().any():
-                raise ValueError("energy_shell needs energies: set initial.energy or an energy grid axis")
+                raise ValueError(f"{ini.family} needs energies: set initial.energy or an energy grid axis")
             df = df.loc[df.index.repeat(ini.states_per_energy)].reset_index(drop=True)
             df["shell_sample"] = np.tile(np.arange(ini.states_per_energy), len(df) // ini.states_per_energy)
         df.index.name = "group"

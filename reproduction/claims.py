@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from engine.analysis import lowest_decade, spectra, spectral_slope
+from engine.regimes import BALLISTIC_FROM, DIFFUSIVE_WITHIN, non_rotating
 from engine.store import Manifest
 
 AGREES, DISAGREES, NO_DATA = "agrees", "disagrees", "no data"
@@ -67,19 +68,8 @@ def _fmt(x: float, lo: float | None = None, hi: float | None = None, digits: int
 
 
 # ----------------------------------------------------------------------------- motion classes
-
-BALLISTIC_FROM, DIFFUSIVE_WITHIN = 1.9, 0.1
-"""alpha >= 1.9 is ballistic, |alpha - 1| <= 0.1 diffusive (engine.analysis.DIFFUSIVE_TOLERANCE)."""
-NON_ROTATING_ALPHA = 0.5
-"""alpha below this with an rms turning angle under pi (half a turn) at the fit window's longest lag: an
-orbit that librates instead of rotating, its own class (not anomalous diffusion)."""
-
-
-def non_rotating(summary: pd.DataFrame) -> pd.Series:
-    """Orbits that do not rotate: alpha < NON_ROTATING_ALPHA and rms turning angle < pi."""
-    alpha = summary.get("alpha", pd.Series(np.nan, index=summary.index))
-    turn = summary.get("rms_turn", pd.Series(0.0, index=summary.index))
-    return (alpha < NON_ROTATING_ALPHA) & (turn < np.pi)
+# engine.regimes defines them once (alpha >= 1.9 ballistic, |alpha - 1| <= 0.1 diffusive, non-rotating
+# orbits apart), for these claims, the atlas and the dashboard.
 
 
 def combined(lo: float, hi: float, sys: float) -> tuple[float, float]:
@@ -467,3 +457,52 @@ def robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim:
                      f"{int(overlap.sum())}/{len(overlap)} overlap")
     return Claim("robustness", paper, "; ".join(parts), crit, _verdict(ok),
                  ", ".join([ref[-1][0]] + [v[0] for v in variants]))
+
+
+# ----------------------------------------------------------------------------- the atlas (SI "Mapping the phase space")
+
+ETA2_MAIN = 0.5
+"""The energy is "the main parameter controlling alpha" if it explains more than half of alpha's variance."""
+MIN_OUTLIERS = 5
+
+
+def atlas_claims(table: pd.DataFrame, source: str = "") -> list[Claim]:
+    """Two sentences of the SI's "Mapping the phase space" judged on microcanonical samples
+    (engine.atlas.classified: ``shell_energy``, ``regime``, ``regular``).
+
+    * "the energy is the main parameter controlling the value of alpha": the correlation ratio eta^2 of
+      alpha on the energy over the rotating samples (engine.atlas.energy_explains); criterion: its 95%
+      bootstrap interval lies above ETA2_MAIN = 0.5.
+    * "outliers ... within periodic islands": the outliers are ballistic samples at energies where most
+      samples are Levy-like or diffusive; criterion: the share of them that is regular (lambda below
+      engine.regimes.regular_bound) has a 95% Clopper-Pearson interval above 0.5 (at least MIN_OUTLIERS
+      outliers, else no data).
+    """
+    from engine.atlas import clopper_pearson, energy_explains, outliers
+
+    if table.empty or "alpha" not in table:
+        return [Claim("atlas", "the energy is the main parameter controlling alpha", "no atlas run", "", NO_DATA, source),
+                Claim("atlas", "outliers lie within periodic islands", "no atlas run", "", NO_DATA, source)]
+    eta2, lo, hi, n = energy_explains(table)
+    out = [Claim("atlas", "the energy is the main parameter controlling the value of alpha (SI, Mapping the phase space)",
+                 f"eta^2 = {_fmt(eta2, lo, hi)} of alpha's variance explained by E, over {n} rotating microcanonical "
+                 f"samples at {table.shell_energy.nunique()} energies",
+                 f"eta^2's 95% interval above {ETA2_MAIN:g}", _verdict(lo > ETA2_MAIN) if np.isfinite(lo) else NO_DATA,
+                 source)]
+    odd = outliers(table)
+    fast = odd[(odd.regime.astype(str) == "ballistic") & odd.modal.isin(["Levy-like", "diffusive"])]
+    criterion = "the regular share's 95% interval above 0.5"
+    if len(fast) < MIN_OUTLIERS or "lyapunov" not in table:
+        out.append(Claim("atlas", "outliers lie within periodic islands (SI, Mapping the phase space)",
+                         f"{len(fast)} ballistic outliers (fewer than {MIN_OUTLIERS}) or no Lyapunov exponents",
+                         criterion, NO_DATA, source))
+        return out
+    k = int(fast.regular.sum())
+    plo, phi = clopper_pearson(k, len(fast))
+    rest = table[table.shell_energy.isin(fast.shell_energy) & ~table.index.isin(fast.index)]
+    out.append(Claim("atlas", "outliers lie within periodic islands (SI, Mapping the phase space)",
+                     f"{k} of {len(fast)} ballistic outliers (at energies where most samples are Levy-like or diffusive) "
+                     f"are regular: {_fmt(k / len(fast), float(plo), float(phi))}; {int(rest.regular.sum())} of "
+                     f"{len(rest)} other samples at those energies; {len(odd) - len(fast)} other outliers",
+                     criterion, _verdict(plo > 0.5), source))
+    return out

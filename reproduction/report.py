@@ -26,12 +26,16 @@ import plotly.graph_objects as go
 
 from dashboard import figures
 from dashboard.data import decimate
+from engine.atlas import classified, regime_fractions
+from engine.regimes import regular_bound
 from engine.store import Manifest, Store, StoreError
 
 from . import claims as C
 
 PAPER_STUDIES = ("paper_fig2_trajectories", "paper_msd_example", "paper_alpha_energy", "paper_alpha_energy_random",
                  "paper_levy", "paper_poincare", "paper_low_energy", "paper_robustness")
+ATLAS_STUDY = "atlas"
+"""The atlas's claims come from ``atlas_cpu`` (``--full``: ``atlas_gpu``), stored under this key."""
 BEGIN, END = "<!-- report:begin -->", "<!-- report:end -->"
 FIGURE_POINTS = 20_000
 
@@ -80,12 +84,13 @@ def select_runs(store: Store, refs: list[str] | None = None, full: bool = False)
                     raise StoreError(f"no completed run of {ref!r} in {store.root}")
                 chosen += list(zip(hit.study, hit.run_id))
     else:
-        names = {s + ("_full" if full else "") for s in PAPER_STUDIES}
+        names = {s + ("_full" if full else "") for s in PAPER_STUDIES} | {ATLAS_STUDY + ("_gpu" if full else "_cpu")}
         hit = cat[cat.study.isin(names) & (cat.status == "complete")]
         chosen = list(zip(hit.study, hit.run_id))
     out: dict[str, list[Run]] = {}
     for study, run_id in sorted(chosen, key=lambda sr: sr[1]):
-        out.setdefault(study.removesuffix("_full"), []).append(Run(study, run_id, store.manifest(study, run_id), store))
+        key = ATLAS_STUDY if study in (ATLAS_STUDY + "_cpu", ATLAS_STUDY + "_gpu") else study.removesuffix("_full")
+        out.setdefault(key, []).append(Run(study, run_id, store.manifest(study, run_id), store))
     return out
 
 
@@ -100,6 +105,7 @@ def build(runs: dict[str, list[Run]]) -> Report:
     _low_energy(rep, latest.get("paper_low_energy"))
     _poincare(rep, latest.get("paper_poincare"))
     _robustness(rep, runs.get("paper_robustness", []))
+    _atlas(rep, latest.get(ATLAS_STUDY))
     return rep
 
 
@@ -193,6 +199,18 @@ def _robustness(rep: Report, runs: list[Run]) -> None:
         both = pd.concat([s.assign(run=f"{m.integrator} dt={m.dt:g} {m.precision}") for _, m, s in pairs],
                          ignore_index=True)
         rep.figures.append(("alpha(E) for each integrator, time step and precision", figures.alpha_energy_figure(both)))
+
+
+def _atlas(rep: Report, run: Run | None) -> None:
+    if run is None:
+        rep.claims += C.atlas_claims(pd.DataFrame())
+        return
+    table = classified(run.table("summary"), float(run.manifest.duration))
+    rep.claims += C.atlas_claims(table, run.ref)
+    rep.figures += [("Atlas: fractions of the energy shell in each motion class", figures.regime_fractions_figure(
+                        regime_fractions(table))),
+                    ("Atlas: alpha against the Lyapunov exponent (regular orbits left of the line)",
+                     figures.alpha_lyapunov_figure(table, regular_bound(float(run.manifest.duration))))]
 
 
 # ----------------------------------------------------------------------------- writers

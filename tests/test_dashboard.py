@@ -134,10 +134,31 @@ TINY_MAP = {  # a 2 x 2 map of (energy, phase difference) with Poincare sections
 }
 
 
+TINY_ATLAS = {  # 20 microcanonical states at each of three energies, with Lyapunov exponents and sections
+    "study": {"name": "tiny-atlas"},
+    "initial": {"family": "microcanonical", "states_per_energy": 20, "replicas": 1, "seed": 4,
+                "grid": [{"parameter": "energy", "values": [0.2, 0.5, 1.2]}]},
+    "integrate": {"dt": 0.02, "duration": 2000.0},
+    "observe": {"msd": {"segment": 200.0}, "lyapunov": {}, "poincare": {}},
+    "run": {"n_boot": 20},
+}
+TINY_SECTION = {  # a 4 x 4 alpha map on the section's coordinates (J1/J2, psi1) at E = 0.5
+    "study": {"name": "tiny-section"},
+    "initial": {"family": "section", "energy": [0.5], "replicas": 1,
+                "grid": [{"parameter": "J1_over_J2", "values": [0.125, 0.375, 0.625, 0.875]},
+                         {"parameter": "psi1", "values": [0.8, 2.4, 3.9, 5.5]}]},
+    "integrate": {"dt": 0.02, "duration": 2000.0},
+    "observe": {"msd": {"segment": 200.0}},
+    "run": {"n_boot": 20},
+}
+
+
 @pytest.fixture(scope="module")
 def store(tmp_path_factory):
     root = tmp_path_factory.mktemp("dash-store")
     st = Store(root)
+    runner.run(study_mod.parse(TINY_ATLAS), st, progress=False)  # before tiny-map: the latest sections stay tiny-map's
+    runner.run(study_mod.parse(TINY_SECTION), st, progress=False)
     runner.run(study_mod.parse(TINY_MAP), st, progress=False)  # first: tiny-b stays the latest run
     runner.run(study_mod.load(HERE / "studies" / "tiny.toml"), st, progress=False)
     raw = study_mod.Study.model_validate(__import__("tomllib").loads((HERE / "studies" / "tiny.toml").read_text()))
@@ -386,6 +407,35 @@ def test_run_selector_changes_what_is_plotted(browser, store):
     browser.find_element("id", "nav-alpha_energy").click()
     points = trace_points(browser, "alpha-graph")
     assert points[0] == 3 and any(n.startswith("tiny/") for n in trace_names(browser, "alpha-graph"))
+    assert severe_console_errors(browser) == []
+
+
+def test_atlas_page_shows_the_shell_classes_the_coloured_section_and_the_section_map(browser, store, tmp_path):
+    """/atlas: stacked class fractions at the three energies (summing to one), a violin per energy, alpha
+    against lambda for every sample, the alpha-coloured section of the chosen energy, the 4 x 4 section
+    map; a point of alpha against lambda opens its group."""
+    browser.get(browser.base + "/atlas")
+    wait_for(browser, "return document.getElementById('at-message').innerText.includes('60 samples at 3 energies')")
+    assert all(n == 3 for n in trace_points(browser, "at-fractions"))
+    total = browser.execute_script("""
+        const d = document.querySelector('#at-fractions .js-plotly-plot').data;
+        return [0, 1, 2].map(i => d.reduce((s, t) => s + Array.from(t.y._inputArray || t.y)[i], 0));""")
+    np.testing.assert_allclose(total, 1.0)
+    assert len(trace_points(browser, "at-violin")) == 3
+    assert trace_points(browser, "at-lyapunov") == [60]
+    assert wait_for(browser, """
+        const el = document.querySelector('#at-section .js-plotly-plot');
+        return el && el.data && el.data[0].z && el.layout.title.text.includes('20 trajectories');""")
+    shape = wait_for(browser, """
+        const el = document.querySelector('#at-map .js-plotly-plot');
+        if (!el || !el.data || !el.data.length || !el.data[0].z) return null;
+        const z = el.data[0].z;
+        return z.shape ? String(z.shape).split(',').map(Number) : [z.length, z[0].length];""")
+    assert shape == [4, 4]
+    shot(browser, "atlas", tmp_path, full_page=True)
+    click_point(browser, "at-lyapunov", 3)
+    wait_for(browser, "return window.location.pathname === '/group' && window.location.search.includes('tiny-atlas')")
+    assert trace_points(browser, "gr-msd")[0] > 5
     assert severe_console_errors(browser) == []
 
 
