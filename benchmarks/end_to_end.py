@@ -124,7 +124,7 @@ def format_table(rows: list[dict]) -> str:
 
 
 def main(args) -> int:
-    sizes = [int(s) for s in (args.sizes or "10000,100000,1000000").split(",")]
+    sizes = args.sizes or [10_000, 100_000, 1_000_000]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         store = Path(args.keep) if args.keep else Path(tmp) / "store"

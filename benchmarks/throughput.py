@@ -193,8 +193,8 @@ def steps_for_size(n: int, steps: int, min_work: int) -> int:
 
 
 def main(args) -> int:
-    default_sizes = "1000,10000" if args.quick else "1000,10000,100000"
-    sizes = [int(s) for s in (args.sizes or default_sizes).split(",")]
+    default_sizes = [1000, 10_000] if args.quick else [1000, 10_000, 100_000]
+    sizes = args.sizes or default_sizes
     repeat = min(args.repeat, 2) if args.quick else args.repeat
     min_work = MIN_LAUNCH_WORK // 20 if args.quick else MIN_LAUNCH_WORK
     rows = []

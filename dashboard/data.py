@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from engine.store import RUN_ID, NAME, Store, StoreError
+from engine.store import RUN_ID, NAME, Store, StoreError, read_parquet, read_schema_names
 
 MAX_POINTS = 20_000
 """Most points any figure ships to the browser; larger tables are aggregated or decimated on the server."""
@@ -52,7 +52,7 @@ class Data:
         path = self.store.table_path(*parse_run_ref(ref), name)
         if not path.exists():
             return None
-        return pd.read_parquet(path, filters=[("group", "==", int(group))])
+        return read_parquet(path, filters=[("group", "==", int(group))])
 
     def fit_window(self, ref: str) -> tuple[float, float] | None:
         """The MSD fit window (time) the run used: the study's ``observe.msd`` window or its default
@@ -75,10 +75,8 @@ class Data:
 
     def columns(self, ref: str, name: str) -> list[str]:
         """Column names of a run's table (from the Parquet schema; nothing else is read); [] if none."""
-        import pyarrow.parquet as pq
-
         path = self.store.table_path(*parse_run_ref(ref), name)
-        return list(pq.read_schema(path).names) if path.exists() else []
+        return read_schema_names(path) if path.exists() else []
 
     def complete(self, refs) -> bool:
         """Whether every run in refs has finished (its tables will not change)."""
@@ -99,7 +97,7 @@ class Data:
 
 @lru_cache(maxsize=64)
 def _read(path: str, mtime_ns: int, columns: tuple | None = None) -> pd.DataFrame:
-    return pd.read_parquet(path, columns=list(columns) if columns else None)
+    return read_parquet(Path(path), columns)
 
 
 def decimate(df: pd.DataFrame, max_points: int = MAX_POINTS) -> pd.DataFrame:

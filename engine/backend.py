@@ -7,6 +7,9 @@ is only valid until the next change of arch or precision.
 """
 from __future__ import annotations
 
+import contextlib
+import sys
+
 from dataclasses import dataclass
 
 from .errors import BackendError  # noqa: F401 (raised here, re-exported)
@@ -60,7 +63,8 @@ def ensure(arch: str = "cpu", precision: str = "f64", threads: int | None = None
     )
     if threads is not None:
         kwargs["cpu_max_num_threads"] = threads
-    ti.init(**kwargs)
+    with contextlib.redirect_stdout(sys.stderr):  # Taichi prints "Starting on arch=..."; stdout is the program's
+        ti.init(**kwargs)
     resolved = ti.lang.impl.current_cfg().arch.name
     resolved = {"x64": "cpu", "arm64": "cpu"}.get(resolved, resolved)
     if arch in ("cuda", "vulkan") and resolved != arch:

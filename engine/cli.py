@@ -22,10 +22,43 @@ EPILOG = """examples:
 """
 
 
+def _sizes(text: str) -> list[int]:
+    """``--sizes``: comma-separated ensemble sizes, each a whole number >= 1."""
+    try:
+        sizes = [int(s) for s in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated whole numbers, e.g. 1000,10000; got {text!r}") from None
+    if not sizes or min(sizes) < 1:
+        raise argparse.ArgumentTypeError(f"sizes must be >= 1; got {text!r}")
+    return sizes
+
+
+def _bounded(lo: int, hi: int):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a whole number; got {text!r}") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"must be between {lo} and {hi}; got {value}")
+        return value
+    return parse
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: ``threebody: error: argument --port: ...`` and where to read more."""
+
+    def error(self, message):
+        self.exit(2, f"threebody: error: {message} (see: {self.prog} --help)\n")
+
+
 def _parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="threebody", description="Ensembles of the harmonic three-body system: "
+    from . import __version__
+
+    ap = _Parser(prog="threebody", description="Ensembles of the harmonic three-body system: "
                                  "rotational random walks at zero angular momentum.", epilog=EPILOG,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--version", action="version", version=f"threebody {__version__}")
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     def store_arg(p):
@@ -41,7 +74,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="override any study key, e.g. --set integrate.dt=0.005 --set integrate.integrator=verlet "
                         "(repeatable; the value is TOML; the stored study.toml records the overrides)")
     ex = r.add_mutually_exclusive_group()
-    ex.add_argument("--workers", type=int, metavar="N", help="run chunks on a local Dask cluster of N processes")
+    ex.add_argument("--workers", type=_bounded(1, 4096), metavar="N",
+                    help="run chunks on a local Dask cluster of N processes")
     ex.add_argument("--scheduler", metavar="ADDRESS", help="run chunks on an existing Dask cluster (tcp://host:port)")
     r.add_argument("--resume", action="store_true", help="continue the latest unfinished run of this exact study")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -60,7 +94,7 @@ def _parser() -> argparse.ArgumentParser:
                        description="Serve the dashboard (reads only the store).")
     store_arg(d)
     d.add_argument("--host", default="127.0.0.1", help="interface to listen on (default 127.0.0.1)")
-    d.add_argument("--port", type=int, default=8050, help="port (default 8050)")
+    d.add_argument("--port", type=_bounded(1, 65535), default=8050, help="port (default 8050)")
 
     rp = sub.add_parser("report", help="HTML report: the paper's claims beside our numbers",
                         description="Evaluate the paper's claims on stored runs of studies/paper_*.toml and write a "
@@ -76,10 +110,11 @@ def _parser() -> argparse.ArgumentParser:
 
     b = sub.add_parser("bench", help="throughput benchmark against NumPy and Numba peers",
                        description="Time the engine and its peers on the same initial conditions and steps.")
-    b.add_argument("--sizes", help="comma-separated ensemble sizes N (default 1000,10000,100000; --quick: 1000,10000)")
-    b.add_argument("--steps", type=int, default=2000,
+    b.add_argument("--sizes", type=_sizes,
+                   help="comma-separated ensemble sizes N (default 1000,10000,100000; --quick: 1000,10000)")
+    b.add_argument("--steps", type=_bounded(1, 10**9), default=2000,
                    help="steps per timing, at least (small N run more: 2e7 triangle-steps per launch)")
-    b.add_argument("--repeat", type=int, default=3, help="repetitions (median reported)")
+    b.add_argument("--repeat", type=_bounded(1, 1000), default=3, help="repetitions (median reported)")
     b.add_argument("--quick", action="store_true", help="a small, fast subset: Euler only, 1000 steps, 2 repeats")
     b.add_argument("--json", metavar="FILE", help="also write the results as JSON")
     b.add_argument("--end-to-end", action="store_true",
@@ -90,6 +125,9 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
+    import os
+
+    os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")  # no banner on stdout (Dask workers inherit it)
     args = _parser().parse_args(argv)
     from .errors import BackendError, StoreError, StudyError
 
@@ -99,9 +137,24 @@ def main(argv=None) -> int:
     except (StudyError, StoreError, BackendError) as e:
         print(f"threebody: error: {e}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # `threebody show ... | head`: the reader left; nothing to say
+        _quiet_stdout()
+        return 0
+    except OSError as e:  # a store on a full or read-only disk, a path that is a file, a port in use
+        where = f" ({e.filename})" if e.filename else ""
+        print(f"threebody: error: {e.strerror or e}{where}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("threebody: interrupted", file=sys.stderr)
         return 130
+
+
+def _quiet_stdout() -> None:
+    """After a broken pipe, point stdout at /dev/null so that the interpreter's final flush is silent."""
+    import os
+
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, sys.stdout.fileno())
 
 
 def cmd_run(args) -> int:
@@ -114,8 +167,6 @@ def cmd_run(args) -> int:
     text = Path(args.study).read_text()
     if overrides:
         text = "".join(f"# run with --set {o}\n" for o in overrides) + text
-    if args.workers is not None and args.workers < 1:
-        raise study_mod.StudyError(f"--workers must be >= 1; got {args.workers}")
     try:
         path = runner.run(st, Store(args.store), source=args.study, study_text=text, resume=args.resume,
                           workers=args.workers, scheduler=args.scheduler, progress=not args.quiet)
@@ -150,8 +201,9 @@ def cmd_list(args) -> int:
         return 0
     cat["progress"] = (100 * cat["progress"].astype(float)).round(1).astype(str) + "%"
     cat["size"] = (cat.pop("size_bytes") / 1e6).round(2).astype(str) + " MB"
-    print(cat[["study", "run_id", "status", "progress", "n_groups", "n_trajectories", "arch", "precision",
-               "wall_s", "size", "tables"]].to_string(index=False))
+    columns = ["study", "run_id", "status", "progress", "n_groups", "n_trajectories", "arch", "precision", "wall_s",
+               "size", "tables"] + (["error"] if cat.error.notna().any() else [])
+    print(cat[columns].fillna("").to_string(index=False))
     return 0
 
 

@@ -197,6 +197,8 @@ class Ensemble:
             return
         cap = self._crossings.capacity
         pts = self._filled_points(min(count, cap))
+        if self._crossings.until is not None:  # later crossings are not wanted: neither kept nor dropped
+            pts = pts[pts[:, 1] <= self._crossings.until]
         kept = sum(len(c) for c in self.crossings)
         room = max(0, self._crossings.max_points - kept)
         self.crossings_dropped += max(0, count - cap) + max(0, len(pts) - room)

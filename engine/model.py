@@ -412,8 +412,9 @@ def shape_modes(params: Parameters, step: float = 1e-4) -> ShapeModes:
     """
     w_eq = equilibrium_shape(params)
 
-    def v_of(w):
-        return shape_potential(params, w[None])[0]
+    def v_of(w):  # via the triangle: the difference quotients carry ~1e-8 round-off that depends on the path
+        q, _ = shape_to_cartesian(params, w[None], np.zeros((1, 3)), 0.0)
+        return potential_energy(params, q)[0]
 
     k = np.zeros((3, 3))
     for a in range(3):

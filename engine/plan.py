@@ -63,15 +63,18 @@ def plan(study: Study, source: str = "<study>") -> Plan:
     params = study.params()
     groups = study.groups()
     ini = study.initial
-    q, v = _initial_states(study, groups, source)
-    groups["energy"] = model.energy(params, q, v)
-    if not ini.allow_collisions and (groups["energy"] >= COLLISION_ENERGY).any():
-        raise StudyError(f"{source}: [initial]: an initial condition has E = {groups['energy'].max():.4g} >= "
-                         f"{COLLISION_ENERGY:g} (pair collisions possible); set initial.allow_collisions = true")
-    qq, vv, group, replica = initial.replicas(params, q, v, ini.replicas, ini.perturbation, ini.seed)
-    energy = model.energy(params, qq, vv)
     cfg = study.observe_config()
-    check_memory(study, cfg, group, replica, source)
+    check_memory(study, cfg, len(groups), source)  # from the counts, before any state is built
+    with np.errstate(over="ignore", invalid="ignore"):  # absurd amplitudes overflow: refused just below
+        q, v = _initial_states(study, groups, source)
+        groups["energy"] = model.energy(params, q, v)
+    check_energies(groups["energy"].to_numpy(), groups["energy_target"].to_numpy(), ini.allow_collisions, source,
+                   "an initial condition")
+    with np.errstate(over="ignore", invalid="ignore"):
+        qq, vv, group, replica = initial.replicas(params, q, v, ini.replicas, ini.perturbation, ini.seed)
+        energy = model.energy(params, qq, vv)
+    check_energies(energy, groups["energy"].to_numpy()[group], ini.allow_collisions, source,
+                   f"a replica (initial.perturbation = {ini.perturbation:g})", REPLICA_ENERGY_TOLERANCE)
     # chunks: the series-keeping trajectories first (their own chunk), then chunk_size at a time
     series_groups = cfg.series.groups if cfg.series else 0
     keep = np.flatnonzero((replica == 0) & (group < series_groups))
@@ -141,6 +144,31 @@ def _initial_states(study: Study, groups: pd.DataFrame, source: str):
     return q, v
 
 
+TARGET_ENERGY_TOLERANCE = 1e-9
+"""Relative error allowed between an initial state's energy and the energy it was rescaled to."""
+REPLICA_ENERGY_TOLERANCE = 0.1
+"""Relative energy change a replica's perturbation may make (1e-8 kicks change E by ~1e-8)."""
+
+
+def check_energies(energy: np.ndarray, reference: np.ndarray, allow_collisions: bool, source: str, what: str,
+                   tolerance: float = TARGET_ENERGY_TOLERANCE) -> None:
+    """Refuse states whose energy is not finite, is off its target (NaN target: not checked) by more than
+    ``tolerance`` relative, or reaches the collision threshold without ``allow_collisions`` (StudyError)."""
+    bad = ~np.isfinite(energy)
+    if bad.any():
+        raise StudyError(f"{source}: [initial]: {what} has a non-finite energy (amplitudes too large?)")
+    with np.errstate(invalid="ignore"):
+        off = np.abs(energy - reference) > tolerance * np.abs(reference)
+    if off.any():
+        i = int(np.flatnonzero(off)[0])
+        raise StudyError(f"{source}: [initial]: {what} has E = {energy[i]:.6g} instead of {reference[i]:.6g} "
+                         f"({off.sum()} such states); the family cannot reach that energy accurately, or the "
+                         "perturbation is too large")
+    if not allow_collisions and (energy >= COLLISION_ENERGY).any():
+        raise StudyError(f"{source}: [initial]: {what} has E = {energy.max():.4g} >= {COLLISION_ENERGY:g} (pair "
+                         "collisions possible); set initial.allow_collisions = true")
+
+
 def branch_changed(ray: np.ndarray, energy: np.ndarray, branch: np.ndarray) -> np.ndarray:
     """True for a group whose start is on another branch than that of the next lower energy on the same
     ray (the same unscaled amplitudes and phases, rows of ``ray``): an energy sweep that crossed a maximum
@@ -158,19 +186,20 @@ def branch_changed(ray: np.ndarray, energy: np.ndarray, branch: np.ndarray) -> n
     return out
 
 
-def memory_needed(study: Study, cfg: ObserveConfig, group: np.ndarray, replica: np.ndarray) -> tuple[int, str]:
-    """Host bytes a run needs at most, and a note of what besides the per-trajectory arrays counts:
-    device state and accumulators of every trajectory x3 (checkpoints and tables) plus two live chunks,
-    the kept series and the section crossings."""
-    n = group.size
+def memory_needed(study: Study, cfg: ObserveConfig, n_groups: int) -> tuple[int, str]:
+    """Host bytes a run of ``n_groups`` groups needs at most (from the counts alone: nothing is built), and
+    a note of what besides the per-trajectory arrays counts: device state and accumulators of every
+    trajectory x3 (checkpoints and tables) plus two live chunks, the initial states, the kept series and
+    the section crossings."""
+    n = n_groups * study.initial.replicas
     try:
         per_traj = cfg.replace(series=None).build(study.integrate.sample_dt, study.params()).bytes_per_trajectory()
     except ValueError as e:
         raise StudyError(f"[observe]: {e}") from None
-    need = n * per_traj * 3 + min(n, study.run.chunk_size) * per_traj * 2
+    need = n * per_traj * 3 + min(n, study.run.chunk_size) * per_traj * 2 + n * INITIAL_STATE_BYTES
     kept = ""
     if cfg.series:
-        n_keep = int(((replica == 0) & (group < cfg.series.groups)).sum())
+        n_keep = min(cfg.series.groups, n_groups)  # replica 0 of the first groups
         series_bytes = n_keep * cfg.series.point_bytes(study.integrate.duration)
         need += series_bytes
         kept += f" + {series_bytes / 2**30:.1f} GiB of kept series"
@@ -182,9 +211,14 @@ def memory_needed(study: Study, cfg: ObserveConfig, group: np.ndarray, replica: 
     return need, f"{n} trajectories x {per_traj} B, x3 for checkpoints and tables{kept}"
 
 
-def check_memory(study: Study, cfg: ObserveConfig, group, replica, source: str) -> None:
+INITIAL_STATE_BYTES = 4 * 12 * 8
+"""Host bytes per trajectory of the initial states while they are built (q and v, and copies of them
+for the replicas and the chunks)."""
+
+
+def check_memory(study: Study, cfg: ObserveConfig, n_groups: int, source: str) -> None:
     try:
-        need, what = memory_needed(study, cfg, group, replica)
+        need, what = memory_needed(study, cfg, n_groups)
     except StudyError as e:
         raise StudyError(f"{source}: {e}") from None
     have = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")

@@ -14,6 +14,8 @@ on this module, never on the kernels.
 from __future__ import annotations
 
 import enum
+import hashlib
+import zipfile
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -155,26 +157,57 @@ class Checkpoint:
 
     DEVICE = ("state", "theta", "diag", "status", "acc")
 
+    ARRAYS = DEVICE + ("series", "crossings")
+
+    def checksum(self) -> bytes:
+        """SHA-256 over every array (dtype, shape and bytes, in a fixed order) and the two counters."""
+        h = hashlib.sha256()
+        for name in self.ARRAYS:
+            a = np.ascontiguousarray(getattr(self, name))
+            h.update(f"{name}:{a.dtype.str}:{a.shape};".encode())
+            h.update(a.data)
+        h.update(f"samples:{self.samples};dropped:{self.crossings_dropped}".encode())
+        return h.digest()
+
     def write(self, f) -> None:
-        """Write as .npz to the binary file object ``f`` (streamed: no copy of the whole in memory)."""
+        """Write as .npz to the binary file object ``f`` (streamed: no copy of the whole in memory), with
+        the layout version and the :meth:`checksum`."""
         np.savez(f, **{k: getattr(self, k) for k in self.DEVICE}, samples=np.array(self.samples),
-                 series=self.series, crossings=self.crossings, crossings_dropped=np.array(self.crossings_dropped))
+                 series=self.series, crossings=self.crossings, crossings_dropped=np.array(self.crossings_dropped),
+                 layout=np.array(len(DIAG_COLUMNS)), checksum=np.frombuffer(self.checksum(), np.uint8))
 
     @classmethod
     def load(cls, path) -> "Checkpoint":
-        """Read a checkpoint; ValueError if it holds another number of diagnostics columns than
-        DIAG_COLUMNS (written by an earlier version: L0 and P0 were added on 2026-12-14)."""
-        with np.load(path) as z:
-            if z["diag"].shape[1] != len(DIAG_COLUMNS):
-                raise ValueError(f"{path}: checkpoint has {z['diag'].shape[1]} diagnostics columns, this version "
-                                 f"{len(DIAG_COLUMNS)}: it was written by an earlier version; resume it with that "
-                                 "version or start the run again")
-            return cls(**{k: z[k] for k in cls.DEVICE}, samples=int(z["samples"]), series=z["series"],
-                       crossings=z["crossings"], crossings_dropped=int(z["crossings_dropped"]))
+        """Read a checkpoint.  DamagedCheckpoint if it cannot be read whole (truncated, not an .npz, a
+        missing array) or its checksum does not match its contents; ValueError if it holds another number
+        of diagnostics columns than DIAG_COLUMNS (written by an earlier version: L0 and P0 were added on
+        2026-12-14)."""
+        try:
+            with np.load(path) as z:
+                if z["diag"].shape[1] != len(DIAG_COLUMNS):
+                    raise ValueError(f"{path}: checkpoint has {z['diag'].shape[1]} diagnostics columns, this version "
+                                     f"{len(DIAG_COLUMNS)}: it was written by an earlier version; resume it with that "
+                                     "version or start the run again")
+                ckpt = cls(**{k: z[k] for k in cls.DEVICE}, samples=int(z["samples"]), series=z["series"],
+                           crossings=z["crossings"], crossings_dropped=int(z["crossings_dropped"]))
+                stored = bytes(z["checksum"]) if "checksum" in z.files else None
+        except (zipfile.BadZipFile, EOFError, KeyError, OSError) as e:
+            raise DamagedCheckpoint(f"{path}: damaged checkpoint ({type(e).__name__}: {e})") from None
+        except ValueError as e:
+            if "diagnostics columns" in str(e):
+                raise
+            raise DamagedCheckpoint(f"{path}: damaged checkpoint ({e})") from None
+        if stored != ckpt.checksum():
+            raise DamagedCheckpoint(f"{path}: damaged checkpoint (its checksum does not match its contents)")
+        return ckpt
 
     @property
     def lanes(self) -> int:
         return self.theta.shape[1]
+
+
+class DamagedCheckpoint(ValueError):
+    """A checkpoint file that cannot be trusted; the run recomputes its chunk from the start."""
 
 
 class RunArrays:

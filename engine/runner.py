@@ -23,8 +23,10 @@ and the checkpoint bytes written; ``wall_s`` is the whole run (summed over resum
 from __future__ import annotations
 
 import logging
+import os
 import shutil
 import signal
+import socket
 import sys
 import time
 from pathlib import Path
@@ -35,14 +37,17 @@ from . import __version__
 from .analysis import FitConfig
 from .observables.poincare import crossings_table
 from .plan import ChunkSpec, Plan, plan
-from .results import CROSSING_COLUMNS, DIAG_EVERY, Checkpoint, RunArrays
-from .store import Manifest, Store, atomic_write, atomic_write_bytes
+from .results import CROSSING_COLUMNS, DIAG_EVERY, Checkpoint, DamagedCheckpoint, RunArrays
+from .store import Manifest, RunLock, Store, atomic_write, atomic_write_bytes
 from .study import Study, StudyError
 from .tables import GroupStatistics
 
 SLICE_TARGET = 2e8
 """Triangle-steps of the first slice at most when the study does not set slice_steps (~1.5 s on a 2-core
 CPU); later slices are resized towards SLICE_SECONDS of wall time (a GPU gets long launches)."""
+
+SCHEDULER_TIMEOUT = 20.0
+"""Seconds to wait for a Dask scheduler (``--scheduler``) before the run fails with one line."""
 
 SLICE_SECONDS = 1.0
 """Wall time of one automatic slice on the local executor: progress stays live, launches amortise."""
@@ -116,7 +121,7 @@ class DaskExecutor:
         from dask.distributed import Client, LocalCluster
 
         if scheduler:
-            self.cluster, self.client = None, Client(scheduler)
+            self.cluster, self.client = None, Client(scheduler, timeout=SCHEDULER_TIMEOUT)
         else:
             self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                         dashboard_address=None, silence_logs=logging.ERROR)
@@ -181,34 +186,78 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
     t_start = time.time()
     prep = plan(study, source)
     it = study.integrate
-    n_steps = it.n_steps
     n_traj = prep.n_trajectories
     if not (workers or scheduler):  # an unavailable arch or precision fails before anything is stored
         from . import backend
 
         backend.ensure(it.arch, it.precision)
-    if resume:
-        run_id, path, manifest = _resumable(store, study)
-    else:
-        run_id, path = store.new_run(study.study.name)
-        manifest = Manifest(study_name=study.study.name, run_id=run_id, fingerprint=study.fingerprint(),
-                            study=study.model_dump(mode="json"), versions=_versions(), arch=it.arch,
-                            precision=it.precision, integrator=it.integrator, dt=it.dt, duration=it.duration,
-                            n_groups=int(len(prep.groups)), n_trajectories=int(n_traj), n_chunks=len(prep.chunks),
-                            status="running", progress=0.0, started=time.strftime("%Y-%m-%dT%H:%M:%S"), wall_s=0.0)
-        if study_text is not None:
-            atomic_write_bytes(path / "study.toml", study_text.encode())
+    executor = make_executor(workers, scheduler)  # a cluster that cannot be had fails before anything is stored
+    try:
+        if resume:
+            run_id, path, manifest = _resumable(store, study)
+            lock = _lock(path)
+        else:
+            run_id, path = store.new_run(study.study.name)
+            manifest = Manifest(study_name=study.study.name, run_id=run_id, fingerprint=study.fingerprint(),
+                                study=study.model_dump(mode="json"), versions=_versions(), arch=it.arch,
+                                precision=it.precision, integrator=it.integrator, dt=it.dt, duration=it.duration,
+                                n_groups=int(len(prep.groups)), n_trajectories=int(n_traj), n_chunks=len(prep.chunks),
+                                status="running", progress=0.0, started=time.strftime("%Y-%m-%dT%H:%M:%S"), wall_s=0.0)
+            lock = _lock(path)
+            if study_text is not None:
+                atomic_write_bytes(path / "study.toml", study_text.encode())
+    except BaseException:
+        executor.close()
+        raise
+    manifest.status, manifest.owner = "running", OWNER
+    manifest.heartbeat = time.strftime("%Y-%m-%dT%H:%M:%S")
+    store.write_manifest(path, manifest)
+    try:
+        return _loop(study, prep, store, path, manifest, executor, t_start, progress, stop_after_slices)
+    except Interrupted:
+        raise
+    except BaseException as e:
+        manifest.status, manifest.error = "failed", f"{type(e).__name__}: {e}"
         store.write_manifest(path, manifest)
+        raise
+    finally:
+        executor.close()
+        _release(path)
+        lock.release()
+
+
+def make_executor(workers: int | None, scheduler: str | None):
+    """The local executor, or a Dask one; StudyError (one line) when Dask is not installed or the
+    scheduler cannot be reached within SCHEDULER_TIMEOUT seconds."""
+    if not (workers or scheduler):
+        return LocalExecutor()
+    import importlib.util
+
+    if importlib.util.find_spec("distributed") is None:
+        raise StudyError("--workers and --scheduler need Dask: pip install -e '.[cluster]' (or make setup-cluster)")
+    try:
+        return DaskExecutor(workers, scheduler)
+    except (OSError, TimeoutError) as e:
+        raise StudyError(f"--scheduler {scheduler}: no Dask scheduler answered within {SCHEDULER_TIMEOUT:g} s "
+                         f"({type(e).__name__}: {e})") from None
+    except ValueError as e:  # a malformed address
+        raise StudyError(f"--scheduler {scheduler!r}: {e}") from None
+
+
+def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest, executor, t_start: float,
+          progress: bool, stop_after_slices: int | None) -> Path:
+    """The slices of a run whose directory and lock are in hand, to the tables; the caller marks a
+    failure."""
+    it = study.integrate
+    n_steps, n_traj = it.n_steps, prep.n_trajectories
     ckpts: dict[int, Checkpoint | None] = {}
     for spec in prep.chunks:
-        f = _checkpoint_path(path, spec.index)
-        ckpts[spec.index] = Checkpoint.load(f) if f.exists() else None
+        ckpts[spec.index] = _load_checkpoint(_checkpoint_path(path, spec.index))
     samples = {i: 0 if c is None else c.samples for i, c in ckpts.items()}
     saved = dict(samples)  # sample reached by each chunk's checkpoint on disk
     target = n_steps // it.sample_stride
     first = it.slice_steps or _auto_slice(n_steps, max(len(s.trajectories) for s in prep.chunks), it.sample_stride)
     slice_of = {s.index: first for s in prep.chunks}  # steps of each chunk's next slice
-    executor = DaskExecutor(workers, scheduler) if (workers or scheduler) else LocalExecutor()
     adapt = it.slice_steps is None and isinstance(executor, LocalExecutor)
     stop = {"flag": False}
     previous = _catch_signals(stop)
@@ -236,11 +285,10 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
         elapsed = time.time() - t_start
         manifest.progress, manifest.wall_s, manifest.phases = total / (n_traj * n_steps), wall0 + elapsed, clock.spent
         manifest.steps_per_s = (total - steps_at_start) / clock.spent["integrate"] if clock.spent["integrate"] > 0 else None
+        manifest.heartbeat = time.strftime("%Y-%m-%dT%H:%M:%S")
         store.write_manifest(path, manifest)
 
     try:
-        manifest.status = "running"
-        store.write_manifest(path, manifest)
         while any(samples[s.index] < target for s in prep.chunks):
             if stop["flag"] or (stop_after_slices is not None and slices >= stop_after_slices):
                 raise Interrupted
@@ -274,16 +322,24 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
         manifest.status = "interrupted"
         record_progress()
         raise
-    except BaseException as e:
-        manifest.status, manifest.error = "failed", f"{type(e).__name__}: {e}"
-        store.write_manifest(path, manifest)
-        raise
     finally:
         if bar is not None:
             bar.close()
-        executor.close()
         _restore_signals(previous)
-        _release(path)
+
+
+def _load_checkpoint(f: Path) -> Checkpoint | None:
+    """A chunk's checkpoint, or None (start the chunk from its initial state) when there is none or it is
+    damaged: the file is named on stderr and moved aside as ``*.damaged``; the kernel is deterministic, so
+    recomputing the chunk gives the numbers the checkpoint would have."""
+    if not f.exists():
+        return None
+    try:
+        return Checkpoint.load(f)
+    except DamagedCheckpoint as e:
+        f.replace(f.with_suffix(".damaged"))
+        print(f"threebody: warning: {e}; its chunk is recomputed from the start", file=sys.stderr)
+        return None
 
 
 HANDLED_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
@@ -345,9 +401,23 @@ def _progress_bar(enabled: bool, total: int, initial_steps: int, n_traj: int):
                 desc=f"{n_traj} trajectories", dynamic_ncols=True, smoothing=0.1, mininterval=1.0)
 
 
+OWNER = f"{socket.gethostname()}:{os.getpid()}"
+"""This process, as the manifest's ``owner`` names it."""
+
+
+def _lock(path: Path) -> RunLock:
+    """Hold the run's lock (engine.store.RunLock) with this process as its owner: StoreError if a live
+    process writes the run already."""
+    lock = RunLock(path)
+    lock.acquire(f"{OWNER} (since {time.strftime('%Y-%m-%dT%H:%M:%S')})")
+    return lock
+
+
 def _resumable(store: Store, study: Study):
+    """The latest unfinished (running, stale, interrupted or failed) run of this exact study; damaged runs
+    are passed over."""
     cat = store.catalogue()
-    mine = cat[(cat.study == study.study.name) & (cat.status != "complete")].sort_values("run_id")
+    mine = cat[(cat.study == study.study.name) & ~cat.status.isin(["complete", "damaged"])].sort_values("run_id")
     for run_id in reversed(mine.run_id.tolist()):
         m = store.manifest(study.study.name, run_id)
         if m.fingerprint == study.fingerprint():
@@ -394,6 +464,9 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
                             fit=FitConfig(n_boot=study.run.n_boot, seed=study.initial.seed))
     t = clock.add("fit", t)
     fit_before = clock.spent["fit"]
+    manifest.n_excluded, manifest.warnings = excluded_warning(res.status)
+    for line in manifest.warnings:
+        print(f"threebody: warning: {manifest.ref}: {line}", file=sys.stderr)
     store.write_table(path, "summary", stats.summary)
     store.write_table(path, "trajectories", stats.trajectories)
     for name in stats.tables_with_rows():  # rows are computed slice by slice of groups as they are written
@@ -412,6 +485,22 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
     manifest.phases, manifest.wall_s = clock.spent, wall()
     store.write_manifest(path, manifest)
     shutil.rmtree(path / "chunks", ignore_errors=True)  # the tables are written: checkpoints are spent
+
+
+def excluded_warning(status: np.ndarray) -> tuple[int, list[str]]:
+    """How many trajectories the statistics left out, and one line per status bit saying why."""
+    from .results import Status
+
+    bad = status != 0
+    if not bad.any():
+        return 0, []
+    lines = [f"{int(bad.sum())} of {status.size} trajectories excluded from the statistics"
+             + (" (every one: the summary's statistics are NaN)" if bad.all() else "")]
+    for bit in (Status.NON_FINITE, Status.UNDERSAMPLED, Status.MOMENTUM_DRIFT, Status.INACCURATE_ENERGY):
+        n = int(((status & bit) != 0).sum())
+        if n:
+            lines.append(f"{n} {bit.name}: {bit.message}")
+    return int(bad.sum()), lines
 
 
 def _timed(parts, clock: _Clock):

@@ -31,6 +31,57 @@ NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
 
 
 STATUSES = ("running", "interrupted", "failed", "complete")
+DAMAGED, STALE = "damaged", "stale"
+"""The catalogue's statuses of a run whose manifest cannot be read (its ``error`` says why; the rest of
+the store is unaffected), and of a run marked running whose owner is gone (no process holds its lock:
+killed with -9, or its machine went down); ``--resume`` continues a stale run."""
+
+
+class RunLock:
+    """An exclusive ``flock`` on ``RUN/.lock``, held by the process that writes the run.  The kernel drops
+    it when that process ends, however it ends (kill -9 included), so a held lock means a live writer.
+    On a network filesystem without flock support the lock is advisory at best (docs/store.md)."""
+
+    def __init__(self, run_dir: Path):
+        self.path = run_dir / ".lock"
+        self.fd: int | None = None
+
+    def acquire(self, owner: str) -> None:
+        import fcntl
+
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 200, 0).decode(errors="replace").strip() or "another process"
+            os.close(fd)
+            raise StoreError(f"run {self.path.parent.parent.name}/{self.path.parent.name} is being written by "
+                             f"{holder}; wait for it to finish or stop it first") from None
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, owner.encode(), 0)
+        self.fd = fd
+
+    def release(self) -> None:
+        if self.fd is not None:
+            os.close(self.fd)  # closing drops the flock
+            self.fd = None
+
+    @staticmethod
+    def held(run_dir: Path) -> bool:
+        """Whether some process holds the run's lock now."""
+        import fcntl
+
+        path = run_dir / ".lock"
+        if not path.exists():
+            return False
+        fd = os.open(path, os.O_RDONLY)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+            return False
+        except BlockingIOError:
+            return True
+        finally:
+            os.close(fd)
 
 
 class Manifest(BaseModel):
@@ -66,6 +117,13 @@ class Manifest(BaseModel):
     """Wall seconds by phase: plan, integrate, checkpoint, fit, store (summed over resumed sessions)."""
     checkpoint_bytes: int | None = None
     """Bytes of checkpoints written."""
+    owner: str | None = None
+    """host:pid of the process that last wrote the run."""
+    heartbeat: str | None = None
+    """When that process last recorded progress (ISO time)."""
+    n_excluded: int | None = None
+    """Trajectories left out of the statistics (a status bit set); ``warnings`` says why."""
+    warnings: list[str] = []
 
     @property
     def ref(self) -> str:
@@ -143,18 +201,29 @@ def atomic_write_parquet(path: Path, parts) -> None:
 
 
 CATALOGUE = ("study", "run_id", "status", "progress", "n_groups", "n_trajectories", "arch", "precision",
-             "integrator", "started", "finished", "wall_s", "steps_per_s", "size_bytes", "tables")
+             "integrator", "started", "finished", "wall_s", "steps_per_s", "owner", "heartbeat", "size_bytes", "tables",
+             "error")
 CATALOGUE_FIELDS = ("study_name", "run_id", "status", "progress", "n_groups", "n_trajectories", "arch", "precision",
-                    "integrator", "started", "finished", "wall_s", "steps_per_s", None, None)
+                    "integrator", "started", "finished", "wall_s", "steps_per_s", "owner", "heartbeat", None, None,
+                    "error")
 """Catalogue columns and the manifest field each comes from (None: computed from the run directory)."""
 
 
 def _read_manifest(path: Path) -> Manifest:
-    """Raises OSError, ValueError (bad JSON) or pydantic's ValidationError (a ValueError)."""
+    """Raises OSError, ValueError (bad JSON, not an object) or pydantic's ValidationError (a ValueError)."""
     raw = json.loads(path.read_text())
     if not isinstance(raw, dict):
         raise ValueError("manifest is not a JSON object")
     return Manifest.model_validate(raw)
+
+
+def damage(error: BaseException) -> str:
+    """One line saying why a file could not be read (the first problem of a validation error)."""
+    if hasattr(error, "errors"):  # pydantic's ValidationError
+        first = error.errors()[0]
+        return f"{'.'.join(map(str, first['loc'])) or 'top level'}: {first['msg']}"
+    text = str(error).splitlines()[0] if str(error) else ""
+    return f"{type(error).__name__}: {text}" if text else type(error).__name__
 
 
 def _tree_size(path: Path) -> int:
@@ -207,7 +276,7 @@ class Store:
         except FileNotFoundError:
             raise StoreError(f"no run {study}/{run_id} in {self.root}") from None
         except (OSError, ValueError) as e:
-            raise StoreError(f"run {study}/{run_id}: unreadable manifest.json ({type(e).__name__})") from None
+            raise StoreError(f"run {study}/{run_id} is damaged: manifest.json: {damage(e)}") from None
 
     def catalogue(self) -> pd.DataFrame:
         """One row per run: study, run_id, status, progress, sizes, arch, precision, timings."""
@@ -215,9 +284,12 @@ class Store:
         for mpath in sorted(self.root.glob("*/*/manifest.json")):
             try:
                 m = _read_manifest(mpath)
-            except (OSError, ValueError):
-                continue
-            row = {c: getattr(m, f) for c, f in zip(CATALOGUE, CATALOGUE_FIELDS) if f}
+                row = {c: getattr(m, f) for c, f in zip(CATALOGUE, CATALOGUE_FIELDS) if f}
+                if m.status == "running" and not RunLock.held(mpath.parent):
+                    row["status"] = STALE
+            except (OSError, ValueError) as e:  # shown, with the reason, instead of hiding the run or the store
+                row = {"study": mpath.parent.parent.name, "run_id": mpath.parent.name, "status": DAMAGED,
+                       "progress": 0.0, "error": f"manifest.json: {damage(e)}"}
             row.update(size_bytes=_tree_size(mpath.parent),
                        tables=",".join(t for t in TABLES if (mpath.parent / f"{t}.parquet").exists()))
             rows.append(row)
@@ -260,4 +332,21 @@ class Store:
         path = self.table_path(study, run_id, name)
         if not path.exists():
             raise StoreError(f"run {study}/{run_id} has no {name} table")
-        return pq.read_table(path, columns=columns).to_pandas()
+        return read_parquet(path, columns)
+
+
+def read_parquet(path: Path, columns=None, filters=None) -> pd.DataFrame:
+    """A Parquet table of the store; a damaged file (truncated, not Parquet, unreadable) raises a
+    StoreError naming it, never pyarrow's own error."""
+    try:
+        return pq.read_table(path, columns=list(columns) if columns else None, filters=filters).to_pandas()
+    except (pa.ArrowException, OSError) as e:
+        raise StoreError(f"{path.parent.parent.name}/{path.parent.name}: {path.name} is damaged ({damage(e)})") from None
+
+
+def read_schema_names(path: Path) -> list[str]:
+    """Column names of a Parquet table (its footer only); StoreError if the file is damaged."""
+    try:
+        return list(pq.read_schema(path).names)
+    except (pa.ArrowException, OSError) as e:
+        raise StoreError(f"{path.parent.parent.name}/{path.parent.name}: {path.name} is damaged ({damage(e)})") from None

@@ -31,7 +31,8 @@ COLLISION_ENERGY = 2.0
 
 
 class StudySection(_Strict):
-    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$", description="study name: letters, digits, _ . -")
+    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$", max_length=100, description="study name: letters, digits, _ . - "
+                      "(at most 100: it names a directory)")
     description: str = ""
 
 
@@ -48,6 +49,10 @@ class ModelSection(_Strict):
             raise ValueError("every entry must be > 0")
         return v
 
+
+MAX_GROUPS = 10**8
+MAX_TRAJECTORIES = 10**9
+"""Bounds of one study (trajectory indices stay well inside int32 on the device)."""
 
 RANDOM_FAMILIES = ("energy_shell", "microcanonical")
 """Families that draw states_per_energy random states at each energy (no amplitudes or phases given)."""
@@ -100,11 +105,11 @@ class InitialSection(_Strict):
     amplitudes: list[float] = Field(default=[1.3, 1.3, 1.3], min_length=3, max_length=3)
     phases: list[float] = Field(default=[0.0, math.pi / 8, 0.0], min_length=3, max_length=3)
     energy: list[float] | None = Field(default=None, description="rescale to these exact energies (a sweep)")
-    states_per_energy: int = Field(default=1, ge=1, description="energy_shell, microcanonical: random "
+    states_per_energy: int = Field(default=1, ge=1, le=10**8, description="energy_shell, microcanonical: random "
                                    "states per energy")
     replicas: int = Field(default=10, ge=1, le=10_000)
     perturbation: float = Field(default=1e-8, ge=0)
-    seed: int = Field(default=0, ge=0)
+    seed: int = Field(default=0, ge=0, le=2**32 - 1)
     allow_collisions: bool = Field(default=False, description="allow E >= 2, where two masses can collide")
     pair_share: float = Field(default=0.5, gt=0, le=1, description="section: linearised share of E in the "
                               "degenerate pair (omega J2 = pair_share E)")
@@ -132,8 +137,8 @@ class IntegrateSection(_Strict):
     integrator: Literal["euler", "verlet", "yoshida4"] = "euler"
     precision: Literal["f64", "f32"] = "f64"
     arch: Literal["cpu", "cuda", "vulkan", "auto"] = "cpu"
-    sample_stride: int = Field(default=10, ge=1)
-    slice_steps: int | None = Field(default=None, ge=1, description="steps per time slice (checkpoint); auto")
+    sample_stride: int = Field(default=10, ge=1, le=10**6)
+    slice_steps: int | None = Field(default=None, ge=1, le=2**40, description="steps per time slice (checkpoint); auto")
 
     @field_validator("dt", "duration")
     @classmethod
@@ -177,9 +182,9 @@ ObserveSection = create_model("ObserveSection", __base__=_ObserveBase,
 
 
 class RunSection(_Strict):
-    chunk_size: int = Field(default=65536, ge=1, description="trajectories per chunk (a Dask task, one "
+    chunk_size: int = Field(default=65536, ge=1, le=1 << 27, description="trajectories per chunk (a Dask task, one "
                             "ensemble on the device)")
-    n_boot: int = Field(default=200, ge=0)
+    n_boot: int = Field(default=200, ge=0, le=100_000)
     checkpoint_every: float = Field(default=300.0, gt=0, description="seconds of wall time between checkpoints")
 
 
@@ -216,6 +221,12 @@ class Study(_Strict):
         names = [n for n, _ in axes]
         if len(set(names)) != len(names):
             raise ValueError(f"a parameter appears twice among energy and the grid axes: {names}")
+        if any(pts.size == 0 for _, pts in axes):
+            raise ValueError(f"an axis has no values: {[n for n, pts in axes if pts.size == 0]}")
+        count = math.prod(pts.size for _, pts in axes) * (ini.states_per_energy if ini.family in RANDOM_FAMILIES else 1)
+        if count > MAX_GROUPS or count * ini.replicas > MAX_TRAJECTORIES:
+            raise ValueError(f"{count} groups x {ini.replicas} replicas is more than this engine runs in one study "
+                             f"({MAX_GROUPS:.0e} groups, {MAX_TRAJECTORIES:.0e} trajectories); split it into studies")
         values = np.meshgrid(*[pts for _, pts in axes], indexing="ij") if axes else []  # product order
         n = values[0].size if axes else 1
         cols = {k: np.full(n, float(v)) for k, v in base.items()}
@@ -271,6 +282,10 @@ def load(path: str | Path, overrides: list[str] | tuple = ()) -> Study:
         raw = tomllib.loads(path.read_text())
     except FileNotFoundError:
         raise StudyError(f"{path}: no such study file") from None
+    except IsADirectoryError:
+        raise StudyError(f"{path}: is a directory, not a study file") from None
+    except UnicodeDecodeError:
+        raise StudyError(f"{path}: not a text file (a study file is UTF-8 TOML)") from None
     except tomllib.TOMLDecodeError as e:
         raise StudyError(f"{path}: not valid TOML: {e}") from None
     return parse(apply_overrides(raw, overrides, source=str(path)), source=str(path))
@@ -286,6 +301,8 @@ def apply_overrides(raw: dict, overrides, source: str = "<study>") -> dict:
     """
     raw = json.loads(json.dumps(raw))  # a deep copy (TOML values are JSON values)
     for item in overrides:
+        if any(ord(c) < 32 for c in item):
+            raise StudyError(f"{source}: --set {item!r}: control characters (a newline?) are not allowed in an override")
         key, sep, text = item.partition("=")
         path = key.strip().split(".")
         if not sep or len(path) < 2 or not all(path):

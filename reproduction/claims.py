@@ -500,9 +500,11 @@ def atlas_claims(table: pd.DataFrame, source: str = "") -> list[Claim]:
     k = int(fast.regular.sum())
     plo, phi = clopper_pearson(k, len(fast))
     rest = table[table.shell_energy.isin(fast.shell_energy) & ~table.index.isin(fast.index)]
+    sure = fast[fast.resolved] if "resolved" in fast else fast.iloc[:0]
     out.append(Claim("atlas", "outliers lie within periodic islands (SI, Mapping the phase space)",
                      f"{k} of {len(fast)} ballistic outliers (at energies where most samples are Levy-like or diffusive) "
-                     f"are regular: {_fmt(k / len(fast), float(plo), float(phi))}; {int(rest.regular.sum())} of "
-                     f"{len(rest)} other samples at those energies; {len(odd) - len(fast)} other outliers",
+                     f"are regular: {_fmt(k / len(fast), float(plo), float(phi))}; of the {len(sure)} whose ballistic "
+                     f"class is resolved (interval with alpha_sys above 1.9), {int(sure.regular.sum())}; {int(rest.regular.sum())} "
+                     f"of {len(rest)} other samples at those energies; {len(odd) - len(fast)} other outliers",
                      criterion, _verdict(plo > 0.5), source))
     return out

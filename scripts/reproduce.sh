@@ -2,7 +2,7 @@
 # Run the CPU-size reproduction studies of the paper and write the report (docs/REPRODUCTION.md).
 #   bash scripts/reproduce.sh [STORE]          # default store: results
 #   SIZE=full bash scripts/reproduce.sh STORE  # the paper's sizes (*_full.toml: a GPU or a cluster)
-# Runs one study after another (8-25 minutes on a 2-core CPU); extra arguments for `threebody run`
+# Runs one study after another (about 25 minutes on a 2-core CPU, 13 of them the atlas); extra arguments for `threebody run`
 # (for example --arch cuda or --workers 4) go in RUN_ARGS.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -19,4 +19,7 @@ run paper_robustness --set integrate.dt=0.005
 run paper_robustness --set integrate.integrator=verlet
 run paper_robustness --set integrate.integrator=yoshida4
 run paper_robustness --precision f32
+atlas=atlas_cpu
+[ "${SIZE:-cpu}" = full ] && atlas=atlas_gpu
+$tb run "studies/$atlas.toml" --store "$store" --quiet ${RUN_ARGS:-} | tail -1   # the atlas claims
 $tb report --store "$store" ${suffix:+--full} --out "$store/report$suffix.html" --markdown docs/REPRODUCTION.md

@@ -1,6 +1,6 @@
 """Screenshot dashboard pages of a store in headless Chromium (for the docs).
 
-    python scripts/screenshot.py STORE OUT.png /poincare [--select STUDY]
+    python scripts/screenshot.py STORE OUT.png /poincare [--select STUDY] [--height 3000]
 
 Starts the app on a free port, optionally ticks the runs of STUDY on the Runs page, opens the page and
 saves a PNG.  Needs Debian's chromium and chromium-driver.
@@ -24,6 +24,7 @@ def main():
     ap.add_argument("page")
     ap.add_argument("--select", help="tick the runs of this study first")
     ap.add_argument("--wait", type=float, default=6.0)
+    ap.add_argument("--height", type=int, default=1000, help="window height in pixels (a long page: 3000)")
     args = ap.parse_args()
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -33,7 +34,7 @@ def main():
     opts = webdriver.ChromeOptions()
     opts.binary_location = "/usr/bin/chromium"
     for flag in ("--no-sandbox", "--headless", "--disable-gpu", "--disable-background-networking",
-                 "--disable-component-update", "--disable-sync", "--window-size=1300,1000"):
+                 "--disable-component-update", "--disable-sync", f"--window-size=1300,{args.height}"):
         opts.add_argument(flag)
     driver = webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=opts)
     base = f"http://127.0.0.1:{port}"

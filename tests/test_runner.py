@@ -33,6 +33,23 @@ BAD = {
     "series too large": ("[study]\nname = 'x'\n[integrate]\nduration = 1e9\n[observe.series]\nstride = 0.01\n"
                          "groups = 1\n", "kept series"),
     "bad grid parameter": ("[study]\nname = 'x'\n[[initial.grid]]\nparameter = 'mass'\nvalues = [1]\n", "parameter"),
+    "infinite segment": ("[study]\nname = 'x'\n[observe.msd]\nsegment = inf\n", "msd.segment"),
+    "infinite series": ("[study]\nname = 'x'\n[observe.series]\nuntil = inf\n", "series.until"),
+    "nan section value": ("[study]\nname = 'x'\n[observe.poincare]\nvalue = nan\n", "poincare.value"),
+    "huge bouts window": ("[study]\nname = 'x'\n[observe.bouts]\nwindow = 1e30\n", "32-bit"),
+    "empty grid axis": ("[study]\nname = 'x'\n[[initial.grid]]\nparameter = 'energy'\nvalues = []\n", "no values"),
+    "huge grid": ("[study]\nname = 'x'\n[[initial.grid]]\nparameter = 'energy'\nstart = 0.1\nstop = 1.0\nnum = 100000\n"
+                  "[[initial.grid]]\nparameter = 'phase_difference'\nstart = 0.0\nstop = 3.0\nnum = 100000\n", "split it"),
+    "huge n_boot": ("[study]\nname = 'x'\n[run]\nn_boot = 10000000\n", "[run] n_boot"),
+    "capacity beyond int32": ("[study]\nname = 'x'\n[observe.poincare]\ncapacity = 4000000000\n", "poincare.capacity"),
+    "huge perturbation": ("[study]\nname = 'x'\n[initial]\nperturbation = 1e10\nreplicas = 2\nenergy = [0.3]\n",
+                          "perturbation"),
+    "huge amplitudes": ("[study]\nname = 'x'\n[initial]\namplitudes = [1e300, 1e300, 1e300]\nenergy = [0.3]\n", "non-finite energy"),
+    "amplitudes off the target": ("[study]\nname = 'x'\n[initial]\namplitudes = [1e150, 1e150, 1e150]\nenergy = [0.3]\n",
+                                  "instead of 0.3"),
+    "long name": ("[study]\nname = '" + "x" * 300 + "'\n", "[study] name"),
+    "section axes elsewhere": ("[study]\nname = 'x'\n[[initial.grid]]\nparameter = 'psi1'\nvalues = [1.0]\n",
+                               "section family"),
 }
 
 
@@ -50,6 +67,39 @@ def test_bad_study_fails_with_one_line(tmp_path, case):
     assert lines[0].count(str(path)) == 1  # named once, not "f.toml: f.toml: ..."
     assert "Traceback" not in out.stderr
     assert not store.exists() or not any(store.rglob("*"))
+
+
+def one_error_line(out) -> str:
+    """The single stderr line of a refused command (Taichi's banner aside), which must name no traceback."""
+    lines = [ln for ln in out.stderr.splitlines() if ln.strip() and not ln.startswith("[Taichi]")]
+    assert out.returncode == 2 and len(lines) == 1 and "Traceback" not in out.stderr, out.stderr
+    return lines[0]
+
+
+def test_arguments_files_and_paths_fail_with_one_line(tmp_path):
+    binary = tmp_path / "binary.toml"
+    binary.write_bytes(bytes(range(256)))
+    assert "not a text file" in one_error_line(cli("run", str(binary), "--store", str(tmp_path / "s")))
+    assert "is a directory" in one_error_line(cli("run", str(tmp_path), "--store", str(tmp_path / "s")))
+    assert "control characters" in one_error_line(cli("run", str(TINY), "--store", str(tmp_path / "s"),
+                                                      "--set", "study.description=a\nb = 1"))
+    afile = tmp_path / "afile"
+    afile.write_text("not a directory")
+    assert str(afile) in one_error_line(cli("run", str(TINY), "--store", str(afile), "--quiet"))
+    assert "--sizes" in one_error_line(cli("bench", "--sizes", "abc"))
+    assert "--port" in one_error_line(cli("dashboard", "--port", "99999"))
+    assert "--workers" in one_error_line(cli("run", str(TINY), "--workers", "0"))
+    version = cli("--version")
+    assert version.returncode == 0 and version.stdout.startswith("threebody ")
+
+
+def test_a_closed_pipe_ends_quietly(reference_run):
+    store, _ = reference_run
+    proc = subprocess.Popen(THREEBODY + ["show", "tiny", "--store", str(store.root), "--table", "trajectories"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc.stdout.close()  # the reader is gone before the first line (as `| head -0`): every write fails with EPIPE
+    err = proc.stderr.read()
+    assert proc.wait(timeout=120) == 0 and "Traceback" not in err and "BrokenPipe" not in err, err
 
 
 def test_unavailable_arch_fails_cleanly_before_storing(tmp_path):
@@ -117,6 +167,8 @@ def test_kill_and_resume_gives_the_same_summary(reference_run, tmp_path):
     proc.wait()
     m = json.loads(manifests[0].read_text())
     assert m["status"] == "running" and 0.3 < m["progress"] < 1.0  # killed mid-way, no cleanup ran
+    assert m["owner"].endswith(f":{proc.pid}") and m["heartbeat"]
+    assert Store(store).catalogue().status.tolist() == ["stale"]  # its owner is gone
     assert list((manifests[0].parent / "chunks").glob("chunk_*.npz"))  # the resume continues from these
     out = cli("run", str(TINY), "--store", str(store), "--resume", "--quiet")
     assert out.returncode == 0, out.stderr
@@ -124,6 +176,77 @@ def test_kill_and_resume_gives_the_same_summary(reference_run, tmp_path):
     assert path == manifests[0].parent  # the same run was continued
     pd.testing.assert_frame_equal(read_summary(path), read_summary(ref_path))
     pd.testing.assert_frame_equal(pd.read_parquet(path / "series.parquet"), pd.read_parquet(ref_path / "series.parquet"))
+
+
+def test_a_live_run_is_locked_and_a_dead_one_is_stale(tmp_path):
+    """While a run writes, `--resume` from another process is refused (naming the owner) and the run is
+    listed as running; after kill -9 it is listed as stale and its lock is free for a resume."""
+    store, slow = tmp_path / "store", ["--set", "integrate.duration=400000.0"]
+    proc = subprocess.Popen(THREEBODY + ["run", str(TINY), "--store", str(store), "--quiet", *slow],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.time() + 300
+        while time.time() < deadline and not (list(store.glob("*/*/manifest.json"))
+                                              and Store(store).catalogue().progress.iloc[0] > 0):
+            time.sleep(0.1)
+        other = cli("run", str(TINY), "--store", str(store), "--resume", "--quiet", *slow)
+        assert other.returncode == 2 and "is being written by" in other.stderr and f":{proc.pid}" in other.stderr
+        assert "Traceback" not in other.stderr
+        assert Store(store).catalogue().status.tolist() == ["running"]
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    assert Store(store).catalogue().status.tolist() == ["stale"]
+    from engine.store import RunLock
+
+    (run_dir,) = [p.parent for p in store.glob("*/*/manifest.json")]
+    lock = RunLock(run_dir)
+    lock.acquire("a resuming process")  # the dead owner's lock is free: a resume takes the run over
+    assert RunLock.held(run_dir)
+    lock.release()
+
+
+def test_stdout_carries_only_the_programs_output(tmp_path):
+    """No Taichi banner on stdout, serial or with Dask workers: the last line is the run directory."""
+    for extra in ([], ["--workers", "1"]):
+        out = cli("run", str(TINY), "--store", str(tmp_path / "s"), "--quiet", *extra)
+        assert out.returncode == 0, out.stderr
+        lines = out.stdout.strip().splitlines()
+        assert not any(ln.startswith("[Taichi]") for ln in lines), out.stdout
+        assert lines[0].startswith("tiny/") and Path(lines[-1]).is_dir()
+
+
+def test_every_trajectory_excluded_warns_and_keeps_the_summary_schema(reference_run, tmp_path, capfd):
+    """dt = 1 at these energies gives energy errors of tens of percent: every trajectory is flagged
+    INACCURATE_ENERGY; the run completes with a warning on stderr and in the manifest, and its summary
+    has the columns of a normal run (NaN statistics)."""
+    store, ref_path = reference_run
+    st = study_mod.load(TINY, ["integrate.dt=1.0", "integrate.duration=2000.0", "integrate.slice_steps=100",
+                               "integrate.sample_stride=1", "observe.msd.segment=100.0", "observe.series.stride=1.0"])
+    path = runner.run(st, Store(tmp_path), progress=False)
+    err = capfd.readouterr().err
+    assert "9 of 9 trajectories excluded" in err and "INACCURATE_ENERGY" in err
+    m = Store(tmp_path).manifest("tiny", path.name)
+    assert m.n_excluded == 9 and m.warnings and m.status == "complete"
+    summary, ref = read_summary(path), read_summary(ref_path)
+    assert list(summary.columns) == list(ref.columns)
+    assert summary.alpha.isna().all() and (summary.n_excluded == summary.n_trajectories).all()
+
+
+def test_dask_options_fail_in_one_line_before_any_run_directory(tmp_path, monkeypatch):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == "distributed" else real(name, *a))
+    with pytest.raises(study_mod.StudyError, match=r"pip install"):
+        runner.run(study_mod.load(TINY), Store(tmp_path / "a"), workers=2, progress=False)
+    monkeypatch.setattr(importlib.util, "find_spec", real)
+    monkeypatch.setattr(runner, "SCHEDULER_TIMEOUT", 2.0)
+    t = time.time()
+    with pytest.raises(study_mod.StudyError, match="no Dask scheduler answered"):
+        runner.run(study_mod.load(TINY), Store(tmp_path / "b"), scheduler="tcp://127.0.0.1:9", progress=False)
+    assert time.time() - t < 30
+    assert not any(tmp_path.rglob("manifest.json"))
 
 
 def test_interrupt_checkpoints_then_resume_continues(reference_run, tmp_path):

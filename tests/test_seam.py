@@ -164,7 +164,7 @@ def test_analysis_never_imports_kernels_at_module_level():
     Taichi nor the kernels nor the device-side ensemble (an observable's build() imports its kernel part
     lazily, when a run needs it)."""
     files = [ROOT / "engine" / f for f in ("study.py", "tables.py", "analysis.py", "results.py", "plan.py",
-                                            "store.py", "model.py", "initial.py")]
+                                            "store.py", "model.py", "initial.py", "microcanonical.py", "regimes.py", "atlas.py")]
     files += sorted((ROOT / "engine" / "observables").glob("*.py"))
     files += sorted((ROOT / "reproduction").glob("*.py")) + sorted((ROOT / "dashboard").rglob("*.py"))
     for path in files:
@@ -211,7 +211,7 @@ def test_checkpoint_round_trip(tmp_path):
         Checkpoint.load(tmp_path / "old.npz")
 
 
-def test_manifest_keeps_unknown_keys_and_the_catalogue_skips_unreadable_ones(tmp_path):
+def test_manifest_keeps_unknown_keys_and_the_catalogue_marks_unreadable_ones(tmp_path):
     store = Store(tmp_path)
     run_id, path = store.new_run("x")
     m = Manifest(study_name="x", run_id=run_id, status="complete", future_field=3)
@@ -220,7 +220,9 @@ def test_manifest_keeps_unknown_keys_and_the_catalogue_skips_unreadable_ones(tmp
     assert back.status == "complete" and back.model_extra == {"future_field": 3} and back.ref == f"x/{run_id}"
     _, other = store.new_run("y")
     (other / "manifest.json").write_text("[1, 2]")
-    assert store.catalogue().study.tolist() == ["x"]
+    cat = store.catalogue().set_index("study")
+    assert cat.loc["x", "status"] == "complete" and cat.loc["y", "status"] == "damaged"
+    assert "not a JSON object" in cat.loc["y", "error"]
 
 
 def test_slicing_does_not_change_any_table(tmp_path):

@@ -12,6 +12,8 @@ from engine import atlas, regimes
 dash.register_page(__name__, path="/atlas", name="Atlas", order=4.5)
 
 SHELL_FAMILIES = ("microcanonical", "energy_shell")
+DEFAULT_ENERGY = 0.5
+"""The section shown first: the energy nearest the middle of the Levy-walk band, where islands and sea meet."""
 SECTION_FAMILIES = ("section",)
 CLASSES_TEXT = (f"Classes (engine.regimes, shared with the report): ballistic alpha >= {regimes.BALLISTIC_FROM:g}, "
                 f"Levy-like {1 + regimes.DIFFUSIVE_WITHIN:g} < alpha < {regimes.BALLISTIC_FROM:g}, diffusive "
@@ -89,7 +91,7 @@ def update(ref, _, energy):
         return msg, msg, msg, [], None, str(e)
     eta2, lo, hi, n = atlas.energy_explains(table, n_boot=200)
     energies = sorted(table.shell_energy.unique())
-    pick = energy if energy in energies else energies[len(energies) // 2]
+    pick = energy if energy in energies else min(energies, key=lambda e: abs(e - DEFAULT_ENERGY))
     figs = (figures.regime_fractions_figure(atlas.regime_fractions(table)),
             figures.alpha_distribution_figure(table), figures.alpha_lyapunov_figure(table, regimes.regular_bound(duration)))
     return (*(state.hold(f, [ref]) for f in figs), [{"label": f"E = {e:.4g}", "value": e} for e in energies], pick,

@@ -7,7 +7,7 @@ from dashboard import state
 dash.register_page(__name__, path="/", name="Runs", order=0)
 
 COLUMNS = ["study", "run_id", "status", "progress", "n_groups", "n_trajectories", "arch", "precision",
-           "integrator", "wall_s", "size_mb", "tables"]
+           "integrator", "wall_s", "size_mb", "tables", "error"]
 
 layout = html.Div([
     html.H2("Runs"),
@@ -28,7 +28,10 @@ def refresh(_):
                           "(threebody run studies/smoke.toml).", id="empty-store")
     cat = cat.assign(progress=(100 * cat.progress.astype(float)).round(1).astype(str) + "%",
                      size_mb=(cat.size_bytes / 1e6).round(2), wall_s=cat.wall_s.astype(float).round(1))
-    return cat[COLUMNS].to_dict("records"), ""
+    damaged = cat[cat.status == "damaged"]
+    note = (html.P(f"{len(damaged)} damaged run(s): their manifest cannot be read (the error column says why); "
+                   "the rest of the store is unaffected.", id="damaged-runs") if len(damaged) else "")
+    return cat[COLUMNS].fillna("").to_dict("records"), note
 
 
 @callback(Output("selected-runs", "data"), Output("runs-selection", "children"), Input("runs-table", "selected_rows"),

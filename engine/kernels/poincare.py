@@ -55,18 +55,20 @@ class Crossings(Observer):
     sample's state and g per lane in the kernel's local arrays.  Kernel hooks: :meth:`begin` (the
     Jacobi constants, once per iteration), :meth:`load` (a lane's starting state) and
     :meth:`at_sample` (detect and record the crossings since the previous sample).
-    ``max_points`` and ``min_interval`` are read by the host (engine.ensemble)."""
+    ``max_points``, ``until`` and ``min_interval`` are read by the host (engine.ensemble)."""
 
     records_crossings = True
     n_columns = 0
 
-    def __init__(self, axis: int, value: float, capacity: int, max_points: int, min_interval: int):
+    def __init__(self, axis: int, value: float, capacity: int, max_points: int, min_interval: int,
+                 until: float | None = None):
         if axis not in (0, 1, 2):
             raise ValueError(f"poincare axis must be 0, 1 or 2 (w1, w2, w3); got {axis}")
         if capacity < 1 or max_points < 0 or min_interval < 1:
             raise ValueError("poincare capacity and min_interval must be >= 1 and max_points >= 0")
         self.axis, self.value, self.capacity = int(axis), float(value), int(capacity)
         self.max_points, self.min_interval = int(max_points), int(min_interval)
+        self.until = None if until is None else float(until)
 
     @property
     def key(self):

@@ -32,9 +32,10 @@ def finite(values):
 
 
 class Strict(BaseModel):
-    """Frozen, unknown keys rejected: the base of every study section and observable config."""
+    """Frozen, unknown keys rejected, and one finite-number rule for every float of every section and
+    observable config (NaN and inf refused, inside lists too): the base of them all."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class Observable(Strict):
@@ -82,9 +83,16 @@ class Readout:
         return None
 
 
+MAX_SAMPLES = 2**31 - 1
+"""Sample intervals a window, segment or lag may span at most (int32 on the device)."""
+
+
 def whole_samples(name: str, time: float, sample_dt: float, minimum: int = 1) -> int:
     """``time`` in sample intervals; it must be a whole multiple (>= minimum) of ``sample_dt``."""
     n = round(time / sample_dt)
+    if n > MAX_SAMPLES:
+        raise ValueError(f"{name} = {time:g} is {n:.3g} sample intervals; at most {MAX_SAMPLES} ({MAX_SAMPLES * sample_dt:.3g} "
+                         "time units) fit the device's 32-bit counters")
     if n < minimum or abs(n * sample_dt - time) > 1e-6 * max(time, sample_dt):
         raise ValueError(f"{name} = {time:g} must be a whole multiple (>= {minimum}) of the sample interval "
                          f"{sample_dt:g} (dt * sample_stride)")

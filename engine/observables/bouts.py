@@ -20,7 +20,7 @@ import pandas as pd
 from pydantic import Field
 
 from .. import tails
-from .base import Observable, Readout
+from .base import MAX_SAMPLES, Observable, Readout
 
 MEAN_PERIOD = 2 * math.pi / math.sqrt(1.5)
 """Period of the degenerate linear modes, 2 pi / sqrt(3/2) ~ 5.13 (the paper's "oscillation period")."""
@@ -53,7 +53,11 @@ class BoutsConfig(Observable):
     gof_samples: int = Field(default=100, ge=0, le=10_000)
 
     def window_samples(self, sample_dt: float) -> int:
-        return max(1, round(self.window / sample_dt))  # a smoothing width: rounded to samples
+        n = max(1, round(self.window / sample_dt))  # a smoothing width: rounded to samples
+        if n > MAX_SAMPLES:
+            raise ValueError(f"bouts.window = {self.window:g} is {n:.3g} sample intervals; at most {MAX_SAMPLES} fit the "
+                             "device's 32-bit counters")
+        return n
 
     def build(self, sample_dt, params):
         from ..kernels.observers import Bouts
@@ -88,11 +92,13 @@ class BoutsReadout(Readout):
         return tails.scan_nu_rows(self.edges, hist, first_bin=self.first_bin)
 
     def group_summary(self, groups, fit, summary):
-        if not groups.has_members.any():
-            return {}
         n = len(groups)
         names = ("nu", "nu_err", "nu_t_min", "nu_ks", "nu_gof_p", "nu_lr_lognormal", "nu_lr_p", "n_tail", "n_bouts")
         out = {k: np.full(n, np.nan) for k in names}
+        if not groups.has_members.any():  # every trajectory excluded: the same columns, all NaN
+            nan = np.full(n, np.nan)
+            return {k: nan for k in ("nu", "nu_lo", "nu_hi", "nu_t_min", "nu_ks", "nu_gof_p", "nu_lr_lognormal", "nu_lr_p",
+                                     "n_bouts_tail", "n_bouts", "n_bouts_censored")}
 
         def fit_slice(sel):  # writes only its own groups' entries
             hist = groups.sum(self.hist, sel)

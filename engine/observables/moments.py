@@ -133,7 +133,4 @@ class MomentsReadout(Readout):
         if msd is not None and groups.has_members.all():
             for c in FLAGS:
                 out[c] = out[c].astype(bool)
-        if bilinear and np.isnan(out["zeta_q_c"]).all():
-            for c in bilinear:
-                del out[c]
         return out

@@ -41,10 +41,12 @@ class PoincareConfig(Observable):
     name: ClassVar[str] = "poincare"
     surface: Literal["w1", "w2", "w3"] = "w3"
     value: float | None = Field(default=None, description="crossing value; default the equilibrium's (dw = 0)")
-    capacity: int = Field(default=1 << 20, ge=16, description="device buffer (crossings per launch)")
-    max_points: int = Field(default=2_000_000, ge=0, description="crossings kept per ensemble (a run's chunk); "
+    capacity: int = Field(default=1 << 20, ge=16, le=1 << 27, description="device buffer (crossings per launch)")
+    max_points: int = Field(default=2_000_000, ge=0, le=2**31 - 1, description="crossings kept per ensemble (a run's chunk); "
                             "more are counted as dropped")
-    min_interval: int = Field(default=10, ge=1, description="samples between two crossings of one trajectory, "
+    until: float | None = Field(default=None, gt=0, description="keep the crossings up to this time (default: all, "
+                                "up to max_points); later ones are not kept and not counted as dropped")
+    min_interval: int = Field(default=10, ge=1, le=10**6, description="samples between two crossings of one trajectory, "
                               "at least (sizes the launches)")
 
     @property
@@ -55,7 +57,7 @@ class PoincareConfig(Observable):
         from ..kernels.poincare import Crossings
 
         value = float(equilibrium_shape(params)[self.axis]) if self.value is None else float(self.value)
-        return Crossings(self.axis, value, self.capacity, self.max_points, self.min_interval)
+        return Crossings(self.axis, value, self.capacity, self.max_points, self.min_interval, self.until)
 
     def readout(self, kernel, acc, result, sample_dt):
         return Readout()  # the crossings are drained to the host: see crossings_table()

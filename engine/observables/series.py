@@ -25,7 +25,7 @@ class SeriesConfig(Observable):
     name: ClassVar[str] = "series"
     stride: float = Field(default=1.0, gt=0)
     groups: int = Field(default=4, ge=1, le=1000, description="a study keeps the series of the first N groups' replica 0")
-    capacity: int = Field(default=4096, ge=16, description="points per trajectory between two drains")
+    capacity: int = Field(default=4096, ge=16, le=1 << 20, description="points per trajectory between two drains")
     until: float | None = Field(default=None, gt=0, description="keep the series up to this time (default: all)")
 
     def build(self, sample_dt, params):

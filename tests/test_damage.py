@@ -1,0 +1,107 @@
+"""A store that isolates damage: damaged manifests, tables and checkpoints are named, the rest of the
+store keeps working, and a damaged checkpoint is recomputed from the start of its chunk (to the same
+numbers as an undamaged run)."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from engine import runner, study as study_mod
+from engine.results import Checkpoint, DamagedCheckpoint
+from engine.store import Store, StoreError
+
+HERE = Path(__file__).parent
+TINY = HERE / "studies" / "tiny.toml"
+THREEBODY = [sys.executable, "-m", "engine.cli"]
+
+
+def cli(*args):
+    return subprocess.run(THREEBODY + list(args), capture_output=True, text=True, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """Two complete runs of the tiny study in one store."""
+    store = Store(tmp_path_factory.mktemp("damage"))
+    paths = [runner.run(study_mod.load(TINY), store, progress=False) for _ in range(2)]
+    return store, paths
+
+
+@pytest.mark.parametrize("content, reason", [("[1, 2]", "not a JSON object"), ('{"study_name": "tiny", "run_id"', "JSONDecodeError"),
+                                             ('{"study_name": "tiny", "run_id": "x", "progress": "half"}', "progress")])
+def test_a_damaged_manifest_is_listed_as_damaged_and_the_rest_works(runs, tmp_path, content, reason):
+    store, paths = runs
+    root = tmp_path / "store"
+    import shutil
+
+    shutil.copytree(store.root, root)
+    victim = root / paths[0].parent.name / paths[0].name / "manifest.json"
+    victim.write_text(content)
+    copy = Store(root)
+    cat = copy.catalogue().set_index("run_id")
+    assert cat.loc[paths[0].name, "status"] == "damaged" and reason in cat.loc[paths[0].name, "error"]
+    assert cat.loc[paths[1].name, "status"] == "complete"
+    out = cli("list", "--store", str(root))
+    assert out.returncode == 0 and "damaged" in out.stdout and "complete" in out.stdout
+    out = cli("show", f"tiny/{paths[0].name}", "--store", str(root))
+    assert out.returncode == 2 and "damaged" in out.stderr and "Traceback" not in out.stderr
+    assert cli("show", f"tiny/{paths[1].name}", "--store", str(root)).returncode == 0
+
+
+def test_a_damaged_table_is_named(runs, tmp_path):
+    store, paths = runs
+    path = paths[1]
+    table = path / "summary.parquet"
+    data = table.read_bytes()
+    try:
+        table.write_bytes(data[: len(data) // 2])  # truncated
+        with pytest.raises(StoreError, match="summary.parquet is damaged"):
+            store.read_table("tiny", path.name, "summary")
+        out = cli("show", f"tiny/{path.name}", "--store", str(store.root))
+        assert out.returncode == 2 and "summary.parquet is damaged" in out.stderr and "Traceback" not in out.stderr
+        from dashboard.data import Data
+
+        with pytest.raises(StoreError, match="damaged"):
+            Data(store.root).table(f"tiny/{path.name}", "summary")
+    finally:
+        table.write_bytes(data)
+
+
+def checkpointed_run(tmp_path):
+    """A tiny run interrupted after some slices: its chunk checkpoints on disk."""
+    st = study_mod.load(TINY)
+    store = Store(tmp_path / "s")
+    with pytest.raises(runner.Interrupted):
+        runner.run(st, store, progress=False, stop_after_slices=3)
+    (path,) = [p.parent for p in store.root.glob("*/*/manifest.json")]
+    chunks = sorted((path / "chunks").glob("chunk_*.npz"))
+    assert chunks
+    return st, store, path, chunks
+
+
+@pytest.mark.parametrize("damage", ["truncate", "tamper"])
+def test_a_damaged_checkpoint_is_detected_and_its_chunk_recomputed(runs, tmp_path, damage, capfd):
+    """A truncated checkpoint (a BadZipFile before) and one whose samples array was changed (it used to
+    resume to `complete` with other numbers) are both detected; the resume names the file, starts that
+    chunk again from its initial state and ends with the numbers of an undamaged run."""
+    store0, ref_paths = runs
+    st, store, path, chunks = checkpointed_run(tmp_path)
+    victim = chunks[0]
+    if damage == "truncate":
+        victim.write_bytes(victim.read_bytes()[:200])
+    else:
+        z = dict(np.load(victim))
+        z["samples"] = z["samples"] + 100  # claims another time for the same state; the stored checksum kept
+        np.savez(victim, **z)
+    with pytest.raises(DamagedCheckpoint, match=victim.name):
+        Checkpoint.load(victim)
+    out = runner.run(st, store, resume=True, progress=False)
+    assert out == path
+    assert victim.name in capfd.readouterr().err
+    pd.testing.assert_frame_equal(pd.read_parquet(path / "summary.parquet"),
+                                  pd.read_parquet(ref_paths[0] / "summary.parquet"))
+    assert json.loads((path / "manifest.json").read_text())["status"] == "complete"
