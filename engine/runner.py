@@ -234,7 +234,8 @@ def make_executor(workers: int | None, scheduler: str | None):
     import importlib.util
 
     if importlib.util.find_spec("distributed") is None:
-        raise StudyError("--workers and --scheduler need Dask: pip install -e '.[cluster]' (or make setup-cluster)")
+        raise StudyError("--workers and --scheduler need Dask: pip install -e '.[cluster]' (in this checkout) or "
+                         "pip install 'dask[distributed]'")
     try:
         return DaskExecutor(workers, scheduler)
     except (OSError, TimeoutError) as e:
