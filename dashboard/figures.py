@@ -488,6 +488,6 @@ def coloured_section_figure(crossings: pd.DataFrame, column: str = "alpha", bins
                                hovertemplate="J1/J2 = %{x:.3f}<br>psi1 = %{y:.3f}<br>" + label +
                                              " = %{z:.3g}<br>group %{customdata}<extra></extra>"))
     fig.update_layout(xaxis_title="J1/J2", yaxis_title="psi1", template="plotly_white",
-                      title=f"E = {crossings.shell_energy.iloc[0]:.4g}: {crossings.group.nunique()} trajectories, "
+                      title=f"E = {crossings.shell_energy.iloc[0]:.4g}: {crossings.group.nunique()} samples with crossings, "
                             f"{len(crossings)} crossings, coloured by {label}")
     return fig

@@ -22,12 +22,15 @@ and the checkpoint bytes written; ``wall_s`` is the whole run (summed over resum
 """
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
+import pickle
 import shutil
 import signal
 import socket
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -45,6 +48,12 @@ from .tables import GroupStatistics
 SLICE_TARGET = 2e8
 """Triangle-steps of the first slice at most when the study does not set slice_steps (~1.5 s on a 2-core
 CPU); later slices are resized towards SLICE_SECONDS of wall time (a GPU gets long launches)."""
+
+LIVENESS_POLL = 5.0
+"""Seconds between checks that the workers holding chunks are still there, while slices run."""
+
+MAX_LOSSES = 3
+"""Times a chunk may lose its Dask worker before the run gives up (a task that fails every time)."""
 
 SCHEDULER_TIMEOUT = 20.0
 """Seconds to wait for a Dask scheduler (``--scheduler``) before the run fails with one line."""
@@ -113,32 +122,159 @@ class LocalExecutor:
         pass
 
 
+class ChunkLost(RuntimeError):
+    """A worker holding a chunk's live state went away; the chunk restarts from its last checkpoint."""
+
+
+def _advance_on_worker(spec: ChunkSpec, ckpt: Checkpoint | None, samples: int, n_steps: int, run_key: str):
+    """A Dask task: advance the chunk's ensemble that lives on this worker (or rebuild it from ``ckpt``);
+    returns the samples reached and this worker's address -- a few bytes, not the state."""
+    from dask.distributed import get_worker
+
+    reached, _ = advance_chunk(spec, ckpt, samples, n_steps, 1, run_key, checkpoint=False)
+    return reached, get_worker().address
+
+
+def _checkpoint_on_worker(run_key: str, index: int) -> Checkpoint:
+    """A Dask task: the checkpoint of the chunk's live ensemble on this worker."""
+    ens = _live.get((run_key, index))
+    if ens is None:
+        raise ChunkLost(f"chunk {index}: no live state on this worker")
+    return ens.checkpoint()
+
+
+def _release_on_worker(run_key: str) -> None:
+    _release(Path(run_key))
+
+
+@contextlib.contextmanager
+def _sigint_ignored():
+    """Ctrl-C goes to the terminal's whole process group; processes started in here inherit SIGINT
+    ignored (the disposition survives exec, and Python then installs no KeyboardInterrupt), so only this
+    process answers it, by stopping the run cleanly."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 class DaskExecutor:
-    """Runs slices as Dask tasks, one per chunk at a time, as they complete; each returns its chunk's
-    checkpoint (the next slice may run on another worker)."""
+    """Runs slices as Dask tasks, one per chunk at a time, as they complete.  A chunk's ensemble lives on
+    the worker that ran its first slice (its *home*) and stays there: a slice sends the scattered spec's
+    key and returns the samples reached, and the state travels only when a checkpoint is due.  If a home
+    worker goes away, its chunk is restarted from its last checkpoint (:class:`ChunkLost`); the kernel is
+    deterministic, so the numbers do not change.  ``traffic`` counts the pickled bytes of what the
+    client sent and received (the spec once per chunk, checkpoints when due)."""
 
     def __init__(self, workers: int | None = None, scheduler: str | None = None):
+        from concurrent.futures import CancelledError
+
         from dask.distributed import Client, LocalCluster
+        from distributed import KilledWorker
+
+        self.lost = (OSError, RuntimeError, KeyError, CancelledError, KilledWorker)
+        """What waiting on the task of a vanished worker raises here (CommClosedError is an OSError; a
+        cancelled future, whose inputs were on that worker, a CancelledError; ChunkLost a RuntimeError)."""
 
         if scheduler:
             self.cluster, self.client = None, Client(scheduler, timeout=SCHEDULER_TIMEOUT)
         else:
-            self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                        dashboard_address=None, silence_logs=logging.ERROR)
+            with _sigint_ignored():  # the workers and their nannies
+                self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                            dashboard_address=None, silence_logs=logging.ERROR)
             self.client = Client(self.cluster)
+        self.home: dict[int, str] = {}
+        self.specs: dict[int, object] = {}
+        self.traffic = {"sent": 0, "received": 0, "slices": 0}
+        self.run_keys: set[str] = set()
+
+    def _spec(self, spec: ChunkSpec):
+        if spec.index not in self.specs:
+            self.specs[spec.index] = self.client.scatter(spec)
+            self.traffic["sent"] += len(pickle.dumps(spec))
+        return self.specs[spec.index]
 
     def run_slices(self, tasks):
-        from dask.distributed import as_completed
+        """Yields (chunk, samples reached, None) per finished slice, or (chunk, None, None) for a chunk
+        whose home worker was lost (the caller restarts it from its last checkpoint)."""
+        from dask.distributed import wait
 
-        futures = {self.client.submit(advance_chunk, spec, ckpt, samples, n, 1, key, True, pure=False): spec.index
-                   for spec, ckpt, samples, n, key in tasks}
-        for fut in as_completed(futures):
-            yield futures[fut], *fut.result()
+        futures = {}
+        for spec, ckpt, samples, n, key in tasks:
+            self.run_keys.add(key)
+            home = self.home.get(spec.index)
+            if ckpt is not None:
+                self.traffic["sent"] += len(pickle.dumps(ckpt))
+            # pinned to the home worker (strictly: a stolen slice would find no state there)
+            fut = self.client.submit(_advance_on_worker, self._spec(spec), ckpt, samples, n, key, pure=False,
+                                     workers=[home] if home else None, allow_other_workers=False)
+            futures[fut] = spec.index
+        pending = set(futures)
+        while pending:
+            try:
+                done, pending = wait(pending, timeout=LIVENESS_POLL, return_when="FIRST_COMPLETED")
+            except (TimeoutError,) + self.lost:  # none finished in time, or one was cancelled (its inputs
+                done = {f for f in pending if f.done()}  # were on a lost worker): wait() raises for both
+                pending = pending - done
+            for fut in done:
+                index = futures[fut]
+                try:
+                    reached, address = fut.result()
+                except self.lost:
+                    self.home.pop(index, None)
+                    self.specs.clear()  # scattered again: the lost worker may have held any of them
+                    yield index, None, None
+                    continue
+                self.home[index] = address
+                self.traffic["received"] += len(pickle.dumps((reached, address)))
+                self.traffic["slices"] += 1
+                yield index, reached, None
+            if not done:  # a slice pinned to a worker that left would wait for it forever
+                alive = self._alive()
+                for fut in [f for f in pending if self.home.get(futures[f]) not in alive | {None}]:
+                    fut.cancel()
+                    pending.discard(fut)
+                    self.home.pop(futures[fut], None)
+                    yield futures[fut], None, None
 
     def checkpoint(self, spec: ChunkSpec, run_key: str) -> Checkpoint:
-        raise RuntimeError("a Dask slice returns its checkpoint; there is no live ensemble here")
+        """The chunk's state, fetched from its home worker; ChunkLost if that worker is gone."""
+        from dask.distributed import wait
+
+        home = self.home.get(spec.index)
+        if home is None or home not in self._alive():
+            self.home.pop(spec.index, None)
+            raise ChunkLost(f"chunk {spec.index}: no worker holds its state")
+        fut = self.client.submit(_checkpoint_on_worker, run_key, spec.index, workers=[home], allow_other_workers=False,
+                                 pure=False)
+        try:
+            while not fut.done():
+                with contextlib.suppress(TimeoutError):  # distributed's wait raises when the timeout passes
+                    wait([fut], timeout=LIVENESS_POLL)
+                if not fut.done() and home not in self._alive():  # pinned to a worker that left: forever
+                    fut.cancel()
+                    raise ChunkLost(f"chunk {spec.index}: its worker {home} is gone")
+            ckpt = fut.result()
+        except self.lost as e:
+            self.home.pop(spec.index, None)
+            raise ChunkLost(f"chunk {spec.index}: its worker {home} is gone ({type(e).__name__})") from None
+        self.traffic["received"] += len(pickle.dumps(ckpt))
+        return ckpt
+
+    def _alive(self) -> set[str]:
+        """Addresses of the workers the scheduler knows now."""
+        return set(self.client.scheduler_info().get("workers", {}))
 
     def close(self):
+        try:
+            for key in self.run_keys:  # an external cluster keeps running: free the ensembles it holds
+                self.client.run(_release_on_worker, key)
+        except self.lost:
+            pass
         self.client.close()
         if self.cluster is not None:
             self.cluster.close()
@@ -269,13 +405,30 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
     wall0, steps_at_start, slices = float(manifest.wall_s or 0.0), done_steps, 0
     last_saved, key = time.time(), str(path)
 
+    losses = {s.index: 0 for s in prep.chunks}
+
+    def restart(index: int) -> None:
+        """A chunk whose worker went away: back to its last checkpoint on disk (or its initial state)."""
+        losses[index] += 1
+        if losses[index] > MAX_LOSSES:
+            raise RuntimeError(f"chunk {index} lost its worker {losses[index]} times; giving up (resume the run "
+                               "when the cluster is healthy)")
+        print(f"threebody: warning: chunk {index}: its worker went away; restarting it from sample {saved[index]}",
+              file=sys.stderr)
+        ckpts[index] = _load_checkpoint(_checkpoint_path(path, index))
+        samples[index] = saved[index] = 0 if ckpts[index] is None else ckpts[index].samples
+
     def save_checkpoints():
         """Write the checkpoint of every chunk that advanced since its last one."""
         nonlocal last_saved
         t = time.time()
         for spec in prep.chunks:
             if samples[spec.index] > saved[spec.index]:
-                c = _state(spec, ckpts, executor, key)
+                try:
+                    c = _state(spec, ckpts, executor, key)
+                except ChunkLost:
+                    restart(spec.index)
+                    continue
                 atomic_write(_checkpoint_path(path, spec.index), c.write)
                 manifest.checkpoint_bytes = (manifest.checkpoint_bytes or 0) + _checkpoint_path(path, spec.index).stat().st_size
                 saved[spec.index] = samples[spec.index]
@@ -301,6 +454,9 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
             for index, reached, ckpt in executor.run_slices(tasks):
                 took = time.time() - t
                 t = clock.add("integrate", t)
+                if reached is None:
+                    restart(index)
+                    continue
                 if adapt:
                     slice_of[index] = _resized_slice(slice_of[index], took, it.sample_stride)
                 spec = prep.chunks[index]
@@ -316,6 +472,8 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
                 save_checkpoints()
         if clock.spent["integrate"] >= study.run.checkpoint_every:  # a long integration is saved before the fits
             save_checkpoints()
+        if isinstance(executor, DaskExecutor):
+            manifest.dask_traffic = dict(executor.traffic)
         _finish(prep, executor, ckpts, path, store, manifest, clock, lambda: wall0 + time.time() - t_start)
         return path
     except Interrupted:
@@ -445,6 +603,11 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
         c = ckpts[spec.index]
         ckpts[spec.index] = None
         ens = _live.pop((str(path), spec.index), None)
+        if c is None and ens is None:  # the state lives on a Dask worker
+            try:
+                c = executor.checkpoint(spec, str(path))
+            except ChunkLost as e:
+                raise RuntimeError(f"{e}: its last slices are lost; resume the run (threebody run ... --resume)") from None
         if c is not None:  # read at resume, or returned by a Dask slice
             arrays.add(spec.trajectories, c, columns)
             kept, points, n_dropped = c.series, c.crossings, c.crossings_dropped

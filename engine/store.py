@@ -124,6 +124,8 @@ class Manifest(BaseModel):
     n_excluded: int | None = None
     """Trajectories left out of the statistics (a status bit set); ``warnings`` says why."""
     warnings: list[str] = []
+    dask_traffic: dict | None = None
+    """Pickled bytes the client sent to and received from Dask workers, and the slices run there."""
 
     @property
     def ref(self) -> str:

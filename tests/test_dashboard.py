@@ -425,7 +425,7 @@ def test_atlas_page_shows_the_shell_classes_the_coloured_section_and_the_section
     assert trace_points(browser, "at-lyapunov") == [60]
     assert wait_for(browser, """
         const el = document.querySelector('#at-section .js-plotly-plot');
-        return el && el.data && el.data[0].z && el.layout.title.text.includes('20 trajectories');""")
+        return el && el.data && el.data[0].z && el.layout.title.text.includes('samples with crossings');""")
     shape = wait_for(browser, """
         const el = document.querySelector('#at-map .js-plotly-plot');
         if (!el || !el.data || !el.data.length || !el.data[0].z) return null;

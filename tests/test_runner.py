@@ -271,6 +271,84 @@ def test_interrupt_checkpoints_then_resume_continues(reference_run, tmp_path):
     pd.testing.assert_frame_equal(read_summary(path), read_summary(ref_path))
 
 
+def test_ctrl_c_on_a_dask_run_saves_and_the_printed_command_resumes(reference_run, tmp_path):
+    """Ctrl-C reaches the terminal's whole process group (client, nannies, workers): the workers ignore
+    it, the client stops after the running slices, fetches every chunk's state, marks the run
+    interrupted and prints a command that resumes it to the reference numbers."""
+    import shlex
+
+    _, ref_path = reference_run
+    store = tmp_path / "store"
+    proc = subprocess.Popen(THREEBODY + ["run", str(TINY), "--store", str(store), "--workers", "2", "--quiet",
+                                         "--set", "integrate.slice_steps=1000"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    deadline = time.time() + 300
+    manifests = []
+    while time.time() < deadline:
+        manifests = list(store.glob("*/*/manifest.json"))
+        if manifests and json.loads(manifests[0].read_text()).get("progress", 0) > 0.1:
+            break
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "Traceback" not in err, err
+    assert json.loads(manifests[0].read_text())["status"] == "interrupted"
+    argv = shlex.split(err.strip().splitlines()[-1].split("resume with: ", 1)[1])
+    out = cli(*argv[1:], "--quiet")
+    assert out.returncode == 0, out.stderr
+    pd.testing.assert_frame_equal(read_summary(manifests[0].parent), read_summary(ref_path))
+
+
+def test_a_killed_dask_worker_costs_time_not_numbers(reference_run, tmp_path):
+    """A worker killed mid-run (its chunks' live states lost; the nanny starts a new one) is noticed, its
+    chunks restart from their last checkpoints, and the run ends with the reference numbers."""
+    _, ref_path = reference_run
+    st = study_mod.load(TINY, ["integrate.slice_steps=1000"])
+    store = Store(tmp_path)
+    killed, done = [], []
+
+    def kill_a_worker():
+        deadline = time.time() + 300
+        while time.time() < deadline and not killed and not done:
+            manifests = list(tmp_path.glob("*/*/manifest.json"))
+            if manifests and json.loads(manifests[0].read_text()).get("progress", 0) > 0.3:
+                for pid in os.listdir("/proc"):
+                    if pid.isdigit() and int(pid) != os.getpid():
+                        try:
+                            cmd = Path(f"/proc/{pid}/cmdline").read_bytes()
+                            stat = Path(f"/proc/{pid}/stat").read_text().split()
+                        except OSError:
+                            continue
+                        if b"spawn_main" in cmd and int(stat[3]) == os.getpid():  # a worker (the nannies live here)
+                            os.kill(int(pid), signal.SIGKILL)
+                            killed.append(int(pid))
+                            return
+            time.sleep(0.05)
+
+    killer = threading.Thread(target=kill_a_worker)
+    killer.start()
+    try:
+        path = runner.run(st, store, workers=2, progress=False)
+    finally:
+        done.append(True)
+        killer.join()
+    assert killed
+    pd.testing.assert_frame_equal(read_summary(path), read_summary(ref_path))
+
+
+def test_dask_slices_send_and_return_no_state(reference_run, tmp_path):
+    """Chunks stay on their workers between slices: per slice the client receives a few hundred bytes
+    (the samples reached and the worker's address), and sends the spec once per chunk, not a checkpoint
+    (before this: every slice sent its chunk's checkpoint both ways, ~144 kB per slice here and 26 MiB
+    per slice with a long kept series)."""
+    st = study_mod.load(TINY, ["integrate.slice_steps=1000", "run.checkpoint_every=300.0"])  # none due
+    path = runner.run(st, Store(tmp_path), workers=2, progress=False)
+    traffic = Store(tmp_path).manifest("tiny", path.name).dask_traffic
+    assert traffic["slices"] == 3 * 200  # three chunks of 200 slices each
+    assert traffic["received"] / traffic["slices"] < 400, traffic  # the final states come after, for the tables
+    assert traffic["sent"] < 3 * 20_000, traffic  # three specs (9 trajectories), no checkpoint
+
+
 def test_dask_local_cluster_gives_the_same_summary(reference_run, tmp_path):
     _, ref_path = reference_run
     path = runner.run(study_mod.load(TINY), Store(tmp_path), workers=2, progress=False)
