@@ -185,7 +185,7 @@ def test_default_run_is_the_latest_with_the_needed_table_and_views_hold_still(st
 def test_data_layer_reads_and_refuses(store):
     data = Data(store.root)
     cat = data.catalogue()
-    assert set(cat.study) == {"tiny", "tiny-b", "tiny-map", "broken"}
+    assert set(cat.study) == {"tiny", "tiny-b", "tiny-map", "tiny-atlas", "tiny-section", "broken"}
     refs = [f"{r.study}/{r.run_id}" for r in cat.itertuples() if r.study in ("tiny", "tiny-b")]
     assert len(data.tables(refs, "summary")) == 5
     broken = cat[cat.study == "broken"].iloc[0]
