@@ -141,7 +141,8 @@ def main(argv=None) -> int:
         _quiet_stdout()
         return 0
     except OSError as e:  # a store on a full or read-only disk, a path that is a file, a port in use
-        where = f" ({e.filename})" if e.filename else ""
+        path = e.filename or getattr(args, "store", None)
+        where = f" ({'the store ' if not e.filename else ''}{path})" if path else ""
         print(f"threebody: error: {e.strerror or e}{where}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

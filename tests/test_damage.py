@@ -105,3 +105,30 @@ def test_a_damaged_checkpoint_is_detected_and_its_chunk_recomputed(runs, tmp_pat
     pd.testing.assert_frame_equal(pd.read_parquet(path / "summary.parquet"),
                                   pd.read_parquet(ref_paths[0] / "summary.parquet"))
     assert json.loads((path / "manifest.json").read_text())["status"] == "complete"
+
+
+@pytest.fixture
+def tmpfs(tmp_path):
+    """Mount a small tmpfs (root only; skipped elsewhere) and unmount it afterwards."""
+    mounted = []
+
+    def mount(name: str, options: str) -> Path:
+        where = tmp_path / name
+        where.mkdir()
+        if subprocess.run(["mount", "-t", "tmpfs", "-o", options, "tmpfs", str(where)], capture_output=True).returncode:
+            pytest.skip("cannot mount a tmpfs here (needs root)")
+        mounted.append(where)
+        return where
+
+    yield mount
+    for where in mounted:
+        subprocess.run(["umount", str(where)], capture_output=True)
+
+
+@pytest.mark.parametrize("options, reason", [("size=64k", "No space left on device"), ("size=1m,ro", "Read-only file system")])
+def test_a_full_or_read_only_store_fails_in_one_line(tmpfs, options, reason):
+    store = tmpfs("store", options) / "results"
+    out = cli("run", str(TINY), "--store", str(store), "--quiet")
+    lines = [ln for ln in out.stderr.splitlines() if ln.strip() and not ln.startswith("[Taichi]")]
+    assert out.returncode == 2 and len(lines) == 1 and "Traceback" not in out.stderr, out.stderr
+    assert reason in lines[0] and str(store) in lines[0]
