@@ -157,6 +157,12 @@ TINY_SECTION = {  # a 4 x 4 alpha map on the section's coordinates (J1/J2, psi1)
 def store(tmp_path_factory):
     root = tmp_path_factory.mktemp("dash-store")
     st = Store(root)
+    run_id, path = st.new_run("dmg-table")  # first (the oldest): a complete run whose summary is damaged
+    st.write_manifest(path, Manifest(study_name="dmg-table", run_id=run_id, status="complete", progress=1.0))
+    (path / "summary.parquet").write_bytes(b"PAR1 this is not a Parquet file")
+    _, path = st.new_run("dmg-manifest")  # and one whose manifest is not an object
+    (path / "manifest.json").write_text("[1, 2]")
+    time.sleep(1.1)  # the next run ids sort after these
     runner.run(study_mod.parse(TINY_ATLAS), st, progress=False)  # before tiny-map: the latest sections stay tiny-map's
     runner.run(study_mod.parse(TINY_SECTION), st, progress=False)
     runner.run(study_mod.parse(TINY_MAP), st, progress=False)  # first: tiny-b stays the latest run
@@ -185,7 +191,8 @@ def test_default_run_is_the_latest_with_the_needed_table_and_views_hold_still(st
 def test_data_layer_reads_and_refuses(store):
     data = Data(store.root)
     cat = data.catalogue()
-    assert set(cat.study) == {"tiny", "tiny-b", "tiny-map", "tiny-atlas", "tiny-section", "broken"}
+    assert set(cat.study) == {"tiny", "tiny-b", "tiny-map", "tiny-atlas", "tiny-section", "broken", "dmg-table",
+                              "dmg-manifest"}
     refs = [f"{r.study}/{r.run_id}" for r in cat.itertuples() if r.study in ("tiny", "tiny-b")]
     assert len(data.tables(refs, "summary")) == 5
     broken = cat[cat.study == "broken"].iloc[0]
@@ -445,6 +452,20 @@ def test_path_traversal_in_the_url_is_refused(browser):
                       "document.getElementById('tr-message').innerText.includes('refused')")
     browser.get(browser.base + "/trajectory?run=tiny%2F..%2F..%2Fetc&group=0")
     wait_for(browser, "return document.getElementById('tr-message').innerText.includes('refused')")
+
+
+def test_damaged_runs_show_a_message_not_an_error(browser, store):
+    """A run whose manifest is not JSON is listed as damaged with the reason; a page asked for a run whose
+    summary is damaged says so in its message (no server error, no console error)."""
+    browser.get(browser.base + "/")
+    wait_for(browser, "return document.body.innerText.includes('damaged run(s)')")
+    assert wait_for(browser, "return document.body.innerText.includes('not a JSON object')")
+    cat = store.catalogue()
+    run = cat[cat.study == "dmg-table"].run_id.iloc[0]
+    browser.get(browser.base + f"/group?run=dmg-table/{run}&group=0")
+    wait_for(browser, "return document.getElementById('gr-message') && "
+                      "document.getElementById('gr-message').innerText.includes('summary.parquet is damaged')")
+    assert severe_console_errors(browser) == []
 
 
 def test_failed_run_is_reported_plainly(browser, store):
