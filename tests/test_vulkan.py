@@ -11,10 +11,13 @@ import sys
 import pytest
 
 
-def vulkan_available() -> bool:
+def vulkan_available(attempts: int = 3) -> bool:
+    """Whether Taichi starts on its vulkan arch; tried a few times, since lavapipe has been seen to fail
+    to create its device once on a loaded machine (Taichi then falls back to the CPU)."""
     code = "import taichi as ti; ti.init(arch=ti.vulkan); import sys; " \
            "sys.exit(0 if ti.lang.impl.current_cfg().arch.name == 'vulkan' else 1)"
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=120).returncode == 0
+    return any(subprocess.run([sys.executable, "-c", code], capture_output=True, timeout=120).returncode == 0
+               for _ in range(attempts))
 
 
 @pytest.fixture(scope="module")
