@@ -86,12 +86,13 @@ class Data:
             return False
 
     def tables(self, refs, name: str, columns: tuple | None = None) -> pd.DataFrame:
-        """The named table of several runs, concatenated with a ``run`` column; empty if none has it."""
+        """The named table of several runs, concatenated with a ``run`` column (the reference) and a
+        ``label`` column (the run's label, or its reference: the legend text); empty if none has it."""
         parts = []
         for ref in refs or []:
             df = self.table(ref, name, columns)
             if df is not None and len(df):
-                parts.append(df.assign(run=ref))
+                parts.append(df.assign(run=ref, label=self.manifest(ref).label or ref))
         return pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
 
 

@@ -37,7 +37,8 @@ MAX_FAMILIES = 12
 def _series_key(df: pd.DataFrame) -> pd.Series:
     """One series per run and, where a family column takes 2..MAX_FAMILIES values within a run, per
     family value."""
-    key = df["run"].astype(str) if "run" in df else pd.Series(["run"] * len(df), index=df.index)
+    name = "label" if "label" in df else "run"  # the run's label where it has one (engine.store.Manifest.label)
+    key = df[name].astype(str) if name in df else pd.Series(["run"] * len(df), index=df.index)
     for col in FAMILY_COLUMNS:
         if col in df and 1 < df[col].nunique() <= MAX_FAMILIES and df.groupby(key.to_numpy())[col].nunique().max() > 1:
             key = key + df[col].map(lambda v: f", {col.replace('_', ' ')} {v:.4g}")

@@ -78,6 +78,8 @@ def _parser() -> argparse.ArgumentParser:
                     help="run chunks on a local Dask cluster of N processes")
     ex.add_argument("--scheduler", metavar="ADDRESS", help="run chunks on an existing Dask cluster (tcp://host:port)")
     r.add_argument("--resume", action="store_true", help="continue the latest unfinished run of this exact study")
+    r.add_argument("--label", metavar="TEXT", help="a short name for the run (at most 80 characters), shown by "
+                   "list, on the dashboard's Runs page and as its legend text")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
 
     lst = sub.add_parser("list", help="list the runs in the store", description="List the catalogue of runs.")
@@ -164,12 +166,14 @@ def cmd_run(args) -> int:
 
     overrides = list(args.overrides) + [f'integrate.{k}="{getattr(args, k)}"' for k in ("arch", "precision")
                                         if getattr(args, k)]
+    if args.label is not None and (len(args.label) > 80 or any(ord(c) < 32 for c in args.label)):
+        raise study_mod.StudyError(f"--label: at most 80 characters and no control characters; got {args.label!r}")
     st = study_mod.load(args.study, overrides)
     text = Path(args.study).read_text()
     if overrides:
         text = "".join(f"# run with --set {o}\n" for o in overrides) + text
     try:
-        path = runner.run(st, Store(args.store), source=args.study, study_text=text, resume=args.resume,
+        path = runner.run(st, Store(args.store), source=args.study, study_text=text, resume=args.resume, label=args.label,
                           workers=args.workers, scheduler=args.scheduler, progress=not args.quiet)
     except runner.Interrupted:
         print(f"threebody: interrupted after saving; resume with: {_resume_command(args)}", file=sys.stderr)
@@ -202,8 +206,9 @@ def cmd_list(args) -> int:
         return 0
     cat["progress"] = (100 * cat["progress"].astype(float)).round(1).astype(str) + "%"
     cat["size"] = (cat.pop("size_bytes") / 1e6).round(2).astype(str) + " MB"
-    columns = ["study", "run_id", "status", "progress", "n_groups", "n_trajectories", "arch", "precision", "wall_s",
-               "size", "tables"] + (["error"] if cat.error.notna().any() else [])
+    columns = (["study", "run_id"] + (["label"] if cat.label.notna().any() else []) +
+               ["status", "progress", "n_groups", "n_trajectories", "arch", "precision", "wall_s", "size", "tables"] +
+               (["error"] if cat.error.notna().any() else []))
     print(cat[columns].fillna("").to_string(index=False))
     return 0
 

@@ -314,8 +314,9 @@ def _versions() -> dict:
 
 def run(study: Study, store: Store, *, source: str = "<study>", study_text: str | None = None,
         resume: bool = False, workers: int | None = None, scheduler: str | None = None,
-        progress: bool = True, stop_after_slices: int | None = None) -> Path:
-    """Run (or resume) a study and return its run directory.
+        progress: bool = True, stop_after_slices: int | None = None, label: str | None = None) -> Path:
+    """Run (or resume) a study and return its run directory.  ``label`` names the run in the catalogue
+    and the dashboard (a resume with a label replaces it).
 
     ``stop_after_slices`` stops after that many slices as if interrupted (for tests of resume).
     """
@@ -338,7 +339,8 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
                                 study=study.model_dump(mode="json"), versions=_versions(), arch=it.arch,
                                 precision=it.precision, integrator=it.integrator, dt=it.dt, duration=it.duration,
                                 n_groups=int(len(prep.groups)), n_trajectories=int(n_traj), n_chunks=len(prep.chunks),
-                                status="running", progress=0.0, started=time.strftime("%Y-%m-%dT%H:%M:%S"), wall_s=0.0)
+                                status="running", progress=0.0, started=time.strftime("%Y-%m-%dT%H:%M:%S"), wall_s=0.0,
+                                label=label)
             lock = _lock(path)
             if study_text is not None:
                 atomic_write_bytes(path / "study.toml", study_text.encode())
@@ -346,6 +348,8 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
         executor.close()
         raise
     manifest.status, manifest.owner = "running", OWNER
+    if label is not None:
+        manifest.label = label
     manifest.heartbeat = time.strftime("%Y-%m-%dT%H:%M:%S")
     store.write_manifest(path, manifest)
     try:

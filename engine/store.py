@@ -94,6 +94,8 @@ class Manifest(BaseModel):
 
     study_name: str
     run_id: str
+    label: str | None = None
+    """A short name the user gave the run (``threebody run --label``)."""
     fingerprint: str | None = None
     study: dict = {}
     versions: dict = {}
@@ -202,10 +204,10 @@ def atomic_write_parquet(path: Path, parts) -> None:
                 writer.close()
 
 
-CATALOGUE = ("study", "run_id", "status", "progress", "n_groups", "n_trajectories", "arch", "precision",
+CATALOGUE = ("study", "run_id", "label", "status", "progress", "n_groups", "n_trajectories", "arch", "precision",
              "integrator", "started", "finished", "wall_s", "steps_per_s", "owner", "heartbeat", "size_bytes", "tables",
              "error")
-CATALOGUE_FIELDS = ("study_name", "run_id", "status", "progress", "n_groups", "n_trajectories", "arch", "precision",
+CATALOGUE_FIELDS = ("study_name", "run_id", "label", "status", "progress", "n_groups", "n_trajectories", "arch", "precision",
                     "integrator", "started", "finished", "wall_s", "steps_per_s", "owner", "heartbeat", None, None,
                     "error")
 """Catalogue columns and the manifest field each comes from (None: computed from the run directory)."""

@@ -93,6 +93,24 @@ def test_arguments_files_and_paths_fail_with_one_line(tmp_path):
     assert version.returncode == 0 and version.stdout.startswith("threebody ")
 
 
+def test_a_label_names_the_run_in_the_catalogue_and_the_legend(tmp_path):
+    store = tmp_path / "s"
+    out = cli("run", str(TINY), "--store", str(store), "--quiet", "--label", "half the time step",
+              "--set", "integrate.duration=200.0", "--set", "observe.msd.segment=50.0")
+    assert out.returncode == 0, out.stderr
+    listing = cli("list", "--store", str(store))
+    assert "label" in listing.stdout.splitlines()[0] and "half the time step" in listing.stdout
+    from dashboard import figures
+    from dashboard.data import Data
+
+    cat = Store(store).catalogue()
+    assert cat.label.tolist() == ["half the time step"]
+    summary = Data(store).tables([f"tiny/{cat.run_id.iloc[0]}"], "summary")
+    assert set(summary.label) == {"half the time step"}
+    assert figures.alpha_energy_figure(summary).data[0].name == "half the time step"
+    assert "--label" in one_error_line(cli("run", str(TINY), "--store", str(store), "--label", "x" * 81))
+
+
 def test_a_closed_pipe_ends_quietly(reference_run):
     store, _ = reference_run
     proc = subprocess.Popen(THREEBODY + ["show", "tiny", "--store", str(store.root), "--table", "trajectories"],

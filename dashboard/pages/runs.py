@@ -6,7 +6,7 @@ from dashboard import state
 
 dash.register_page(__name__, path="/", name="Runs", order=0)
 
-COLUMNS = ["study", "run_id", "status", "progress", "n_groups", "n_trajectories", "arch", "precision",
+COLUMNS = ["study", "run_id", "label", "status", "progress", "n_groups", "n_trajectories", "arch", "precision",
            "integrator", "wall_s", "size_mb", "tables", "error"]
 
 layout = html.Div([
