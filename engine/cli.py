@@ -6,6 +6,7 @@ and exit status 2, never a traceback.  ``run`` prints the run directory as the l
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -127,8 +128,6 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv=None) -> int:
-    import os
-
     os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")  # no banner on stdout (Dask workers inherit it)
     args = _parser().parse_args(argv)
     from .errors import BackendError, StoreError, StudyError
@@ -154,8 +153,6 @@ def main(argv=None) -> int:
 
 def _quiet_stdout() -> None:
     """After a broken pipe, point stdout at /dev/null so that the interpreter's final flush is silent."""
-    import os
-
     devnull = os.open(os.devnull, os.O_WRONLY)
     os.dup2(devnull, sys.stdout.fileno())
 

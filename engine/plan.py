@@ -103,13 +103,13 @@ def _initial_states(study: Study, groups: pd.DataFrame, source: str):
     q = np.empty((len(groups), 3, 2))
     v = np.empty_like(q)
     try:
-        if ini.family == "microcanonical":  # no mode amplitudes: the columns stay NaN
+        if ini.family in ("microcanonical", "section"):  # no mode amplitudes: the columns stay NaN
             groups[[f"amplitude_{i}" for i in (1, 2, 3)] + [f"phase_{i}" for i in (1, 2, 3)]] = np.nan
+        if ini.family == "microcanonical":
             for e in np.unique(target):
                 rows = np.flatnonzero(target == e)
                 q[rows], v[rows] = microcanonical.sample(params, e, rows.size, seed=ini.seed + int(1e6 * e))
         elif ini.family == "section":
-            groups[[f"amplitude_{i}" for i in (1, 2, 3)] + [f"phase_{i}" for i in (1, 2, 3)]] = np.nan
             for e in np.unique(target):
                 rows = np.flatnonzero(target == e)
                 q[rows], v[rows], ok = initial.section_states(params, e, groups.J1_over_J2.to_numpy()[rows],

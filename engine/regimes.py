@@ -68,9 +68,10 @@ def resolved(summary: pd.DataFrame, regime: pd.Series | None = None) -> pd.Serie
     sys = _column(summary, "alpha_sys", 0.0).fillna(0.0)
     lo = _column(summary, "alpha_lo", np.nan) - sys
     hi = _column(summary, "alpha_hi", np.nan) + sys
-    edges = pd.DataFrame([BANDS.get(str(r), (np.nan, np.nan)) for r in regime], index=summary.index)
-    inside = (lo >= edges[0]) & (hi <= edges[1]) if len(summary) else pd.Series(dtype=bool)
-    return inside.fillna(False).astype(bool).rename("resolved")
+    names = regime.astype(str)
+    band_lo = names.map({k: v[0] for k, v in BANDS.items()}).astype(float)  # NaN for unfitted: never inside
+    band_hi = names.map({k: v[1] for k, v in BANDS.items()}).astype(float)
+    return ((lo >= band_lo) & (hi <= band_hi)).astype(bool).rename("resolved")
 
 
 def regular_bound(duration: float) -> float:

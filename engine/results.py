@@ -171,10 +171,10 @@ class Checkpoint:
 
     def write(self, f) -> None:
         """Write as .npz to the binary file object ``f`` (streamed: no copy of the whole in memory), with
-        the layout version and the :meth:`checksum`."""
+        its :meth:`checksum`."""
         np.savez(f, **{k: getattr(self, k) for k in self.DEVICE}, samples=np.array(self.samples),
                  series=self.series, crossings=self.crossings, crossings_dropped=np.array(self.crossings_dropped),
-                 layout=np.array(len(DIAG_COLUMNS)), checksum=np.frombuffer(self.checksum(), np.uint8))
+                 checksum=np.frombuffer(self.checksum(), np.uint8))
 
     @classmethod
     def load(cls, path) -> "Checkpoint":
@@ -184,19 +184,15 @@ class Checkpoint:
         2026-12-14)."""
         try:
             with np.load(path) as z:
-                if z["diag"].shape[1] != len(DIAG_COLUMNS):
-                    raise ValueError(f"{path}: checkpoint has {z['diag'].shape[1]} diagnostics columns, this version "
-                                     f"{len(DIAG_COLUMNS)}: it was written by an earlier version; resume it with that "
-                                     "version or start the run again")
                 ckpt = cls(**{k: z[k] for k in cls.DEVICE}, samples=int(z["samples"]), series=z["series"],
                            crossings=z["crossings"], crossings_dropped=int(z["crossings_dropped"]))
                 stored = bytes(z["checksum"]) if "checksum" in z.files else None
-        except (zipfile.BadZipFile, EOFError, KeyError, OSError) as e:
+        except (zipfile.BadZipFile, EOFError, KeyError, OSError, ValueError) as e:
             raise DamagedCheckpoint(f"{path}: damaged checkpoint ({type(e).__name__}: {e})") from None
-        except ValueError as e:
-            if "diagnostics columns" in str(e):
-                raise
-            raise DamagedCheckpoint(f"{path}: damaged checkpoint ({e})") from None
+        if ckpt.diag.shape[1] != len(DIAG_COLUMNS):
+            raise ValueError(f"{path}: checkpoint has {ckpt.diag.shape[1]} diagnostics columns, this version "
+                             f"{len(DIAG_COLUMNS)}: it was written by an earlier version; resume it with that "
+                             "version or start the run again")
         if stored != ckpt.checksum():
             raise DamagedCheckpoint(f"{path}: damaged checkpoint (its checksum does not match its contents)")
         return ckpt

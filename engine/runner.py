@@ -664,7 +664,7 @@ def excluded_warning(status: np.ndarray) -> tuple[int, list[str]]:
         return 0, []
     lines = [f"{int(bad.sum())} of {status.size} trajectories excluded from the statistics"
              + (" (every one: the summary's statistics are NaN)" if bad.all() else "")]
-    for bit in (Status.NON_FINITE, Status.UNDERSAMPLED, Status.MOMENTUM_DRIFT, Status.INACCURATE_ENERGY):
+    for bit in Status:  # the flags (IntFlag iteration leaves out OK = 0)
         n = int(((status & bit) != 0).sum())
         if n:
             lines.append(f"{n} {bit.name}: {bit.message}")

@@ -70,8 +70,10 @@ def runs(url):
 
 
 def _table(ref):
+    """The run's classified summary (engine.atlas.classified) and its duration T."""
     data = state.data()
-    return atlas.classified(data.table(ref, "summary"), float(data.manifest(ref).duration)).assign(run=ref)
+    duration = float(data.manifest(ref).duration)
+    return atlas.classified(data.table(ref, "summary"), duration).assign(run=ref), duration
 
 
 @callback(Output("at-fractions", "figure"), Output("at-violin", "figure"), Output("at-lyapunov", "figure"),
@@ -84,8 +86,7 @@ def update(ref, _, energy):
         msg = figures.empty_figure("no microcanonical run in the store: threebody run studies/atlas_cpu.toml")
         return msg, msg, msg, [], None, ""
     try:
-        table = _table(ref)
-        duration = float(state.data().manifest(ref).duration)
+        table, duration = _table(ref)
     except (StoreError, ValueError) as e:
         msg = figures.empty_figure(f"refused: {e}")
         return msg, msg, msg, [], None, str(e)
@@ -106,7 +107,7 @@ def section(ref, energy, colour):
         return figures.empty_figure("choose a run and an energy")
     try:
         points = state.data().table(ref, "poincare", ("group", "J1_over_J2", "psi1"))
-        table = _table(ref)
+        table, _ = _table(ref)
     except (StoreError, ValueError) as e:
         return figures.empty_figure(f"refused: {e}")
     if points is None:

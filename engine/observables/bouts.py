@@ -95,10 +95,6 @@ class BoutsReadout(Readout):
         n = len(groups)
         names = ("nu", "nu_err", "nu_t_min", "nu_ks", "nu_gof_p", "nu_lr_lognormal", "nu_lr_p", "n_tail", "n_bouts")
         out = {k: np.full(n, np.nan) for k in names}
-        if not groups.has_members.any():  # every trajectory excluded: the same columns, all NaN
-            nan = np.full(n, np.nan)
-            return {k: nan for k in ("nu", "nu_lo", "nu_hi", "nu_t_min", "nu_ks", "nu_gof_p", "nu_lr_lognormal", "nu_lr_p",
-                                     "n_bouts_tail", "n_bouts", "n_bouts_censored")}
 
         def fit_slice(sel):  # writes only its own groups' entries
             hist = groups.sum(self.hist, sel)
@@ -113,15 +109,17 @@ class BoutsReadout(Readout):
                          ("nu_lr_lognormal", R), ("nu_lr_p", p), ("n_tail", f.n_tail), ("n_bouts", hist.sum(axis=1))):
                 out[k][sel] = x
 
-        groups.each_slice(fit_slice)
+        if groups.has_members.any():  # else every trajectory was excluded: the same columns, all NaN
+            groups.each_slice(fit_slice)
         censored = groups.sum((self.first > 0).astype(np.int64) + (self.running > 0).astype(np.int64))
         nu, err = out.pop("nu"), out.pop("nu_err")
         cols = {"nu": nu, "nu_lo": nu - 1.96 * err, "nu_hi": nu + 1.96 * err}
         cols.update((k, out[k]) for k in ("nu_t_min", "nu_ks", "nu_gof_p", "nu_lr_lognormal", "nu_lr_p"))
         cols = {k: groups.masked(v) for k, v in cols.items()}
-        cols.update({"n_bouts_tail": groups.masked(out["n_tail"].astype(np.int64)),
-                     "n_bouts": groups.masked(out["n_bouts"].astype(np.int64)),
-                     "n_bouts_censored": groups.masked(censored.astype(np.int64))})
+        with np.errstate(invalid="ignore"):  # NaN counts of groups without members are masked right away
+            cols.update({"n_bouts_tail": groups.masked(out["n_tail"].astype(np.int64)),
+                         "n_bouts": groups.masked(out["n_bouts"].astype(np.int64)),
+                         "n_bouts_censored": groups.masked(censored.astype(np.int64))})
         return cols
 
     def group_rows(self, groups, sel):
