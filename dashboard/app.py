@@ -1,34 +1,79 @@
 """App factory: ``create_app(store)`` builds the multi-page Dash app (``use_pages``) on a store.
 
 Global layout: navigation, the run selection (a session ``dcc.Store`` set on the Runs page and read by
-every other page) and a polling ``dcc.Interval``, so pages refresh while a run is still writing.
+every other page, mirrored in the address as ``?runs=STUDY/RUN_ID,...`` so that a view can be
+bookmarked and shared) and a polling ``dcc.Interval``, so pages refresh while a run is still writing.
+Styles: dashboard/assets/threebody.css (served by Dash from the package's assets folder).
 """
 from __future__ import annotations
 
 from pathlib import Path
+from urllib.parse import parse_qs, urlencode
 
 import dash
-from dash import dcc, html
+from dash import Input, Output, ctx, dcc, html, no_update
 
 from . import state
+from .data import parse_run_ref
 
 POLL_MS = 3000
+
+
+def runs_from_search(search: str | None) -> list[str] | None:
+    """The run references of an address's ``runs=`` parameter (comma-separated; anything that is not a
+    run reference is dropped), None when it has none."""
+    values = parse_qs((search or "").lstrip("?")).get("runs")
+    if not values:
+        return None
+    out = []
+    for ref in ",".join(values).split(","):
+        try:
+            parse_run_ref(ref)
+            out.append(ref)
+        except ValueError:
+            continue
+    return out
+
+
+def search_with_runs(search: str | None, refs) -> str:
+    """``search`` with its ``runs=`` parameter set to ``refs`` (removed when there are none), the other
+    parameters (a page's run and group) kept."""
+    query = {k: v for k, v in parse_qs((search or "").lstrip("?")).items() if k != "runs"}
+    if refs:
+        query["runs"] = [",".join(refs)]
+    text = urlencode(query, doseq=True, safe="/,")
+    return f"?{text}" if text else ""
+
+
+def sync_selection(search, refs):
+    """The address and the selection follow each other: an address that names runs sets the selection
+    (a bookmark opened); otherwise the address is rewritten to name the selection (no page reload)."""
+    if search is None:  # the address is not known yet (the first call, before dcc.Location has read it)
+        return no_update, no_update
+    named = runs_from_search(search)
+    if "address.search" in ctx.triggered_prop_ids and named is not None:  # the first call reports both inputs
+        return (named if named != (refs or []) else no_update), no_update
+    wanted = search_with_runs(search, refs)
+    return no_update, (wanted if wanted != (search or "") else no_update)
 
 
 def create_app(store: str | Path = "results") -> dash.Dash:
     state.set_store(store)
     app = dash.Dash(__name__, use_pages=True, pages_folder=str(Path(__file__).parent / "pages"),
                     title="threebody", suppress_callback_exceptions=True)
-    nav = html.Nav([dcc.Link(page["name"], href=page["relative_path"], id=f"nav-{page['module'].split('.')[-1]}",
-                             style={"marginRight": "1.2em"})
-                    for page in sorted(dash.page_registry.values(), key=lambda p: p.get("order", 99))],
-                   style={"padding": "0.6em 1em", "borderBottom": "1px solid #ddd", "fontFamily": "sans-serif"})
+    nav = html.Nav([html.Span("threebody", className="brand")] +
+                   [dcc.Link(page["name"], href=page["relative_path"], id=f"nav-{page['module'].split('.')[-1]}")
+                    for page in sorted(dash.page_registry.values(), key=lambda p: p.get("order", 99))])
     app.layout = html.Div([
         nav,
+        dcc.Location(id="address", refresh=False),
         dcc.Store(id="selected-runs", storage_type="session"),
         dcc.Interval(id="poll", interval=POLL_MS),
-        html.Div(dash.page_container, style={"padding": "0 1em", "fontFamily": "sans-serif"}),
+        html.Main(dash.page_container),
     ])
+    app.callback(Output("selected-runs", "data", allow_duplicate=True), Output("address", "search"),
+                 Input("address", "search"), Input("selected-runs", "data"),
+                 prevent_initial_call="initial_duplicate")(sync_selection)
     return app
 
 

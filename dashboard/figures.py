@@ -1,23 +1,74 @@
-"""Pure figure functions: DataFrame in, plotly Figure out (tested without a browser).
+"""Pure figure functions: DataFrame in, plotly Figure out (tested without a browser, usable from a
+notebook: docs/notebook.md).
 
 Paper references: regimes alpha ~ 2 below E = 0.35, 1 < alpha < 2 up to 0.7, alpha ~ 1 above; D(E)
 slope 0.32 in the alpha = 1 regime; Levy-walk relation alpha = 3 - nu.
+
+Conventions: the model's units (masses m, spring constant k, rest length L; time in sqrt(m/k), energy
+in k L^2), Greek symbols in axis titles (:data:`LABELS`), powers of ten on log axes, angles in
+multiples of pi, legends above the plot so that they never cover a colour bar (:data:`TEMPLATE`).
 """
 from __future__ import annotations
 
 import numpy as np
 import pandas as pd
 import plotly.graph_objects as go
+import plotly.io as pio
 
 from engine.analysis import spectra
+from engine.observables.bouts import turning_points
 from reproduction.claims import D_SLOPE, REGIME_HIGH, REGIME_LOW
+
+TEMPLATE = "plotly_white+threebody"
+"""Every figure's template: plotly_white, powers of ten (10^-4, not "100µ") on every axis, the legend in a
+row above the plot."""
+pio.templates["threebody"] = go.layout.Template(layout=dict(
+    xaxis=dict(exponentformat="power"), yaxis=dict(exponentformat="power"),
+    legend=dict(orientation="h", yanchor="bottom", y=1.02, xanchor="left", x=0.0), margin=dict(t=60)))
+
+TIME = "√(m/k)"
+LABELS = {
+    "energy": "energy E [k L²]", "energy_target": "target energy E [k L²]", "shell_energy": "energy E [k L²]",
+    "alpha": "MSD exponent α", "alpha_sys": "window systematic α_sys", "K_alpha": "K_α [rad² / t^α]",
+    "D": f"D [rad² / {TIME}]", "nu": "bout exponent ν", "lyapunov": f"Lyapunov exponent λ [1 / {TIME}]",
+    "J1_over_J2": "J₁/J₂", "psi1": "ψ₁ [rad]", "psi2": "ψ₂ [rad]", "phase_difference": "φ₁ − φ₂ [rad]",
+    "amplitude_ratio": "A₂/A₁", "time": f"t [{TIME}]", "lag": f"lag t [{TIME}]", "theta": "θ₁ [rad]",
+    "omega": f"ω [1 / {TIME}]", "bout": f"bout length T [{TIME}]", "t_min": f"cutoff t_min [{TIME}]",
+}
+"""Axis and colour-bar titles of the columns the figures plot."""
+ANGLES = {"psi1", "psi2", "phase_difference", "phase_1", "phase_2", "phase_3"}
+"""Columns that are angles in [0, 2 pi): ticked at multiples of pi / 2."""
+LOG_COLOURS = {"D", "K_alpha", "lyapunov"}
+"""Columns that span decades: drawn on a log10 colour scale."""
+
+
+def label(column: str) -> str:
+    """The axis title of a column (:data:`LABELS`), else its name with spaces."""
+    return LABELS.get(column, column.replace("_", " "))
+
+
+def symbol(column: str) -> str:
+    """The label of a column without its unit ("φ₁ − φ₂", "MSD exponent α"), for legends and hovers."""
+    return label(column).split(" [")[0]
+
+
+def pi_ticks(upper: float = 2 * np.pi) -> dict:
+    """Axis settings that tick an angle at multiples of pi / 2 up to ``upper``."""
+    n = int(np.floor(upper / (np.pi / 2) + 1e-9))
+    names = ["0", "π/2", "π", "3π/2", "2π", "5π/2", "3π", "7π/2", "4π"]
+    return dict(tickmode="array", tickvals=[k * np.pi / 2 for k in range(n + 1)], ticktext=names[: n + 1])
+
+
+def _axis(column: str) -> dict:
+    """Title, and pi ticks for an angle."""
+    return dict(title=label(column), **(pi_ticks() if column in ANGLES else {}))
 
 
 
 def empty_figure(message: str) -> go.Figure:
     fig = go.Figure()
     fig.add_annotation(text=message, showarrow=False, x=0.5, y=0.5, xref="paper", yref="paper", font=dict(size=16))
-    fig.update_layout(xaxis=dict(visible=False), yaxis=dict(visible=False), template="plotly_white")
+    fig.update_layout(xaxis=dict(visible=False), yaxis=dict(visible=False), template=TEMPLATE)
     return fig
 
 
@@ -34,15 +85,39 @@ MAX_FAMILIES = 12
 """A family column with more values than this is a map axis (a phase map), not a set of families."""
 
 
-def _series_key(df: pd.DataFrame) -> pd.Series:
-    """One series per run and, where a family column takes 2..MAX_FAMILIES values within a run, per
-    family value."""
+COLOUR_BY = ("run and family", "run")
+"""The fixed choices of how to split a summary into series (besides any family or grid column)."""
+
+
+def _family_text(df: pd.DataFrame, col: str) -> pd.Series:
+    return df[col].map(lambda v: f"{symbol(col)} = {v:.4g}")
+
+
+def _series_key(df: pd.DataFrame, by: str = "run and family") -> pd.Series:
+    """The series each row belongs to.  ``by``: "run and family" (one series per run and, where a family
+    column takes 2..MAX_FAMILIES values within a run, per family value), "run", or a column (one series
+    per value of it, pooling the runs)."""
+    if by not in COLOUR_BY:
+        if by not in df:
+            raise ValueError(f"cannot colour by {by!r}: the summary has no such column")
+        return _family_text(df, by)
     name = "label" if "label" in df else "run"  # the run's label where it has one (engine.store.Manifest.label)
     key = df[name].astype(str) if name in df else pd.Series(["run"] * len(df), index=df.index)
+    if by == "run":
+        return key
     for col in FAMILY_COLUMNS:
         if col in df and 1 < df[col].nunique() <= MAX_FAMILIES and df.groupby(key.to_numpy())[col].nunique().max() > 1:
-            key = key + df[col].map(lambda v: f", {col.replace('_', ' ')} {v:.4g}")
+            key = key + ", " + _family_text(df, col)
     return key
+
+
+def colour_choices(summary: pd.DataFrame) -> list[str]:
+    """What alpha(E) can be coloured by: :data:`COLOUR_BY`, then every grid column with 2..MAX_FAMILIES values."""
+    skip = {"group", "energy", "energy_target", "n_trajectories", "n_excluded", "shell_sample", "branch"}
+    cols = [c for c in summary.columns if c not in skip and not c.startswith(("alpha", "D", "K_alpha", "nu", "n_bouts",
+                                                                             "zeta", "lyapunov", "rms", "w3"))
+            and summary[c].dtype.kind in "fi" and 1 < summary[c].nunique() <= MAX_FAMILIES]
+    return list(COLOUR_BY) + cols
 
 
 def _error(df, col):
@@ -71,10 +146,16 @@ def _per_energy(df: pd.DataFrame, col: str) -> pd.DataFrame:
     return out.reset_index(drop=True)
 
 
-def _energy_traces(fig: go.Figure, summary: pd.DataFrame, col: str) -> None:
-    """One trace per run of ``col`` against energy with its interval; large runs as medians per energy."""
+HOVER = ("group %{customdata[0]} of %{customdata[1]}<br>%{fullData.name}<br>E = %{x:.5g}<br>%{meta} = %{y:.4g}"
+         "<br>n = %{customdata[2]} trajectories<extra></extra>")
+"""Hover of a group's point: its group, run, series (family), energy, value and number of trajectories."""
+
+
+def _energy_traces(fig: go.Figure, summary: pd.DataFrame, col: str, by: str = "run and family") -> None:
+    """One trace per series (:func:`_series_key`) of ``col`` against energy with its interval; large runs
+    as medians per energy."""
     ordered = summary.sort_values("energy")
-    for key, df in ordered.groupby(_series_key(ordered).to_numpy(), sort=False):
+    for key, df in ordered.groupby(_series_key(ordered, by).to_numpy(), sort=False):
         df = df.dropna(subset=[col])
         if len(df) > MAX_POINTS:
             df = _per_energy(df, col)
@@ -82,42 +163,50 @@ def _energy_traces(fig: go.Figure, summary: pd.DataFrame, col: str) -> None:
                                        name=f"{key} (median and 16-84% of the groups at each energy)",
                                        text=[f"{n} groups" for n in df.n]))
         else:
-            custom = np.column_stack([df.group, df.run]) if {"group", "run"} <= set(df.columns) else None
+            custom, hover = None, None
+            if {"group", "run"} <= set(df.columns):
+                n = df["n_trajectories"] if "n_trajectories" in df else pd.Series("?", index=df.index)
+                custom, hover = np.column_stack([df.group, df.run, n]), HOVER
             fig.add_trace(go.Scattergl(x=df.energy, y=df[col], error_y=_error(df, col), mode="markers+lines",
-                                       name=str(key), customdata=custom))
+                                       name=str(key), customdata=custom, hovertemplate=hover,
+                                       meta=symbol(col)))
 
 
-def alpha_energy_figure(summary: pd.DataFrame, log_x: bool = False) -> go.Figure:
-    """alpha(E) with bootstrap intervals, one series per run, the paper's regimes shaded."""
+def alpha_energy_figure(summary: pd.DataFrame, log_x: bool = False, by: str = "run and family") -> go.Figure:
+    """alpha(E) with bootstrap intervals widened by alpha_sys, one series per run and family (or per
+    value of ``by``: :func:`_series_key`), the paper's regimes shaded."""
     if summary.empty or "alpha" not in summary:
         return empty_figure("no alpha in the selected runs")
     fig = go.Figure()
-    _energy_traces(fig, summary, "alpha")
+    _energy_traces(fig, summary, "alpha", by)
     _shade_regimes(fig)
     fig.add_hline(y=2, line_dash="dash", line_color="lightgray")
     fig.add_hline(y=1, line_dash="dash", line_color="lightgray")
-    fig.update_layout(xaxis_title="energy E", yaxis_title="alpha", template="plotly_white",
-                      xaxis_type="log" if log_x else "linear", legend_title="run")
+    fig.update_layout(xaxis_title=label("energy"), yaxis_title=label("alpha"), template=TEMPLATE,
+                      xaxis_type="log" if log_x else "linear")
     return fig
 
 
-def d_energy_figure(summary: pd.DataFrame, log_axes: bool = False, reference: bool = True) -> go.Figure:
+def d_energy_figure(summary: pd.DataFrame, log_axes: bool = False, reference: bool = True,
+                    by: str = "run and family") -> go.Figure:
     """D(E) with intervals, for the diffusive groups (D = MSD / 2t is stored only where |alpha - 1| <= 0.1);
-    the paper's slope 0.32 as a line through the points with E > 0.7."""
+    the paper's slope 0.32 as a line through the points with E > 0.7, drawn only where it stays above
+    half the smallest D shown (the line is affine: on log axes it would dive to zero)."""
     if summary.empty or "D" not in summary:
         return empty_figure("no D in the selected runs")
     if summary.D.isna().all():
         return empty_figure("no diffusive groups: D is reported where |alpha - 1| <= 0.1 (K_alpha elsewhere)")
     fig = go.Figure()
-    _energy_traces(fig, summary, "D")
+    _energy_traces(fig, summary, "D", by)
     high = summary[(summary.energy > REGIME_HIGH) & summary.D.notna()]
     if reference and len(high):
-        e = np.linspace(REGIME_HIGH, max(summary.energy.max(), 0.8), 20)
         offset = float(np.mean(high.D - D_SLOPE * high.energy))
+        start = max(REGIME_HIGH, (0.5 * float(summary.D.min()) - offset) / D_SLOPE)
+        e = np.linspace(start, max(summary.energy.max(), start + 0.1), 20)
         fig.add_trace(go.Scatter(x=e, y=D_SLOPE * e + offset, mode="lines", name="paper: slope 0.32",
                                  line=dict(dash="dash", color="black")))
     _shade_regimes(fig)
-    fig.update_layout(xaxis_title="energy E", yaxis_title="D", template="plotly_white", legend_title="run",
+    fig.update_layout(xaxis_title=label("energy"), yaxis_title=label("D"), template=TEMPLATE,
                       xaxis_type="log" if log_axes else "linear", yaxis_type="log" if log_axes else "linear")
     return fig
 
@@ -130,12 +219,13 @@ def nu_alpha_figure(summary: pd.DataFrame) -> go.Figure:
     fig = go.Figure(go.Scatter(
         x=df.alpha, y=df.nu, mode="markers", error_x=_error(df, "alpha"), error_y=_error(df, "nu"),
         marker=dict(color=df.energy, colorscale="Viridis", showscale=True, colorbar=dict(title="E"), size=9),
-        text=[f"E = {e:.3g}" for e in df.energy], name="groups",
-        customdata=np.column_stack([df.group, df.run]) if {"group", "run"} <= set(df.columns) else None))
+        name="groups", customdata=np.column_stack([df.group, df.run]) if {"group", "run"} <= set(df.columns) else None,
+        hovertemplate=("group %{customdata[0]} of %{customdata[1]}<br>" if {"group", "run"} <= set(df.columns) else "")
+        + "E = %{marker.color:.4g}<br>α = %{x:.3f}<br>ν = %{y:.3f}<extra></extra>"))
     a = np.linspace(1, 2, 11)
-    fig.add_trace(go.Scatter(x=a, y=3 - a, mode="lines", name="Levy walk: alpha = 3 - nu",
+    fig.add_trace(go.Scatter(x=a, y=3 - a, mode="lines", name="Levy walk: α = 3 − ν",
                              line=dict(dash="dash", color="red")))
-    fig.update_layout(xaxis_title="alpha", yaxis_title="nu", template="plotly_white")
+    fig.update_layout(xaxis_title=label("alpha"), yaxis_title=label("nu"), template=TEMPLATE)
     return fig
 
 
@@ -170,14 +260,19 @@ def phase_map_figure(summary: pd.DataFrame, x: str, y: str, value: str = "alpha"
     grid of more than MAX_CELLS cells is drawn as means over blocks of cells (said in the title)."""
     if summary.empty or not {x, y, value} <= set(summary.columns):
         return empty_figure("no phase map: the run needs a 2-D grid ([[initial.grid]] twice, or energy and one axis)")
+    name = label(value)
+    if value in LOG_COLOURS:  # decades: log10 of the positive values
+        summary = summary.assign(**{value: np.log10(summary[value].where(summary[value] > 0))})
+        name = f"log₁₀ {symbol(value)}"
     z, group, xs, ys, block = _grid(summary, x, y, value)
     fig = go.Figure(go.Heatmap(z=z, x=xs, y=ys, customdata=group, colorscale="RdBu_r" if value == "alpha" else "Viridis",
                                zmin=0.0 if value == "alpha" else None, zmax=2.2 if value == "alpha" else None,
-                               colorbar=dict(title=value),
-                               hovertemplate=f"{x} = %{{x:.4g}}<br>{y} = %{{y:.4g}}<br>{value} = %{{z:.4g}}"
+                               colorbar=dict(title=name),
+                               hovertemplate=f"{symbol(x)} = %{{x:.4g}}<br>{symbol(y)} = %{{y:.4g}}<br>"
+                                             f"{name.split(' [')[0]} = %{{z:.4g}}"
                                              "<br>group %{customdata}<extra></extra>"))
     title = f"means over blocks of {block} cells ({len(summary)} groups)" if block > 1 else None
-    fig.update_layout(xaxis_title=x, yaxis_title=y, template="plotly_white", title=title)
+    fig.update_layout(xaxis=_axis(x), yaxis=_axis(y), template=TEMPLATE, title=title)
     return fig
 
 
@@ -194,8 +289,39 @@ def poincare_figure(points: pd.DataFrame, highlight: pd.DataFrame | None = None,
         for key, df in highlight.groupby("trajectory"):
             fig.add_trace(go.Scattergl(x=df.J1_over_J2, y=df.psi1, mode="markers", marker=dict(size=3),
                                        name=f"trajectory {key}"))
-    fig.update_layout(xaxis_title="J1/J2", yaxis_title="psi1", template="plotly_white",
-                      xaxis_range=list(x_range), yaxis_range=list(y_range))
+    fig.update_layout(xaxis=dict(title=label("J1_over_J2"), range=list(x_range)),
+                      yaxis=dict(range=list(y_range), **_axis("psi1")), template=TEMPLATE)
+    return fig
+
+
+MAX_PANELS = 6
+"""Energies in the small-multiples view of the sections (the SI's Poincare figure has six)."""
+
+
+def poincare_panels_figure(points: pd.DataFrame, bins: int = 150) -> go.Figure:
+    """The SI's Poincare figure: one density panel (J1/J2, psi1) per energy, side by side in two rows of
+    three, at most MAX_PANELS energies (evenly chosen from the run's when it has more)."""
+    from plotly.subplots import make_subplots
+
+    if points.empty or not {"J1_over_J2", "psi1", "energy"} <= set(points.columns):
+        return empty_figure("no Poincare section in the selected runs")
+    energies = np.sort(points.energy.round(6).unique())
+    if energies.size > MAX_PANELS:
+        energies = energies[np.round(np.linspace(0, energies.size - 1, MAX_PANELS)).astype(int)]
+    cols = min(3, energies.size)
+    rows = -(-energies.size // cols)
+    fig = make_subplots(rows=rows, cols=cols, shared_xaxes=True, shared_yaxes=True, horizontal_spacing=0.03,
+                        vertical_spacing=0.1, subplot_titles=[f"E = {e:g}" for e in energies])
+    for i, e in enumerate(energies):
+        pts = points[np.isclose(points.energy, e, rtol=0, atol=5e-7)]
+        h, xe, ye = np.histogram2d(pts.J1_over_J2, pts.psi1, bins=bins, range=[[0, 1], [0, 2 * np.pi]])
+        fig.add_trace(go.Heatmap(z=np.log1p(h.T), x=0.5 * (xe[1:] + xe[:-1]), y=0.5 * (ye[1:] + ye[:-1]),
+                                 colorscale="Greys", showscale=False, hoverinfo="skip", name=f"E = {e:g}"),
+                      row=i // cols + 1, col=i % cols + 1)
+    fig.update_xaxes(title=label("J1_over_J2"), row=rows, range=[0, 1])
+    fig.update_yaxes(range=[0, 2 * np.pi], **pi_ticks())
+    fig.update_yaxes(title=label("psi1"), col=1)
+    fig.update_layout(template=TEMPLATE, height=330 * rows, title="log density of crossings, one panel per energy")
     return fig
 
 
@@ -205,7 +331,32 @@ def theta_figure(series: pd.DataFrame) -> go.Figure:
     fig = go.Figure()
     for key, df in series.groupby("trajectory"):
         fig.add_trace(go.Scattergl(x=df.time, y=df.theta, mode="lines", name=f"trajectory {key}"))
-    fig.update_layout(xaxis_title="t", yaxis_title="theta1 (rad)", template="plotly_white")
+    fig.update_layout(xaxis_title=label("time"), yaxis_title=label("theta"), template=TEMPLATE)
+    return fig
+
+
+def turning_points_figure(series: pd.DataFrame, window: float | None) -> go.Figure:
+    """theta1(t) of one trajectory with the bouts' turning points marked (paper Fig. 3a): the extrema of
+    theta smoothed over ``window`` (time) where the smoothed angular velocity changes sign
+    (engine.observables.bouts.turning_points, the kernel's definition).  The series' strobe replaces the
+    kernel's sample interval, so where the two differ the marks are the kernel's up to one strobe."""
+    if series.empty:
+        return empty_figure("this group kept no theta series (add [observe.series] to the study)")
+    if window is None:
+        return empty_figure("this run has no bouts observer: nothing marks the turning points")
+    one = series[series.trajectory == series.trajectory.iloc[0]].sort_values("time")
+    t, theta = one.time.to_numpy(), one.theta.to_numpy()
+    step = float(np.median(np.diff(t))) if t.size > 1 else 1.0
+    turns = turning_points(theta, max(1, round(window / step)))
+    from .data import decimate
+
+    small = decimate(one)
+    fig = go.Figure(go.Scattergl(x=small.time, y=small.theta, mode="lines", name=f"θ₁, trajectory {one.trajectory.iloc[0]}",
+                                 line=dict(color="#444")))
+    fig.add_trace(go.Scattergl(x=t[turns], y=theta[turns], mode="markers", name=f"turning points ({turns.size})",
+                               marker=dict(color="#d62728", size=7, symbol="diamond")))
+    fig.update_layout(xaxis_title=label("time"), yaxis_title=label("theta"), template=TEMPLATE,
+                      title=f"bouts: the smoothed velocity (window {window:.3g}) changes sign at the marks")
     return fig
 
 
@@ -214,16 +365,31 @@ def spectrum_figure(series: pd.DataFrame) -> go.Figure:
     if series.empty or len(series) < 64:
         return empty_figure("series too short for a spectrum")
     fig = go.Figure()
+    nyquist = np.inf
     for key, df in series.groupby("trajectory"):
         dt = float(np.median(np.diff(df.time.to_numpy())))
+        nyquist = min(nyquist, np.pi / dt)
         omega, p_theta, p_vel = spectra(df.theta.to_numpy(), dt)
         fig.add_trace(go.Scatter(x=omega[1:], y=p_theta[1:], mode="lines", name=f"theta, traj {key}"))
         fig.add_trace(go.Scatter(x=omega[1:], y=p_vel[1:], mode="lines", name=f"d theta/dt, traj {key}",
                                  line=dict(dash="dot")))
-    fig.add_vline(x=np.sqrt(1.5), line_dash="dash", line_color="red", annotation_text="sqrt(3/2)")
-    fig.update_layout(xaxis_type="log", yaxis_type="log", xaxis_title="omega", yaxis_title="power",
-                      template="plotly_white")
+    fig.add_vline(x=np.sqrt(1.5), line_dash="dash", line_color="red", annotation_text="√(3/2)")
+    title = None
+    if nyquist < np.sqrt(3.0):
+        title = (f"warning: the strobe's Nyquist frequency π/Δt = {nyquist:.3g} is below the linear modes √(3/2) and √3; "
+                 "they alias (store the series with a finer observe.series.stride)")
+    fig.update_layout(xaxis_type="log", yaxis_type="log", xaxis_title=label("omega"), yaxis_title="power",
+                      template=TEMPLATE, title=dict(text=title, font=dict(color="#b2182b", size=13)) if title else None)
     return fig
+
+
+def nyquist_warning(series: pd.DataFrame) -> str | None:
+    """A sentence when the series is strobed too coarsely to show the linear modes (π/Δt < √3), else None."""
+    if series.empty or len(series) < 2:
+        return None
+    dt = float(series.groupby("trajectory").time.apply(lambda t: np.median(np.diff(t.to_numpy()))).max())
+    return (f"The series is strobed every {dt:.3g}: its Nyquist frequency π/Δt = {np.pi / dt:.3g} is below the linear "
+            "modes √(3/2) and √3, which alias in the spectrum." if np.pi / dt < np.sqrt(3.0) else None)
 
 
 def _shape_unit_vectors(one: pd.DataFrame, params=None) -> np.ndarray:
@@ -250,7 +416,7 @@ def shape_sphere_figure(series: pd.DataFrame, params=None) -> go.Figure:
                      colorscale="Viridis"), name="w/|w|"),
     ])
     fig.update_layout(scene=dict(xaxis_title="w1", yaxis_title="w2", zaxis_title="w3", aspectmode="cube"),
-                      template="plotly_white", height=520)
+                      template=TEMPLATE, height=520)
     return fig
 
 
@@ -262,7 +428,7 @@ def long_exposure_figure(series: pd.DataFrame) -> go.Figure:
     for m, colour in zip((1, 2, 3), ("#1f77b4", "#d62728", "#2ca02c")):
         fig.add_trace(go.Scattergl(x=series[f"x{m}"], y=series[f"y{m}"], mode="markers", name=f"mass {m}",
                                    marker=dict(size=2, color=colour, opacity=0.25)))
-    fig.update_layout(xaxis_title="x", yaxis_title="y", yaxis_scaleanchor="x", template="plotly_white", height=520)
+    fig.update_layout(xaxis_title="x", yaxis_title="y", yaxis_scaleanchor="x", template=TEMPLATE, height=520)
     return fig
 
 
@@ -278,8 +444,8 @@ def moments_figure(msd: pd.DataFrame, estimator: str = "segments") -> go.Figure:
     for c in sorted(cols, key=lambda c: float(c[2:])):
         y = df[c].to_numpy()
         fig.add_trace(go.Scatter(x=df.lag, y=y / y[0], mode="lines+markers", name=f"q = {c[2:]}"))
-    fig.update_layout(xaxis_type="log", yaxis_type="log", xaxis_title="lag t", yaxis_title="S_q(t) / S_q(t_1)",
-                      template="plotly_white")
+    fig.update_layout(xaxis_type="log", yaxis_type="log", xaxis_title=label("lag"), yaxis_title="S_q(t) / S_q(t₁)",
+                      template=TEMPLATE)
     return fig
 
 
@@ -297,7 +463,7 @@ def constvel_figure(table: pd.DataFrame) -> go.Figure:
     fig.add_trace(go.Scatter(x=[-lim, lim], y=[-lim, lim], mode="lines", name="eq. constVel",
                              line=dict(dash="dash", color="black")))
     fig.update_layout(xaxis_title="predicted rate (1/16) sqrt(3/2) A1 A2 sin(phi1 - phi2)",
-                      yaxis_title="measured theta1(T) / T", template="plotly_white")
+                      yaxis_title="measured theta1(T) / T", template=TEMPLATE)
     return fig
 
 
@@ -311,7 +477,8 @@ def msd_fit_figure(msd: pd.DataFrame, row: pd.Series | None, window: tuple[float
     fig = go.Figure()
     for est, df in msd.groupby("estimator", observed=True):
         df = df.sort_values("lag")
-        fig.add_trace(go.Scatter(x=df.lag, y=df.msd, mode="markers+lines", name=f"MSD ({est})"))
+        fig.add_trace(go.Scatter(x=df.lag, y=df.msd, mode="markers+lines", name=f"MSD ({est})",
+                                 hovertemplate="t = %{x:.4g}<br>⟨Δθ²⟩ = %{y:.4g}<extra>%{fullData.name}</extra>"))
     if window is not None:
         fig.add_vrect(x0=window[0], x1=window[1], fillcolor="lightblue", opacity=0.25, line_width=0,
                       annotation_text="fit window", annotation_position="top left")
@@ -326,9 +493,8 @@ def msd_fit_figure(msd: pd.DataFrame, row: pd.Series | None, window: tuple[float
                 fig.add_trace(go.Scatter(x=lags, y=y0 * (lags / t0) ** power, mode="lines", name=f"~ t^{power}",
                                          line=dict(color="gray", dash=dash_, width=1)))
     lo, hi = np.log10(msd.lag.min()), np.log10(msd.lag.max())
-    fig.update_layout(xaxis_type="log", yaxis_type="log", xaxis_title="lag t", yaxis_title="MSD (rad^2)",
-                      template="plotly_white", xaxis_exponentformat="power", yaxis_exponentformat="power",
-                      xaxis_range=[lo - 0.1, hi + 0.1])
+    fig.update_layout(xaxis_type="log", yaxis_type="log", xaxis_title=label("lag"), yaxis_title="⟨Δθ₁²⟩(t) [rad²]",
+                      template=TEMPLATE, xaxis_range=[lo - 0.1, hi + 0.1])
     return fig
 
 
@@ -349,7 +515,7 @@ def zeta_figure(row: pd.Series | None) -> go.Figure:
         x = np.array([0, qc, q.max()])
         fig.add_trace(go.Scatter(x=x, y=np.array([0, s1 * qc, s1 * qc + s2 * (q.max() - qc)]), mode="lines",
                                  name=f"bilinear: {s1:.3g} below q = {qc:.3g}, {s2:.3g} above", line=dict(color="black")))
-    fig.update_layout(xaxis_title="q", yaxis_title="zeta(q)", template="plotly_white")
+    fig.update_layout(xaxis_title="moment order q", yaxis_title="ζ(q)", template=TEMPLATE)
     return fig
 
 
@@ -371,8 +537,8 @@ def bouts_figure(bouts: pd.DataFrame, row: pd.Series | None) -> go.Figure:
         fig.add_trace(go.Scatter(x=t, y=tail * nu / t0 * (t / t0) ** (-nu - 1), mode="lines",
                                  name=f"fit: nu = {nu:.3g} above t_min = {t0:.3g}", line=dict(color="black")))
         fig.add_vline(x=t0, line_dash="dot", line_color="gray")
-    fig.update_layout(xaxis_type="log", yaxis_type="log", xaxis_title="bout length T", yaxis_title="Psi(T)",
-                      template="plotly_white", xaxis_exponentformat="power", yaxis_exponentformat="power")
+    fig.update_layout(xaxis_type="log", yaxis_type="log", xaxis_title=label("bout"), yaxis_title="Ψ(T)",
+                      template=TEMPLATE)
     return fig
 
 
@@ -388,8 +554,7 @@ def nu_scan_figure(bouts: pd.DataFrame, row: pd.Series | None) -> go.Figure:
     if row is not None and np.isfinite(row.get("nu_t_min", np.nan)):
         fig.add_vline(x=row.nu_t_min, line_dash="dot", line_color="black",
                       annotation_text=f"KS choice (p = {row.get('nu_gof_p', np.nan):.2g})")
-    fig.update_layout(xaxis_type="log", xaxis_title="cutoff t_min", yaxis_title="nu", template="plotly_white",
-                      xaxis_exponentformat="power")
+    fig.update_layout(xaxis_type="log", xaxis_title=label("t_min"), yaxis_title=label("nu"), template=TEMPLATE)
     return fig
 
 
@@ -415,8 +580,8 @@ def regime_fractions_figure(fractions: pd.DataFrame) -> go.Figure:
                              hovertemplate="E = %{x:.4g}<br>" + str(regime) + ": %{y:.3f} (%{customdata[0]} of "
                                            "%{customdata[1]}; %{customdata[2]} resolved)<extra></extra>"))
     _shade_regimes(fig)
-    fig.update_layout(barmode="stack", xaxis_title="energy E", yaxis_title="fraction of the energy shell",
-                      yaxis_range=[0, 1.02], template="plotly_white", legend_title="class")
+    fig.update_layout(barmode="stack", xaxis_title=label("energy"), yaxis_title="fraction of the energy shell",
+                      yaxis_range=[0, 1.02], template=TEMPLATE)
     return fig
 
 
@@ -433,7 +598,7 @@ def alpha_distribution_figure(table: pd.DataFrame, column: str = "alpha", per_en
     if column == "alpha":
         for y in (1, 2):
             fig.add_hline(y=y, line_dash="dash", line_color="lightgray")
-    fig.update_layout(xaxis_title="energy E", yaxis_title=column, template="plotly_white")
+    fig.update_layout(xaxis_title=label("energy"), yaxis_title=label(column), template=TEMPLATE)
     return fig
 
 
@@ -450,13 +615,12 @@ def alpha_lyapunov_figure(table: pd.DataFrame, bound: float | None = None) -> go
                                  marker=dict(size=4, color=df.shell_energy, colorscale="Viridis",
                                              colorbar=dict(title="E")),
                                  customdata=np.column_stack([df.group, df.run]) if "run" in df else df.group,
-                                 hovertemplate="lambda = %{x:.3g}<br>alpha = %{y:.3f}<br>E = %{marker.color:.3g}"
-                                               "<extra></extra>"))
+                                 hovertemplate="group %{customdata[0]}<br>λ = %{x:.3g}<br>α = %{y:.3f}<br>"
+                                               "E = %{marker.color:.4g}<extra></extra>"))
     if bound is not None:
         fig.add_vline(x=bound, line_dash="dash", line_color="black",
                       annotation_text="regular below", annotation_position="top left")
-    fig.update_layout(xaxis_title="Lyapunov exponent lambda", yaxis_title="alpha", xaxis_type="log",
-                      xaxis_exponentformat="power", template="plotly_white")
+    fig.update_layout(xaxis_title=label("lyapunov"), yaxis_title=label("alpha"), xaxis_type="log", template=TEMPLATE)
     return fig
 
 
@@ -467,9 +631,9 @@ def coloured_section_figure(crossings: pd.DataFrame, column: str = "alpha", bins
     if crossings.empty:
         return empty_figure("no section crossings at this energy: add [observe.poincare] to the study")
     value = crossings.value.to_numpy(float)
-    label = column
+    name = "α" if column == "alpha" else column
     if column == "lyapunov":
-        value, label = np.log10(np.clip(value, 1e-12, None)), "log10 lambda"
+        value, name = np.log10(np.clip(value, 1e-12, None)), "log₁₀ λ"
     good = np.isfinite(value)
     x, y, g = crossings.J1_over_J2.to_numpy()[good], crossings.psi1.to_numpy()[good], crossings.group.to_numpy()[good]
     value = value[good]
@@ -485,10 +649,28 @@ def coloured_section_figure(crossings: pd.DataFrame, column: str = "alpha", bins
     alpha = column == "alpha"
     fig = go.Figure(go.Heatmap(z=mean.T, x=0.5 * (xe[1:] + xe[:-1]), y=0.5 * (ye[1:] + ye[:-1]), customdata=group.T,
                                colorscale="RdBu_r" if alpha else "Viridis", zmin=0.0 if alpha else None,
-                               zmax=2.2 if alpha else None, colorbar=dict(title=label),
-                               hovertemplate="J1/J2 = %{x:.3f}<br>psi1 = %{y:.3f}<br>" + label +
+                               zmax=2.2 if alpha else None, colorbar=dict(title=name),
+                               hovertemplate="J₁/J₂ = %{x:.3f}<br>ψ₁ = %{y:.3f}<br>" + name +
                                              " = %{z:.3g}<br>group %{customdata}<extra></extra>"))
-    fig.update_layout(xaxis_title="J1/J2", yaxis_title="psi1", template="plotly_white",
+    fig.update_layout(xaxis_title=label("J1_over_J2"), yaxis=_axis("psi1"), template=TEMPLATE,
                       title=f"E = {crossings.shell_energy.iloc[0]:.4g}: {crossings.group.nunique()} samples with crossings, "
-                            f"{len(crossings)} crossings, coloured by {label}")
+                            f"{len(crossings)} crossings, coloured by {name}")
+    return fig
+
+
+def comparison_figure(pairs: pd.DataFrame, names: tuple[str, str] = ("a", "b")) -> go.Figure:
+    """alpha_b - alpha_a per group against E with its 95% half-width (engine.comparison.paired); groups
+    whose widened intervals overlap (or |d alpha| <= 0.02) in blue, the others in red."""
+    if pairs.empty:
+        return empty_figure("no groups in common")
+    fig = go.Figure()
+    for ok, df in pairs.groupby("consistent"):
+        fig.add_trace(go.Scattergl(
+            x=df.energy, y=df.d_alpha, mode="markers", error_y=dict(type="data", array=df.d_err),
+            marker=dict(color="#2166ac" if ok else "#b2182b", size=8), name="consistent" if ok else "differ",
+            customdata=np.column_stack([df.group, df.alpha_a, df.alpha_b]),
+            hovertemplate="group %{customdata[0]}<br>E = %{x:.5g}<br>α: %{customdata[1]:.4f} → %{customdata[2]:.4f}"
+                          "<br>Δα = %{y:.3g} ± %{error_y.array:.3g}<extra></extra>"))
+    fig.add_hline(y=0, line_color="gray")
+    fig.update_layout(xaxis_title=label("energy"), yaxis_title=f"Δα = α({names[1]}) − α({names[0]})", template=TEMPLATE)
     return fig

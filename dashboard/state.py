@@ -65,5 +65,5 @@ def group_page(click) -> str:
     point = (click or {}).get("points", [{}])[0]
     if "customdata" not in point:
         raise PreventUpdate
-    group, run = point["customdata"]
+    group, run = point["customdata"][:2]
     return f"/group?run={run}&group={int(group)}"

@@ -6,6 +6,7 @@ and exit status 2, never a traceback.  ``run`` prints the run directory as the l
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 from pathlib import Path
@@ -92,6 +93,9 @@ def _parser() -> argparse.ArgumentParser:
     store_arg(s)
     s.add_argument("--table", default="summary", help="which table (summary, trajectories, msd, bouts, series)")
     s.add_argument("--all-columns", action="store_true", help="print every column")
+    s.add_argument("--format", choices=("text", "csv", "json"), default="text",
+                   help="text (default: a header and the main columns), or csv / json (records) with every column")
+    s.add_argument("--out", metavar="FILE", help="write to FILE instead of standard output")
 
     d = sub.add_parser("dashboard", help="open the Dash dashboard on the store",
                        description="Serve the dashboard (reads only the store).")
@@ -171,6 +175,7 @@ def cmd_run(args) -> int:
         text = "".join(f"# run with --set {o}\n" for o in overrides) + text
     try:
         path = runner.run(st, Store(args.store), source=args.study, study_text=text, resume=args.resume, label=args.label,
+                          overrides=overrides,
                           workers=args.workers, scheduler=args.scheduler, progress=not args.quiet)
     except runner.Interrupted:
         print(f"threebody: interrupted after saving; resume with: {_resume_command(args)}", file=sys.stderr)
@@ -203,9 +208,12 @@ def cmd_list(args) -> int:
         return 0
     cat["progress"] = (100 * cat["progress"].astype(float)).round(1).astype(str) + "%"
     cat["size"] = (cat.pop("size_bytes") / 1e6).round(2).astype(str) + " MB"
-    columns = (["study", "run_id"] + (["label"] if cat.label.notna().any() else []) +
-               ["status", "progress", "n_groups", "n_trajectories", "arch", "precision", "wall_s", "size", "tables"] +
-               (["error"] if cat.error.notna().any() else []))
+    cat["wall_s"] = cat.wall_s.astype(float).round(1)
+    cat["description"] = cat.description.map(lambda d: d if not isinstance(d, str) or len(d) <= 40 else d[:39] + "…")
+    optional = lambda *names: [c for c in names if cat[c].notna().any()]  # noqa: E731
+    columns = (["study", "run_id"] + optional("label") +
+               ["status", "progress", "n_groups", "replicas", "dt", "duration", "arch", "precision", "started", "wall_s",
+                "size", "tables"] + optional("overrides", "description", "error"))
     print(cat[columns].fillna("").to_string(index=False))
     return 0
 
@@ -232,10 +240,25 @@ def cmd_show(args) -> int:
 
     store = Store(args.store)
     study, run_id = store.find_run(args.run)
-    m = store.manifest(study, run_id)
-    print(f"status {m.status}, {m.n_groups} groups, {m.n_trajectories} trajectories, arch {m.arch}, "
-          f"{m.precision}, {m.integrator}, dt {m.dt}, duration {m.duration}")
-    _print_summary(store, study, run_id, all_columns=args.all_columns, table=args.table)
+    if args.format != "text":
+        df = store.read_table(study, run_id, args.table)
+        text = df.to_csv(index=False) if args.format == "csv" else df.to_json(orient="records", double_precision=15) + "\n"
+        if args.out:
+            Path(args.out).write_text(text)
+            print(f"{study}/{run_id} {args.table}: {len(df)} rows written to {args.out}", file=sys.stderr)
+        else:
+            sys.stdout.write(text)
+        return 0
+    out = open(args.out, "w") if args.out else sys.stdout
+    try:
+        with contextlib.redirect_stdout(out):
+            m = store.manifest(study, run_id)
+            print(f"status {m.status}, {m.n_groups} groups, {m.n_trajectories} trajectories, arch {m.arch}, "
+                  f"{m.precision}, {m.integrator}, dt {m.dt}, duration {m.duration}")
+            _print_summary(store, study, run_id, all_columns=args.all_columns, table=args.table)
+    finally:
+        if args.out:
+            out.close()
     return 0
 
 

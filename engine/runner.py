@@ -314,9 +314,11 @@ def _versions() -> dict:
 
 def run(study: Study, store: Store, *, source: str = "<study>", study_text: str | None = None,
         resume: bool = False, workers: int | None = None, scheduler: str | None = None,
-        progress: bool = True, stop_after_slices: int | None = None, label: str | None = None) -> Path:
+        progress: bool = True, stop_after_slices: int | None = None, label: str | None = None,
+        overrides: list[str] | None = None) -> Path:
     """Run (or resume) a study and return its run directory.  ``label`` names the run in the catalogue
-    and the dashboard (a resume with a label replaces it).
+    and the dashboard (a resume with a label replaces it); ``overrides`` are the ``--set`` strings the
+    study was loaded with, recorded in the manifest for the catalogue.
 
     ``stop_after_slices`` stops after that many slices as if interrupted (for tests of resume).
     """
@@ -340,7 +342,7 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
                                 precision=it.precision, integrator=it.integrator, dt=it.dt, duration=it.duration,
                                 n_groups=int(len(prep.groups)), n_trajectories=int(n_traj), n_chunks=len(prep.chunks),
                                 status="running", progress=0.0, started=time.strftime("%Y-%m-%dT%H:%M:%S"), wall_s=0.0,
-                                label=label)
+                                label=label, overrides=list(overrides) if overrides else None)
             lock = _lock(path)
             if study_text is not None:
                 atomic_write_bytes(path / "study.toml", study_text.encode())

@@ -96,6 +96,8 @@ class Manifest(BaseModel):
     run_id: str
     label: str | None = None
     """A short name the user gave the run (``threebody run --label``)."""
+    overrides: list[str] | None = None
+    """The ``--set SECTION.KEY=VALUE`` overrides the study was run with (already applied to ``study``)."""
     fingerprint: str | None = None
     study: dict = {}
     versions: dict = {}
@@ -204,13 +206,22 @@ def atomic_write_parquet(path: Path, parts) -> None:
                 writer.close()
 
 
-CATALOGUE = ("study", "run_id", "label", "status", "progress", "n_groups", "n_trajectories", "arch", "precision",
-             "integrator", "started", "finished", "wall_s", "steps_per_s", "owner", "heartbeat", "size_bytes", "tables",
-             "error")
-CATALOGUE_FIELDS = ("study_name", "run_id", "label", "status", "progress", "n_groups", "n_trajectories", "arch", "precision",
-                    "integrator", "started", "finished", "wall_s", "steps_per_s", "owner", "heartbeat", None, None,
-                    "error")
-"""Catalogue columns and the manifest field each comes from (None: computed from the run directory)."""
+CATALOGUE = ("study", "run_id", "label", "description", "status", "progress", "n_groups", "n_trajectories", "replicas",
+             "arch", "precision", "integrator", "dt", "duration", "overrides", "started", "finished", "wall_s",
+             "steps_per_s", "owner", "heartbeat", "size_bytes", "tables", "error")
+CATALOGUE_FIELDS = ("study_name", "run_id", "label", None, "status", "progress", "n_groups", "n_trajectories", None,
+                    "arch", "precision", "integrator", "dt", "duration", None, "started", "finished", "wall_s",
+                    "steps_per_s", "owner", "heartbeat", None, None, "error")
+"""Catalogue columns and the manifest field each comes from (None: computed from the study as run or the
+run directory)."""
+
+
+def _study_columns(m: "Manifest") -> dict:
+    """The catalogue columns read from the study as run: its description, the replicas per group and
+    the ``--set`` overrides it was run with (joined by "; ")."""
+    return {"description": m.study.get("study", {}).get("description") or None,
+            "replicas": m.study.get("initial", {}).get("replicas"),
+            "overrides": "; ".join(m.overrides) if m.overrides else None}
 
 
 def _read_manifest(path: Path) -> Manifest:
@@ -288,7 +299,7 @@ class Store:
         for mpath in sorted(self.root.glob("*/*/manifest.json")):
             try:
                 m = _read_manifest(mpath)
-                row = {c: getattr(m, f) for c, f in zip(CATALOGUE, CATALOGUE_FIELDS) if f}
+                row = {c: getattr(m, f) for c, f in zip(CATALOGUE, CATALOGUE_FIELDS) if f} | _study_columns(m)
                 if m.status == "running" and not RunLock.held(mpath.parent):
                     row["status"] = STALE
             except (OSError, ValueError) as e:  # shown, with the reason, instead of hiding the run or the store

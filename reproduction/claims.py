@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from engine import comparison
 from engine.analysis import lowest_decade, spectra, spectral_slope
 from engine.regimes import BALLISTIC_FROM, DIFFUSIVE_WITHIN, non_rotating
 from engine.store import Manifest
@@ -435,7 +436,7 @@ def robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim:
     or |d alpha| <= 0.02 (the paper quotes alpha to two decimals; a regular orbit's replicas are nearly
     identical, so its bootstrap interval is far narrower than that)."""
     paper = "alpha and D do not depend on dt, integrator or precision (SI Methods)"
-    crit = "every group: the 95% alpha intervals +- alpha_sys overlap, or |d alpha| <= 0.02"
+    crit = f"every group: the 95% alpha intervals +- alpha_sys overlap, or |d alpha| <= {comparison.TIE:g}"
 
     def setting(m):
         return m.integrator, float(m.dt if m.dt is not None else np.nan), m.precision
@@ -445,16 +446,13 @@ def robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim:
     if not ref or not variants:
         return Claim("robustness", paper, f"{len(runs)} run(s): need the reference (euler, dt 0.01, f64) and at "
                      "least one variant (threebody run ... --set integrate.dt=0.005 etc.)", crit, NO_DATA)
-    base = ref[-1][2].set_index("group")
     parts, ok = [], True
     for name, manifest, summary in variants:
-        s = summary.set_index("group").reindex(base.index)
-        sys_s, sys_b = (x.get("alpha_sys", pd.Series(0.0, index=x.index)).fillna(0.0) for x in (s, base))
-        overlap = (s.alpha_lo - sys_s <= base.alpha_hi + sys_b) & (s.alpha_hi + sys_s >= base.alpha_lo - sys_b)
-        ok &= bool((overlap | ((s.alpha - base.alpha).abs() <= 0.02)).all())
+        pairs = comparison.paired(ref[-1][2], summary)
+        ok &= bool(pairs.consistent.all()) and len(pairs) == len(ref[-1][2]) == len(summary)
         integrator, dt, precision = setting(manifest)
-        parts.append(f"{integrator} dt={dt:g} {precision}: max |d alpha| {np.nanmax(np.abs(s.alpha - base.alpha)):.3g}, "
-                     f"{int(overlap.sum())}/{len(overlap)} overlap")
+        parts.append(f"{integrator} dt={dt:g} {precision}: max |d alpha| {np.nanmax(pairs.d_alpha.abs()):.3g}, "
+                     f"{int(pairs.overlap.sum())}/{len(pairs)} overlap")
     return Claim("robustness", paper, "; ".join(parts), crit, _verdict(ok),
                  ", ".join([ref[-1][0]] + [v[0] for v in variants]))
 

@@ -36,7 +36,7 @@ def test_alpha_and_d_figures_plot_every_group():
     # families of one run (a phase-difference grid) are drawn apart, not zig-zagging through one line
     families = pd.concat([summary.assign(phase_difference=0.39), summary.assign(phase_difference=1.0)])
     names = [t.name for t in figures.alpha_energy_figure(families).data]
-    assert names == ["a/x, phase difference 0.39", "a/x, phase difference 1"]
+    assert names == ["a/x, φ₁ − φ₂ = 0.39", "a/x, φ₁ − φ₂ = 1"]
     # error bars: the bootstrap interval widened by the window systematic
     bars = figures.alpha_energy_figure(summary.assign(alpha_sys=0.05)).data[0].error_y
     np.testing.assert_allclose(bars.array, summary.alpha_hi - summary.alpha + 0.05)
@@ -71,7 +71,7 @@ def test_nu_alpha_and_phase_map_figures():
     summary = pd.DataFrame({"group": range(4), "energy": [0.4, 0.5, 0.6, 0.65], "alpha": [1.8, 1.6, 1.4, 1.3],
                             "nu": [1.2, 1.4, 1.6, 1.7], "x": [0, 1, 0, 1.0], "y": [0, 0, 1, 1.0]})
     fig = figures.nu_alpha_figure(summary)
-    assert len(fig.data[0].x) == 4 and "3 - nu" in fig.data[1].name
+    assert len(fig.data[0].x) == 4 and "3 − ν" in fig.data[1].name
     pm = figures.phase_map_figure(summary, "x", "y", "alpha")
     assert np.asarray(pm.data[0].z).shape == (2, 2)
     assert "no phase map" in figures.phase_map_figure(summary, "x", "missing").layout.annotations[0].text
@@ -124,9 +124,9 @@ def test_run_references_outside_the_store_are_refused(ref):
 
 # ----------------------------------------------------------------------------- a real store
 
-TINY_MAP = {  # a 2 x 2 map of (energy, phase difference) with Poincare sections
+TINY_MAP = {  # a 6 x 2 map of (energy, phase difference) with Poincare sections at six energies
     "study": {"name": "tiny-map"},
-    "initial": {"replicas": 2, "seed": 4, "grid": [{"parameter": "energy", "values": [0.2, 1.2]},
+    "initial": {"replicas": 2, "seed": 4, "grid": [{"parameter": "energy", "values": [0.2, 0.45, 0.7, 0.95, 1.2, 1.45]},
                                                    {"parameter": "phase_difference", "values": [0.4, 1.2]}]},
     "integrate": {"dt": 0.01, "duration": 400.0},
     "observe": {"msd": {"segment": 100.0, "window": [5.0, 40.0]}, "poincare": {}},
@@ -167,6 +167,9 @@ def store(tmp_path_factory):
     runner.run(study_mod.parse(TINY_SECTION), st, progress=False)
     runner.run(study_mod.parse(TINY_MAP), st, progress=False)  # first: tiny-b stays the latest run
     runner.run(study_mod.load(HERE / "studies" / "tiny.toml"), st, progress=False)
+    # the same groups with half the time step, for the comparison page
+    runner.run(study_mod.load(HERE / "studies" / "tiny.toml", ['study.name="tiny-dt"', "integrate.dt=0.005"]), st,
+               progress=False, overrides=["integrate.dt=0.005"], label="half dt")
     raw = study_mod.Study.model_validate(__import__("tomllib").loads((HERE / "studies" / "tiny.toml").read_text()))
     other = raw.model_dump()
     other["study"]["name"] = "tiny-b"
@@ -191,8 +194,11 @@ def test_default_run_is_the_latest_with_the_needed_table_and_views_hold_still(st
 def test_data_layer_reads_and_refuses(store):
     data = Data(store.root)
     cat = data.catalogue()
-    assert set(cat.study) == {"tiny", "tiny-b", "tiny-map", "tiny-atlas", "tiny-section", "broken", "dmg-table",
-                              "dmg-manifest"}
+    assert set(cat.study) == {"tiny", "tiny-dt", "tiny-b", "tiny-map", "tiny-atlas", "tiny-section", "broken",
+                              "dmg-table", "dmg-manifest"}
+    dt = cat[cat.study == "tiny-dt"].iloc[0]  # the catalogue says how the run differs and what it is
+    assert (dt.overrides, dt.label, dt.description, dt.replicas, dt["dt"]) == ("integrate.dt=0.005", "half dt",
+                                                                            "runner tests", 3, 0.005)
     refs = [f"{r.study}/{r.run_id}" for r in cat.itertuples() if r.study in ("tiny", "tiny-b")]
     assert len(data.tables(refs, "summary")) == 5
     broken = cat[cat.study == "broken"].iloc[0]
@@ -272,6 +278,28 @@ def click_point(driver, graph_id, i):
         const t = el.data[0], cd = t.customdata._inputArray || t.customdata;
         el.emit('plotly_click', {{points: [{{curveNumber: 0, pointNumber: {i}, pointIndex: {i}, x: t.x[{i}],
                                              y: t.y[{i}], customdata: cd[{i}], data: t, fullData: el._fullData[0]}}]}});""")
+
+
+def click_cell(driver, graph_id):
+    """Emit Plotly's click on the first cell of a heatmap (its customdata: the cell's group)."""
+    driver.execute_script(f"""
+        const el = document.querySelector('#{graph_id} .js-plotly-plot');
+        const first = x => typeof x === 'number' ? x : first(x._inputArray || x[0]);
+        const t = el.data[0];
+        el.emit('plotly_click', {{points: [{{curveNumber: 0, pointNumber: [0, 0], customdata: first(t.customdata), data: t,
+                                             fullData: el._fullData[0]}}]}});""")
+
+
+def click_until(driver, click, condition, tries=5):
+    """Click (a function) until ``condition`` holds, waiting 3 s after each click: a click that lands while
+    the graph is replotted (its export name arrives just after the figure) can be lost."""
+    for _ in range(tries):
+        click()
+        try:
+            return wait_for(driver, condition, 3)
+        except AssertionError:
+            continue
+    raise AssertionError(f"{tries} clicks did not give: {condition}")
 
 
 def trace_names(driver, graph_id):
@@ -363,8 +391,12 @@ def test_phase_map_and_poincare_pages_show_a_sections_run(browser, store, tmp_pa
         if (!el || !el.data || !el.data.length || !el.data[0].z) return null;
         const z = el.data[0].z;  // plotly keeps a 2-D typed array as {shape, _inputArray}
         return z.shape ? String(z.shape).split(',').map(Number) : [z.length, z[0].length];""")
-    assert shape == [2, 2]
+    assert sorted(shape) == [2, 6]
     shot(browser, "phase_map", tmp_path)
+    # a cell opens its group's MSD and bouts (clicked again while a late redraw of the map replaces the plot)
+    click_until(browser, lambda: click_cell(browser, "pm-graph"),
+                "return window.location.pathname === '/group' && window.location.search.includes('tiny-map')")
+    assert trace_points(browser, "gr-msd")[0] > 5
     browser.find_element("id", "nav-poincare").click()
     density = wait_for(browser, """
         const el = document.querySelector('#pc-graph .js-plotly-plot');
@@ -403,14 +435,7 @@ def test_group_page_shows_the_msd_fit_the_moments_and_the_bout_tail(browser, sto
 
 
 def test_run_selector_changes_what_is_plotted(browser, store):
-    browser.get(browser.base + "/")
-    wait_for(browser, "return document.querySelectorAll('#runs-table tbody tr input[type=checkbox]').length >= 3")
-    names = browser.execute_script(
-        "return Array.from(document.querySelectorAll('#runs-table tbody tr')).slice(1).map(r => r.innerText)")
-    for i, text in enumerate(names):
-        if text.split()[0] == "tiny":
-            browser.execute_script(f"document.querySelectorAll('#runs-table tbody tr input[type=checkbox]')[{i}].click()")
-    wait_for(browser, "return document.getElementById('runs-selection').innerText.includes('tiny/')")
+    select_only(browser, "tiny")  # the ticks shown are the session's selection; select_only sets them
     browser.find_element("id", "nav-alpha_energy").click()
     points = trace_points(browser, "alpha-graph")
     assert points[0] == 3 and any(n.startswith("tiny/") for n in trace_names(browser, "alpha-graph"))
@@ -440,8 +465,8 @@ def test_atlas_page_shows_the_shell_classes_the_coloured_section_and_the_section
         return z.shape ? String(z.shape).split(',').map(Number) : [z.length, z[0].length];""")
     assert shape == [4, 4]
     shot(browser, "atlas", tmp_path, full_page=True)
-    click_point(browser, "at-lyapunov", 3)
-    wait_for(browser, "return window.location.pathname === '/group' && window.location.search.includes('tiny-atlas')")
+    click_until(browser, lambda: click_point(browser, "at-lyapunov", 3),
+                "return window.location.pathname === '/group' && window.location.search.includes('tiny-atlas')")
     assert trace_points(browser, "gr-msd")[0] > 5
     assert severe_console_errors(browser) == []
 
@@ -475,3 +500,118 @@ def test_failed_run_is_reported_plainly(browser, store):
     wait_for(browser, "return document.getElementById('tr-message').innerText.includes('kept no theta series')")
     browser.get(browser.base + "/")
     wait_for(browser, "return document.body.innerText.includes('failed')")
+
+
+def ref_of(store, study):
+    cat = store.catalogue()
+    return f"{study}/{cat[cat.study == study].run_id.iloc[0]}"
+
+
+def test_an_address_restores_a_selection_and_follows_it(browser, store):
+    """/alpha-energy?runs=REF plots that run (not the default), the Runs page shows it ticked, and the
+    address of every page names the selection, so a view can be bookmarked."""
+    ref = ref_of(store, "tiny")
+    browser.get(browser.base + f"/alpha-energy?runs={ref}")
+    wait_for(browser, f"return document.getElementById('ae-message').innerText.includes('runs: {ref}')")
+    assert trace_points(browser, "alpha-graph") == [3]  # tiny's three energies, not tiny-b's two
+    assert any(n.startswith("tiny/") for n in trace_names(browser, "alpha-graph"))
+    browser.find_element("id", "nav-runs").click()
+    ticked = wait_for(browser, """
+        const rows = Array.from(document.querySelectorAll('#runs-table tbody tr')).slice(1)
+            .filter(r => r.querySelector('input') && r.querySelector('input').checked);
+        return rows.length && rows.map(r => r.innerText.split(/\\s+/).filter(Boolean).slice(0, 2).join('/'));""")
+    assert ticked == [ref]
+    wait_for(browser, f"return decodeURIComponent(window.location.search).includes('runs={ref}')")
+    browser.get(browser.base + "/alpha-energy?runs=../../etc,tiny%2F..")  # nothing but run references is taken
+    wait_for(browser, "return document.getElementById('ae-message').innerText.includes('runs: tiny-b/')")
+    assert severe_console_errors(browser) == []
+
+
+def test_a_zoom_survives_two_polls_of_a_running_run(browser, store):
+    """A run still writing is redrawn by the poll when its tables change; the zoom a user set must stay
+    (uirevision)."""
+    src = store.run_dir(*parse_run_ref(ref_of(store, "tiny")))
+    live = store.root / "tiny-live" / "20000101-000000-000000"  # sorts first: no page's default changes
+    shutil.copytree(src, live)
+    m = store.manifest("tiny", src.name)
+    store.write_manifest(live, m.model_copy(update={"study_name": "tiny-live", "run_id": live.name, "status": "running"}))
+    try:
+        browser.get(browser.base + f"/alpha-energy?runs=tiny-live/{live.name}")
+        wait_for(browser, "return document.getElementById('ae-message').innerText.includes('runs: tiny-live/')")
+        assert trace_points(browser, "alpha-graph") == [3]
+        browser.execute_script("""
+            const el = document.querySelector('#alpha-graph .js-plotly-plot');
+            window.firstTrace = el.data[0];
+            Plotly.relayout(el, {'xaxis.range': [0.5, 0.7], 'yaxis.range': [1.0, 1.8]});""")
+        summary = store.read_table("tiny-live", live.name, "summary")
+        time.sleep(0.5)
+        store.write_table(live, "summary", summary.assign(alpha=summary.alpha + 0.01))  # the run wrote more
+        time.sleep(2 * 3.0 + 1.5)  # two poll intervals (dashboard.app.POLL_MS) and a margin
+        redrawn, xr = browser.execute_script("""
+            const el = document.querySelector('#alpha-graph .js-plotly-plot');
+            return [el.data[0] !== window.firstTrace, el.layout.xaxis.range];""")
+        assert redrawn  # the poll did redraw the running run's figure
+        np.testing.assert_allclose(xr, [0.5, 0.7])
+    finally:
+        shutil.rmtree(live.parent)
+    assert severe_console_errors(browser) == []
+
+
+def test_a_csv_download_is_the_stored_table(browser, store, tmp_path):
+    """The alpha(E) page's CSV holds the stored summary's rows and columns, value for value."""
+    browser.execute_cdp_cmd("Page.setDownloadBehavior", {"behavior": "allow", "downloadPath": str(tmp_path)})
+    ref = ref_of(store, "tiny")
+    browser.get(browser.base + f"/alpha-energy?runs={ref}")
+    wait_for(browser, f"return document.getElementById('ae-message').innerText.includes('runs: {ref}')")
+    browser.find_element("id", "ae-csv-button").click()
+    name = f"threebody_alpha_energy_{ref.replace('/', '_')}.csv"
+    end = time.time() + 20
+    while not (tmp_path / name).exists() and time.time() < end:
+        time.sleep(0.2)
+    got = pd.read_csv(tmp_path / name)
+    stored = store.read_table(*parse_run_ref(ref), "summary")
+    from dashboard.pages.alpha_energy import COLUMNS
+
+    cols = [c for c in COLUMNS if c in stored]
+    assert set(cols) <= set(got.columns) and len(got) == len(stored) and set(got.run) == {ref}
+    pd.testing.assert_frame_equal(got[cols], stored[cols], check_dtype=False, rtol=0, atol=0)
+    # and the camera button saves an SVG named after the figure and the run
+    config = browser.execute_script("return document.querySelector('#alpha-graph .js-plotly-plot')._context"
+                                    ".toImageButtonOptions")
+    assert config["format"] == "svg" and config["filename"] == name[:-4]
+
+
+def test_poincare_panels_compare_the_runs_and_show_the_turning_points(browser, store, tmp_path):
+    """The SI's six-panel Poincare figure on the six-energy sections run; the comparison of a run with
+    its half-dt rerun (same groups) and the refusal to compare different groups; the group page's
+    turning points over theta(t) with a link to the trajectory."""
+    select_only(browser, "tiny-map")
+    browser.find_element("id", "nav-poincare").click()
+    sums = wait_for(browser, """
+        const el = document.querySelector('#pc-panels .js-plotly-plot');
+        if (!el || !el.data || el.data.length < 6) return null;
+        const sum = a => typeof a === 'number' ? a : Array.from(a).reduce((s, b) => s + sum(b), 0);
+        return el.data.map(t => sum(t.z._inputArray || t.z));""")
+    assert len(sums) == 6 and all(x > 0 for x in sums)
+    titles = browser.execute_script("return document.querySelector('#pc-panels .js-plotly-plot').layout.annotations"
+                                    ".map(a => a.text)")
+    assert titles == [f"E = {e:g}" for e in (0.2, 0.45, 0.7, 0.95, 1.2, 1.45)]
+    shot(browser, "poincare_panels", tmp_path, full_page=True)
+    a, b = ref_of(store, "tiny"), ref_of(store, "tiny-dt")
+    browser.get(browser.base + f"/compare?a={a}&b={b}")
+    verdict = wait_for(browser, "const v = document.getElementById('cmp-verdict'); return v && v.innerText")
+    assert "of 3 groups agree" in verdict
+    assert sum(trace_points(browser, "cmp-graph")) == 3
+    shot(browser, "compare", tmp_path)
+    browser.get(browser.base + f"/compare?a={a}&b={ref_of(store, 'tiny-b')}")
+    wait_for(browser, "return document.getElementById('cmp-message').innerText.includes('not of the same groups')")
+    browser.get(browser.base + f"/group?run={a}&group=0")
+    names = wait_for(browser, """
+        const el = document.querySelector('#gr-turns .js-plotly-plot');
+        return el && el.data && el.data.length == 2 && el.data.map(t => t.name);""")
+    assert names[0].startswith("θ₁") and names[1].startswith("turning points")
+    assert trace_points(browser, "gr-turns")[0] > 100
+    browser.find_element("id", "gr-trajectory-link").click()
+    wait_for(browser, "return window.location.pathname === '/trajectory'")
+    assert trace_points(browser, "tr-theta")[0] > 100
+    assert severe_console_errors(browser) == []

@@ -8,6 +8,7 @@ import pandas as pd
 import pytest
 
 from engine import Ensemble, Parameters, analysis, initial, measure, observables as ob, tails
+from engine.observables.bouts import bout_bin, turning_points
 from engine.replay import replay
 from engine.groups import Groups
 
@@ -241,6 +242,13 @@ def test_in_kernel_accumulators_equal_numpy_on_the_stored_series():
     b = obs.readout("bouts", acc, res)
     np.testing.assert_array_equal(b.hist, hist)
     np.testing.assert_allclose(b.first, first * bouts.window * 0.1)
+    assert hist.sum() > 10  # the check below has bouts to compare
+    for i in range(5):  # the turning points drawn over theta(t) (paper Fig. 3a) are the kernel's bout ends
+        turns = turning_points(theta[i], bouts.window)
+        assert len(turns) == hist[i].sum() + (first[i] > 0)
+        lengths = np.diff(turns) // bouts.window
+        np.testing.assert_array_equal(np.bincount([min(bout_bin(int(n)), bouts.n_bins - 1) for n in lengths],
+                                                  minlength=bouts.n_bins), b.hist[i])
 
 
 def test_segment_and_multitau_estimators_agree():

@@ -1,47 +1,65 @@
 """alpha(E) and D(E) with their intervals, the paper's regimes and the D slope 0.32."""
 import dash
-from dash import Input, Output, callback, dcc, html
+from dash import Input, Output, State, callback, dcc, html
 from dash.exceptions import PreventUpdate
 
-from dashboard import figures, state
+from dashboard import components, figures, state
 from dashboard.data import StoreError
 
-dash.register_page(__name__, path="/alpha-energy", name="alpha(E), D(E)", order=1)
+dash.register_page(__name__, path="/alpha-energy", name="α(E), D(E)", order=1)
 
-COLUMNS = ("group", "energy", "energy_target", "alpha", "alpha_lo", "alpha_hi", "alpha_sys", "D", "D_lo", "D_hi") + figures.FAMILY_COLUMNS
+COLUMNS = ("group", "energy", "energy_target", "n_trajectories", "alpha", "alpha_lo", "alpha_hi", "alpha_sys", "D",
+           "D_lo", "D_hi") + figures.FAMILY_COLUMNS
 """The summary columns this page reads (a million-group summary has ~40)."""
 
 layout = html.Div([
-    html.H2("alpha(E) and D(E)"),
-    dcc.Checklist(id="ae-options", options=[{"label": " log energy axis", "value": "log"},
-                                            {"label": " D: log axes", "value": "dlog"},
-                                            {"label": " D: paper's slope 0.32", "value": "ref"}],
-                  value=["ref"], inline=True),
+    html.H2("α(E) and D(E)"),
+    html.Div([dcc.Checklist(id="ae-options", options=[{"label": " log energy axis", "value": "log"},
+                                                      {"label": " D: log axes", "value": "dlog"},
+                                                      {"label": " D: paper's slope 0.32", "value": "ref"}],
+                            value=["ref"], inline=True),
+              html.Label(["colour by ", dcc.Dropdown(id="ae-colour", options=list(figures.COLOUR_BY),
+                                                     value=figures.COLOUR_BY[0], clearable=False,
+                                                     style={"width": "16em"})], className="inline-control"),
+              components.csv_button("ae")], className="controls"),
     html.Div(id="ae-message"),
-    dcc.Graph(id="alpha-graph"),
-    dcc.Graph(id="d-graph"),
+    components.graph("alpha-graph", "alpha_energy"),
+    components.graph("d-graph", "D_energy"),
     dcc.Location(id="ae-location", refresh=True),
 ])
 
 
+def _summary(refs):
+    refs = state.selected(refs)
+    return state.data().tables(refs, "summary", COLUMNS), refs
+
+
 @callback(Output("alpha-graph", "figure"), Output("d-graph", "figure"), Output("ae-message", "children"),
-          Input("selected-runs", "data"), Input("ae-options", "value"), Input("poll", "n_intervals"))
-def update(refs, options, _):
+          Output("ae-colour", "options"), Input("selected-runs", "data"), Input("ae-options", "value"),
+          Input("ae-colour", "value"), Input("poll", "n_intervals"))
+def update(refs, options, by, _):
     if state.unchanged_on_poll(refs):
         raise PreventUpdate
     try:
-        refs = state.selected(refs)
-        summary = state.data().tables(refs, "summary", COLUMNS)
+        summary, refs = _summary(refs)
     except StoreError as e:
-        return figures.empty_figure(str(e)), figures.empty_figure(str(e)), str(e)
+        return figures.empty_figure(str(e)), figures.empty_figure(str(e)), str(e), list(figures.COLOUR_BY)
     if summary.empty:
         msg = "No summary table in the selected runs (still running, failed, or the store is empty)."
-        return figures.empty_figure(msg), figures.empty_figure(msg), msg
-    options = options or []
-    return (state.hold(figures.alpha_energy_figure(summary, log_x="log" in options), refs, "log" in options),
-            state.hold(figures.d_energy_figure(summary, log_axes="dlog" in options, reference="ref" in options), refs,
-                       "dlog" in options),
-            f"runs: {', '.join(refs)}; click a point to open its MSD and bouts")
+        return figures.empty_figure(msg), figures.empty_figure(msg), msg, list(figures.COLOUR_BY)
+    options, choices = options or [], figures.colour_choices(summary)
+    by = by if by in choices else figures.COLOUR_BY[0]
+    return (state.hold(figures.alpha_energy_figure(summary, log_x="log" in options, by=by), refs, "log" in options, by),
+            state.hold(figures.d_energy_figure(summary, log_axes="dlog" in options, reference="ref" in options, by=by),
+                       refs, "dlog" in options, by),
+            f"runs: {', '.join(refs)}; error bars: 95% bootstrap interval widened by the window systematic α_sys; "
+            "click a point to open its MSD and bouts", choices)
+
+
+components.name_exports({"alpha-graph": "alpha_energy", "d-graph": "D_energy"}, state.selected,
+                        Input("selected-runs", "data"))
+components.csv_download("ae", lambda refs: (_summary(refs)[0], components.export_name("alpha_energy", state.selected(refs))),
+                        State("selected-runs", "data"))
 
 
 @callback(Output("ae-location", "href"), Input("alpha-graph", "clickData"), Input("d-graph", "clickData"),

@@ -5,7 +5,7 @@ import dash
 from dash import Input, Output, State, callback, dcc, html
 from dash.exceptions import PreventUpdate
 
-from dashboard import figures, state
+from dashboard import components, figures, state
 from dashboard.data import StoreError
 from engine import atlas, regimes
 
@@ -27,18 +27,19 @@ def layout(run=None, **_):
         html.H2("Atlas of the energy shell"),
         html.P(CLASSES_TEXT, style={"maxWidth": "70em"}),
         dcc.Store(id="at-url", data={"run": run}),
-        dcc.Dropdown(id="at-run", placeholder="microcanonical run", style={"width": "40em"}),
+        html.Div([dcc.Dropdown(id="at-run", placeholder="microcanonical run", style={"width": "40em"}),
+                  components.csv_button("at", "Download the classified samples (CSV)")], className="controls"),
         html.Div(id="at-message"),
-        dcc.Graph(id="at-fractions"),
-        html.Div([dcc.Graph(id="at-violin", style={"flex": 1}), dcc.Graph(id="at-lyapunov", style={"flex": 1})],
-                 style={"display": "flex"}),
+        components.graph("at-fractions", "atlas_fractions"),
+        html.Div([components.graph("at-violin", "atlas_alpha", flex=1),
+                  components.graph("at-lyapunov", "atlas_alpha_lyapunov", flex=1)], style={"display": "flex"}),
         html.Div([dcc.Dropdown(id="at-energy", placeholder="energy of the section", style={"width": "14em"}),
                   dcc.RadioItems(id="at-colour", options=["alpha", "lyapunov"], value="alpha", inline=True)],
                  style={"display": "flex", "gap": "1em", "alignItems": "center"}),
-        dcc.Graph(id="at-section"),
-        html.H3("alpha on the section's coordinates"),
+        components.graph("at-section", "atlas_section"),
+        html.H3("α on the section's coordinates"),
         dcc.Dropdown(id="at-map-run", placeholder="section-grid run", style={"width": "40em"}),
-        dcc.Graph(id="at-map"),
+        components.graph("at-map", "atlas_section_map"),
         dcc.Location(id="at-location", refresh=True),
     ])
 
@@ -124,8 +125,15 @@ def section_map(ref):
         summary = state.data().table(ref, "summary")
     except StoreError as e:
         return figures.empty_figure(f"refused: {e}")
-    fig = figures.phase_map_figure(summary, "J1_over_J2", "psi1", "alpha")
-    return state.hold(fig.update_layout(xaxis_title="J1/J2", yaxis_title="psi1"), [ref])
+    return state.hold(figures.phase_map_figure(summary, "J1_over_J2", "psi1", "alpha"), [ref])
+
+
+components.name_exports({"at-fractions": "atlas_fractions", "at-violin": "atlas_alpha",
+                         "at-lyapunov": "atlas_alpha_lyapunov", "at-section": "atlas_section"}, lambda ref: [ref],
+                        Input("at-run", "value"))
+components.name_exports({"at-map": "atlas_section_map"}, lambda ref: [ref], Input("at-map-run", "value"))
+components.csv_download("at", lambda ref: (_table(ref)[0] if ref else None, components.export_name("atlas", [ref])),
+                        State("at-run", "value"))
 
 
 @callback(Output("at-location", "href"), Input("at-lyapunov", "clickData"), Input("at-section", "clickData"),

@@ -1,12 +1,12 @@
 """One group (an initial condition and its replicas): the MSD with its fit and window, zeta(q) with its
-bilinear fit, the bout-length distribution with the nu fit, and the scan nu(t_min) (the paper's Fig. 3
-and the SI's MSD figure).  ``/group?run=STUDY/RUN_ID&group=G`` opens a given group."""
+bilinear fit, the bout-length distribution with the nu fit, the scan nu(t_min), and the bouts' turning
+points over theta(t) where the group kept a series (the paper's Fig. 3 and the SI's MSD figure).  ``/group?run=STUDY/RUN_ID&group=G`` opens a given group."""
 import dash
 import numpy as np
 import pandas as pd
-from dash import Input, Output, callback, dcc, html
+from dash import Input, Output, State, callback, dcc, html
 
-from dashboard import figures, state
+from dashboard import components, figures, state
 from dashboard.data import StoreError
 
 dash.register_page(__name__, path="/group", name="MSD and bouts", order=5)
@@ -19,13 +19,17 @@ def layout(run=None, group=None, **_):
     return html.Div([
         html.H2("MSD and bouts of one group"),
         dcc.Store(id="gr-url", data={"run": run, "group": group}),
-        dcc.Dropdown(id="gr-pick", placeholder="group", style={"width": "30em"}),
+        html.Div([dcc.Dropdown(id="gr-pick", placeholder="group", style={"width": "30em"}),
+                  components.csv_button("gr-msd", "MSD (CSV)"), components.csv_button("gr-bouts", "bouts (CSV)")],
+                 className="controls"),
         html.Div(id="gr-message"),
         html.Pre(id="gr-fit", style={"whiteSpace": "pre-wrap"}),
-        html.Div([dcc.Graph(id="gr-msd", style={"flex": 1}), dcc.Graph(id="gr-zeta", style={"flex": 1})],
+        html.Div(id="gr-links"),
+        html.Div([components.graph("gr-msd", "msd", flex=1), components.graph("gr-zeta", "zeta", flex=1)],
                  style={"display": "flex"}),
-        html.Div([dcc.Graph(id="gr-bouts", style={"flex": 1}), dcc.Graph(id="gr-scan", style={"flex": 1})],
+        html.Div([components.graph("gr-bouts", "bouts", flex=1), components.graph("gr-scan", "nu_scan", flex=1)],
                  style={"display": "flex"}),
+        components.graph("gr-turns", "turning_points"),
     ])
 
 
@@ -76,22 +80,51 @@ def fit_text(row) -> str:
     return "\n".join(lines)
 
 
-@callback(Output("gr-fit", "children"), Output("gr-msd", "figure"), Output("gr-zeta", "figure"),
-          Output("gr-bouts", "figure"), Output("gr-scan", "figure"), Input("gr-pick", "value"),
-          Input("gr-url", "data"), Input("selected-runs", "data"))
+def bout_window(manifest) -> float | None:
+    """The bouts' smoothing window (time) of the run, None when it had no bouts observer."""
+    from engine.study import Study
+
+    bouts = Study.model_validate(manifest.study).observe.bouts
+    return bouts.window if bouts is not None else None
+
+
+@callback(Output("gr-fit", "children"), Output("gr-links", "children"), Output("gr-msd", "figure"),
+          Output("gr-zeta", "figure"), Output("gr-bouts", "figure"), Output("gr-scan", "figure"),
+          Output("gr-turns", "figure"), Input("gr-pick", "value"), Input("gr-url", "data"), Input("selected-runs", "data"))
 def update(group, url, refs):
     try:
         ref = state.url_run(url, refs)
         summary = state.data().table(ref, "summary") if ref is not None and group is not None else None
     except (StoreError, ValueError) as e:
         msg = figures.empty_figure(f"refused: {e}")
-        return "", msg, msg, msg, msg
+        return "", "", msg, msg, msg, msg, msg
     if summary is None or group not in set(summary.group):
         msg = figures.empty_figure("choose a group")
-        return "", msg, msg, msg, msg
+        return "", "", msg, msg, msg, msg, msg
     data = state.data()
     row = summary[summary.group == group].iloc[0]
     msd, bouts = data.group_rows(ref, "msd", group), data.group_rows(ref, "bouts", group)
+    series = data.group_rows(ref, "series", group)
+    series = series if series is not None else pd.DataFrame()
     figs = (figures.msd_fit_figure(msd, row, data.fit_window(ref)), figures.zeta_figure(row),
-            figures.bouts_figure(bouts, row), figures.nu_scan_figure(bouts, row))
-    return (fit_text(row), *(state.hold(f, [ref], group) for f in figs))
+            figures.bouts_figure(bouts, row), figures.nu_scan_figure(bouts, row),
+            figures.turning_points_figure(series, bout_window(data.manifest(ref))))
+    link = dcc.Link("θ₁(t), spectra and shape of this group's trajectory", href=f"/trajectory?run={ref}&group={group}",
+                    id="gr-trajectory-link") if len(series) else ""
+    return (fit_text(row), link, *(state.hold(f, [ref], group) for f in figs))
+
+
+def _rows(name):
+    def table(group, url, refs):
+        ref = state.url_run(url, refs)
+        return (None if ref is None or group is None else state.data().group_rows(ref, name, group),
+                components.export_name(f"{name}_group{group}", [ref]))
+    return table
+
+
+for _name in ("msd", "bouts"):
+    components.csv_download(f"gr-{_name}", _rows(_name), State("gr-pick", "value"), State("gr-url", "data"),
+                            State("selected-runs", "data"))
+components.name_exports({"gr-msd": "msd", "gr-zeta": "zeta", "gr-bouts": "bouts", "gr-scan": "nu_scan",
+                         "gr-turns": "turning_points"}, lambda url, refs: [state.url_run(url, refs)],
+                        Input("gr-url", "data"), Input("selected-runs", "data"))

@@ -1,17 +1,24 @@
 """nu against alpha, with the Levy-walk line alpha = 3 - nu."""
 import dash
-from dash import Input, Output, callback, dcc, html
+from dash import Input, Output, State, callback, dcc, html
 from dash.exceptions import PreventUpdate
 
-from dashboard import figures, state
+from dashboard import components, figures, state
 from dashboard.data import StoreError
 
-dash.register_page(__name__, path="/levy", name="nu vs alpha", order=2)
+dash.register_page(__name__, path="/levy", name="ν vs α", order=2)
 
-COLUMNS = ("group", "energy", "alpha", "alpha_lo", "alpha_hi", "alpha_sys", "nu", "nu_lo", "nu_hi")
+COLUMNS = ("group", "energy", "n_trajectories", "alpha", "alpha_lo", "alpha_hi", "alpha_sys", "nu", "nu_lo", "nu_hi",
+           "nu_t_min", "nu_gof_p", "n_bouts_tail")
 
-layout = html.Div([html.H2("Bout exponent nu against alpha"), html.Div(id="levy-message"), dcc.Graph(id="levy-graph"),
+layout = html.Div([html.H2("Bout exponent ν against α"), html.Div(components.csv_button("levy"), className="controls"),
+                   html.Div(id="levy-message"), components.graph("levy-graph", "nu_alpha"),
                    dcc.Location(id="levy-location", refresh=True)])
+
+
+def _summary(refs):
+    refs = state.selected(refs, "bouts")
+    return state.data().tables(refs, "summary", COLUMNS), refs
 
 
 @callback(Output("levy-graph", "figure"), Output("levy-message", "children"), Input("selected-runs", "data"),
@@ -20,12 +27,16 @@ def update(refs, _):
     if state.unchanged_on_poll(refs):
         raise PreventUpdate
     try:
-        refs = state.selected(refs, "bouts")
-        summary = state.data().tables(refs, "summary", COLUMNS)
+        summary, refs = _summary(refs)
     except StoreError as e:
         return figures.empty_figure(str(e)), str(e)
     return state.hold(figures.nu_alpha_figure(summary), refs), ("click a point to open its MSD and bouts" if len(summary)
-                                              else "No summary table in the selected runs.")
+                                                                else "No summary table in the selected runs.")
+
+
+components.name_exports({"levy-graph": "nu_alpha"}, lambda refs: state.selected(refs, "bouts"), Input("selected-runs", "data"))
+components.csv_download("levy", lambda refs: (_summary(refs)[0], components.export_name("nu_alpha", _summary(refs)[1])),
+                        State("selected-runs", "data"))
 
 
 @callback(Output("levy-location", "href"), Input("levy-graph", "clickData"), prevent_initial_call=True)

@@ -3,7 +3,7 @@ import dash
 from dash import Input, Output, State, callback, dcc, html
 from dash.exceptions import PreventUpdate
 
-from dashboard import figures, state
+from dashboard import components, figures, state
 from dashboard.data import StoreError
 
 dash.register_page(__name__, path="/phase-map", name="Phase map", order=3)
@@ -17,10 +17,11 @@ layout = html.Div([
     html.H2("Phase map"),
     html.Div([dcc.Dropdown(id="pm-x", placeholder="x axis", style={"width": "14em"}),
               dcc.Dropdown(id="pm-y", placeholder="y axis", style={"width": "14em"}),
-              dcc.Dropdown(id="pm-value", options=VALUES, value="alpha", clearable=False, style={"width": "10em"})],
-             style={"display": "flex", "gap": "1em"}),
+              dcc.Dropdown(id="pm-value", options=[{"label": figures.symbol(v), "value": v} for v in VALUES],
+                           value="alpha", clearable=False, style={"width": "16em"}),
+              components.csv_button("pm")], className="controls"),
     html.Div(id="pm-message"),
-    dcc.Graph(id="pm-graph"),
+    components.graph("pm-graph", "phase_map"),
     dcc.Location(id="pm-location", refresh=True),
 ])
 
@@ -74,13 +75,22 @@ def update(x, y, value, refs, _):
         return figures.phase_map_figure(summary, "", "", value), \
             f"{ref}: the run has no 2-D grid of initial conditions (see docs/study-format.md, [[initial.grid]])."
     return state.hold(figures.phase_map_figure(summary, x, y, value), [ref], x, y, value), \
-        f"{ref}: click a cell to open its trajectory"
+        f"{ref}: click a cell to open its group's MSD and bouts" + \
+        ("; D, K_α and λ are drawn on a log₁₀ colour scale" if value in figures.LOG_COLOURS else "")
+
+
+components.name_exports({"pm-graph": "phase_map"}, lambda refs: state.selected(refs)[:1], Input("selected-runs", "data"))
+components.csv_download("pm", lambda refs, x, y, value: (
+    _summary(refs, ["group", "energy", x, y, value] if x and y else None)[0],
+    components.export_name(f"phase_map_{value}", state.selected(refs)[:1])),
+    State("selected-runs", "data"), State("pm-x", "value"), State("pm-y", "value"), State("pm-value", "value"))
 
 
 @callback(Output("pm-location", "href"), Input("pm-graph", "clickData"), State("selected-runs", "data"),
           prevent_initial_call=True)
-def open_trajectory(click, refs):
-    if not click or "customdata" not in click["points"][0]:
+def open_group(click, refs):
+    """A click on a cell opens the MSD and bouts of its (first) group; that page links to its trajectory."""
+    if not click or "customdata" not in click["points"][0] or int(click["points"][0]["customdata"]) < 0:
         raise PreventUpdate
     refs = state.selected(refs)
-    return f"/trajectory?run={refs[0]}&group={int(click['points'][0]['customdata'])}"
+    return f"/group?run={refs[0]}&group={int(click['points'][0]['customdata'])}"

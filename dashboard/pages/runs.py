@@ -1,41 +1,55 @@
 """Runs: the catalogue with live status and progress; selecting rows sets what the other pages show."""
 import dash
-from dash import Input, Output, State, callback, dash_table, html
+from dash import Input, Output, State, callback, dash_table, html, no_update
 
 from dashboard import state
 
 dash.register_page(__name__, path="/", name="Runs", order=0)
 
-COLUMNS = ["study", "run_id", "label", "status", "progress", "n_groups", "n_trajectories", "arch", "precision",
-           "integrator", "wall_s", "size_mb", "tables", "error"]
+COLUMNS = ["study", "run_id", "label", "description", "status", "progress", "started", "wall_s", "n_groups", "replicas",
+           "n_trajectories", "dt", "duration", "integrator", "precision", "arch", "overrides", "size_mb", "tables", "error"]
+NAMES = {"wall_s": "wall [s]", "size_mb": "size [MB]", "n_groups": "groups", "n_trajectories": "trajectories",
+         "run_id": "run id", "duration": "T"}
 
 layout = html.Div([
     html.H2("Runs"),
-    html.P("Select one or more runs; the other pages plot the selection (default: the latest run with a summary)."),
+    html.P("Select one or more runs; the other pages plot the selection (default: the latest run with the table the "
+           "page needs).  The selection is in the address (?runs=STUDY/RUN_ID,...), so a view can be bookmarked."),
     html.Div(id="runs-message"),
-    dash_table.DataTable(id="runs-table", columns=[{"name": c, "id": c} for c in COLUMNS], data=[],
+    dash_table.DataTable(id="runs-table", columns=[{"name": NAMES.get(c, c), "id": c} for c in COLUMNS], data=[],
                          row_selectable="multi", selected_rows=[], sort_action="native", page_size=25,
-                         style_cell={"fontFamily": "monospace", "fontSize": 13}),
+                         style_table={"overflowX": "auto"}, tooltip_duration=None,
+                         style_cell={"fontFamily": "monospace", "fontSize": 13, "maxWidth": "22em",
+                                     "overflow": "hidden", "textOverflow": "ellipsis"}),
     html.Div(id="runs-selection", style={"marginTop": "1em"}),
 ])
 
 
-@callback(Output("runs-table", "data"), Output("runs-message", "children"), Input("poll", "n_intervals"))
-def refresh(_):
+@callback(Output("runs-table", "data"), Output("runs-message", "children"), Output("runs-table", "selected_rows"),
+          Output("runs-table", "tooltip_data"), Input("poll", "n_intervals"), Input("selected-runs", "data"),
+          State("runs-table", "selected_rows"))
+def refresh(_, refs, ticked):
     cat = state.data().catalogue()
     if cat.empty:
         return [], html.P(f"The store {state.data().store.root} is empty: run a study first "
-                          "(threebody run studies/smoke.toml).", id="empty-store")
+                          "(threebody run studies/smoke.toml).", id="empty-store"), [], []
+    cat = cat.sort_values("run_id", ascending=False, kind="stable").reset_index(drop=True)  # the newest first
     cat = cat.assign(progress=(100 * cat.progress.astype(float)).round(1).astype(str) + "%",
                      size_mb=(cat.size_bytes / 1e6).round(2), wall_s=cat.wall_s.astype(float).round(1))
     damaged = cat[cat.status == "damaged"]
     note = (html.P(f"{len(damaged)} damaged run(s): their manifest cannot be read (the error column says why); "
                    "the rest of the store is unaffected.", id="damaged-runs") if len(damaged) else "")
-    return cat[COLUMNS].fillna("").to_dict("records"), note
+    refs = set(refs or [])
+    rows = [i for i, (s, r) in enumerate(zip(cat.study, cat.run_id)) if f"{s}/{r}" in refs]
+    tips = [{c: str(row[c]) for c in ("description", "overrides", "tables", "error") if isinstance(row[c], str)}
+            for _, row in cat.iterrows()]
+    return cat[COLUMNS].fillna("").to_dict("records"), note, rows if rows != sorted(ticked or []) else no_update, tips
 
 
 @callback(Output("selected-runs", "data"), Output("runs-selection", "children"), Input("runs-table", "selected_rows"),
-          State("runs-table", "data"), prevent_initial_call=True)
-def select(rows, data):
-    refs = [f"{data[i]['study']}/{data[i]['run_id']}" for i in rows or [] if i < len(data)]
-    return refs, ("selected: " + ", ".join(refs)) if refs else ""
+          State("runs-table", "data"), State("selected-runs", "data"), prevent_initial_call=True)
+def select(rows, data, current):
+    refs = [f"{data[i]['study']}/{data[i]['run_id']}" for i in sorted(rows or []) if i < len(data)]
+    if not data:
+        return no_update, ""
+    return (refs if refs != (current or []) else no_update), ("selected: " + ", ".join(refs)) if refs else ""

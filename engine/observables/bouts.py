@@ -40,6 +40,27 @@ def bout_bin_edges(n_bins: int) -> np.ndarray:
     return (2.0 ** (b // 4)) * (1 + (b % 4) / 4)
 
 
+def turning_points(theta: np.ndarray, window: int) -> np.ndarray:
+    """Indices into ``theta`` (samples 0..n, sample 0 the initial angle) of the bouts' turning points,
+    by the kernel's definition (engine.kernels.observers.Bouts): block means m_j of ``window`` samples
+    from sample 1 on, velocities m_{j+1} - m_j, a zero velocity keeping the previous sign; a bout ends
+    at block j where the sign before and after m_j differ, and its turning point is the centre sample of
+    block j (the extremum of the smoothed angle).  Differences of successive indices, divided by
+    ``window``, are the completed bout lengths in blocks that the kernel histograms (paper Fig. 3a)."""
+    blocks = (len(theta) - 1) // window
+    if blocks < 3:
+        return np.zeros(0, dtype=int)
+    means = np.asarray(theta[1: 1 + blocks * window], float).reshape(blocks, window).mean(axis=1)
+    sign = np.sign(np.diff(means))
+    known = np.flatnonzero(sign)
+    if known.size == 0:
+        return np.zeros(0, dtype=int)
+    filled = sign[known[np.maximum(np.searchsorted(known, np.arange(sign.size), side="right") - 1, 0)]]
+    filled[: known[0]] = 0.0  # no sign before the first non-zero velocity
+    j = np.flatnonzero((filled[1:] != filled[:-1]) & (filled[:-1] != 0)) + 1  # sign changes across mean j
+    return 1 + j * window + window // 2
+
+
 class BoutsConfig(Observable):
     """Smoothing ``window`` (time), histogram reach ``max_length`` (time), nu cutoff ``t_min`` (time;
     None: chosen per group by least KS distance among cutoffs of at least ``scan_from`` windows),
