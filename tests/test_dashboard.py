@@ -105,13 +105,60 @@ def test_constvel_figure_puts_measured_against_predicted():
     assert fig.data[1].x[0] == -fig.data[1].x[1] == -fig.data[1].y[1]  # the identity line, symmetric
 
 
+def test_conventions_colour_by_log_colours_and_a_slope_line_that_stays_positive():
+    """Axis titles carry symbols and units; psi1 is ticked in multiples of pi; D on a map is log10; a
+    colour-by column pools the runs; the D slope line never goes below half the smallest D (log axes)."""
+    summary = pd.DataFrame({"group": range(4), "energy": [0.8, 0.9, 1.0, 1.1], "alpha": 1.0, "alpha_lo": 0.95,
+                            "alpha_hi": 1.05, "D": [1e-3, 0.3, 0.33, 0.37], "D_lo": 0.0, "D_hi": 0.4,
+                            "run": ["a/x", "a/x", "b/y", "b/y"], "J1_over_J2": [0.2, 0.4, 0.2, 0.4],
+                            "psi1": [1.0, 1.0, 4.0, 4.0], "phase_difference": [0.4, 1.2, 0.4, 1.2]})
+    fig = figures.alpha_energy_figure(summary)
+    assert fig.layout.xaxis.title.text == "energy E [k L²]" and fig.layout.yaxis.title.text == "MSD exponent α"
+    assert "group %{customdata[0]}" in fig.data[0].hovertemplate and "n = " in fig.data[0].hovertemplate
+    by = figures.alpha_energy_figure(summary, by="phase_difference")
+    assert [t.name for t in by.data] == ["φ₁ − φ₂ = 0.4", "φ₁ − φ₂ = 1.2"] and all(len(t.x) == 2 for t in by.data)
+    assert figures.colour_choices(summary) == ["run and family", "run", "J1_over_J2", "psi1", "phase_difference"]
+    with pytest.raises(ValueError, match="cannot colour by"):
+        figures.alpha_energy_figure(summary, by="nothing")
+    line = [t for t in figures.d_energy_figure(summary, log_axes=True).data if "0.32" in t.name][0]
+    assert min(line.y) >= 0.5 * summary.D.min()
+    heat = figures.phase_map_figure(summary, "J1_over_J2", "psi1", "D")
+    np.testing.assert_allclose(np.nanmin(np.asarray(heat.data[0].z, float)), np.log10(1e-3))
+    assert heat.data[0].colorbar.title.text == "log₁₀ D" and list(heat.layout.yaxis.ticktext)[:3] == ["0", "π/2", "π"]
+    assert heat.layout.template.layout.xaxis.exponentformat == "power"
+
+
+def test_sections_turning_points_spectra_and_comparison_figures(rng):
+    points = pd.DataFrame({"energy": np.repeat([0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8], 50),
+                           "J1_over_J2": rng.random(400), "psi1": 2 * np.pi * rng.random(400)})
+    panels = figures.poincare_panels_figure(points)
+    assert len(panels.data) == figures.MAX_PANELS  # eight energies: six evenly chosen
+    assert [a.text for a in panels.layout.annotations] == ["E = 0.1", "E = 0.2", "E = 0.4", "E = 0.5", "E = 0.7", "E = 0.8"]
+    assert all(np.asarray(t.z).sum() > 0 for t in panels.data)
+    t = np.arange(0, 200.0, 0.5)
+    series = pd.DataFrame({"trajectory": 0, "time": t, "theta": np.sin(2 * np.pi * t / 40)})  # turns every 20
+    turns = figures.turning_points_figure(series, window=2.0)
+    np.testing.assert_allclose(turns.data[1].x, 10.0 + 20.0 * np.arange(10), atol=1.0)  # the extrema of sin
+    coarse = pd.DataFrame({"trajectory": 0, "time": np.arange(0, 3000.0, 2.5), "theta": rng.standard_normal(1200)})
+    assert "Nyquist" in figures.spectrum_figure(coarse).layout.title.text and figures.nyquist_warning(coarse)
+    assert figures.nyquist_warning(series) is None
+    from engine import comparison
+
+    base = pd.DataFrame({"group": [0, 1], "energy": [0.3, 0.6], "alpha": [1.9, 1.5], "alpha_lo": [1.85, 1.45],
+                         "alpha_hi": [1.95, 1.55]})
+    moved = base.assign(alpha=[1.9, 1.8], alpha_lo=[1.85, 1.75], alpha_hi=[1.95, 1.85])
+    fig = figures.comparison_figure(comparison.paired(base, moved))
+    assert sorted(t.name for t in fig.data) == ["consistent", "differ"]
+
+
 def test_empty_inputs_give_a_message_not_an_error():
     for fig in (figures.alpha_energy_figure(pd.DataFrame()), figures.nu_alpha_figure(pd.DataFrame()),
                 figures.poincare_figure(pd.DataFrame()), figures.theta_figure(pd.DataFrame()),
                 figures.spectrum_figure(pd.DataFrame()), figures.moments_figure(pd.DataFrame()),
                 figures.constvel_figure(pd.DataFrame()), figures.msd_fit_figure(pd.DataFrame(), None, None),
                 figures.zeta_figure(None), figures.bouts_figure(pd.DataFrame(), None),
-                figures.nu_scan_figure(pd.DataFrame(), None)):
+                figures.nu_scan_figure(pd.DataFrame(), None), figures.poincare_panels_figure(pd.DataFrame()),
+                figures.turning_points_figure(pd.DataFrame(), 10.0), figures.comparison_figure(pd.DataFrame())):
         assert fig.layout.annotations and fig.layout.annotations[0].text
 
 
@@ -552,6 +599,8 @@ def test_a_zoom_survives_two_polls_of_a_running_run(browser, store):
             return [el.data[0] !== window.firstTrace, el.layout.xaxis.range];""")
         assert redrawn  # the poll did redraw the running run's figure
         np.testing.assert_allclose(xr, [0.5, 0.7])
+        d_range = browser.execute_script("return document.querySelector('#d-graph .js-plotly-plot').layout.xaxis.range")
+        np.testing.assert_allclose(d_range, [0.5, 0.7])  # alpha and D share the energy axis
     finally:
         shutil.rmtree(live.parent)
     assert severe_console_errors(browser) == []

@@ -8,6 +8,7 @@ import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -109,6 +110,34 @@ def test_a_label_names_the_run_in_the_catalogue_and_the_legend(tmp_path):
     assert set(summary.label) == {"half the time step"}
     assert figures.alpha_energy_figure(summary).data[0].name == "half the time step"
     assert "--label" in one_error_line(cli("run", str(TINY), "--store", str(store), "--label", "x" * 81))
+    # the catalogue and `list` say how the run was made: its overrides, description, replicas, dt and T
+    assert cat.overrides.tolist() == ["integrate.duration=200.0; observe.msd.segment=50.0"]
+    assert (cat.description.iloc[0], cat.replicas.iloc[0], cat["dt"].iloc[0], cat.duration.iloc[0]) == \
+        ("runner tests", 3, 0.01, 200.0)
+    header = listing.stdout.splitlines()[0].split()
+    assert {"replicas", "dt", "duration", "started", "overrides", "description"} <= set(header)
+
+
+def test_show_exports_a_table_as_csv_or_json(reference_run, tmp_path):
+    """`show --format csv|json` writes every row and column of the stored table, value for value, to
+    standard output or to --out."""
+    store, path = reference_run
+    stored = store.read_table("tiny", path.name, "summary")
+    out = cli("show", f"tiny/{path.name}", "--store", str(store.root), "--format", "csv")
+    assert out.returncode == 0, out.stderr
+    import io
+
+    pd.testing.assert_frame_equal(pd.read_csv(io.StringIO(out.stdout)), stored, check_dtype=False, rtol=0, atol=0)
+    target = tmp_path / "bouts.json"
+    out = cli("show", "tiny", "--store", str(store.root), "--format", "json", "--table", "bouts", "--out", str(target))
+    assert out.returncode == 0 and out.stdout == "" and "rows written" in out.stderr
+    bouts = store.read_table("tiny", path.name, "bouts")
+    got = pd.read_json(target, orient="records")
+    assert len(got) == len(bouts) and list(got.columns) == list(bouts.columns)
+    np.testing.assert_allclose(got["count"], bouts["count"])
+    text = tmp_path / "summary.txt"
+    assert cli("show", "tiny", "--store", str(store.root), "--out", str(text)).returncode == 0
+    assert text.read_text().startswith("status complete") and " alpha " in text.read_text()
 
 
 def test_a_closed_pipe_ends_quietly(reference_run):

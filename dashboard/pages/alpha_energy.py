@@ -26,7 +26,29 @@ layout = html.Div([
     components.graph("alpha-graph", "alpha_energy"),
     components.graph("d-graph", "D_energy"),
     dcc.Location(id="ae-location", refresh=True),
+    dcc.Store(id="ae-shared-axis"),
 ])
+
+# alpha and D share the energy axis: a zoom or pan of one moves the other (in the browser, no round trip);
+# skipped when the two axes differ in type (log energy on one only), where ranges are not comparable
+dash.clientside_callback(
+    """function(a, b) {
+        const ids = ['alpha-graph', 'd-graph'];
+        const from = dash_clientside.callback_context.triggered.map(t => t.prop_id.split('.')[0])[0];
+        const i = ids.indexOf(from);
+        if (i < 0) return dash_clientside.no_update;
+        const src = document.querySelector('#' + ids[i] + ' .js-plotly-plot');
+        const dst = document.querySelector('#' + ids[1 - i] + ' .js-plotly-plot');
+        if (!src || !dst || !src.layout || !dst.layout || src.layout.xaxis.type !== dst.layout.xaxis.type)
+            return dash_clientside.no_update;
+        const r = src.layout.xaxis.range, q = dst.layout.xaxis.range;
+        if (!r || (q && Math.abs(r[0] - q[0]) < 1e-12 && Math.abs(r[1] - q[1]) < 1e-12)) return dash_clientside.no_update;
+        const update = src.layout.xaxis.autorange ? {'xaxis.autorange': true} : {'xaxis.range': r.slice()};
+        Plotly.relayout(dst, update);
+        return r;
+    }""",
+    Output("ae-shared-axis", "data"), Input("alpha-graph", "relayoutData"), Input("d-graph", "relayoutData"),
+    prevent_initial_call=True)
 
 
 def _summary(refs):
