@@ -14,6 +14,7 @@ import dash
 from dash import Input, Output, ctx, dcc, html, no_update
 
 from . import state
+from .components import IMAGE_FORMATS
 from .data import parse_run_ref
 
 POLL_MS = 3000
@@ -63,7 +64,11 @@ def create_app(store: str | Path = "results") -> dash.Dash:
                     title="threebody", suppress_callback_exceptions=True)
     nav = html.Nav([html.Span("threebody", className="brand")] +
                    [dcc.Link(page["name"], href=page["relative_path"], id=f"nav-{page['module'].split('.')[-1]}")
-                    for page in sorted(dash.page_registry.values(), key=lambda p: p.get("order", 99))])
+                    for page in sorted(dash.page_registry.values(), key=lambda p: p.get("order", 99))] +
+                   [html.Label(["figures save as ", dcc.RadioItems(id="image-format", options=list(IMAGE_FORMATS),
+                                                                   value=IMAGE_FORMATS[0], inline=True, persistence=True,
+                                                                   persistence_type="session")],
+                               className="image-format")])
     app.layout = html.Div([
         nav,
         dcc.Location(id="address", refresh=False),

@@ -2,10 +2,11 @@
 button that downloads the data behind a page as CSV."""
 from __future__ import annotations
 
+import json
 import re
 
 import pandas as pd
-from dash import Input, Output, callback, dcc, html
+from dash import Input, Output, callback, clientside_callback, dcc, html
 from dash.exceptions import PreventUpdate
 
 from .data import StoreError
@@ -21,10 +22,16 @@ def export_name(figure: str, refs=()) -> str:
     return re.sub(r"[^A-Za-z0-9_.+-]", "-", "_".join(p for p in ("threebody", figure, runs) if p))
 
 
-def config(figure: str, refs=()) -> dict:
-    """A dcc.Graph config whose camera button saves an SVG (vector, for papers) named by export_name."""
-    return {"displaylogo": False, "toImageButtonOptions": {"format": "svg", "filename": export_name(figure, refs),
-                                                           "scale": 2}}
+IMAGE_FORMATS = ("svg", "png")
+"""What a figure's camera button saves: SVG (vector, for a paper; the default) or PNG (at twice the
+screen's resolution); chosen once for every page in the navigation bar."""
+
+
+def config(figure: str, refs=(), image_format: str = "svg") -> dict:
+    """A dcc.Graph config whose camera button saves an ``image_format`` file named by export_name."""
+    image_format = image_format if image_format in IMAGE_FORMATS else IMAGE_FORMATS[0]
+    return {"displaylogo": False, "toImageButtonOptions": {"format": image_format,
+                                                           "filename": export_name(figure, refs), "scale": 2}}
 
 
 def graph(graph_id: str, figure: str, **style) -> dcc.Loading:
@@ -34,15 +41,24 @@ def graph(graph_id: str, figure: str, **style) -> dcc.Loading:
 
 
 def name_exports(graphs: dict[str, str], runs, *inputs) -> None:
-    """Register the callback that names each graph's SVG export after the runs it shows: ``graphs`` maps
-    graph ids to figure names, ``runs(*values)`` gives the run references from the ``inputs``' values."""
-    @callback(*[Output(g, "config") for g in graphs], *inputs)
+    """Register the callback that names each graph's image export after the runs it shows, in the format
+    chosen in the navigation bar (``image-format``): ``graphs`` maps graph ids to figure names,
+    ``runs(*values)`` gives the run references from the ``inputs``' values."""
+    @callback(*[Output(g, "config") for g in graphs], *inputs, Input("image-format", "value"))
     def _name(*values):
+        *values, image_format = values
         try:
             refs = runs(*values)
         except (StoreError, ValueError):
             refs = []
-        return [config(name, refs) for name in graphs.values()]
+        configs = [config(name, refs, image_format) for name in graphs.values()]
+        return configs if len(configs) > 1 else configs[0]  # one Output takes the value itself
+
+    for graph_id in graphs:  # dcc.Graph replots only for a new figure: apply a new config to the plot now
+        clientside_callback(f"""function(config) {{
+            const el = document.querySelector({json.dumps('#' + graph_id + ' .js-plotly-plot')});
+            if (el && el.data && el.layout) Plotly.react(el, el.data, el.layout, config);
+        }}""", Input(graph_id, "config"), prevent_initial_call=True)
 
 
 def csv_button(prefix: str, text: str = "Download data (CSV)") -> html.Span:

@@ -59,3 +59,5 @@ def test_export_names_say_what_and_which_run():
     assert export_name("msd_group3", ["a/1", "b/2", "c/3"]) == "threebody_msd_group3_a_1+2"
     assert export_name("poincare", [None]) == "threebody_poincare"
     assert config("x")["toImageButtonOptions"]["format"] == "svg"
+    assert config("x", image_format="png")["toImageButtonOptions"]["format"] == "png"
+    assert config("x", image_format="exe")["toImageButtonOptions"]["format"] == "svg"  # only the known formats

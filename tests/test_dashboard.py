@@ -417,15 +417,25 @@ def test_every_page_loads_with_data(browser, store, tmp_path):
 
 
 def select_only(driver, study):
-    """On the runs page, tick exactly the runs of ``study``."""
+    """On the runs page, tick exactly the runs of ``study`` (ticking again where a tick was lost to a
+    redraw of the table by the poll)."""
     driver.get(driver.base + "/")
     wait_for(driver, "return document.querySelectorAll('#runs-table tbody tr input[type=checkbox]').length >= 4")
-    rows = driver.execute_script("return Array.from(document.querySelectorAll('#runs-table tbody tr')).slice(1)"
-                                 ".map(r => [r.innerText, r.querySelector('input').checked])")
-    for i, (text, checked) in enumerate(rows):
-        if (text.split()[0] == study) != checked:
-            driver.execute_script(f"document.querySelectorAll('#runs-table tbody tr input[type=checkbox]')[{i}].click()")
-    wait_for(driver, f"return document.getElementById('runs-selection').innerText.includes('{study}/')")
+    done = f"""const t = document.getElementById('runs-selection').innerText;
+        return t.startsWith('selected: ') && t.slice(10).split(', ').every(r => r.startsWith('{study}/'));"""
+    for _ in range(3):
+        rows = driver.execute_script("return Array.from(document.querySelectorAll('#runs-table tbody tr')).slice(1)"
+                                     ".map(r => [r.innerText, r.querySelector('input').checked])")
+        for i, (text, checked) in enumerate(rows):
+            if (text.split()[0] == study) != checked:
+                driver.execute_script(f"document.querySelectorAll('#runs-table tbody tr input[type=checkbox]')[{i}].click()")
+                time.sleep(0.3)
+        try:
+            return wait_for(driver, done, 8)
+        except AssertionError:
+            continue
+    raise AssertionError(f"could not select only {study}: "
+                         + driver.execute_script("return document.getElementById('runs-selection').innerText"))
 
 
 def test_phase_map_and_poincare_pages_show_a_sections_run(browser, store, tmp_path):
@@ -628,6 +638,12 @@ def test_a_csv_download_is_the_stored_table(browser, store, tmp_path):
     config = browser.execute_script("return document.querySelector('#alpha-graph .js-plotly-plot')._context"
                                     ".toImageButtonOptions")
     assert config["format"] == "svg" and config["filename"] == name[:-4]
+    browser.find_element("css selector", "#image-format input[value=png]").click()  # PNG instead, on every page
+    wait_for(browser, "return document.querySelector('#alpha-graph .js-plotly-plot')._context"
+                      ".toImageButtonOptions.format === 'png'")
+    browser.find_element("id", "nav-levy").click()
+    wait_for(browser, "const el = document.querySelector('#levy-graph .js-plotly-plot'); "
+                      "return el && el._context.toImageButtonOptions.format === 'png'")
 
 
 def test_poincare_panels_compare_the_runs_and_show_the_turning_points(browser, store, tmp_path):
