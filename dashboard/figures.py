@@ -658,9 +658,10 @@ def coloured_section_figure(crossings: pd.DataFrame, column: str = "alpha", bins
     return fig
 
 
-def comparison_figure(pairs: pd.DataFrame, names: tuple[str, str] = ("a", "b")) -> go.Figure:
-    """alpha_b - alpha_a per group against E with its 95% half-width (engine.comparison.paired); groups
-    whose widened intervals overlap (or |d alpha| <= 0.02) in blue, the others in red."""
+def comparison_figure(pairs: pd.DataFrame, names: tuple[str, str] = ("a", "b"), statistic: str = "α") -> go.Figure:
+    """alpha_b - alpha_a (or another statistic, named ``statistic``) per group against E with its 95%
+    half-width (engine.comparison.paired); groups whose widened intervals overlap (or |d| <= 0.02) in
+    blue, the others in red."""
     if pairs.empty:
         return empty_figure("no groups in common")
     fig = go.Figure()
@@ -669,8 +670,66 @@ def comparison_figure(pairs: pd.DataFrame, names: tuple[str, str] = ("a", "b")) 
             x=df.energy, y=df.d_alpha, mode="markers", error_y=dict(type="data", array=df.d_err),
             marker=dict(color="#2166ac" if ok else "#b2182b", size=8), name="consistent" if ok else "differ",
             customdata=np.column_stack([df.group, df.alpha_a, df.alpha_b]),
-            hovertemplate="group %{customdata[0]}<br>E = %{x:.5g}<br>α: %{customdata[1]:.4f} → %{customdata[2]:.4f}"
-                          "<br>Δα = %{y:.3g} ± %{error_y.array:.3g}<extra></extra>"))
+            hovertemplate=f"group %{{customdata[0]}}<br>E = %{{x:.5g}}<br>{statistic}: %{{customdata[1]:.4f}} → "
+                          f"%{{customdata[2]:.4f}}<br>Δ{statistic} = %{{y:.3g}} ± %{{error_y.array:.3g}}<extra></extra>"))
     fig.add_hline(y=0, line_color="gray")
-    fig.update_layout(xaxis_title=label("energy"), yaxis_title=f"Δα = α({names[1]}) − α({names[0]})", template=TEMPLATE)
+    fig.update_layout(xaxis_title=label("energy"), yaxis_title=f"Δ{statistic} = {statistic}({names[1]}) − {statistic}({names[0]})",
+                      template=TEMPLATE)
+    return fig
+
+
+def line_splitting_figure(series: pd.DataFrame, centre: float = np.sqrt(1.5), half_width: float = 0.25) -> go.Figure:
+    """The d theta/dt spectrum of each kept trajectory around ``centre`` (Welch, 4 segments; log power),
+    with its two strongest lines marked (engine.analysis.line_splitting; paper Fig. 2 b/f)."""
+    from scipy import signal as sg
+
+    from engine.analysis import line_splitting
+
+    if series.empty:
+        return empty_figure("no series kept")
+    fig = go.Figure()
+    for key, one in series.groupby("trajectory"):
+        one = one.sort_values("time")
+        dt = float(np.median(np.diff(one.time.to_numpy())))
+        vel = np.diff(one.theta.to_numpy()) / dt
+        f, p = sg.welch(vel - vel.mean(), fs=1 / dt, nperseg=max(256, vel.size // 4))
+        w = 2 * np.pi * f
+        band = (w > centre * (1 - half_width)) & (w < centre * (1 + half_width))
+        r = line_splitting(one.theta.to_numpy(), dt, centre, half_width)
+        name = f"E = {one.energy.iloc[0]:.3g}" if "energy" in one else f"trajectory {key}"
+        fig.add_trace(go.Scatter(x=w[band], y=p[band], mode="lines", name=f"{name}: lines {r.omega_1:.4f}, {r.omega_2:.4f}"))
+    fig.add_vline(x=centre, line_dash="dash", line_color="red", annotation_text="√(3/2)")
+    fig.update_layout(yaxis_type="log", xaxis_title=label("omega"), yaxis_title="power of dθ₁/dt", template=TEMPLATE)
+    return fig
+
+
+def zeta_groups_figure(summary: pd.DataFrame) -> go.Figure:
+    """zeta(q) of each group in ``summary`` (one line each, named by E), with the uncorrelated walk's
+    zeta = q/2 and the ballistic zeta = q (SI fractional moments)."""
+    cols = sorted((c for c in summary.columns if c.startswith("zeta_") and c[5:6].isdigit()), key=lambda c: float(c[5:]))
+    if summary.empty or not cols:
+        return empty_figure("no fractional moments")
+    q = np.array([float(c[5:]) for c in cols])
+    fig = go.Figure()
+    for _, row in summary.iterrows():
+        fig.add_trace(go.Scatter(x=q, y=row[cols].to_numpy(float), mode="lines+markers",
+                                 name=f"E = {row.energy:.3g}, group {int(row.group)}, α = {row.alpha:.2f}"))
+    for slope, name, dash_ in ((0.5, "ζ = q/2 (uncorrelated walk)", "dash"), (1.0, "ζ = q (ballistic)", "dot")):
+        fig.add_trace(go.Scatter(x=[0, q.max()], y=[0, slope * q.max()], mode="lines", name=name,
+                                 line=dict(color="gray", dash=dash_)))
+    fig.update_layout(xaxis_title="moment order q", yaxis_title="ζ(q)", template=TEMPLATE)
+    return fig
+
+
+def rotation_rate_figure(rates: pd.DataFrame) -> go.Figure:
+    """Mean rotation rate theta1(T)/T per group against phi2 - phi1, one series per mass set (``masses``)."""
+    if rates.empty:
+        return empty_figure("no runs")
+    fig = go.Figure()
+    for masses, df in rates.groupby("masses", sort=False):
+        x = np.mod(df.phase_2 - df.phase_1, 2 * np.pi) if {"phase_1", "phase_2"} <= set(df.columns) else df.group
+        fig.add_trace(go.Scatter(x=x, y=df.rate, mode="markers+lines", name=f"masses {masses}"))
+    fig.add_hline(y=0, line_color="gray")
+    fig.update_layout(xaxis=dict(title="φ₂ − φ₁ [rad]", **pi_ticks()), yaxis_title=f"θ₁(T)/T [rad / {TIME}]",
+                      template=TEMPLATE)
     return fig

@@ -285,3 +285,59 @@ def lowest_decade(omega: np.ndarray) -> tuple[float, float]:
     first bin is distorted by the window and the mean removal) to ten times that."""
     d = float(omega[1] - omega[0])
     return 2 * d, 20 * d
+
+
+@dataclass
+class LineSplitting:
+    """Two spectral lines near a frequency and their beat (paper Fig. 2 b/f).
+
+    ``omega_1`` <= ``omega_2``: the two strongest local maxima of the angular-velocity spectrum within the
+    band (equal when there is one); ``ratio``: the weaker's power over the stronger's (0 for one line); ``resolution``: the spectrum's bin spacing;
+    ``beat_period``: the period of the strongest slow modulation of the band's amplitude (the Hilbert
+    envelope of the band-passed velocity), to compare with 2 pi / (omega_2 - omega_1)."""
+
+    omega_1: float
+    omega_2: float
+    ratio: float
+    resolution: float
+    beat_period: float
+
+    @property
+    def splitting(self) -> float:
+        return self.omega_2 - self.omega_1
+
+    @property
+    def predicted_beat(self) -> float:
+        return 2 * np.pi / self.splitting if self.splitting > 0 else np.inf
+
+
+def line_splitting(theta: np.ndarray, sample_dt: float, centre: float, half_width: float = 0.25,
+                   segments: int = 4, min_separation: int = 3) -> LineSplitting:
+    """The splitting of the line at ``centre`` (angular frequency) in the spectrum of d theta/dt.
+
+    Welch spectrum of the velocity with ``segments`` segments (resolution 2 pi segments / T); local maxima
+    inside centre (1 -+ half_width); the strongest, and the strongest of those at least ``min_separation``
+    bins from it.  The beat: the velocity band-passed to that band (FFT mask), its Hilbert envelope, and
+    the period of the envelope's periodogram maximum above the lowest four bins (the slow drift)."""
+    vel = np.diff(np.asarray(theta, float)) / sample_dt
+    vel = vel - vel.mean()
+    n = vel.size
+    f, p = signal.welch(vel, fs=1 / sample_dt, nperseg=max(256, n // segments))
+    omega = 2 * np.pi * f
+    band = np.flatnonzero((omega > centre * (1 - half_width)) & (omega < centre * (1 + half_width)))
+    peaks = band[1:-1][(p[band[1:-1]] >= p[band[:-2]]) & (p[band[1:-1]] >= p[band[2:]])]
+    if peaks.size == 0:
+        return LineSplitting(np.nan, np.nan, np.nan, float(omega[1] - omega[0]), np.nan)
+    first = peaks[np.argmax(p[peaks])]
+    apart = peaks[np.abs(peaks - first) >= min_separation]
+    second = apart[np.argmax(p[apart])] if apart.size else first
+    w1, w2 = sorted((float(omega[first]), float(omega[second])))
+    ratio = float(p[second] / p[first]) if apart.size else 0.0
+    spectrum = np.fft.rfft(vel)
+    w = 2 * np.pi * np.fft.rfftfreq(n, sample_dt)
+    spectrum[(w < centre * (1 - half_width)) | (w > centre * (1 + half_width))] = 0.0
+    envelope = np.abs(signal.hilbert(np.fft.irfft(spectrum, n)))
+    env = np.abs(np.fft.rfft(envelope - envelope.mean())) ** 2
+    we = 2 * np.pi * np.fft.rfftfreq(n, sample_dt)
+    k = 4 + int(np.argmax(env[4:]))
+    return LineSplitting(w1, w2, ratio, float(omega[1] - omega[0]), float(2 * np.pi / we[k]))

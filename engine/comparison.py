@@ -24,25 +24,28 @@ TIE = 0.02
 a regular orbit's replicas are nearly identical, so its bootstrap interval is far narrower)."""
 
 
-def _widened(summary: pd.DataFrame) -> tuple[pd.Series, pd.Series]:
-    sys = summary["alpha_sys"].fillna(0.0) if "alpha_sys" in summary else 0.0
-    return summary["alpha_lo"] - sys, summary["alpha_hi"] + sys
+def _widened(summary: pd.DataFrame, column: str) -> tuple[pd.Series, pd.Series]:
+    sys = summary[f"{column}_sys"].fillna(0.0) if f"{column}_sys" in summary else 0.0
+    return summary[f"{column}_lo"] - sys, summary[f"{column}_hi"] + sys
 
 
-def paired(a: pd.DataFrame, b: pd.DataFrame) -> pd.DataFrame:
-    """alpha of the groups both summaries have, one row per group: ``energy`` (of a; NaN where a summary has none), ``alpha_a``,
+def paired(a: pd.DataFrame, b: pd.DataFrame, column: str = "alpha") -> pd.DataFrame:
+    """``column`` (alpha, or any statistic with ``_lo``/``_hi`` interval columns and an optional ``_sys``
+    systematic, such as nu) of the groups both summaries have, one row per group (the result's columns
+    keep alpha's names whatever ``column`` is): ``energy`` (of a; NaN where a summary has none), ``alpha_a``,
     ``alpha_b``, their widened intervals ``lo_a, hi_a, lo_b, hi_b``, ``d_alpha`` = b - a, ``d_err`` (its 95%
     half-width, see the module docstring), ``overlap`` (the widened intervals overlap) and ``consistent``
     (overlap, or |d alpha| <= TIE).  Groups are matched by index; a ValueError names the first group whose
     energies differ (the runs are not of the same groups)."""
-    cols = ["group", "alpha", "alpha_lo", "alpha_hi"]
+    cols = ["group", column, f"{column}_lo", f"{column}_hi"]
     for name, df in (("first", a), ("second", b)):
         missing = [c for c in cols if c not in df]
         if missing:
             raise ValueError(f"the {name} run's summary has no {', '.join(missing)}")
     a, b = (df if "energy" in df else df.assign(energy=np.nan) for df in (a, b))
     cols.insert(1, "energy")
-    left, right = (df.assign(lo=_widened(df)[0], hi=_widened(df)[1])[cols + ["lo", "hi"]] for df in (a, b))
+    left, right = (df.assign(lo=_widened(df, column)[0], hi=_widened(df, column)[1])[cols + ["lo", "hi"]]
+                   .rename(columns={column: "alpha"}) for df in (a, b))
     both = left.merge(right, on="group", suffixes=("_a", "_b"))
     off = ~np.isclose(both.energy_a, both.energy_b, rtol=SAME_ENERGY, atol=0.0, equal_nan=True)
     if off.any():

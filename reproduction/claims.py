@@ -19,8 +19,9 @@ import numpy as np
 import pandas as pd
 
 from engine import comparison
-from engine.analysis import lowest_decade, spectra, spectral_slope
+from engine.analysis import line_splitting, lowest_decade, spectra, spectral_slope
 from engine.regimes import BALLISTIC_FROM, DIFFUSIVE_WITHIN, non_rotating
+from engine.tails import MIN_TAIL
 from engine.store import Manifest
 
 AGREES, DISAGREES, NO_DATA = "agrees", "disagrees", "no data"
@@ -338,6 +339,190 @@ def spectrum_claims(series: pd.DataFrame, source: str = "") -> list[Claim]:
     return out
 
 
+BEAT_ENERGY = 0.28
+LINE_RATIO = 0.1
+"""The weaker of two lines counts as a line when its power is at least this share of the stronger's."""
+BEAT_TOLERANCE = 0.2
+
+
+def beat_claim(series: pd.DataFrame, source: str = "") -> Claim:
+    """Fig. 2 b/f: at E = 0.28 "the degenerate frequency sqrt(3/2) splits and a beating phenomenon is
+    observed" (the periodic energy transfer between the two degenerate modes).
+
+    Ours (engine.analysis.line_splitting): the two strongest local maxima of the d theta/dt spectrum
+    within 25% of sqrt(3/2) (Welch, 4 segments of the kept series), and the period of the slow
+    modulation of that band's amplitude (its Hilbert envelope).  Criterion, written before the run: two
+    lines, at least 3 resolution bins apart, the weaker with at least LINE_RATIO of the stronger's power,
+    and the envelope's period within BEAT_TOLERANCE of 2 pi / (omega_2 - omega_1), the beat the two lines
+    imply.  The E = 0.02 trajectory is measured the same way and reported beside it."""
+    paper = "E = 0.28: the degenerate line sqrt(3/2) splits in two and theta beats (Fig. 2 b/f)"
+    crit = (f"two lines >= 3 bins apart, the weaker >= {LINE_RATIO:g} of the stronger's power; envelope period "
+            f"within {BEAT_TOLERANCE:.0%} of 2 pi / splitting")
+    if series.empty or "energy" not in series:
+        return Claim("beat", paper, "no series kept", crit, NO_DATA, source)
+    found = {}
+    for e, one in series.groupby(series.energy.round(4)):
+        one = one[one.trajectory == one.trajectory.iloc[0]].sort_values("time")
+        found[e] = line_splitting(one.theta.to_numpy(), float(np.median(np.diff(one.time.to_numpy()))), OMEGA_DEGENERATE)
+    e = min(found, key=lambda x: abs(x - BEAT_ENERGY))
+    if abs(e - BEAT_ENERGY) > 0.01:
+        return Claim("beat", paper, f"no series at E = {BEAT_ENERGY}", crit, NO_DATA, source)
+    r = found[e]
+    two = r.ratio >= LINE_RATIO and r.splitting >= 3 * r.resolution
+    beats = two and abs(r.beat_period / r.predicted_beat - 1) <= BEAT_TOLERANCE
+    low = min(found, key=lambda x: abs(x - 0.02))
+    lo = found[low]
+    ours = (f"lines at omega = {r.omega_1:.4f} and {r.omega_2:.4f} (splitting {r.splitting:.3g} = "
+            f"{r.splitting / r.resolution:.0f} bins, power ratio {r.ratio:.2f}); envelope period {r.beat_period:.4g} "
+            f"against 2 pi / splitting = {r.predicted_beat:.4g}; at E = {low:g}: splitting {lo.splitting:.3g} "
+            f"({lo.splitting / lo.resolution:.0f} bins), ratio {lo.ratio:.2f}")
+    return Claim("beat", paper, ours, crit, _verdict(beats), source)
+
+
+# ----------------------------------------------------------------------------- moments at alpha = 1 (SI)
+
+ZETA_ENERGIES = (0.9, 1.3)
+ZETA_DEPARTS = 0.1
+"""A slope of zeta(q) departs from the uncorrelated walk's 1/2 when it differs by more than this: twice
+the window systematic of alpha (= zeta(2)) in the diffusive regime."""
+
+
+def diffusive_moments_claim(summary: pd.DataFrame, source: str = "") -> Claim:
+    """SI (fractional moments) and main text: even where alpha = 1 "the deviation of higher order moments
+    of the angular displacement from the expected linear relation of an uncorrelated random walk"
+    remains: zeta(q) is not q/2 at high q.
+
+    Ours: the bilinear fit of zeta(q) (slope below and above its break q_c) of every diffusive group
+    (|alpha - 1| <= 0.1) at E = 0.9 and E = 1.3.  Criterion, written before the run: at both energies at
+    least 2 diffusive groups, every one with its high-q slope above 1/2 + ZETA_DEPARTS (strong anomalous
+    diffusion: the large displacements grow faster than the walk's), and their median low-q slope within
+    ZETA_DEPARTS of 1/2 (the walk's scaling for the typical displacement)."""
+    paper = "alpha = 1 yet zeta(q) departs from q/2 at high q (SI fractional moments)"
+    crit = (f"at E = {ZETA_ENERGIES[0]} and {ZETA_ENERGIES[1]}: >= 2 diffusive groups, each with high-q slope > "
+            f"{0.5 + ZETA_DEPARTS:g}, median low-q slope within {ZETA_DEPARTS:g} of 0.5")
+    need = {"energy", "alpha", "zeta_slope_low", "zeta_slope_high", "zeta_q_c"}
+    if summary.empty or not need <= set(summary.columns):
+        return Claim("moments at alpha = 1", paper, "no fractional moments", crit, NO_DATA, source)
+    key = summary["energy_target"] if "energy_target" in summary else summary["energy"]
+    parts, ok = [], True
+    for e in ZETA_ENERGIES:
+        at = summary[np.isclose(key, e, atol=0.026) & ((summary.alpha - 1).abs() <= DIFFUSIVE_WITHIN)]
+        if len(at) < 2:
+            parts.append(f"E = {e}: {len(at)} diffusive group(s)")
+            ok = False
+            continue
+        high, low = at.zeta_slope_high.to_numpy(), at.zeta_slope_low.to_numpy()
+        ok &= bool(np.all(high > 0.5 + ZETA_DEPARTS) and abs(np.median(low) - 0.5) <= ZETA_DEPARTS)
+        parts.append(f"E = {e}: {len(at)} diffusive groups, high-q slopes {', '.join(f'{x:.2f}' for x in np.sort(high))} "
+                     f"(zeta(6) = {', '.join(f'{x:.2f}' for x in np.sort(at['zeta_6']))} against 3), median low-q slope "
+                     f"{np.median(low):.2f}, median q_c {np.median(at.zeta_q_c):.2f}")
+    return Claim("moments at alpha = 1", paper, "; ".join(parts), crit, _verdict(ok), source)
+
+
+# ----------------------------------------------------------------------------- the sections' named features (SI)
+
+STICK_BELOW, STICK_NEAR, STICK_SHARE = 0.1, 0.05, 0.9
+TRAP_BOX = (0.15, 0.35, np.pi - 0.5, np.pi + 0.5)
+"""(J1/J2 low, high, psi1 low, high) around the fixed point (0.25, pi)."""
+TRAP_SHARE, TRAP_DENSITY = 0.5, 2.0
+
+
+def _share_below(points: pd.DataFrame, below: float) -> pd.Series:
+    return points.assign(low=points.J1_over_J2 < below).groupby("trajectory").low.mean()
+
+
+def section_feature_claims(points: pd.DataFrame, source: str = "") -> list[Claim]:
+    """SI Poincare caption: (a) at E = 0.0075 "the trajectory sticks to J1/J2 = 0"; (b) at E = 0.2193 "the
+    J1/J2 = 0 line no longer traps trajectories"; (d) at E = 0.5605 "the J1/J2 = 0.25, psi1 = pi fixed
+    point still traps trajectories".
+
+    Ours, on the crossings of the random energy-shell states of paper_poincare (criteria written before the
+    run): sticking = some trajectory that comes within STICK_NEAR of J1/J2 = 0 keeps at least STICK_SHARE of
+    its crossings below STICK_BELOW; released = no trajectory does; trapped = some trajectory keeps at least
+    TRAP_SHARE of its crossings in TRAP_BOX and the crossing density there is at least TRAP_DENSITY times
+    the section's mean (over J1/J2 in [0, 1], psi1 in [0, 2 pi])."""
+    out = []
+    def at(e):
+        if points.empty:
+            return None
+        es = points.energy.round(4).unique()
+        near = min(es, key=lambda x: abs(x - e))
+        return points[points.energy.round(4) == near] if abs(near - e) < 1e-3 else None
+
+    for e, sticks in ((0.0075, True), (0.2193, False)):
+        crit = (f"{'some' if sticks else 'no'} trajectory reaching J1/J2 < {STICK_NEAR:g} keeps >= {STICK_SHARE:.0%} "
+                f"of its crossings below {STICK_BELOW:g}")
+        paper = (f"E = {e}: " + ("the trajectory sticks to J1/J2 = 0" if sticks else "the J1/J2 = 0 line no longer traps"))
+        pts = at(e)
+        if pts is None or pts.empty:
+            out.append(Claim("section features", paper, f"no crossings at E = {e}", crit, NO_DATA, source))
+            continue
+        near = pts.groupby("trajectory").J1_over_J2.min() < STICK_NEAR
+        share = _share_below(pts, STICK_BELOW)[near]
+        stuck = int((share >= STICK_SHARE).sum())
+        out.append(Claim("section features", paper,
+                         f"{int(near.sum())} of {pts.trajectory.nunique()} trajectories reach J1/J2 < {STICK_NEAR:g}; {stuck} "
+                         f"keep >= {STICK_SHARE:.0%} of their crossings below {STICK_BELOW:g} (shares "
+                         f"{', '.join(f'{x:.2f}' for x in np.sort(share.to_numpy())[::-1][:5])}"
+                         f"{', ...' if len(share) > 5 else ''})", crit, _verdict((stuck > 0) == sticks), source))
+    crit = (f"a trajectory with >= {TRAP_SHARE:.0%} of its crossings in J1/J2 in [{TRAP_BOX[0]}, {TRAP_BOX[1]}], "
+            f"psi1 in pi -+ 0.5, and a crossing density there >= {TRAP_DENSITY:g} x the mean")
+    paper = "E = 0.5605: the fixed point (J1/J2, psi1) = (0.25, pi) still traps trajectories"
+    pts = at(0.5605)
+    if pts is None or pts.empty:
+        out.append(Claim("section features", paper, "no crossings at E = 0.5605", crit, NO_DATA, source))
+        return out
+    inside = ((pts.J1_over_J2 >= TRAP_BOX[0]) & (pts.J1_over_J2 <= TRAP_BOX[1]) & (pts.psi1 >= TRAP_BOX[2])
+              & (pts.psi1 <= TRAP_BOX[3]))
+    share = inside.groupby(pts.trajectory).mean()
+    area = (TRAP_BOX[1] - TRAP_BOX[0]) * (TRAP_BOX[3] - TRAP_BOX[2]) / (2 * np.pi)
+    density = float(inside.mean() / area)
+    trapped = int((share >= TRAP_SHARE).sum())
+    out.append(Claim("section features", paper,
+                     f"{trapped} of {len(share)} trajectories keep >= {TRAP_SHARE:.0%} of their crossings in the box "
+                     f"(largest share {share.max():.2f}); crossing density in the box {density:.2f} x the mean",
+                     crit, _verdict(trapped > 0 and density >= TRAP_DENSITY), source))
+    return out
+
+
+# ----------------------------------------------------------------------------- robustness beyond alpha (SI Methods)
+
+def nu_robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim:
+    """SI Methods: "the PDF of bout durations ... do(es) not depend on dt, integrator or precision".
+
+    Ours: the tail exponent nu of every group that has at least MIN_TAIL bouts above its cutoff in both the
+    reference run (euler, dt 0.01, f64) and a variant, compared as alpha is (engine.comparison.paired on
+    nu and its 95% interval).  Criterion, written before the run: every such group's intervals overlap, or
+    |d nu| <= 0.02; at least 3 groups compared."""
+    paper = "the bout PDF (nu) does not depend on dt, integrator or precision (SI Methods)"
+    crit = f"every group with >= {MIN_TAIL} tail bouts in both: the 95% nu intervals overlap (or |d nu| <= 0.02); >= 3 groups"
+
+    def setting(m):
+        return m.integrator, float(m.dt if m.dt is not None else np.nan), m.precision
+
+    ref = [r for r in runs if setting(r[1]) == ("euler", 0.01, "f64")]
+    variants = [r for r in runs if setting(r[1]) != ("euler", 0.01, "f64")]
+    if not ref or not variants or "nu" not in ref[-1][2]:
+        return Claim("robustness of nu", paper, f"{len(runs)} run(s) with bouts", crit, NO_DATA)
+
+    def tail(s):
+        return s[s.n_bouts_tail >= MIN_TAIL] if "n_bouts_tail" in s else s.iloc[:0]
+
+    parts, ok, total = [], True, 0
+    for name, manifest, summary in variants:
+        if "nu" not in summary:
+            parts.append(f"{name}: no bouts")
+            continue
+        pairs = comparison.paired(tail(ref[-1][2]), tail(summary), "nu")
+        total += len(pairs)
+        ok &= bool(pairs.consistent.all())
+        integrator, dt, precision = setting(manifest)
+        parts.append(f"{integrator} dt={dt:g} {precision}: {int(pairs.consistent.sum())}/{len(pairs)} agree, max |d nu| "
+                     f"{np.nanmax(pairs.d_alpha.abs()) if len(pairs) else np.nan:.3g}")
+    return Claim("robustness of nu", paper, "; ".join(parts), crit, _verdict(ok and total >= 3),
+                 ", ".join([ref[-1][0]] + [v[0] for v in variants]))
+
+
 # ----------------------------------------------------------------------------- low energy
 
 def constvel_table(summary: pd.DataFrame, trajectories: pd.DataFrame, duration: float) -> pd.DataFrame:
@@ -455,6 +640,54 @@ def robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim:
                      f"{int(pairs.overlap.sum())}/{len(pairs)} overlap")
     return Claim("robustness", paper, "; ".join(parts), crit, _verdict(ok),
                  ", ".join([ref[-1][0]] + [v[0] for v in variants]))
+
+
+# ----------------------------------------------------------------------------- unequal masses (main text)
+
+UNEQUAL_SHARE = 0.1
+"""An unequal-mass run "does not rotate" when its fastest mean rotation is below this share of the
+equal-mass run's fastest, for the same initial modes."""
+
+
+def rotation_rates(summary: pd.DataFrame, trajectories: pd.DataFrame, duration: float) -> pd.DataFrame:
+    """Per group: the mean rotation rate theta1(T) / T, averaged over the replicas."""
+    rate = trajectories.assign(rate=trajectories.theta_final / duration).groupby("group").rate.mean()
+    return summary[["group", "energy", *[c for c in ("phase_1", "phase_2") if c in summary]]].assign(
+        rate=summary.group.map(rate).to_numpy())
+
+
+def unequal_mass_claim(runs: list[tuple[str, Manifest, pd.DataFrame, pd.DataFrame]]) -> Claim:
+    """Main text after eq. constVel: with one mass changed "this degeneracy is lifted and no cumulative
+    angular motion is observed".
+
+    ``runs``: (reference, manifest, summary, trajectories) of runs of paper_unequal_masses that differ in
+    [model] masses only.  Ours: each group's mean rotation rate theta1(T)/T; the equal-mass run (the
+    constVel regime, checked against eq. constVel by the low-energy claim) is the control.  Criterion,
+    written before the run: the control turns (its fastest group makes at least one full turn,
+    |rate| > 2 pi / T, which a bounded oscillation of theta1 cannot fake), and every unequal-mass run's
+    fastest |rate| is below UNEQUAL_SHARE of the control's."""
+    paper = "with one mass changed the degeneracy is lifted and there is no cumulative rotation (main text)"
+    crit = f"equal masses turn (max |rate| > 2 pi / T); each unequal-mass run: max |rate| < {UNEQUAL_SHARE:g} x equal's"
+    masses = lambda m: tuple(float(x) for x in (m.model or {}).get("masses", (1.0, 1.0, 1.0)))  # noqa: E731
+    control = [r for r in runs if len(set(masses(r[1]))) == 1]
+    others = [r for r in runs if len(set(masses(r[1]))) > 1]
+    if not control or not others:
+        return Claim("unequal masses", paper, f"{len(runs)} run(s): need the equal-mass run and at least one with a "
+                     "mass changed (--set model.masses=[1.0,1.0,1.5])", crit, NO_DATA)
+    ref, m, summary, traj = control[-1]
+    duration = float(m.duration)
+    fastest = float(rotation_rates(summary, traj, duration).rate.abs().max())
+    ok = fastest > 2 * np.pi / duration
+    parts = [f"equal masses: max |rate| {fastest:.3g} (2 pi / T = {2 * np.pi / duration:.2g})"]
+    for name, mo, s, t in others:
+        rates = rotation_rates(s, t, float(mo.duration)).rate.abs()
+        top = float(rates.max())
+        ok &= top < UNEQUAL_SHARE * fastest
+        turning = int((rates >= UNEQUAL_SHARE * fastest).sum())
+        parts.append(f"masses {list(masses(mo))}: max |rate| {top:.3g} ({top / fastest:.1%} of equal), {turning} of "
+                     f"{len(rates)} groups still turning")
+    return Claim("unequal masses", paper, "; ".join(parts), crit, _verdict(ok),
+                 ", ".join([ref] + [o[0] for o in others]))
 
 
 # ----------------------------------------------------------------------------- the atlas (SI "Mapping the phase space")

@@ -26,6 +26,7 @@ import plotly.graph_objects as go
 
 from dashboard import figures
 from dashboard.data import decimate
+from engine import comparison
 from engine.atlas import classified, regime_fractions
 from engine.regimes import regular_bound
 from engine.store import Manifest, Store, StoreError
@@ -33,7 +34,7 @@ from engine.store import Manifest, Store, StoreError
 from . import claims as C
 
 PAPER_STUDIES = ("paper_fig2_trajectories", "paper_msd_example", "paper_alpha_energy", "paper_alpha_energy_random",
-                 "paper_levy", "paper_poincare", "paper_low_energy", "paper_robustness")
+                 "paper_levy", "paper_poincare", "paper_low_energy", "paper_robustness", "paper_unequal_masses")
 ATLAS_STUDY = "atlas"
 """The atlas's claims come from ``atlas_cpu`` (``--full``: ``atlas_gpu``), stored under this key."""
 BEGIN, END = "<!-- report:begin -->", "<!-- report:end -->"
@@ -105,6 +106,7 @@ def build(runs: dict[str, list[Run]]) -> Report:
     _low_energy(rep, latest.get("paper_low_energy"))
     _poincare(rep, latest.get("paper_poincare"))
     _robustness(rep, runs.get("paper_robustness", []))
+    _unequal_masses(rep, runs.get("paper_unequal_masses", []))
     _atlas(rep, latest.get(ATLAS_STUDY))
     return rep
 
@@ -132,6 +134,14 @@ def _alpha_energy(rep: Report, runs: list[Run]) -> None:
     rep.claims.append(C.d_slope_claim(summary, source))
     rep.figures += [("alpha(E) by initial-condition type (paper Fig. alpha&D, top)", figures.alpha_energy_figure(summary)),
                     ("D(E), the paper's slope 0.32 dashed (paper Fig. alpha&D, bottom)", figures.d_energy_figure(summary))]
+    grid = next((r.table("summary") for r in runs if r.study.startswith("paper_alpha_energy") and
+                 "energy_target" in r.table("summary")), pd.DataFrame())  # the normal-mode grid: exact energies
+    rep.claims.append(C.diffusive_moments_claim(grid, runs[0].ref))
+    if len(grid):
+        at = grid[np.isclose(grid.energy_target.to_numpy()[:, None], C.ZETA_ENERGIES, atol=0.026).any(axis=1)
+                  & ((grid.alpha - 1).abs() <= C.DIFFUSIVE_WITHIN)]
+        rep.figures.append((f"zeta(q) of the diffusive groups at E = {C.ZETA_ENERGIES[0]} and {C.ZETA_ENERGIES[1]} "
+                            "(SI fractional moments)", figures.zeta_groups_figure(at)))
 
 
 def _msd_example(rep: Report, run: Run | None) -> None:
@@ -160,6 +170,11 @@ def _fig2(rep: Report, run: Run | None) -> None:
         series["energy"] = series.group.map(summary.energy)
         series["alpha"] = series.group.map(summary.alpha) if "alpha" in summary else np.nan
     rep.claims += C.spectrum_claims(series, run.ref)
+    rep.claims.append(C.beat_claim(series, run.ref))
+    if len(series):
+        low = series[series.energy.round(4).isin([0.02, 0.28])]
+        rep.figures.append(("Fig. 2 b/f: the d theta/dt spectrum near sqrt(3/2) at E = 0.02 (one line) and 0.28 (split)",
+                            figures.line_splitting_figure(low)))
     for e, one in series.groupby(series.energy.round(4)) if len(series) else []:
         rep.figures += [(f"Fig. 2, E = {e:g}: theta(t)", figures.theta_figure(decimate(one, FIGURE_POINTS))),
                         (f"Fig. 2, E = {e:g}: power spectra", figures.spectrum_figure(one)),
@@ -184,6 +199,8 @@ def _poincare(rep: Report, run: Run | None) -> None:
         return
     points = run.table("poincare")
     rep.claims.append(C.section_order_claim(points, run.ref))
+    rep.claims += C.section_feature_claims(points, run.ref)
+    rep.figures.append(("The SI's Poincare figure: one panel per energy", figures.poincare_panels_figure(points)))
     for e, pts in points.groupby(points.energy.round(4)) if len(points) else []:
         rep.figures.append((f"Poincare section, E = {e:g} (SI Fig. Poincare maps)", figures.poincare_figure(pts, bins=200)))
 
@@ -195,10 +212,30 @@ def _robustness(rep: Report, runs: list[Run]) -> None:
         if len(s):
             pairs.append((run.ref, run.manifest, s))
     rep.claims.append(C.robustness_claim(pairs))
+    rep.claims.append(C.nu_robustness_claim(pairs))
     if pairs:
         both = pd.concat([s.assign(run=f"{m.integrator} dt={m.dt:g} {m.precision}") for _, m, s in pairs],
                          ignore_index=True)
         rep.figures.append(("alpha(E) for each integrator, time step and precision", figures.alpha_energy_figure(both)))
+        ref = [p for p in pairs if (p[1].integrator, p[1].dt, p[1].precision) == ("euler", 0.01, "f64")]
+        tail = lambda s: s[s.n_bouts_tail >= C.MIN_TAIL] if "n_bouts_tail" in s else s.iloc[:0]  # noqa: E731
+        if ref and "nu" in ref[-1][2]:
+            nu = pd.concat([comparison.paired(tail(ref[-1][2]), tail(s), "nu") for _, m, s in pairs
+                            if m is not ref[-1][1] and "nu" in s],
+                           ignore_index=True)
+            rep.figures.append(("nu of each variant minus the reference's, per group (SI Methods)",
+                                figures.comparison_figure(nu, ("reference", "variant"), "ν")))
+
+
+def _unequal_masses(rep: Report, runs: list[Run]) -> None:
+    quads = [(r.ref, r.manifest, r.table("summary"), r.table("trajectories")) for r in runs]
+    quads = [q for q in quads if len(q[2]) and len(q[3])]
+    rep.claims.append(C.unequal_mass_claim(quads))
+    if quads:
+        rates = pd.concat([C.rotation_rates(s, t, float(m.duration)).assign(
+            masses=str([float(x) for x in (m.model or {}).get("masses", (1, 1, 1))])) for _, m, s, t in quads])
+        rep.figures.append(("Mean rotation rate theta1(T)/T at low energy against the phase difference, equal and "
+                            "unequal masses (main text after eq. constVel)", figures.rotation_rate_figure(rates)))
 
 
 def _atlas(rep: Report, run: Run | None) -> None:

@@ -19,6 +19,8 @@ run paper_robustness --set integrate.dt=0.005
 run paper_robustness --set integrate.integrator=verlet
 run paper_robustness --set integrate.integrator=yoshida4
 run paper_robustness --precision f32
+run paper_unequal_masses
+for m in 1.1 1.5 2.0; do run paper_unequal_masses --set "model.masses=[1.0,1.0,$m]"; done
 atlas=atlas_cpu
 [ "${SIZE:-cpu}" = full ] && atlas=atlas_gpu
 $tb run "studies/$atlas.toml" --store "$store" --quiet ${RUN_ARGS:-} | tail -1   # the atlas claims

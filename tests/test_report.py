@@ -293,3 +293,92 @@ def test_report_command(report_store, tmp_path):
     assert "| low energy |" in done.stdout and done.stdout.strip().endswith(str(out))
     bad = subprocess.run(cmd[:-2] + ["nosuchstudy"], capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2 and "no completed run of 'nosuchstudy'" in bad.stderr and "Traceback" not in bad.stderr
+
+
+# ----------------------------------------------------------------------------- the remaining claims (beat, moments, sections, nu)
+
+def beating_series(energy, split, weaker=0.5, dt=0.5, T=40_000.0, trajectory=0):
+    """theta whose velocity is two lines at sqrt(3/2) -+ split/2 (one line when split is 0)."""
+    t = np.arange(0, T, dt)
+    w0 = math.sqrt(1.5)
+    vel = np.cos((w0 - split / 2) * t) + (weaker * np.cos((w0 + split / 2) * t + 1.0) if split else 0.0)
+    theta = np.concatenate([[0.0], np.cumsum(vel) * dt])[:-1]
+    return pd.DataFrame({"trajectory": trajectory, "time": t, "theta": theta, "energy": energy})
+
+
+def test_beat_claim_needs_two_lines_and_their_beat():
+    """Two lines 0.08 apart beat with period 2 pi / 0.08: agrees; one line at E = 0.28: disagrees."""
+    low = beating_series(0.02, 0.0, trajectory=1)
+    two = pd.concat([low, beating_series(0.28, 0.08)])
+    claim = C.beat_claim(two)
+    assert claim.verdict == C.AGREES and re.search(r"envelope period 78\.\d+ against 2 pi / splitting = 78\.\d", claim.ours)
+    assert C.beat_claim(pd.concat([low, beating_series(0.28, 0.0)])).verdict == C.DISAGREES
+    assert C.beat_claim(pd.concat([low, beating_series(0.28, 0.08, weaker=0.05)])).verdict == C.DISAGREES  # too weak
+    assert C.beat_claim(low).verdict == C.NO_DATA
+
+
+def test_diffusive_moments_claim_reads_the_bilinear_slopes():
+    rows = pd.DataFrame({"energy_target": [0.9] * 3 + [1.3] * 3, "alpha": [1.0, 1.02, 0.97, 1.0, 1.05, 0.99]})
+    rows["energy"] = rows.energy_target
+    anomalous = rows.assign(zeta_slope_low=0.5, zeta_slope_high=0.8, zeta_q_c=2.5, zeta_6=3.9)
+    assert C.diffusive_moments_claim(anomalous).verdict == C.AGREES
+    walk = anomalous.assign(zeta_slope_high=0.52, zeta_6=3.05)  # zeta = q/2: an uncorrelated walk
+    assert C.diffusive_moments_claim(walk).verdict == C.DISAGREES
+    ballistic = anomalous.assign(alpha=1.5)  # no diffusive group
+    assert C.diffusive_moments_claim(ballistic).verdict == C.DISAGREES
+    assert C.diffusive_moments_claim(pd.DataFrame()).verdict == C.NO_DATA
+
+
+def test_section_feature_claims_count_sticking_release_and_trapping(rng):
+    def crossings(energy, traj, x, psi):
+        return pd.DataFrame({"energy": energy, "trajectory": traj, "J1_over_J2": x, "psi1": psi})
+
+    n = 200
+    sea = lambda e, k: crossings(e, k, rng.random(n), 2 * np.pi * rng.random(n))  # noqa: E731
+    stuck = crossings(0.0075, 99, 0.05 * rng.random(n), 2 * np.pi * rng.random(n))
+    trapped = crossings(0.5605, 98, 0.25 + 0.05 * rng.standard_normal(n), np.pi + 0.2 * rng.standard_normal(n))
+    points = pd.concat([sea(0.0075, 0), stuck, sea(0.2193, 1), sea(0.2193, 2), sea(0.5605, 3), trapped])
+    verdicts = [c.verdict for c in C.section_feature_claims(points)]
+    assert verdicts == [C.AGREES, C.AGREES, C.AGREES]
+    released = points[points.trajectory != 99]
+    assert [c.verdict for c in C.section_feature_claims(released)][0] == C.DISAGREES  # nothing sticks at 0.0075
+    sticky = pd.concat([points, stuck.assign(energy=0.2193)])
+    assert [c.verdict for c in C.section_feature_claims(sticky)][1] == C.DISAGREES  # still trapped at 0.2193
+    assert [c.verdict for c in C.section_feature_claims(points[points.trajectory != 98])][2] == C.DISAGREES
+
+
+def test_nu_robustness_claim_compares_the_tails():
+    from engine.store import Manifest
+
+    def M(**settings):
+        return Manifest(study_name="s", run_id="20260101-000000-000000", **settings)
+
+    base = pd.DataFrame({"group": [0, 1, 2, 3], "energy": [0.2, 0.5, 0.9, 1.3], "nu": [1.4, 1.6, 1.9, 2.5],
+                         "nu_lo": [1.3, 1.5, 1.8, 2.3], "nu_hi": [1.5, 1.7, 2.0, 2.7], "n_bouts_tail": [60, 80, 200, 400]})
+    ref = ("s/ref", M(integrator="euler", dt=0.01, precision="f64"), base)
+    same = ("s/v", M(integrator="verlet", dt=0.01, precision="f64"), base.assign(nu=base.nu + 0.05))
+    off = ("s/w", M(integrator="euler", dt=0.005, precision="f64"),
+           base.assign(nu=base.nu + 0.5, nu_lo=base.nu_lo + 0.5, nu_hi=base.nu_hi + 0.5))
+    assert C.nu_robustness_claim([ref, same]).verdict == C.AGREES
+    assert C.nu_robustness_claim([ref, same, off]).verdict == C.DISAGREES
+    few = base.assign(n_bouts_tail=[60, 10, 10, 10])  # one group with a tail: fewer than 3 compared
+    assert C.nu_robustness_claim([("s/r", ref[1], few), same]).verdict == C.DISAGREES
+    assert C.nu_robustness_claim([same]).verdict == C.NO_DATA
+
+
+def test_unequal_mass_claim_needs_the_control_to_turn_and_the_others_not():
+    from engine.store import Manifest
+
+    def run(masses, rate):
+        m = Manifest(study_name="s", run_id="20260101-000000-000000", duration=4e4,
+                     study={"model": {"masses": masses}})
+        summary = pd.DataFrame({"group": [0, 1], "energy": 0.01, "phase_1": 0.0, "phase_2": [0.5, 4.7]})
+        traj = pd.DataFrame({"group": [0, 0, 1, 1], "theta_final": np.repeat(np.array(rate) * 4e4, 2)})
+        return (f"s/{masses[2]}", m, summary, traj)
+
+    control = run([1.0, 1.0, 1.0], [3.8e-4, -7.6e-4])
+    assert C.unequal_mass_claim([control, run([1.0, 1.0, 1.5], [1e-6, -2e-6])]).verdict == C.AGREES
+    assert C.unequal_mass_claim([control, run([1.0, 1.0, 1.5], [1e-4, -2e-4])]).verdict == C.DISAGREES  # still turns
+    still = run([1.0, 1.0, 1.0], [1e-6, 1e-6])  # a control that does not turn proves nothing
+    assert C.unequal_mass_claim([still, run([1.0, 1.0, 1.5], [1e-7, 1e-7])]).verdict == C.DISAGREES
+    assert C.unequal_mass_claim([control]).verdict == C.NO_DATA
