@@ -57,14 +57,14 @@ SI_B_MATRIX = np.array(
 u2, u3 the degenerate pair (sqrt(3/2)), u4..u6 zero modes."""
 
 
-def _as_triple(name: str, value) -> np.ndarray:
+def _as_triple(name: str, value, allow_zero: bool = False) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
         arr = np.full(3, float(arr))
     if arr.shape != (3,):
         raise ValueError(f"{name} must be one number or a list of three numbers, got {value!r}")
-    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-        raise ValueError(f"{name} must be finite and > 0, got {arr.tolist()}")
+    if not np.all(np.isfinite(arr)) or np.any(arr < 0) or (np.any(arr == 0) and not allow_zero):
+        raise ValueError(f"{name} must be finite and {'>= 0' if allow_zero else '> 0'}, got {arr.tolist()}")
     return arr
 
 
@@ -83,13 +83,26 @@ class Parameters:
     def __post_init__(self):
         object.__setattr__(self, "masses", _as_triple("masses", self.masses))
         object.__setattr__(self, "stiffness", _as_triple("stiffness", self.stiffness))
-        object.__setattr__(self, "rest_lengths", _as_triple("rest_lengths", self.rest_lengths))
+        object.__setattr__(self, "rest_lengths", _as_triple("rest_lengths", self.rest_lengths, allow_zero=True))
         a, b, c = sorted(self.rest_lengths)
-        if a + b <= c:
+        if a + b <= c and not self.zero_rest_length:
             raise ValueError(
                 f"rest_lengths {self.rest_lengths.tolist()} violate the triangle inequality: "
-                "no triangular equilibrium exists"
+                "no triangular equilibrium exists (all three zero is the integrable limit, allowed)"
             )
+
+    @property
+    def zero_rest_length(self) -> bool:
+        """True for springs of zero rest length: the integrable limit (three isotropic 2-D oscillators in
+        Jacobi coordinates, docs/physics.md), with no equilibrium triangle and no collision singularity."""
+        return bool(np.all(self.rest_lengths == 0.0))
+
+    @property
+    def collision_energy(self) -> float:
+        """A lower bound on the energy at which two masses can meet, min k_ij L_ij^2 / 2 (the spring's own
+        energy at r_ij = 0; exactly 2 for the paper's parameters); inf for zero rest length, where r_ij = 0 is no
+        singularity of the force (theta1 is undefined only on that measure-zero set)."""
+        return np.inf if self.zero_rest_length else float(np.min(self.stiffness * self.rest_lengths**2) / 2)
 
     @property
     def total_mass(self) -> float:

@@ -16,7 +16,7 @@ import pandas as pd
 from . import initial, microcanonical, model
 from .observables import ObserveConfig
 from .observables.poincare import BYTES_PER_CROSSING
-from .study import COLLISION_ENERGY, Study, StudyError
+from .study import Study, StudyError
 
 
 @dataclass
@@ -68,12 +68,13 @@ def plan(study: Study, source: str = "<study>") -> Plan:
     with np.errstate(over="ignore", invalid="ignore"):  # absurd amplitudes overflow: refused just below
         q, v = _initial_states(study, groups, source)
         groups["energy"] = model.energy(params, q, v)
-    check_energies(groups["energy"].to_numpy(), groups["energy_target"].to_numpy(), ini.allow_collisions, source,
+    collision = np.inf if ini.allow_collisions else params.collision_energy
+    check_energies(groups["energy"].to_numpy(), groups["energy_target"].to_numpy(), collision, source,
                    "an initial condition")
     with np.errstate(over="ignore", invalid="ignore"):
         qq, vv, group, replica = initial.replicas(params, q, v, ini.replicas, ini.perturbation, ini.seed)
         energy = model.energy(params, qq, vv)
-    check_energies(energy, groups["energy"].to_numpy()[group], ini.allow_collisions, source,
+    check_energies(energy, groups["energy"].to_numpy()[group], collision, source,
                    f"a replica (initial.perturbation = {ini.perturbation:g})", REPLICA_ENERGY_TOLERANCE)
     # chunks: the series-keeping trajectories first (their own chunk), then chunk_size at a time
     series_groups = cfg.series.groups if cfg.series else 0
@@ -150,10 +151,10 @@ REPLICA_ENERGY_TOLERANCE = 0.1
 """Relative energy change a replica's perturbation may make (1e-8 kicks change E by ~1e-8)."""
 
 
-def check_energies(energy: np.ndarray, reference: np.ndarray, allow_collisions: bool, source: str, what: str,
+def check_energies(energy: np.ndarray, reference: np.ndarray, collision_energy: float, source: str, what: str,
                    tolerance: float = TARGET_ENERGY_TOLERANCE) -> None:
     """Refuse states whose energy is not finite, is off its target (NaN target: not checked) by more than
-    ``tolerance`` relative, or reaches the collision threshold without ``allow_collisions`` (StudyError)."""
+    ``tolerance`` relative, or reaches ``collision_energy`` (inf: collisions allowed; StudyError)."""
     bad = ~np.isfinite(energy)
     if bad.any():
         raise StudyError(f"{source}: [initial]: {what} has a non-finite energy (amplitudes too large?)")
@@ -164,8 +165,8 @@ def check_energies(energy: np.ndarray, reference: np.ndarray, allow_collisions: 
         raise StudyError(f"{source}: [initial]: {what} has E = {energy[i]:.6g} instead of {reference[i]:.6g} "
                          f"({off.sum()} such states); the family cannot reach that energy accurately, or the "
                          "perturbation is too large")
-    if not allow_collisions and (energy >= COLLISION_ENERGY).any():
-        raise StudyError(f"{source}: [initial]: {what} has E = {energy.max():.4g} >= {COLLISION_ENERGY:g} (pair "
+    if (energy >= collision_energy).any():
+        raise StudyError(f"{source}: [initial]: {what} has E = {energy.max():.4g} >= {collision_energy:g} (pair "
                          "collisions possible); set initial.allow_collisions = true")
 
 

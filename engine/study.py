@@ -26,9 +26,6 @@ from .observables import REGISTRY, ObserveConfig
 from .observables.base import Strict as _Strict
 from .observables.base import finite as _finite
 
-COLLISION_ENERGY = 2.0
-"""Paper parameters: a two-mass collision (r_ij = 0, theta1 undefined) needs E >= 2 (docs/physics.md)."""
-
 
 class StudySection(_Strict):
     name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$", max_length=100, description="study name: letters, digits, _ . - "
@@ -41,12 +38,20 @@ class ModelSection(_Strict):
     stiffness: list[float] = Field(default=[1.0, 1.0, 1.0], min_length=3, max_length=3)
     rest_lengths: list[float] = Field(default=[2.0, 2.0, 2.0], min_length=3, max_length=3)
 
-    @field_validator("masses", "stiffness", "rest_lengths")
+    @field_validator("masses", "stiffness")
     @classmethod
     def _positive(cls, v):
         _finite(v)
         if any(x <= 0 for x in v):
             raise ValueError("every entry must be > 0")
+        return v
+
+    @field_validator("rest_lengths")
+    @classmethod
+    def _lengths(cls, v):
+        _finite(v)
+        if any(x < 0 for x in v) or (0 in v and any(v)):
+            raise ValueError("every entry must be > 0, or all three 0 (zero rest length: the integrable limit)")
         return v
 
 
@@ -336,10 +341,14 @@ def parse(raw: dict, source: str = "<study>") -> Study:
         study.params()
     except ValueError as e:
         raise StudyError(f"{source}: [initial]: {e}") from None
+    collision = study.params().collision_energy
     if not study.initial.allow_collisions:
         targets = groups["energy_target"].dropna()
-        if (targets >= COLLISION_ENERGY).any():
+        if (targets >= collision).any():
             raise StudyError(f"{source}: [initial] energy: {targets.max():g} is at or above the pair-collision "
-                             f"threshold E = {COLLISION_ENERGY:g}, where theta1 is undefined; set "
+                             f"threshold E = {collision:g}, where theta1 is undefined; set "
                              "initial.allow_collisions = true to run it anyway")
+    if study.params().zero_rest_length and study.initial.family != "microcanonical":
+        raise StudyError(f"{source}: [initial] family: zero rest length has no equilibrium triangle, so no normal "
+                         f"modes ({study.initial.family!r}); use family = \"microcanonical\"")
     return study

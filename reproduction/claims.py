@@ -485,6 +485,49 @@ def section_feature_claims(points: pd.DataFrame, source: str = "") -> list[Claim
     return out
 
 
+# ----------------------------------------------------------------------------- islands among random states (main text)
+
+ISLAND_ENERGY, ISLAND_WITHIN = 0.7, 0.05
+SPREAD, SPREAD_SHARE = 0.15, 0.5
+"""Energy predicts alpha "for most initial conditions" when more than SPREAD_SHARE of the rotating samples
+at an energy lie within SPREAD of that energy's median alpha (SPREAD: the tolerance of the Levy-walk
+claim)."""
+
+
+def random_island_claims(table: pd.DataFrame, source: str = "") -> list[Claim]:
+    """Main text (Fig. alpha&D): "a random initial condition at E = 0.7 ... alpha = 2", the outliers of the
+    figure sit in regular islands, yet "for most initial conditions the energy suffices" to predict alpha.
+
+    Ours, on the atlas (engine.atlas.classified microcanonical samples; criteria written before the
+    report evaluated them): (a) at least one sample within ISLAND_WITHIN of E = 0.7 whose ballistic class
+    is resolved (its interval widened by alpha_sys stays above 1.9); (b) at every atlas energy more than
+    SPREAD_SHARE of the rotating samples lie within SPREAD of the energy's median alpha."""
+    out = []
+    paper = "a random initial condition near E = 0.7 has alpha = 2 (a regular island)"
+    crit = f"a sample with |E - {ISLAND_ENERGY}| <= {ISLAND_WITHIN} resolved ballistic (alpha - alpha_sys interval above 1.9)"
+    if table.empty or "regime" not in table:
+        return [Claim("islands", paper, "no atlas run", crit, NO_DATA, source),
+                Claim("islands", "for most initial conditions the energy suffices to predict alpha", "no atlas run", "",
+                      NO_DATA, source)]
+    near = table[(table.shell_energy - ISLAND_ENERGY).abs() <= ISLAND_WITHIN + 1e-9]  # 0.75 - 0.7 is 0.05 + 1e-17
+    hits = near[(near.regime == "ballistic") & near.resolved]
+    regular = int(hits.regular.sum()) if "regular" in hits else 0
+    out.append(Claim("islands", paper, f"{len(hits)} of {len(near)} samples at E = {', '.join(f'{e:g}' for e in sorted(near.shell_energy.unique()))} "
+                     f"are resolved ballistic ({regular} of them regular by lambda)"
+                     + (f"; their alpha: {', '.join(f'{a:.3f}' for a in np.sort(hits.alpha.to_numpy())[:6])}" if len(hits) else
+                        f"; the largest alpha there: {near.alpha.max():.3f}"), crit, _verdict(len(hits) > 0), source))
+    rotating = table[(table.regime != "non-rotating") & table.alpha.notna()]
+    share = rotating.groupby("shell_energy").alpha.apply(lambda a: float(((a - a.median()).abs() <= SPREAD).mean()))
+    worst = share.idxmin() if len(share) else np.nan
+    out.append(Claim("islands", "for most initial conditions the energy suffices to predict alpha (main text)",
+                     f"share of samples within {SPREAD:g} of their energy's median alpha: lowest {share.min():.2f} at "
+                     f"E = {worst:g}, median over energies {share.median():.2f}; below {SPREAD_SHARE:g} at "
+                     f"{', '.join(f'{e:g}' for e in share[share <= SPREAD_SHARE].index) or 'no energy'}",
+                     f"at every energy more than {SPREAD_SHARE:.0%} of the rotating samples within {SPREAD:g} of the median",
+                     _verdict(len(share) > 0 and bool((share > SPREAD_SHARE).all())), source))
+    return out
+
+
 # ----------------------------------------------------------------------------- robustness beyond alpha (SI Methods)
 
 def nu_robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim:
@@ -640,6 +683,67 @@ def robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim:
                      f"{int(pairs.overlap.sum())}/{len(pairs)} overlap")
     return Claim("robustness", paper, "; ".join(parts), crit, _verdict(ok),
                  ", ".join([ref[-1][0]] + [v[0] for v in variants]))
+
+
+REFERENCE_SEGMENT = 5000.0
+
+
+def segment_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim:
+    """SI (Calculating the MSD): the MSD exponent is robust to the segment length d for 1 << d << T.
+
+    ``runs``: (reference, manifest, summary) of runs of paper_segment_scan that differ in
+    observe.msd.segment only (the fit window follows d: [d/20, d/2]).  Ours: every group's alpha at each d
+    against the d = 5000 run, as the robustness claim compares integrators (engine.comparison.paired).
+    Criterion, written before the run: every group at every d agrees with d = 5000 (widened intervals
+    overlap, or |d alpha| <= 0.02)."""
+    paper = "alpha is robust to the segment length d for 1 << d << T (SI)"
+    crit = f"every group at every d: the 95% alpha intervals +- alpha_sys overlap those at d = {REFERENCE_SEGMENT:g}"
+    segment = lambda m: float(((m.study or {}).get("observe", {}).get("msd") or {}).get("segment", np.nan))  # noqa: E731
+    ref = [r for r in runs if segment(r[1]) == REFERENCE_SEGMENT]
+    variants = sorted((r for r in runs if segment(r[1]) != REFERENCE_SEGMENT), key=lambda r: segment(r[1]))
+    if not ref or not variants:
+        return Claim("segment length", paper, f"{len(runs)} run(s): need d = {REFERENCE_SEGMENT:g} and another d", crit,
+                     NO_DATA)
+    parts, ok = [], True
+    for name, manifest, summary in variants:
+        pairs = comparison.paired(ref[-1][2], summary)
+        ok &= bool(pairs.consistent.all()) and len(pairs) == len(ref[-1][2])
+        worst = pairs.loc[pairs.d_alpha.abs().idxmax()]
+        parts.append(f"d = {segment(manifest):g}: {int(pairs.consistent.sum())}/{len(pairs)} agree, max |d alpha| "
+                     f"{abs(worst.d_alpha):.3g} at E = {worst.energy:.3g}")
+    return Claim("segment length", paper, "; ".join(parts), crit, _verdict(ok),
+                 ", ".join([ref[-1][0]] + [v[0] for v in variants]))
+
+
+# ----------------------------------------------------------------------------- zero rest length (main text)
+
+def zero_rest_length_claim(summary: pd.DataFrame, trajectories: pd.DataFrame, duration: float,
+                           source: str = "") -> Claim:
+    """Main text: the harmonic system is contrasted with springs of zero rest length, which is integrable
+    and has no random walk.  There each mass-weighted Jacobi vector is an isotropic oscillator keeping
+    its own angular momentum, so theta1 turns steadily: alpha = 2 at every energy (docs/physics.md).
+
+    Ours: per energy of paper_zero_rest_length, the fitted samples' alpha and Lyapunov exponent.
+    Criterion (written after a first look at the run's alphas, which were all 2.000): at every energy
+    every fitted sample is ballistic (alpha >= 1.9) and at least 90% are regular (lambda below
+    engine.regimes.regular_bound); trajectories excluded as undersampled (r12 passing so near 0 that
+    theta1 turns by more than pi between samples) are counted beside it."""
+    from engine.regimes import regular_bound
+
+    paper = "zero rest length is integrable: no random walk (alpha = 2, no chaos) at any energy (main text)"
+    crit = "every energy: all fitted samples alpha >= 1.9, >= 90% regular by lambda"
+    if summary.empty or "alpha" not in summary:
+        return Claim("zero rest length", paper, "no paper_zero_rest_length run", crit, NO_DATA, source)
+    bound = regular_bound(duration)
+    parts, ok = [], True
+    excluded = trajectories[trajectories.status != 0].groupby(trajectories.energy.round(6)).size() if len(trajectories) else {}
+    for e, g in summary.groupby(summary.energy.round(6)):
+        fitted = g.dropna(subset=["alpha"])
+        regular = (fitted.lyapunov < bound).mean() if "lyapunov" in fitted and len(fitted) else np.nan
+        ok &= len(fitted) > 0 and bool((fitted.alpha >= BALLISTIC_FROM).all()) and regular >= 0.9
+        parts.append(f"E = {e:g}: {len(fitted)} fitted, alpha {fitted.alpha.min():.3f}-{fitted.alpha.max():.3f}, "
+                     f"{regular:.0%} regular, {int(excluded.get(e, 0))} undersampled")
+    return Claim("zero rest length", paper, "; ".join(parts), crit, _verdict(ok), source)
 
 
 # ----------------------------------------------------------------------------- unequal masses (main text)

@@ -34,7 +34,8 @@ from engine.store import Manifest, Store, StoreError
 from . import claims as C
 
 PAPER_STUDIES = ("paper_fig2_trajectories", "paper_msd_example", "paper_alpha_energy", "paper_alpha_energy_random",
-                 "paper_levy", "paper_poincare", "paper_low_energy", "paper_robustness", "paper_unequal_masses")
+                 "paper_levy", "paper_poincare", "paper_low_energy", "paper_robustness", "paper_unequal_masses",
+                 "paper_segment_scan", "paper_zero_rest_length")
 ATLAS_STUDY = "atlas"
 """The atlas's claims come from ``atlas_cpu`` (``--full``: ``atlas_gpu``), stored under this key."""
 BEGIN, END = "<!-- report:begin -->", "<!-- report:end -->"
@@ -107,6 +108,8 @@ def build(runs: dict[str, list[Run]]) -> Report:
     _poincare(rep, latest.get("paper_poincare"))
     _robustness(rep, runs.get("paper_robustness", []))
     _unequal_masses(rep, runs.get("paper_unequal_masses", []))
+    _segment_scan(rep, runs.get("paper_segment_scan", []))
+    _zero_rest_length(rep, latest.get("paper_zero_rest_length"))
     _atlas(rep, latest.get(ATLAS_STUDY))
     return rep
 
@@ -227,6 +230,27 @@ def _robustness(rep: Report, runs: list[Run]) -> None:
                                 figures.comparison_figure(nu, ("reference", "variant"), "ν")))
 
 
+def _zero_rest_length(rep: Report, run: Run | None) -> None:
+    if run is None:
+        rep.claims.append(C.zero_rest_length_claim(pd.DataFrame(), pd.DataFrame(), np.nan))
+        return
+    summary = run.table("summary")
+    rep.claims.append(C.zero_rest_length_claim(summary, run.table("trajectories"), float(run.manifest.duration), run.ref))
+    rep.figures.append(("alpha(E) with springs of zero rest length (integrable: ballistic at every energy)",
+                        figures.alpha_energy_figure(summary.assign(run="zero rest length"))))
+
+
+def _segment_scan(rep: Report, runs: list[Run]) -> None:
+    triples = [(r.ref, r.manifest, r.table("summary")) for r in runs]
+    triples = [t for t in triples if len(t[2])]
+    rep.claims.append(C.segment_claim(triples))
+    if triples:
+        both = pd.concat([s.assign(run=f"d = {m.study['observe']['msd']['segment']:g}") for _, m, s in triples],
+                         ignore_index=True)
+        rep.figures.append(("alpha(E) for each segment length d (SI: robust for 1 << d << T)",
+                            figures.alpha_energy_figure(both)))
+
+
 def _unequal_masses(rep: Report, runs: list[Run]) -> None:
     quads = [(r.ref, r.manifest, r.table("summary"), r.table("trajectories")) for r in runs]
     quads = [q for q in quads if len(q[2]) and len(q[3])]
@@ -240,14 +264,17 @@ def _unequal_masses(rep: Report, runs: list[Run]) -> None:
 
 def _atlas(rep: Report, run: Run | None) -> None:
     if run is None:
-        rep.claims += C.atlas_claims(pd.DataFrame())
+        rep.claims += C.atlas_claims(pd.DataFrame()) + C.random_island_claims(pd.DataFrame())
         return
     table = classified(run.table("summary"), float(run.manifest.duration))
     rep.claims += C.atlas_claims(table, run.ref)
+    rep.claims += C.random_island_claims(table, run.ref)
     rep.figures += [("Atlas: fractions of the energy shell in each motion class", figures.regime_fractions_figure(
                         regime_fractions(table))),
                     ("Atlas: alpha against the Lyapunov exponent (regular orbits left of the line)",
-                     figures.alpha_lyapunov_figure(table, regular_bound(float(run.manifest.duration))))]
+                     figures.alpha_lyapunov_figure(table, regular_bound(float(run.manifest.duration)))),
+                    ("Atlas: the spread of alpha at each energy (how tightly E predicts alpha)",
+                     figures.alpha_distribution_figure(table))]
 
 
 # ----------------------------------------------------------------------------- writers

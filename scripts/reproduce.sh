@@ -21,6 +21,8 @@ run paper_robustness --set integrate.integrator=yoshida4
 run paper_robustness --precision f32
 run paper_unequal_masses
 for m in 1.1 1.5 2.0; do run paper_unequal_masses --set "model.masses=[1.0,1.0,$m]"; done
+run paper_segment_scan
+for d in 1000.0 2500.0 10000.0 25000.0; do run paper_segment_scan --set "observe.msd.segment=$d"; done
 atlas=atlas_cpu
 [ "${SIZE:-cpu}" = full ] && atlas=atlas_gpu
 $tb run "studies/$atlas.toml" --store "$store" --quiet ${RUN_ARGS:-} | tail -1   # the atlas claims

@@ -102,3 +102,34 @@ def test_section_states_sit_on_the_section_at_their_coordinates(paper):
     assert 0 < ok.sum() < ok.size
     assert np.isnan(q[~ok]).all()
     np.testing.assert_allclose(model.energy(paper, q[ok], v[ok]), 0.5, rtol=1e-12)
+
+
+def test_zero_rest_length_is_the_integrable_limit():
+    """Springs of zero rest length: each mass-weighted Jacobi vector is an isotropic oscillator of
+    frequency sqrt(3) that keeps its own angular momentum, so r12 turns by 2 pi per period and
+    |theta1(T)| / T = sqrt(3) for every orbit (within the bounded part, < 2 pi / T), at every energy
+    (the system is scale-free).  Only the microcanonical family applies; mixed zero lengths are refused."""
+    from engine import Parameters, simulate
+    from engine import study as study_mod
+
+    prm = Parameters(rest_lengths=[0.0, 0.0, 0.0])
+    assert prm.zero_rest_length and prm.collision_energy == np.inf
+    assert Parameters().collision_energy == 2.0
+    T = 2000.0
+    for energy in (0.3, 30.0):
+        q, v = microcanonical.sample(prm, energy, 12, seed=3)
+        np.testing.assert_allclose(model.energy(prm, q, v), energy, rtol=1e-10)
+        res = simulate(q, v, dt=0.002, duration=T, params=prm, sample_stride=1)
+        ok = res.status == 0
+        assert ok.sum() >= 6  # orbits through r12 ~ 0 turn faster than the samples: flagged undersampled
+        np.testing.assert_allclose(np.abs(res.theta[ok]) / T, np.sqrt(3.0), atol=2 * np.pi / T)
+    with pytest.raises(ValueError, match="triangle inequality"):
+        Parameters(rest_lengths=[0.0, 2.0, 2.0])
+    base = {"study": {"name": "z"}, "model": {"rest_lengths": [0.0, 0.0, 0.0]},
+            "initial": {"family": "microcanonical", "energy": [5.0]}, "integrate": {"dt": 0.01, "duration": 10.0}}
+    assert study_mod.parse(base).params().zero_rest_length  # E = 5 > 2: no collision threshold here
+    with pytest.raises(study_mod.StudyError, match="no equilibrium triangle"):
+        study_mod.parse({**base, "initial": {"family": "normal_modes", "amplitudes": [0.1, 0.1, 0.1],
+                                             "phases": [0.0, 0.0, 0.0]}})
+    with pytest.raises(study_mod.StudyError, match="all three 0"):
+        study_mod.parse({**base, "model": {"rest_lengths": [0.0, 2.0, 2.0]}})

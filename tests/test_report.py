@@ -382,3 +382,32 @@ def test_unequal_mass_claim_needs_the_control_to_turn_and_the_others_not():
     still = run([1.0, 1.0, 1.0], [1e-6, 1e-6])  # a control that does not turn proves nothing
     assert C.unequal_mass_claim([still, run([1.0, 1.0, 1.5], [1e-7, 1e-7])]).verdict == C.DISAGREES
     assert C.unequal_mass_claim([control]).verdict == C.NO_DATA
+
+
+def test_segment_claim_compares_every_d_with_5000():
+    from engine.store import Manifest
+
+    def run(d, shift=0.0):
+        m = Manifest(study_name="s", run_id="20260101-000000-000000", study={"observe": {"msd": {"segment": d}}})
+        s = pd.DataFrame({"group": [0, 1], "energy": [0.2, 1.3], "alpha": [2.0, 1.0], "alpha_lo": [1.99, 0.95],
+                          "alpha_hi": [2.0, 1.05], "alpha_sys": 0.01})
+        return (f"s/{d}", m, s.assign(alpha=s.alpha + shift, alpha_lo=s.alpha_lo + shift, alpha_hi=s.alpha_hi + shift))
+
+    assert C.segment_claim([run(5000.0), run(1000.0, 0.01), run(25000.0, -0.015)]).verdict == C.AGREES
+    assert C.segment_claim([run(5000.0), run(1000.0, 0.2)]).verdict == C.DISAGREES
+    assert C.segment_claim([run(1000.0)]).verdict == C.NO_DATA
+
+
+def test_random_island_claims_find_an_island_and_measure_the_spread(rng):
+    n = 200
+    table = pd.DataFrame({"shell_energy": np.repeat([0.5, 0.7], n), "alpha": np.r_[1.6 + 0.05 * rng.standard_normal(n),
+                                                                                    1.1 + 0.05 * rng.standard_normal(n)],
+                          "regime": "Levy-like", "resolved": False, "regular": False})
+    island = table.index[-1]
+    table.loc[island, ["alpha", "regime", "resolved", "regular"]] = [1.99, "ballistic", True, True]
+    found, spread = C.random_island_claims(table)
+    assert found.verdict == C.AGREES and "1 of 200" in found.ours and spread.verdict == C.AGREES
+    wide = table.assign(alpha=np.r_[1.6 + 0.3 * rng.standard_normal(n), table.alpha[n:]])  # E = 0.5 spread out
+    assert C.random_island_claims(wide)[1].verdict == C.DISAGREES
+    assert C.random_island_claims(table.assign(resolved=False))[0].verdict == C.DISAGREES
+    assert [c.verdict for c in C.random_island_claims(pd.DataFrame())] == [C.NO_DATA, C.NO_DATA]
