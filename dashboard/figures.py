@@ -733,3 +733,35 @@ def rotation_rate_figure(rates: pd.DataFrame) -> go.Figure:
     fig.update_layout(xaxis=dict(title="φ₂ − φ₁ [rad]", **pi_ticks()), yaxis_title=f"θ₁(T)/T [rad / {TIME}]",
                       template=TEMPLATE)
     return fig
+
+
+def reflection_rate_figure(rates: pd.DataFrame, threshold: float | None = None) -> go.Figure:
+    """Reflections per unit time against E (log scale; energies with none are left out), the collinear
+    threshold as a vertical line."""
+    df = rates[rates.rate > 0] if len(rates) else rates
+    if df.empty:
+        return empty_figure("no reflections")
+    fig = go.Figure(go.Scatter(x=df.energy, y=df.rate, mode="markers+lines", name="reflections per unit time",
+                               customdata=df.share_reflecting,
+                               hovertemplate="E = %{x:.4g}<br>%{y:.3g} per unit time<br>%{customdata:.0%} of the "
+                                             "trajectories reflect<extra></extra>"))
+    if threshold is not None:
+        fig.add_vline(x=threshold, line_dash="dash", line_color="black", annotation_text="collinear from E = 2/3")
+    fig.update_layout(xaxis_title=label("energy"), yaxis_title=f"reflections per {TIME}", yaxis_type="log",
+                      template=TEMPLATE)
+    return fig
+
+
+def lyapunov_energy_figure(summary: pd.DataFrame) -> go.Figure:
+    """The Lyapunov exponent of each row (a group or a trajectory) against E (log-log), one series per
+    run; rows with lambda <= 0 (regular, at round-off) are drawn at the axis floor."""
+    if summary.empty or "lyapunov" not in summary:
+        return empty_figure("no Lyapunov exponents")
+    fig = go.Figure()
+    floor = 1e-6
+    for key, df in summary.groupby(_series_key(summary, "run").to_numpy(), sort=False):
+        fig.add_trace(go.Scatter(x=df.energy, y=df.lyapunov.clip(lower=floor), mode="markers", name=str(key),
+                                 marker=dict(size=6, opacity=0.7)))
+    fig.update_layout(xaxis_title=label("energy"), yaxis_title=label("lyapunov"), xaxis_type="log", yaxis_type="log",
+                      template=TEMPLATE)
+    return fig

@@ -746,6 +746,96 @@ def zero_rest_length_claim(summary: pd.DataFrame, trajectories: pd.DataFrame, du
     return Claim("zero rest length", paper, "; ".join(parts), crit, _verdict(ok), source)
 
 
+# ----------------------------------------------------------------------------- high energy (beyond the paper)
+
+MIN_FITTED = 5
+"""Fitted samples an energy needs before its median alpha is judged."""
+
+
+def high_energy_claims(summary: pd.DataFrame, trajectories: pd.DataFrame, source: str = "") -> list[Claim]:
+    """Beyond the paper: it expects the system to approach the zero-rest-length (integrable) behaviour at
+    "extremely high energy" without exploring it.  Ours, per energy of studies/high_energy.toml (1.5 to 1e4,
+    collisions allowed).  Criteria, written before the run: at the highest energy (a) the median Lyapunov
+    exponent is at most a third of the scan's largest median, and (b) the median alpha is at least 1.9
+    (zero rest length: 2).  Revisions after the first outcome (docs/REPRODUCTION.md): lambda is read from
+    every trajectory (the trajectories table), not only the fitted ones, since the exclusions are of theta1
+    near collisions and do not touch lambda; alpha is judged only with at least MIN_FITTED fitted samples
+    at the highest energy."""
+    paper = "at extremely high energy the system approaches the zero-rest-length, integrable behaviour (expected, not explored)"
+    crit_l = "highest E: median lambda (every trajectory) <= 1/3 of the scan's largest"
+    crit_a = f"highest E: median alpha >= 1.9 over >= {MIN_FITTED} fitted samples"
+    if summary.empty or trajectories.empty or "lyapunov" not in trajectories:
+        return [Claim("high energy", paper + ": lambda", "no high_energy run", crit_l, NO_DATA, source),
+                Claim("high energy", paper + ": alpha", "no high_energy run", crit_a, NO_DATA, source)]
+    lam = trajectories.groupby(trajectories.energy.round(6)).lyapunov.median()
+    energies = lam.index.to_numpy()
+    big = energies >= 10
+    slope = float(np.polyfit(np.log(energies[big]), np.log(lam.to_numpy()[big]), 1)[0]) if big.sum() >= 2 else np.nan
+    lam_ok = bool(lam.iloc[-1] <= lam.max() / 3)
+    rows = summary.dropna(subset=["alpha"])
+    fitted = rows.groupby(rows.energy.round(6).to_numpy()).alpha
+    n_fit, med = fitted.size(), fitted.median()
+    excluded = (trajectories.status != 0).groupby(trajectories.energy.round(6)).sum()
+    top = energies[-1]
+    lam_text = (", ".join(f"{e:g}: {v:.3g}" for e, v in lam.items()) +
+                f"; lambda ~ E^{slope:.2f} for E >= 10 (the perturbation L / r falls like E^-1/2)")
+    alpha_text = "; ".join(f"E = {e:g}: {int(n_fit.get(e, 0))} fitted, {int(excluded.get(e, 0))} excluded, median alpha "
+                           f"{med.get(e, np.nan):.3f}" for e in energies)
+    judged = int(n_fit.get(top, 0)) >= MIN_FITTED
+    return [Claim("high energy", paper + ": lambda", "median lambda by E: " + lam_text, crit_l, _verdict(lam_ok), source),
+            Claim("high energy", paper + ": alpha", alpha_text, crit_a,
+                  _verdict(med.get(top, np.nan) >= BALLISTIC_FROM) if judged else NO_DATA, source)]
+
+
+# ----------------------------------------------------------------------------- reflections (main text)
+
+COLLINEAR_ENERGY = 2 / 3
+"""Paper parameters: the least energy of a collinear triangle, below which no reflection can happen."""
+RARE_RATE = 1e-5
+"""Reflections per unit time that are "rare" just above 2/3: 100 in a run of 1e7 (the paper: "a few")."""
+
+
+def reflection_rates(points: pd.DataFrame, summary: pd.DataFrame, duration: float) -> pd.DataFrame:
+    """Per energy: reflections per unit time per trajectory (twice the upward crossings of w3 = 0, the
+    collinear shapes; a reflection there and back is two), and the share of trajectories with any."""
+    n = summary.groupby(summary.energy.round(6)).n_trajectories.sum()
+    ups = points.groupby(points.energy.round(6)).size() if len(points) else pd.Series(dtype=float)
+    anyone = points.groupby(points.energy.round(6)).trajectory.nunique() if len(points) else pd.Series(dtype=float)
+    out = pd.DataFrame({"energy": n.index, "trajectories": n.to_numpy()})
+    out["rate"] = 2 * out.energy.map(ups).fillna(0).to_numpy() / (out.trajectories * duration)
+    out["share_reflecting"] = out.energy.map(anyone).fillna(0).to_numpy() / out.trajectories
+    return out
+
+
+def reflection_claims(points: pd.DataFrame, summary: pd.DataFrame, duration: float, source: str = "") -> list[Claim]:
+    """Main text: the triangle reflects (passes through a collinear shape) only above E_t = 2/3; "just
+    above" it does so rarely, "a few times during a run of 1e7", and ever more often as E grows.
+
+    Ours: reflection_rates on the w3 = 0 crossings of paper_reflections.  Criteria, written before the
+    run: (a) no reflection at the energies below 2/3, and the rate increases with E above it (Spearman
+    correlation of rate and E above 0.9); (b) at the lowest energy above 2/3 the rate is below RARE_RATE."""
+    from scipy.stats import spearmanr
+
+    grows = "no reflection below E = 2/3; reflections more frequent as E grows (main text)"
+    rare = "just above 2/3 reflections are rare: a few times in a run of 1e7 (main text)"
+    if summary.empty:
+        return [Claim("reflections", grows, "no paper_reflections run", "", NO_DATA, source),
+                Claim("reflections", rare, "no paper_reflections run", "", NO_DATA, source)]
+    rates = reflection_rates(points, summary, duration)
+    below, above = rates[rates.energy < COLLINEAR_ENERGY], rates[rates.energy > COLLINEAR_ENERGY]
+    rho = spearmanr(above.energy, above.rate).statistic if len(above) > 2 else np.nan
+    text = "; ".join(f"E = {e:g}: {r:.3g} per unit time ({s:.0%} of trajectories)"
+                     for e, r, s in zip(rates.energy, rates.rate, rates.share_reflecting))
+    ok = bool((below.rate == 0).all()) and np.isfinite(rho) and rho > 0.9
+    lowest = above.iloc[0] if len(above) else None
+    return [Claim("reflections", grows, f"{text}; Spearman(E, rate) above 2/3 = {rho:.2f}",
+                  "none below 2/3; Spearman(E, rate) > 0.9 above", _verdict(ok), source),
+            Claim("reflections", rare, (f"E = {lowest.energy:g}: {lowest.rate:.3g} per unit time, {lowest.rate * 1e7:.3g} in "
+                                        f"1e7; {lowest.share_reflecting:.0%} of the trajectories reflect") if lowest is not None
+                  else "no energy above 2/3", f"rate below {RARE_RATE:g} (100 in 1e7) at the lowest energy above 2/3",
+                  _verdict(lowest is not None and lowest.rate < RARE_RATE), source)]
+
+
 # ----------------------------------------------------------------------------- unequal masses (main text)
 
 UNEQUAL_SHARE = 0.1

@@ -35,7 +35,7 @@ from . import claims as C
 
 PAPER_STUDIES = ("paper_fig2_trajectories", "paper_msd_example", "paper_alpha_energy", "paper_alpha_energy_random",
                  "paper_levy", "paper_poincare", "paper_low_energy", "paper_robustness", "paper_unequal_masses",
-                 "paper_segment_scan", "paper_zero_rest_length")
+                 "paper_segment_scan", "paper_zero_rest_length", "paper_reflections", "high_energy")
 ATLAS_STUDY = "atlas"
 """The atlas's claims come from ``atlas_cpu`` (``--full``: ``atlas_gpu``), stored under this key."""
 BEGIN, END = "<!-- report:begin -->", "<!-- report:end -->"
@@ -110,6 +110,8 @@ def build(runs: dict[str, list[Run]]) -> Report:
     _unequal_masses(rep, runs.get("paper_unequal_masses", []))
     _segment_scan(rep, runs.get("paper_segment_scan", []))
     _zero_rest_length(rep, latest.get("paper_zero_rest_length"))
+    _reflections(rep, latest.get("paper_reflections"))
+    _high_energy(rep, latest.get("high_energy"), latest.get("paper_zero_rest_length"))
     _atlas(rep, latest.get(ATLAS_STUDY))
     return rep
 
@@ -228,6 +230,30 @@ def _robustness(rep: Report, runs: list[Run]) -> None:
                            ignore_index=True)
             rep.figures.append(("nu of each variant minus the reference's, per group (SI Methods)",
                                 figures.comparison_figure(nu, ("reference", "variant"), "ν")))
+
+
+def _high_energy(rep: Report, run: Run | None, integrable: Run | None) -> None:
+    if run is None:
+        rep.claims += C.high_energy_claims(pd.DataFrame(), pd.DataFrame())
+        return
+    summary = run.table("summary")
+    trajectories = run.table("trajectories")
+    rep.claims += C.high_energy_claims(summary, trajectories, run.ref)
+    every = [trajectories.assign(run="rest length 2")]
+    if integrable is not None:
+        every.append(integrable.table("trajectories").assign(run="rest length 0 (integrable)"))
+    rep.figures.append(("The Lyapunov exponent of every trajectory against E up to 1e4, beside zero rest length "
+                        "(beyond the paper)", figures.lyapunov_energy_figure(pd.concat(every, ignore_index=True))))
+
+
+def _reflections(rep: Report, run: Run | None) -> None:
+    if run is None:
+        rep.claims += C.reflection_claims(pd.DataFrame(), pd.DataFrame(), np.nan)
+        return
+    points, summary = run.table("poincare"), run.table("summary")
+    rep.claims += C.reflection_claims(points, summary, float(run.manifest.duration), run.ref)
+    rep.figures.append(("Reflections per unit time against E (none below 2/3)", figures.reflection_rate_figure(
+        C.reflection_rates(points, summary, float(run.manifest.duration)), C.COLLINEAR_ENERGY)))
 
 
 def _zero_rest_length(rep: Report, run: Run | None) -> None:

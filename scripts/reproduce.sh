@@ -2,7 +2,7 @@
 # Run the CPU-size reproduction studies of the paper and write the report (docs/REPRODUCTION.md).
 #   bash scripts/reproduce.sh [STORE]          # default store: results
 #   SIZE=full bash scripts/reproduce.sh STORE  # the paper's sizes (*_full.toml: a GPU or a cluster)
-# Runs one study after another (about 25 minutes on a 2-core CPU, 13 of them the atlas); extra arguments for `threebody run`
+# Runs one study after another (about 30 minutes on a 2-core CPU, 13 of them the atlas); extra arguments for `threebody run`
 # (for example --arch cuda or --workers 4) go in RUN_ARGS.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -12,7 +12,7 @@ suffix=""
 tb=${THREEBODY:-threebody}
 run() { $tb run "studies/$1$suffix.toml" --store "$store" --quiet ${RUN_ARGS:-} "${@:2}" | tail -1; }
 for s in paper_fig2_trajectories paper_msd_example paper_low_energy paper_poincare paper_alpha_energy \
-         paper_alpha_energy_random paper_levy paper_robustness; do
+         paper_alpha_energy_random paper_levy paper_robustness paper_zero_rest_length paper_reflections high_energy; do
   run "$s"
 done
 run paper_robustness --set integrate.dt=0.005

@@ -411,3 +411,31 @@ def test_random_island_claims_find_an_island_and_measure_the_spread(rng):
     assert C.random_island_claims(wide)[1].verdict == C.DISAGREES
     assert C.random_island_claims(table.assign(resolved=False))[0].verdict == C.DISAGREES
     assert [c.verdict for c in C.random_island_claims(pd.DataFrame())] == [C.NO_DATA, C.NO_DATA]
+
+
+def test_reflection_claims_count_collinear_crossings():
+    summary = pd.DataFrame({"energy": [0.6, 0.7, 1.0, 1.5], "n_trajectories": 10})
+    def pts(e, n):
+        return pd.DataFrame({"energy": e, "trajectory": np.arange(n) % 10})
+    points = pd.concat([pts(0.7, 4), pts(1.0, 500), pts(1.5, 5000)])  # upward crossings: half the reflections
+    grows, rare = C.reflection_claims(points, summary, 1e5)
+    assert grows.verdict == C.AGREES and rare.verdict == C.AGREES
+    rates = C.reflection_rates(points, summary, 1e5)
+    np.testing.assert_allclose(rates.rate, [0.0, 8e-6, 1e-3, 1e-2])
+    np.testing.assert_allclose(rates.share_reflecting, [0.0, 0.4, 1.0, 1.0])
+    assert C.reflection_claims(pd.concat([points, pts(0.6, 1)]), summary, 1e5)[0].verdict == C.DISAGREES
+    assert C.reflection_claims(pd.concat([points, pts(0.7, 100)]), summary, 1e5)[1].verdict == C.DISAGREES
+
+
+def test_high_energy_claims_look_for_the_integrable_limit():
+    energies = np.repeat([1.5, 10.0, 1e4], 6)
+    traj = pd.DataFrame({"energy": energies, "lyapunov": np.repeat([0.3, 0.1, 0.003], 6),
+                         "status": np.r_[np.zeros(12, int), [2, 2, 0, 0, 0, 0]]})
+    summary = pd.DataFrame({"energy": energies, "alpha": np.r_[np.ones(12), [np.nan, np.nan, 2, 2, 2, 2]]})
+    lam, alpha = C.high_energy_claims(summary, traj)
+    assert lam.verdict == C.AGREES and "lambda ~ E^-0.5" in lam.ours  # 0.1 -> 0.003 over 1e3 in E
+    assert alpha.verdict == C.NO_DATA and "4 fitted, 2 excluded" in alpha.ours  # fewer than MIN_FITTED
+    more = pd.concat([summary, pd.DataFrame({"energy": [1e4], "alpha": [2.0]})])
+    assert C.high_energy_claims(more, traj)[1].verdict == C.AGREES
+    assert C.high_energy_claims(summary, traj.assign(lyapunov=0.3))[0].verdict == C.DISAGREES
+    assert [c.verdict for c in C.high_energy_claims(pd.DataFrame(), traj)] == [C.NO_DATA, C.NO_DATA]
