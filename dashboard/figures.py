@@ -765,3 +765,17 @@ def lyapunov_energy_figure(summary: pd.DataFrame) -> go.Figure:
     fig.update_layout(xaxis_title=label("energy"), yaxis_title=label("lyapunov"), xaxis_type="log", yaxis_type="log",
                       template=TEMPLATE)
     return fig
+
+
+def strobe_figure(table: pd.DataFrame) -> go.Figure:
+    """alpha of theta1 strobed in the unreflected orientation against alpha of the whole series, one point
+    per trajectory coloured by E, with the identity line."""
+    if table.empty:
+        return empty_figure("no series")
+    fig = go.Figure(go.Scatter(x=table.alpha, y=table.alpha_strobed, mode="markers", name="trajectories",
+                               marker=dict(size=9, color=table.energy, colorscale="Viridis", colorbar=dict(title="E"))))
+    lo, hi = float(min(table.alpha.min(), table.alpha_strobed.min())) - 0.05, float(max(table.alpha.max(),
+                                                                                         table.alpha_strobed.max())) + 0.05
+    fig.add_trace(go.Scatter(x=[lo, hi], y=[lo, hi], mode="lines", name="equal", line=dict(dash="dash", color="gray")))
+    fig.update_layout(xaxis_title="α, whole series", yaxis_title="α, strobed where w₃ > 0", template=TEMPLATE)
+    return fig

@@ -341,3 +341,26 @@ def line_splitting(theta: np.ndarray, sample_dt: float, centre: float, half_widt
     we = 2 * np.pi * np.fft.rfftfreq(n, sample_dt)
     k = 4 + int(np.argmax(env[4:]))
     return LineSplitting(w1, w2, ratio, float(omega[1] - omega[0]), float(2 * np.pi / we[k]))
+
+
+def series_alpha(theta: np.ndarray, sample_dt: float, window: tuple[float, float], n_lags: int = 24) -> float:
+    """alpha from one stored series: the time-averaged MSD <(theta(t0 + t) - theta(t0))^2> over every
+    origin, at ``n_lags`` log-spaced lags inside ``window`` (time), fitted by a straight line in log-log.
+    An offline check, not the engine's estimator (which accumulates segments in the kernel)."""
+    theta = np.asarray(theta, float)
+    lags = np.unique(np.round(np.geomspace(window[0], window[1], n_lags) / sample_dt).astype(int))
+    lags = lags[(lags >= 1) & (lags < theta.size)]
+    if lags.size < 2:
+        return np.nan
+    msd = np.array([np.mean((theta[k:] - theta[:-k]) ** 2) for k in lags])
+    return float(np.polyfit(np.log(lags * sample_dt), np.log(msd), 1)[0])
+
+
+def held_where(values: np.ndarray, keep: np.ndarray) -> np.ndarray:
+    """``values`` held at their last kept sample (``keep`` True), NaN before the first: a series strobed
+    only where ``keep`` holds."""
+    idx = np.where(keep, np.arange(values.size), -1)
+    idx = np.maximum.accumulate(idx)
+    out = np.asarray(values, float)[np.maximum(idx, 0)].copy()
+    out[idx < 0] = np.nan
+    return out

@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 
 from engine import comparison
-from engine.analysis import line_splitting, lowest_decade, spectra, spectral_slope
+from engine.analysis import held_where, line_splitting, lowest_decade, series_alpha, spectra, spectral_slope
 from engine.regimes import BALLISTIC_FROM, DIFFUSIVE_WITHIN, non_rotating
 from engine.tails import MIN_TAIL
 from engine.store import Manifest
@@ -485,6 +485,102 @@ def section_feature_claims(points: pd.DataFrame, source: str = "") -> list[Claim
     return out
 
 
+PEAK_AGREE, SLOPE_AGREE = 0.02, 0.3
+"""Spectra agree when the velocity peaks are within 2% and the lowest-decade slopes within 0.3 (the
+spectral-slope claim's tolerance)."""
+
+
+def _spectrum_features(one: pd.DataFrame) -> tuple[float, float]:
+    """Peak of the d theta/dt spectrum over 0.5 < omega < 3, and the theta spectrum's lowest-decade slope."""
+    one = one.sort_values("time")
+    omega, p_theta, p_vel = spectra(one.theta.to_numpy(), float(np.median(np.diff(one.time.to_numpy()))))
+    band = (omega > 0.5) & (omega < 3)
+    lo, hi = lowest_decade(omega)
+    return float(omega[band][np.argmax(p_vel[band])]), spectral_slope(omega, p_theta, lo, hi)
+
+
+def spectrum_robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim:
+    """SI Methods: the spectra do not depend on dt, integrator or precision.
+
+    ``runs``: (reference, manifest, series) of paper_robustness runs (the kept series of each energy's
+    first replica).  Ours: per variant and group, the velocity spectrum's peak and the theta spectrum's
+    lowest-decade slope against the reference run's (euler, dt 0.01, f64).  Criterion, written before the
+    run: every peak within PEAK_AGREE (relative) and every slope within SLOPE_AGREE of the reference's."""
+    paper = "the spectra do not depend on dt, integrator or precision (SI Methods)"
+    crit = f"every group: velocity peak within {PEAK_AGREE:.0%}, lowest-decade slope within {SLOPE_AGREE:g} of the reference"
+
+    def setting(m):
+        return m.integrator, float(m.dt if m.dt is not None else np.nan), m.precision
+
+    ref = [r for r in runs if setting(r[1]) == ("euler", 0.01, "f64") and len(r[2])]
+    variants = [r for r in runs if setting(r[1]) != ("euler", 0.01, "f64") and len(r[2])]
+    if not ref or not variants:
+        return Claim("robustness of spectra", paper, f"{len(runs)} run(s) with series", crit, NO_DATA)
+    base = {g: _spectrum_features(one) for g, one in ref[-1][2].groupby("group")}
+    parts, ok = [], True
+    for name, manifest, series in variants:
+        dp, ds = [], []
+        for g, one in series.groupby("group"):
+            if g in base:
+                peak, slope = _spectrum_features(one)
+                dp.append(abs(peak / base[g][0] - 1))
+                ds.append(abs(slope - base[g][1]))
+        ok &= bool(dp) and max(dp) <= PEAK_AGREE and max(ds) <= SLOPE_AGREE
+        integrator, dt, precision = setting(manifest)
+        parts.append(f"{integrator} dt={dt:g} {precision}: max peak shift {max(dp):.2%}, max slope change {max(ds):.3g}"
+                     if dp else f"{name}: no common groups")
+    return Claim("robustness of spectra", paper, "; ".join(parts), crit, _verdict(ok),
+                 ", ".join([ref[-1][0]] + [v[0] for v in variants]))
+
+
+SPEED_AGREE, MIN_SPEED_BOUTS = 0.1, 20
+
+
+def bout_speeds(one: pd.DataFrame, window: float) -> np.ndarray:
+    """The angular speed of each completed bout of one kept series: |theta change| / duration between
+    successive turning points (engine.observables.bouts.turning_points, smoothing ``window`` in time).
+    The turning points are resolved at the window, so a bout of length T reads slow by up to window / T:
+    a bias common to the runs compared."""
+    from engine.observables.bouts import turning_points
+
+    one = one.sort_values("time")
+    t, theta = one.time.to_numpy(), one.theta.to_numpy()
+    turns = turning_points(theta, max(1, round(window / float(np.median(np.diff(t))))))
+    return np.abs(np.diff(theta[turns])) / np.diff(t[turns]) if turns.size > 1 else np.zeros(0)
+
+
+def bout_speed_claim(runs: list[tuple[str, Manifest, pd.DataFrame]], window: float) -> Claim:
+    """SI Methods: the bout speeds do not depend on dt, integrator or precision.  Ours: the median speed of
+    the completed bouts of each kept series (bout_speeds) against the reference run's.  Criterion, written
+    before the run: every group with at least MIN_SPEED_BOUTS bouts in both runs has its median speed within
+    SPEED_AGREE (relative) of the reference's."""
+    paper = "the bout speeds do not depend on dt, integrator or precision (SI Methods)"
+    crit = f"every group with >= {MIN_SPEED_BOUTS} bouts in both: median bout speed within {SPEED_AGREE:.0%} of the reference"
+
+    def setting(m):
+        return m.integrator, float(m.dt if m.dt is not None else np.nan), m.precision
+
+    ref = [r for r in runs if setting(r[1]) == ("euler", 0.01, "f64") and len(r[2])]
+    variants = [r for r in runs if setting(r[1]) != ("euler", 0.01, "f64") and len(r[2])]
+    if not ref or not variants:
+        return Claim("robustness of bout speeds", paper, f"{len(runs)} run(s) with series", crit, NO_DATA)
+    base = {g: bout_speeds(one, window) for g, one in ref[-1][2].groupby("group")}
+    parts, ok, compared = [], True, 0
+    for name, manifest, series in variants:
+        shifts = []
+        for g, one in series.groupby("group"):
+            speeds = bout_speeds(one, window)
+            if g in base and min(len(speeds), len(base[g])) >= MIN_SPEED_BOUTS:
+                shifts.append(abs(np.median(speeds) / np.median(base[g]) - 1))
+        compared += len(shifts)
+        ok &= all(x <= SPEED_AGREE for x in shifts)
+        integrator, dt, precision = setting(manifest)
+        parts.append(f"{integrator} dt={dt:g} {precision}: {len(shifts)} groups, max change "
+                     f"{max(shifts) if shifts else np.nan:.1%}")
+    return Claim("robustness of bout speeds", paper, "; ".join(parts), crit, _verdict(ok and compared > 0),
+                 ", ".join([ref[-1][0]] + [v[0] for v in variants]))
+
+
 # ----------------------------------------------------------------------------- islands among random states (main text)
 
 ISLAND_ENERGY, ISLAND_WITHIN = 0.7, 0.05
@@ -744,6 +840,50 @@ def zero_rest_length_claim(summary: pd.DataFrame, trajectories: pd.DataFrame, du
         parts.append(f"E = {e:g}: {len(fitted)} fitted, alpha {fitted.alpha.min():.3f}-{fitted.alpha.max():.3f}, "
                      f"{regular:.0%} regular, {int(excluded.get(e, 0))} undersampled")
     return Claim("zero rest length", paper, "; ".join(parts), crit, _verdict(ok), source)
+
+
+STROBE_AGREE = 0.1
+"""Two alphas of one trajectory agree within the diffusive band's half-width."""
+
+
+def strobed_alphas(series: pd.DataFrame, params=None, window=(250.0, 2500.0)) -> pd.DataFrame:
+    """Per kept trajectory: alpha of the whole theta1 series, alpha of theta1 held at its last value in the
+    unreflected orientation (w3 > 0, from the stored positions), and the share of strobes unreflected
+    (engine.analysis.series_alpha over ``window``, the default fit window of d = 5000)."""
+    from engine import model
+
+    rows = []
+    params = params or model.Parameters()
+    for traj, one in series.groupby("trajectory"):
+        one = one.sort_values("time")
+        q = one[["x1", "y1", "x2", "y2", "x3", "y3"]].to_numpy().reshape(-1, 3, 2)
+        q = q - model.centre_of_mass(params, q)[:, None]
+        w3 = model.jacobi_to_shape(*model.cartesian_to_jacobi(params, q))[:, 2]
+        dt = float(np.median(np.diff(one.time.to_numpy())))
+        theta = one.theta.to_numpy()
+        held = held_where(theta, w3 > 0)
+        held = held[np.isfinite(held)]
+        rows.append({"trajectory": traj, "group": int(one.group.iloc[0]), "energy": float(one.energy.iloc[0])
+                     if "energy" in one else np.nan, "alpha": series_alpha(theta, dt, window),
+                     "alpha_strobed": series_alpha(held, dt, window), "unreflected": float((w3 > 0).mean())})
+    return pd.DataFrame(rows)
+
+
+def strobe_claim(table: pd.DataFrame, source: str = "") -> Claim:
+    """Main text: strobing theta1 only when the triangle is near its unreflected orientation gives the same
+    MSD exponent (so reflections do not make the random walk).  Ours: strobed_alphas on the kept series of
+    paper_reflection_strobe (E = 1.0 and 1.5, where reflections are frequent).  Criterion, written before
+    the run: for every trajectory the two alphas differ by at most STROBE_AGREE, and the trajectories do
+    reflect (the unreflected share is below 0.9)."""
+    paper = "strobing theta1 only near the unreflected orientation gives the same MSD exponent (main text)"
+    crit = f"every trajectory: |alpha(strobed) - alpha(all)| <= {STROBE_AGREE:g}, and unreflected share < 0.9"
+    if table.empty:
+        return Claim("reflections", paper, "no paper_reflection_strobe series", crit, NO_DATA, source)
+    d = (table.alpha_strobed - table.alpha).abs()
+    ok = bool((d <= STROBE_AGREE).all() and (table.unreflected < 0.9).all())
+    return Claim("reflections", paper, "; ".join(
+        f"E = {e:g}: alpha {r.alpha:.3f} -> {r.alpha_strobed:.3f} strobed ({r.unreflected:.0%} of the time unreflected)"
+        for e, r in zip(table.energy, table.itertuples())), crit, _verdict(ok), source)
 
 
 # ----------------------------------------------------------------------------- high energy (beyond the paper)

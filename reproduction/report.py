@@ -28,6 +28,8 @@ from dashboard import figures
 from dashboard.data import decimate
 from engine import comparison
 from engine.atlas import classified, regime_fractions
+from engine.model import Parameters
+from engine.observables.bouts import MEAN_PERIOD
 from engine.regimes import regular_bound
 from engine.store import Manifest, Store, StoreError
 
@@ -35,7 +37,7 @@ from . import claims as C
 
 PAPER_STUDIES = ("paper_fig2_trajectories", "paper_msd_example", "paper_alpha_energy", "paper_alpha_energy_random",
                  "paper_levy", "paper_poincare", "paper_low_energy", "paper_robustness", "paper_unequal_masses",
-                 "paper_segment_scan", "paper_zero_rest_length", "paper_reflections", "high_energy")
+                 "paper_segment_scan", "paper_zero_rest_length", "paper_reflections", "paper_reflection_strobe", "high_energy")
 ATLAS_STUDY = "atlas"
 """The atlas's claims come from ``atlas_cpu`` (``--full``: ``atlas_gpu``), stored under this key."""
 BEGIN, END = "<!-- report:begin -->", "<!-- report:end -->"
@@ -111,6 +113,7 @@ def build(runs: dict[str, list[Run]]) -> Report:
     _segment_scan(rep, runs.get("paper_segment_scan", []))
     _zero_rest_length(rep, latest.get("paper_zero_rest_length"))
     _reflections(rep, latest.get("paper_reflections"))
+    _reflection_strobe(rep, latest.get("paper_reflection_strobe"))
     _high_energy(rep, latest.get("high_energy"), latest.get("paper_zero_rest_length"))
     _atlas(rep, latest.get(ATLAS_STUDY))
     return rep
@@ -218,6 +221,16 @@ def _robustness(rep: Report, runs: list[Run]) -> None:
             pairs.append((run.ref, run.manifest, s))
     rep.claims.append(C.robustness_claim(pairs))
     rep.claims.append(C.nu_robustness_claim(pairs))
+    kept = [(run.ref, run.manifest, run.table("series")) for run in runs]
+    rep.claims.append(C.spectrum_robustness_claim(kept))
+    rep.claims.append(C.bout_speed_claim(kept, MEAN_PERIOD * 2))
+    ref_series = [k for k in kept if (k[1].integrator, k[1].dt, k[1].precision) == ("euler", 0.01, "f64") and len(k[2])]
+    if ref_series:
+        one = pd.concat([k[2][k[2].group == k[2].group.max()].assign(trajectory=f"{k[1].integrator} dt={k[1].dt:g} "
+                                                                                 f"{k[1].precision}")
+                         for k in kept if len(k[2])], ignore_index=True)
+        rep.figures.append(("Spectra of the highest-energy group for each integrator, time step and precision "
+                            "(SI Methods)", figures.spectrum_figure(one)))
     if pairs:
         both = pd.concat([s.assign(run=f"{m.integrator} dt={m.dt:g} {m.precision}") for _, m, s in pairs],
                          ignore_index=True)
@@ -244,6 +257,20 @@ def _high_energy(rep: Report, run: Run | None, integrable: Run | None) -> None:
         every.append(integrable.table("trajectories").assign(run="rest length 0 (integrable)"))
     rep.figures.append(("The Lyapunov exponent of every trajectory against E up to 1e4, beside zero rest length "
                         "(beyond the paper)", figures.lyapunov_energy_figure(pd.concat(every, ignore_index=True))))
+
+
+def _reflection_strobe(rep: Report, run: Run | None) -> None:
+    if run is None:
+        rep.claims.append(C.strobe_claim(pd.DataFrame()))
+        return
+    series, summary = run.table("series"), run.table("summary").set_index("group")
+    if len(series):
+        series["energy"] = series.group.map(summary.energy)
+    table = C.strobed_alphas(series, Parameters(**run.manifest.model) if run.manifest.model else None)
+    rep.claims.append(C.strobe_claim(table, run.ref))
+    if len(table):
+        rep.figures.append(("alpha from theta1 strobed only in the unreflected orientation, against the whole series",
+                            figures.strobe_figure(table)))
 
 
 def _reflections(rep: Report, run: Run | None) -> None:

@@ -11,7 +11,7 @@ suffix=""
 [ "${SIZE:-cpu}" = full ] && suffix="_full"
 tb=${THREEBODY:-threebody}
 run() { $tb run "studies/$1$suffix.toml" --store "$store" --quiet ${RUN_ARGS:-} "${@:2}" | tail -1; }
-for s in paper_fig2_trajectories paper_msd_example paper_low_energy paper_poincare paper_alpha_energy \
+for s in paper_fig2_trajectories paper_msd_example paper_low_energy paper_poincare paper_alpha_energy paper_reflection_strobe \
          paper_alpha_energy_random paper_levy paper_robustness paper_zero_rest_length paper_reflections high_energy; do
   run "$s"
 done

@@ -439,3 +439,58 @@ def test_high_energy_claims_look_for_the_integrable_limit():
     assert C.high_energy_claims(more, traj)[1].verdict == C.AGREES
     assert C.high_energy_claims(summary, traj.assign(lyapunov=0.3))[0].verdict == C.DISAGREES
     assert [c.verdict for c in C.high_energy_claims(pd.DataFrame(), traj)] == [C.NO_DATA, C.NO_DATA]
+
+
+def test_spectrum_robustness_claim_compares_peaks_and_slopes():
+    from engine.store import Manifest
+
+    def M(**settings):
+        return Manifest(study_name="s", run_id="20260101-000000-000000", **settings)
+
+    def series(w):  # a random walk plus an oscillation at w: a peak and a low-frequency slope of -2
+        rng = np.random.default_rng(1)
+        t = np.arange(0, 20_000.0, 0.5)
+        theta = np.cumsum(rng.standard_normal(t.size)) * 0.05 + 0.3 * np.sin(w * t)
+        return pd.DataFrame({"group": 0, "time": t, "theta": theta})
+
+    ref = ("s/ref", M(integrator="euler", dt=0.01, precision="f64"), series(1.2247))
+    same = ("s/v", M(integrator="verlet", dt=0.01, precision="f64"), series(1.23))
+    off = ("s/w", M(integrator="euler", dt=0.005, precision="f64"), series(1.4))
+    assert C.spectrum_robustness_claim([ref, same]).verdict == C.AGREES
+    assert C.spectrum_robustness_claim([ref, same, off]).verdict == C.DISAGREES
+    assert C.spectrum_robustness_claim([same]).verdict == C.NO_DATA
+
+
+def test_strobed_alpha_matches_on_a_walk_and_the_hold_is_causal(rng):
+    from engine.analysis import held_where, series_alpha
+
+    np.testing.assert_array_equal(held_where(np.arange(6.0), np.array([0, 1, 0, 0, 1, 0], bool)),
+                                  [np.nan, 1, 1, 1, 4, 4])
+    walk = np.cumsum(rng.standard_normal(200_000)) * 0.1  # alpha = 1
+    assert series_alpha(walk, 0.5, (250.0, 2500.0)) == pytest.approx(1.0, abs=0.1)
+    flips = np.repeat(rng.random(2000) < 0.5, 100)  # reflected half of the time, in stretches of 50 time units
+    assert series_alpha(held_where(walk, ~flips)[np.isfinite(held_where(walk, ~flips))], 0.5, (250.0, 2500.0)) == \
+        pytest.approx(1.0, abs=0.1)
+    table = pd.DataFrame({"energy": [1.0, 1.5], "alpha": [1.0, 0.98], "alpha_strobed": [1.02, 0.95],
+                          "unreflected": [0.6, 0.55]})
+    assert C.strobe_claim(table).verdict == C.AGREES
+    assert C.strobe_claim(table.assign(alpha_strobed=[1.3, 0.95])).verdict == C.DISAGREES
+    assert C.strobe_claim(table.assign(unreflected=1.0)).verdict == C.DISAGREES  # nothing reflected: no test
+    assert C.strobe_claim(pd.DataFrame()).verdict == C.NO_DATA
+
+
+def test_bout_speed_claim_reads_the_speeds_between_turning_points():
+    from engine.store import Manifest
+
+    t = np.arange(0, 20_000.0, 0.5)
+    tri = lambda speed: pd.DataFrame({"group": 0, "time": t, "theta": speed * 50 * (2 / np.pi) *  # noqa: E731
+                                      np.arcsin(np.sin(2 * np.pi * t / 200))})  # bouts of 100 at +-speed
+    speeds = C.bout_speeds(tri(0.3), 10.0)
+    # turning points are resolved at the window (10 of a 100-long bout): the speed reads low by up to 10%
+    assert len(speeds) > 150 and np.median(speeds) == pytest.approx(0.3 * 0.95, rel=0.05)
+
+    def M(**settings):
+        return Manifest(study_name="s", run_id="20260101-000000-000000", **settings)
+    ref = ("s/ref", M(integrator="euler", dt=0.01, precision="f64"), tri(0.3))
+    assert C.bout_speed_claim([ref, ("s/v", M(integrator="verlet", dt=0.01, precision="f64"), tri(0.31))], 10.0).verdict == C.AGREES
+    assert C.bout_speed_claim([ref, ("s/v", M(integrator="verlet", dt=0.01, precision="f64"), tri(0.4))], 10.0).verdict == C.DISAGREES
