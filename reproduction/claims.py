@@ -485,6 +485,23 @@ def section_feature_claims(points: pd.DataFrame, source: str = "") -> list[Claim
     return out
 
 
+def _setting(m: Manifest) -> tuple[str, float, str]:
+    """(integrator, dt, precision) of a run."""
+    return m.integrator, float(m.dt if m.dt is not None else np.nan), m.precision
+
+
+REFERENCE_SETTING = ("euler", 0.01, "f64")
+"""The paper's integration settings: the reference of the robustness claims."""
+
+
+def reference_and_variants(runs: list, nonempty: bool = False) -> tuple[list, list]:
+    """The runs (tuples whose second item is the Manifest and third a table) with the paper's settings,
+    and the others; with ``nonempty`` only those whose table has rows."""
+    runs = [r for r in runs if len(r[2])] if nonempty else runs
+    return ([r for r in runs if _setting(r[1]) == REFERENCE_SETTING],
+            [r for r in runs if _setting(r[1]) != REFERENCE_SETTING])
+
+
 PEAK_AGREE, SLOPE_AGREE = 0.02, 0.3
 """Spectra agree when the velocity peaks are within 2% and the lowest-decade slopes within 0.3 (the
 spectral-slope claim's tolerance)."""
@@ -509,11 +526,7 @@ def spectrum_robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) ->
     paper = "the spectra do not depend on dt, integrator or precision (SI Methods)"
     crit = f"every group: velocity peak within {PEAK_AGREE:.0%}, lowest-decade slope within {SLOPE_AGREE:g} of the reference"
 
-    def setting(m):
-        return m.integrator, float(m.dt if m.dt is not None else np.nan), m.precision
-
-    ref = [r for r in runs if setting(r[1]) == ("euler", 0.01, "f64") and len(r[2])]
-    variants = [r for r in runs if setting(r[1]) != ("euler", 0.01, "f64") and len(r[2])]
+    ref, variants = reference_and_variants(runs, nonempty=True)
     if not ref or not variants:
         return Claim("robustness of spectra", paper, f"{len(runs)} run(s) with series", crit, NO_DATA)
     base = {g: _spectrum_features(one) for g, one in ref[-1][2].groupby("group")}
@@ -526,7 +539,7 @@ def spectrum_robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) ->
                 dp.append(abs(peak / base[g][0] - 1))
                 ds.append(abs(slope - base[g][1]))
         ok &= bool(dp) and max(dp) <= PEAK_AGREE and max(ds) <= SLOPE_AGREE
-        integrator, dt, precision = setting(manifest)
+        integrator, dt, precision = _setting(manifest)
         parts.append(f"{integrator} dt={dt:g} {precision}: max peak shift {max(dp):.2%}, max slope change {max(ds):.3g}"
                      if dp else f"{name}: no common groups")
     return Claim("robustness of spectra", paper, "; ".join(parts), crit, _verdict(ok),
@@ -557,11 +570,7 @@ def bout_speed_claim(runs: list[tuple[str, Manifest, pd.DataFrame]], window: flo
     paper = "the bout speeds do not depend on dt, integrator or precision (SI Methods)"
     crit = f"every group with >= {MIN_SPEED_BOUTS} bouts in both: median bout speed within {SPEED_AGREE:.0%} of the reference"
 
-    def setting(m):
-        return m.integrator, float(m.dt if m.dt is not None else np.nan), m.precision
-
-    ref = [r for r in runs if setting(r[1]) == ("euler", 0.01, "f64") and len(r[2])]
-    variants = [r for r in runs if setting(r[1]) != ("euler", 0.01, "f64") and len(r[2])]
+    ref, variants = reference_and_variants(runs, nonempty=True)
     if not ref or not variants:
         return Claim("robustness of bout speeds", paper, f"{len(runs)} run(s) with series", crit, NO_DATA)
     base = {g: bout_speeds(one, window) for g, one in ref[-1][2].groupby("group")}
@@ -574,7 +583,7 @@ def bout_speed_claim(runs: list[tuple[str, Manifest, pd.DataFrame]], window: flo
                 shifts.append(abs(np.median(speeds) / np.median(base[g]) - 1))
         compared += len(shifts)
         ok &= all(x <= SPEED_AGREE for x in shifts)
-        integrator, dt, precision = setting(manifest)
+        integrator, dt, precision = _setting(manifest)
         parts.append(f"{integrator} dt={dt:g} {precision}: {len(shifts)} groups, max change "
                      f"{max(shifts) if shifts else np.nan:.1%}")
     return Claim("robustness of bout speeds", paper, "; ".join(parts), crit, _verdict(ok and compared > 0),
@@ -636,11 +645,7 @@ def nu_robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim
     paper = "the bout PDF (nu) does not depend on dt, integrator or precision (SI Methods)"
     crit = f"every group with >= {MIN_TAIL} tail bouts in both: the 95% nu intervals overlap (or |d nu| <= 0.02); >= 3 groups"
 
-    def setting(m):
-        return m.integrator, float(m.dt if m.dt is not None else np.nan), m.precision
-
-    ref = [r for r in runs if setting(r[1]) == ("euler", 0.01, "f64")]
-    variants = [r for r in runs if setting(r[1]) != ("euler", 0.01, "f64")]
+    ref, variants = reference_and_variants(runs)
     if not ref or not variants or "nu" not in ref[-1][2]:
         return Claim("robustness of nu", paper, f"{len(runs)} run(s) with bouts", crit, NO_DATA)
 
@@ -655,7 +660,7 @@ def nu_robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim
         pairs = comparison.paired(tail(ref[-1][2]), tail(summary), "nu")
         total += len(pairs)
         ok &= bool(pairs.consistent.all())
-        integrator, dt, precision = setting(manifest)
+        integrator, dt, precision = _setting(manifest)
         parts.append(f"{integrator} dt={dt:g} {precision}: {int(pairs.consistent.sum())}/{len(pairs)} agree, max |d nu| "
                      f"{np.nanmax(pairs.d_alpha.abs()) if len(pairs) else np.nan:.3g}")
     return Claim("robustness of nu", paper, "; ".join(parts), crit, _verdict(ok and total >= 3),
@@ -762,11 +767,7 @@ def robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim:
     paper = "alpha and D do not depend on dt, integrator or precision (SI Methods)"
     crit = f"every group: the 95% alpha intervals +- alpha_sys overlap, or |d alpha| <= {comparison.TIE:g}"
 
-    def setting(m):
-        return m.integrator, float(m.dt if m.dt is not None else np.nan), m.precision
-
-    ref = [r for r in runs if setting(r[1]) == ("euler", 0.01, "f64")]
-    variants = [r for r in runs if setting(r[1]) != ("euler", 0.01, "f64")]
+    ref, variants = reference_and_variants(runs)
     if not ref or not variants:
         return Claim("robustness", paper, f"{len(runs)} run(s): need the reference (euler, dt 0.01, f64) and at "
                      "least one variant (threebody run ... --set integrate.dt=0.005 etc.)", crit, NO_DATA)
@@ -774,7 +775,7 @@ def robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim:
     for name, manifest, summary in variants:
         pairs = comparison.paired(ref[-1][2], summary)
         ok &= bool(pairs.consistent.all()) and len(pairs) == len(ref[-1][2]) == len(summary)
-        integrator, dt, precision = setting(manifest)
+        integrator, dt, precision = _setting(manifest)
         parts.append(f"{integrator} dt={dt:g} {precision}: max |d alpha| {np.nanmax(pairs.d_alpha.abs()):.3g}, "
                      f"{int(pairs.overlap.sum())}/{len(pairs)} overlap")
     return Claim("robustness", paper, "; ".join(parts), crit, _verdict(ok),

@@ -224,8 +224,7 @@ def _robustness(rep: Report, runs: list[Run]) -> None:
     kept = [(run.ref, run.manifest, run.table("series")) for run in runs]
     rep.claims.append(C.spectrum_robustness_claim(kept))
     rep.claims.append(C.bout_speed_claim(kept, MEAN_PERIOD * 2))
-    ref_series = [k for k in kept if (k[1].integrator, k[1].dt, k[1].precision) == ("euler", 0.01, "f64") and len(k[2])]
-    if ref_series:
+    if C.reference_and_variants(kept, nonempty=True)[0]:
         one = pd.concat([k[2][k[2].group == k[2].group.max()].assign(trajectory=f"{k[1].integrator} dt={k[1].dt:g} "
                                                                                  f"{k[1].precision}")
                          for k in kept if len(k[2])], ignore_index=True)
@@ -235,7 +234,7 @@ def _robustness(rep: Report, runs: list[Run]) -> None:
         both = pd.concat([s.assign(run=f"{m.integrator} dt={m.dt:g} {m.precision}") for _, m, s in pairs],
                          ignore_index=True)
         rep.figures.append(("alpha(E) for each integrator, time step and precision", figures.alpha_energy_figure(both)))
-        ref = [p for p in pairs if (p[1].integrator, p[1].dt, p[1].precision) == ("euler", 0.01, "f64")]
+        ref = C.reference_and_variants(pairs)[0]
         tail = lambda s: s[s.n_bouts_tail >= C.MIN_TAIL] if "n_bouts_tail" in s else s.iloc[:0]  # noqa: E731
         if ref and "nu" in ref[-1][2]:
             nu = pd.concat([comparison.paired(tail(ref[-1][2]), tail(s), "nu") for _, m, s in pairs
