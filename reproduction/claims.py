@@ -635,6 +635,11 @@ def random_island_claims(table: pd.DataFrame, source: str = "") -> list[Claim]:
 
 # ----------------------------------------------------------------------------- robustness beyond alpha (SI Methods)
 
+def with_tail(summary: pd.DataFrame) -> pd.DataFrame:
+    """The groups whose nu was fitted on at least MIN_TAIL bouts above the cutoff."""
+    return summary[summary.n_bouts_tail >= MIN_TAIL] if "n_bouts_tail" in summary else summary.iloc[:0]
+
+
 def nu_robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim:
     """SI Methods: "the PDF of bout durations ... do(es) not depend on dt, integrator or precision".
 
@@ -649,15 +654,12 @@ def nu_robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim
     if not ref or not variants or "nu" not in ref[-1][2]:
         return Claim("robustness of nu", paper, f"{len(runs)} run(s) with bouts", crit, NO_DATA)
 
-    def tail(s):
-        return s[s.n_bouts_tail >= MIN_TAIL] if "n_bouts_tail" in s else s.iloc[:0]
-
     parts, ok, total = [], True, 0
     for name, manifest, summary in variants:
         if "nu" not in summary:
             parts.append(f"{name}: no bouts")
             continue
-        pairs = comparison.paired(tail(ref[-1][2]), tail(summary), "nu")
+        pairs = comparison.paired(with_tail(ref[-1][2]), with_tail(summary), "nu")
         total += len(pairs)
         ok &= bool(pairs.consistent.all())
         integrator, dt, precision = _setting(manifest)

@@ -235,9 +235,8 @@ def _robustness(rep: Report, runs: list[Run]) -> None:
                          ignore_index=True)
         rep.figures.append(("alpha(E) for each integrator, time step and precision", figures.alpha_energy_figure(both)))
         ref = C.reference_and_variants(pairs)[0]
-        tail = lambda s: s[s.n_bouts_tail >= C.MIN_TAIL] if "n_bouts_tail" in s else s.iloc[:0]  # noqa: E731
         if ref and "nu" in ref[-1][2]:
-            nu = pd.concat([comparison.paired(tail(ref[-1][2]), tail(s), "nu") for _, m, s in pairs
+            nu = pd.concat([comparison.paired(C.with_tail(ref[-1][2]), C.with_tail(s), "nu") for _, m, s in pairs
                             if m is not ref[-1][1] and "nu" in s],
                            ignore_index=True)
             rep.figures.append(("nu of each variant minus the reference's, per group (SI Methods)",
