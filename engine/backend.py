@@ -27,6 +27,18 @@ class BackendConfig:
 
 _current: BackendConfig | None = None
 _resolved_arch: str | None = None
+_generation = 0
+"""How many times ensure() has (re)initialised Taichi: part of every compiled-kernel cache key."""
+
+
+def program_key() -> tuple[int, int]:
+    """A key of the Taichi program that kernels compiled now belong to: the initialisation count with the
+    program's id.  The id alone is not enough: after a re-initialisation (another thread count) the new
+    program can reuse the freed one's id, and a cache keyed by it would hand back kernels of the old
+    program (Taichi: "argument not found")."""
+    import taichi as ti
+
+    return _generation, id(ti.lang.impl.get_runtime().prog)
 
 
 def validate(arch: str, precision: str) -> None:
@@ -43,7 +55,7 @@ def ensure(arch: str = "cpu", precision: str = "f64", threads: int | None = None
     A GPU arch that is not available, or f64 on a device without 64-bit floats, raises
     :class:`BackendError` with one line saying what to do instead.
     """
-    global _current, _resolved_arch
+    global _current, _resolved_arch, _generation
     validate(arch, precision)
     if threads is not None and threads < 1:
         raise ValueError(f"threads must be >= 1; got {threads}")
@@ -65,6 +77,7 @@ def ensure(arch: str = "cpu", precision: str = "f64", threads: int | None = None
         kwargs["cpu_max_num_threads"] = threads
     with contextlib.redirect_stdout(sys.stderr):  # Taichi prints "Starting on arch=..."; stdout is the program's
         ti.init(**kwargs)
+    _generation += 1
     resolved = ti.lang.impl.current_cfg().arch.name
     resolved = {"x64": "cpu", "arm64": "cpu"}.get(resolved, resolved)
     if arch in ("cuda", "vulkan") and resolved != arch:

@@ -826,7 +826,7 @@ def zero_rest_length_claim(summary: pd.DataFrame, trajectories: pd.DataFrame, du
     Criterion (written after a first look at the run's alphas, which were all 2.000): at every energy
     every fitted sample is ballistic (alpha >= 1.9) and at least 90% are regular (lambda below
     engine.regimes.regular_bound); trajectories excluded as undersampled (r12 passing so near 0 that
-    theta1 turns by more than pi between samples) are counted beside it."""
+    theta1 turns by more than pi/2 between samples) are counted beside it."""
     from engine.regimes import regular_bound
 
     paper = "zero rest length is integrable: no random walk (alpha = 2, no chaos) at any energy (main text)"

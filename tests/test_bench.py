@@ -3,6 +3,8 @@ import json
 import subprocess
 import sys
 
+import numpy as np
+
 
 def test_bench_quick_runs_and_writes_json(tmp_path):
     out_json = tmp_path / "bench.json"
@@ -22,3 +24,18 @@ def test_bench_quick_runs_and_writes_json(tmp_path):
         lo, hi = check["f64"][1], check["f64"][2]
         assert lo < check["f64"][0] < hi and check["f32"][0] > 0
         assert check["agree"] == (lo <= check["f32"][0] <= hi)
+
+
+def test_a_reinitialised_taichi_gets_new_kernels():
+    """Switching the thread count re-initialises Taichi; kernels compiled for the old program must not be
+    reused even when the new program gets the old one's id (that gave "argument not found" in the bench)."""
+    from engine import Ensemble, Parameters, backend, initial
+
+    q, v = initial.normal_modes(Parameters(), [[0.1, 0.1, 0.1]] * 4, [[0, 1, 2]] * 4)
+    keys = []
+    for threads in (1, None, 1):
+        ens = Ensemble(Parameters(), q, v, dt=0.01, threads=threads)
+        ens.advance(20)
+        keys.append(backend.program_key())
+        assert np.isfinite(ens.result().theta).all()
+    assert len(set(keys)) == 3

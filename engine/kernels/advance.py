@@ -44,6 +44,7 @@ import math
 
 import taichi as ti
 
+from .. import backend
 from .angles import turn_angle
 from .diagnostics import make_diagnostics
 from .forces import make_acceleration
@@ -65,7 +66,7 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
     (``records_crossings``: Poincare); their hooks are inlined where the loop below calls them.
     """
     key = (lanes, integrator, precision, tuple(o.key for o in observers), block_dim,
-           id(ti.lang.impl.get_runtime().prog))
+           backend.program_key())
     if key in _cache:
         return _cache[key]
     real = ti.f64 if precision == "f64" else ti.f32

@@ -6,6 +6,8 @@ velocities live in local (6, lanes) matrices; these funcs read and write one lan
 """
 import taichi as ti
 
+from .. import backend
+
 
 @ti.func
 def column(m: ti.template(), l):
@@ -41,7 +43,7 @@ _set_column_cache: dict = {}
 def build_set_column():
     """``set_column(acc, col, values)``: column ``col`` of a (n_iter, columns, lanes) f64 array from
     (n_iter, lanes) values, so accumulators start on the device without a full host copy."""
-    key = id(ti.lang.impl.get_runtime().prog)
+    key = backend.program_key()
     if key not in _set_column_cache:
         acc_t = ti.types.ndarray(dtype=ti.f64, ndim=3)
         values_t = ti.types.ndarray(dtype=ti.f64, ndim=2)
@@ -61,7 +63,7 @@ _copy_block_cache: dict = {}
 def build_copy_block(dtype, ndim: int):
     """``copy_block(src, dst, start)``: iterations start .. start + len(dst) of a device array
     (n_iter, ...) into a smaller one, so the host reads a large ensemble back block by block."""
-    key = (id(ti.lang.impl.get_runtime().prog), dtype, ndim)
+    key = (backend.program_key(), dtype, ndim)
     if key not in _copy_block_cache:
         arr = ti.types.ndarray(dtype=dtype, ndim=ndim)
         if ndim == 3:

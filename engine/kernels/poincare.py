@@ -19,6 +19,8 @@ section and sample interval).
 """
 import taichi as ti
 
+from .. import backend
+
 from .layout import column, set_column, stored
 from .observers import Observer
 
@@ -30,7 +32,7 @@ _copy_cache: dict = {}
 def build_copy_rows():
     """``copy_rows(src, dst, n)``: the first n rows of one (rows, 8) f64 array into another, so the host
     reads back only the filled part of the crossing buffer (cost per crossing, not per buffer)."""
-    key = id(ti.lang.impl.get_runtime().prog)
+    key = backend.program_key()
     if key not in _copy_cache:
         arr = ti.types.ndarray(dtype=ti.f64, ndim=2)
         width = len(COLUMNS)

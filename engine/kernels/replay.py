@@ -5,11 +5,13 @@ random walk, Levy walk), so that the tests exercise the in-kernel code itself, n
 """
 import taichi as ti
 
+from .. import backend
+
 _cache: dict = {}
 
 
 def build_replay(lanes: int, observers: tuple):
-    key = (lanes, tuple(o.key for o in observers), id(ti.lang.impl.get_runtime().prog))
+    key = (lanes, tuple(o.key for o in observers), backend.program_key())
     if key in _cache:
         return _cache[key]
 
