@@ -64,10 +64,7 @@ class Data:
 
     def params(self, ref: str):
         """The run's model parameters from its manifest (the paper's if the manifest has none)."""
-        from engine.model import Parameters
-
-        model = self.manifest(ref).model
-        return Parameters(**model) if model else Parameters()
+        return self.manifest(ref).parameters()
 
     def manifest(self, ref: str):
         """The run's engine.store.Manifest."""

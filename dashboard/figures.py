@@ -15,9 +15,11 @@ import pandas as pd
 import plotly.graph_objects as go
 import plotly.io as pio
 
-from engine.analysis import spectra
+from engine.analysis import line_splitting, spectra
 from engine.observables.bouts import turning_points
 from reproduction.claims import D_SLOPE, REGIME_HIGH, REGIME_LOW
+
+from .data import decimate
 
 TEMPLATE = "plotly_white+threebody"
 """Every figure's template: plotly_white, powers of ten (10^-4, not "100µ") on every axis, the legend in a
@@ -348,8 +350,6 @@ def turning_points_figure(series: pd.DataFrame, window: float | None) -> go.Figu
     t, theta = one.time.to_numpy(), one.theta.to_numpy()
     step = float(np.median(np.diff(t))) if t.size > 1 else 1.0
     turns = turning_points(theta, max(1, round(window / step)))
-    from .data import decimate
-
     small = decimate(one)
     fig = go.Figure(go.Scattergl(x=small.time, y=small.theta, mode="lines", name=f"θ₁, trajectory {one.trajectory.iloc[0]}",
                                  line=dict(color="#444")))
@@ -396,9 +396,7 @@ def _shape_unit_vectors(one: pd.DataFrame, params=None) -> np.ndarray:
     from engine import model
 
     q = one[["x1", "y1", "x2", "y2", "x3", "y3"]].to_numpy().reshape(-1, 3, 2)
-    params = params or model.Parameters()
-    q = q - model.centre_of_mass(params, q)[:, None]
-    w = model.jacobi_to_shape(*model.cartesian_to_jacobi(params, q))
+    w = model.shape_coordinates(params or model.Parameters(), q)  # Jacobi vectors: no centre-of-mass shift needed
     return w / np.linalg.norm(w, axis=1)[:, None]
 
 
@@ -681,23 +679,14 @@ def comparison_figure(pairs: pd.DataFrame, names: tuple[str, str] = ("a", "b"), 
 def line_splitting_figure(series: pd.DataFrame, centre: float = np.sqrt(1.5), half_width: float = 0.25) -> go.Figure:
     """The d theta/dt spectrum of each kept trajectory around ``centre`` (Welch, 4 segments; log power),
     with its two strongest lines marked (engine.analysis.line_splitting; paper Fig. 2 b/f)."""
-    from scipy import signal as sg
-
-    from engine.analysis import line_splitting
-
     if series.empty:
         return empty_figure("no series kept")
     fig = go.Figure()
     for key, one in series.groupby("trajectory"):
         one = one.sort_values("time")
-        dt = float(np.median(np.diff(one.time.to_numpy())))
-        vel = np.diff(one.theta.to_numpy()) / dt
-        f, p = sg.welch(vel - vel.mean(), fs=1 / dt, nperseg=max(256, vel.size // 4))
-        w = 2 * np.pi * f
-        band = (w > centre * (1 - half_width)) & (w < centre * (1 + half_width))
-        r = line_splitting(one.theta.to_numpy(), dt, centre, half_width)
+        r = line_splitting(one.theta.to_numpy(), float(np.median(np.diff(one.time.to_numpy()))), centre, half_width)
         name = f"E = {one.energy.iloc[0]:.3g}" if "energy" in one else f"trajectory {key}"
-        fig.add_trace(go.Scatter(x=w[band], y=p[band], mode="lines", name=f"{name}: lines {r.omega_1:.4f}, {r.omega_2:.4f}"))
+        fig.add_trace(go.Scatter(x=r.omega, y=r.power, mode="lines", name=f"{name}: lines {r.omega_1:.4f}, {r.omega_2:.4f}"))
     fig.add_vline(x=centre, line_dash="dash", line_color="red", annotation_text="√(3/2)")
     fig.update_layout(yaxis_type="log", xaxis_title=label("omega"), yaxis_title="power of dθ₁/dt", template=TEMPLATE)
     return fig

@@ -292,15 +292,18 @@ class LineSplitting:
     """Two spectral lines near a frequency and their beat (paper Fig. 2 b/f).
 
     ``omega_1`` <= ``omega_2``: the two strongest local maxima of the angular-velocity spectrum within the
-    band (equal when there is one); ``ratio``: the weaker's power over the stronger's (0 for one line); ``resolution``: the spectrum's bin spacing;
-    ``beat_period``: the period of the strongest slow modulation of the band's amplitude (the Hilbert
-    envelope of the band-passed velocity), to compare with 2 pi / (omega_2 - omega_1)."""
+    band (equal when there is one); ``ratio``: the weaker's power over the stronger's (0 for one line);
+    ``resolution``: the spectrum's bin spacing; ``beat_period``: the period of the strongest slow
+    modulation of the band's amplitude (the Hilbert envelope of the band-passed velocity), to compare with
+    2 pi / (omega_2 - omega_1); ``omega``, ``power``: the spectrum inside the band (for a figure)."""
 
     omega_1: float
     omega_2: float
     ratio: float
     resolution: float
     beat_period: float
+    omega: np.ndarray
+    power: np.ndarray
 
     @property
     def splitting(self) -> float:
@@ -327,7 +330,7 @@ def line_splitting(theta: np.ndarray, sample_dt: float, centre: float, half_widt
     band = np.flatnonzero((omega > centre * (1 - half_width)) & (omega < centre * (1 + half_width)))
     peaks = band[1:-1][(p[band[1:-1]] >= p[band[:-2]]) & (p[band[1:-1]] >= p[band[2:]])]
     if peaks.size == 0:
-        return LineSplitting(np.nan, np.nan, np.nan, float(omega[1] - omega[0]), np.nan)
+        return LineSplitting(np.nan, np.nan, np.nan, float(omega[1] - omega[0]), np.nan, omega[band], p[band])
     first = peaks[np.argmax(p[peaks])]
     apart = peaks[np.abs(peaks - first) >= min_separation]
     second = apart[np.argmax(p[apart])] if apart.size else first
@@ -340,7 +343,7 @@ def line_splitting(theta: np.ndarray, sample_dt: float, centre: float, half_widt
     env = np.abs(np.fft.rfft(envelope - envelope.mean())) ** 2
     we = 2 * np.pi * np.fft.rfftfreq(n, sample_dt)
     k = 4 + int(np.argmax(env[4:]))
-    return LineSplitting(w1, w2, ratio, float(omega[1] - omega[0]), float(2 * np.pi / we[k]))
+    return LineSplitting(w1, w2, ratio, float(omega[1] - omega[0]), float(2 * np.pi / we[k]), omega[band], p[band])
 
 
 def series_alpha(theta: np.ndarray, sample_dt: float, window: tuple[float, float], n_lags: int = 24) -> float:

@@ -44,7 +44,7 @@ def paired(a: pd.DataFrame, b: pd.DataFrame, column: str = "alpha") -> pd.DataFr
             raise ValueError(f"the {name} run's summary has no {', '.join(missing)}")
     a, b = (df if "energy" in df else df.assign(energy=np.nan) for df in (a, b))
     cols.insert(1, "energy")
-    left, right = (df.assign(lo=_widened(df, column)[0], hi=_widened(df, column)[1])[cols + ["lo", "hi"]]
+    left, right = (df.assign(**dict(zip(("lo", "hi"), _widened(df, column))))[cols + ["lo", "hi"]]
                    .rename(columns={column: "alpha"}) for df in (a, b))
     both = left.merge(right, on="group", suffixes=("_a", "_b"))
     off = ~np.isclose(both.energy_a, both.energy_b, rtol=SAME_ENERGY, atol=0.0, equal_nan=True)

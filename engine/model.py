@@ -205,6 +205,12 @@ def jacobi_to_cartesian(params: Parameters, rho1: np.ndarray, rho2: np.ndarray) 
     return np.stack([r1, r2, r3], axis=1)
 
 
+def shape_coordinates(params: Parameters, q: np.ndarray) -> np.ndarray:
+    """Shape coordinates w (N, 3) of positions q (N, 3, 2) (the Hopf map of the Jacobi vectors; w3 > 0 for
+    the equilibrium's orientation, 0 on the collinear shapes)."""
+    return jacobi_to_shape(*cartesian_to_jacobi(params, q))
+
+
 def jacobi_to_shape(rho1: np.ndarray, rho2: np.ndarray) -> np.ndarray:
     """Shape variables w = (w1, w2, w3) (Hopf map), shape (N, 3)."""
     return np.stack(
@@ -341,7 +347,7 @@ def equilibrium_positions(params: Parameters) -> np.ndarray:
 
 def equilibrium_shape(params: Parameters) -> np.ndarray:
     """w at equilibrium, shape (3,).  (0, 0, 2) for the paper's parameters."""
-    return jacobi_to_shape(*cartesian_to_jacobi(params, equilibrium_positions(params)))[0]
+    return shape_coordinates(params, equilibrium_positions(params))[0]
 
 
 def potential_hessian(params: Parameters, q: np.ndarray) -> np.ndarray:

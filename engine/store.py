@@ -147,6 +147,12 @@ class Manifest(BaseModel):
         """The study's [model] section (masses, stiffness, rest_lengths); empty if not recorded."""
         return self.study.get("model") or {}
 
+    def parameters(self):
+        """The run's engine.model.Parameters (the paper's if the manifest records no [model])."""
+        from .model import Parameters
+
+        return Parameters(**self.model) if self.model else Parameters()
+
     def to_json(self) -> dict:
         return self.model_dump(mode="json", exclude_none=True)
 

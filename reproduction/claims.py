@@ -319,16 +319,12 @@ def spectrum_claims(series: pd.DataFrame, source: str = "") -> list[Claim]:
                              f"within {tol:.0%}", NO_DATA, source))
             continue
         one = by_energy[e][by_energy[e].trajectory == by_energy[e].trajectory.iloc[0]]
-        sample_dt = float(np.median(np.diff(one.time.to_numpy())))
-        omega, p_theta, p_vel = spectra(one.theta.to_numpy(), sample_dt)
-        band = (omega > 0.5) & (omega < 3)
-        peak = float(omega[band][np.argmax(p_vel[band])])
+        peak, slope, lo, hi = spectrum_features(one)
         out.append(Claim("spectra", f"E = {e_paper}: spectrum peaks at the degenerate frequency sqrt(3/2) = 1.225",
                          f"peak of the d theta/dt spectrum at omega = {peak:.4g}", f"within {tol:.0%} of sqrt(3/2)",
                          _verdict(abs(peak / OMEGA_DEGENERATE - 1) <= tol), source))
         if e_paper == 0.62:
-            lo, hi = lowest_decade(omega)
-            slope = spectral_slope(omega, p_theta, lo, hi)
+            omega, p_theta, _ = spectra(one.theta.to_numpy(), float(np.median(np.diff(one.time.to_numpy()))))
             bands = f"; next decade {spectral_slope(omega, p_theta, hi, 10 * hi):.3g}, 0.01-0.3: " \
                     f"{spectral_slope(omega, p_theta, 0.01, 0.3):.3g}"
             levy = (f"; a Levy walk with this run's alpha = {one.alpha.iloc[0]:.3g} has -(1 + alpha) = "
@@ -360,18 +356,20 @@ def beat_claim(series: pd.DataFrame, source: str = "") -> Claim:
             f"within {BEAT_TOLERANCE:.0%} of 2 pi / splitting")
     if series.empty or "energy" not in series:
         return Claim("beat", paper, "no series kept", crit, NO_DATA, source)
-    found = {}
-    for e, one in series.groupby(series.energy.round(4)):
-        one = one[one.trajectory == one.trajectory.iloc[0]].sort_values("time")
-        found[e] = line_splitting(one.theta.to_numpy(), float(np.median(np.diff(one.time.to_numpy()))), OMEGA_DEGENERATE)
-    e = min(found, key=lambda x: abs(x - BEAT_ENERGY))
+    by_energy = dict(tuple(series.groupby(series.energy.round(4))))
+
+    def lines(e):  # of the first kept trajectory at E
+        one = by_energy[e][by_energy[e].trajectory == by_energy[e].trajectory.iloc[0]].sort_values("time")
+        return line_splitting(one.theta.to_numpy(), float(np.median(np.diff(one.time.to_numpy()))), OMEGA_DEGENERATE)
+
+    e = min(by_energy, key=lambda x: abs(x - BEAT_ENERGY))
     if abs(e - BEAT_ENERGY) > 0.01:
         return Claim("beat", paper, f"no series at E = {BEAT_ENERGY}", crit, NO_DATA, source)
-    r = found[e]
+    r = lines(e)
     two = r.ratio >= LINE_RATIO and r.splitting >= 3 * r.resolution
     beats = two and abs(r.beat_period / r.predicted_beat - 1) <= BEAT_TOLERANCE
-    low = min(found, key=lambda x: abs(x - 0.02))
-    lo = found[low]
+    low = min(by_energy, key=lambda x: abs(x - 0.02))
+    lo = r if low == e else lines(low)
     ours = (f"lines at omega = {r.omega_1:.4f} and {r.omega_2:.4f} (splitting {r.splitting:.3g} = "
             f"{r.splitting / r.resolution:.0f} bins, power ratio {r.ratio:.2f}); envelope period {r.beat_period:.4g} "
             f"against 2 pi / splitting = {r.predicted_beat:.4g}; at E = {low:g}: splitting {lo.splitting:.3g} "
@@ -507,13 +505,14 @@ PEAK_AGREE, SLOPE_AGREE = 0.02, 0.3
 spectral-slope claim's tolerance)."""
 
 
-def _spectrum_features(one: pd.DataFrame) -> tuple[float, float]:
-    """Peak of the d theta/dt spectrum over 0.5 < omega < 3, and the theta spectrum's lowest-decade slope."""
+def spectrum_features(one: pd.DataFrame) -> tuple[float, float, float, float]:
+    """Of one trajectory's series: the peak of the d theta/dt spectrum over 0.5 < omega < 3, the theta
+    spectrum's slope over the lowest decade resolved, and that decade (lo, hi)."""
     one = one.sort_values("time")
     omega, p_theta, p_vel = spectra(one.theta.to_numpy(), float(np.median(np.diff(one.time.to_numpy()))))
     band = (omega > 0.5) & (omega < 3)
     lo, hi = lowest_decade(omega)
-    return float(omega[band][np.argmax(p_vel[band])]), spectral_slope(omega, p_theta, lo, hi)
+    return float(omega[band][np.argmax(p_vel[band])]), spectral_slope(omega, p_theta, lo, hi), lo, hi
 
 
 def spectrum_robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim:
@@ -529,13 +528,13 @@ def spectrum_robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) ->
     ref, variants = reference_and_variants(runs, nonempty=True)
     if not ref or not variants:
         return Claim("robustness of spectra", paper, f"{len(runs)} run(s) with series", crit, NO_DATA)
-    base = {g: _spectrum_features(one) for g, one in ref[-1][2].groupby("group")}
+    base = {g: spectrum_features(one) for g, one in ref[-1][2].groupby("group")}
     parts, ok = [], True
     for name, manifest, series in variants:
         dp, ds = [], []
         for g, one in series.groupby("group"):
             if g in base:
-                peak, slope = _spectrum_features(one)
+                peak, slope, _, _ = spectrum_features(one)
                 dp.append(abs(peak / base[g][0] - 1))
                 ds.append(abs(slope - base[g][1]))
         ok &= bool(dp) and max(dp) <= PEAK_AGREE and max(ds) <= SLOPE_AGREE
@@ -787,6 +786,11 @@ def robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim:
 REFERENCE_SEGMENT = 5000.0
 
 
+def segment(m: Manifest) -> float:
+    """The MSD segment length d a run used (NaN without the segment estimator)."""
+    return float(((m.study or {}).get("observe", {}).get("msd") or {}).get("segment", np.nan))
+
+
 def segment_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim:
     """SI (Calculating the MSD): the MSD exponent is robust to the segment length d for 1 << d << T.
 
@@ -797,7 +801,6 @@ def segment_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim:
     overlap, or |d alpha| <= 0.02)."""
     paper = "alpha is robust to the segment length d for 1 << d << T (SI)"
     crit = f"every group at every d: the 95% alpha intervals +- alpha_sys overlap those at d = {REFERENCE_SEGMENT:g}"
-    segment = lambda m: float(((m.study or {}).get("observe", {}).get("msd") or {}).get("segment", np.nan))  # noqa: E731
     ref = [r for r in runs if segment(r[1]) == REFERENCE_SEGMENT]
     variants = sorted((r for r in runs if segment(r[1]) != REFERENCE_SEGMENT), key=lambda r: segment(r[1]))
     if not ref or not variants:
@@ -860,8 +863,7 @@ def strobed_alphas(series: pd.DataFrame, params=None, window=(250.0, 2500.0)) ->
     for traj, one in series.groupby("trajectory"):
         one = one.sort_values("time")
         q = one[["x1", "y1", "x2", "y2", "x3", "y3"]].to_numpy().reshape(-1, 3, 2)
-        q = q - model.centre_of_mass(params, q)[:, None]
-        w3 = model.jacobi_to_shape(*model.cartesian_to_jacobi(params, q))[:, 2]
+        w3 = model.shape_coordinates(params, q)[:, 2]
         dt = float(np.median(np.diff(one.time.to_numpy())))
         theta = one.theta.to_numpy()
         held = held_where(theta, w3 > 0)
@@ -986,6 +988,11 @@ UNEQUAL_SHARE = 0.1
 equal-mass run's fastest, for the same initial modes."""
 
 
+def masses(m: Manifest) -> tuple[float, float, float]:
+    """The masses a run used (the paper's when its study has no [model])."""
+    return tuple(float(x) for x in (m.model or {}).get("masses", (1.0, 1.0, 1.0)))
+
+
 def rotation_rates(summary: pd.DataFrame, trajectories: pd.DataFrame, duration: float) -> pd.DataFrame:
     """Per group: the mean rotation rate theta1(T) / T, averaged over the replicas."""
     rate = trajectories.assign(rate=trajectories.theta_final / duration).groupby("group").rate.mean()
@@ -1005,7 +1012,6 @@ def unequal_mass_claim(runs: list[tuple[str, Manifest, pd.DataFrame, pd.DataFram
     fastest |rate| is below UNEQUAL_SHARE of the control's."""
     paper = "with one mass changed the degeneracy is lifted and there is no cumulative rotation (main text)"
     crit = f"equal masses turn (max |rate| > 2 pi / T); each unequal-mass run: max |rate| < {UNEQUAL_SHARE:g} x equal's"
-    masses = lambda m: tuple(float(x) for x in (m.model or {}).get("masses", (1.0, 1.0, 1.0)))  # noqa: E731
     control = [r for r in runs if len(set(masses(r[1]))) == 1]
     others = [r for r in runs if len(set(masses(r[1]))) > 1]
     if not control or not others:

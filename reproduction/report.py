@@ -28,7 +28,6 @@ from dashboard import figures
 from dashboard.data import decimate
 from engine import comparison
 from engine.atlas import classified, regime_fractions
-from engine.model import Parameters
 from engine.observables.bouts import MEAN_PERIOD
 from engine.regimes import regular_bound
 from engine.store import Manifest, Store, StoreError
@@ -131,19 +130,16 @@ def _alpha_energy(rep: Report, runs: list[Run]) -> None:
         rep.claims.append(C.Claim("regimes", "alpha(E) regimes and D(E) slope", "no paper_alpha_energy run", "",
                                   C.NO_DATA))
         return
-    parts = []
-    for run in runs:
-        s = run.table("summary")
-        if len(s):
-            parts.append(s.assign(run=_label(s)))
+    tables = [(run, run.table("summary")) for run in runs]
+    parts = [s.assign(run=_label(s)) for _, s in tables if len(s)]
     summary = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
     source = ", ".join(r.ref for r in runs)
     rep.claims += C.regime_claims(summary, source)
     rep.claims.append(C.d_slope_claim(summary, source))
     rep.figures += [("alpha(E) by initial-condition type (paper Fig. alpha&D, top)", figures.alpha_energy_figure(summary)),
                     ("D(E), the paper's slope 0.32 dashed (paper Fig. alpha&D, bottom)", figures.d_energy_figure(summary))]
-    grid = next((r.table("summary") for r in runs if r.study.startswith("paper_alpha_energy") and
-                 "energy_target" in r.table("summary")), pd.DataFrame())  # the normal-mode grid: exact energies
+    grid = next((s for r, s in tables if r.study.startswith("paper_alpha_energy") and "energy_target" in s),
+                pd.DataFrame())  # the normal-mode grid: exact energies
     rep.claims.append(C.diffusive_moments_claim(grid, runs[0].ref))
     if len(grid):
         at = grid[np.isclose(grid.energy_target.to_numpy()[:, None], C.ZETA_ENERGIES, atol=0.026).any(axis=1)
@@ -169,14 +165,19 @@ def _levy(rep: Report, run: Run | None) -> None:
     rep.figures.append(("nu against alpha, 0.4 < E < 0.67 (paper Fig. Levy)", figures.nu_alpha_figure(summary)))
 
 
+def _series_with(run: Run, *columns: str) -> pd.DataFrame:
+    """The run's kept series with the named summary columns of each trajectory's group (NaN if absent)."""
+    series, summary = run.table("series"), run.table("summary").set_index("group")
+    for c in columns if len(series) else ():
+        series[c] = series.group.map(summary[c]) if c in summary else np.nan
+    return series
+
+
 def _fig2(rep: Report, run: Run | None) -> None:
     if run is None:
         rep.claims.append(C.Claim("spectra", "Fig. 2 spectra", "no paper_fig2_trajectories run", "", C.NO_DATA))
         return
-    series, summary = run.table("series"), run.table("summary").set_index("group")
-    if len(series):
-        series["energy"] = series.group.map(summary.energy)
-        series["alpha"] = series.group.map(summary.alpha) if "alpha" in summary else np.nan
+    series = _series_with(run, "energy", "alpha")
     rep.claims += C.spectrum_claims(series, run.ref)
     rep.claims.append(C.beat_claim(series, run.ref))
     if len(series):
@@ -261,10 +262,7 @@ def _reflection_strobe(rep: Report, run: Run | None) -> None:
     if run is None:
         rep.claims.append(C.strobe_claim(pd.DataFrame()))
         return
-    series, summary = run.table("series"), run.table("summary").set_index("group")
-    if len(series):
-        series["energy"] = series.group.map(summary.energy)
-    table = C.strobed_alphas(series, Parameters(**run.manifest.model) if run.manifest.model else None)
+    table = C.strobed_alphas(_series_with(run, "energy"), run.manifest.parameters())
     rep.claims.append(C.strobe_claim(table, run.ref))
     if len(table):
         rep.figures.append(("alpha from theta1 strobed only in the unreflected orientation, against the whole series",
@@ -296,7 +294,7 @@ def _segment_scan(rep: Report, runs: list[Run]) -> None:
     triples = [t for t in triples if len(t[2])]
     rep.claims.append(C.segment_claim(triples))
     if triples:
-        both = pd.concat([s.assign(run=f"d = {m.study['observe']['msd']['segment']:g}") for _, m, s in triples],
+        both = pd.concat([s.assign(run=f"d = {C.segment(m):g}") for _, m, s in triples],
                          ignore_index=True)
         rep.figures.append(("alpha(E) for each segment length d (SI: robust for 1 << d << T)",
                             figures.alpha_energy_figure(both)))
@@ -308,7 +306,7 @@ def _unequal_masses(rep: Report, runs: list[Run]) -> None:
     rep.claims.append(C.unequal_mass_claim(quads))
     if quads:
         rates = pd.concat([C.rotation_rates(s, t, float(m.duration)).assign(
-            masses=str([float(x) for x in (m.model or {}).get("masses", (1, 1, 1))])) for _, m, s, t in quads])
+            masses=str(list(C.masses(m)))) for _, m, s, t in quads])
         rep.figures.append(("Mean rotation rate theta1(T)/T at low energy against the phase difference, equal and "
                             "unequal masses (main text after eq. constVel)", figures.rotation_rate_figure(rates)))
 

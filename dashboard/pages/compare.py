@@ -5,7 +5,7 @@ import dash
 from dash import Input, Output, State, callback, dcc, html
 
 from dashboard import components, figures, state
-from dashboard.data import StoreError, parse_run_ref
+from dashboard.data import StoreError
 from engine import comparison
 
 dash.register_page(__name__, path="/compare", name="Compare runs", order=7)
@@ -56,8 +56,7 @@ def runs(url, selected):
 
 
 def _pairs(a, b):
-    data = state.data()
-    parse_run_ref(a), parse_run_ref(b)
+    data = state.data()  # Data.table refuses anything but run references
     return comparison.paired(data.table(a, "summary", COLUMNS), data.table(b, "summary", COLUMNS))
 
 
