@@ -44,8 +44,9 @@ class Status(enum.IntFlag):
 
 
 _MESSAGES = {Status.NON_FINITE: "the state became NaN or infinite; excluded from statistics",
-             Status.UNDERSAMPLED: "r12 turned by more than pi/2 between two sample points, so theta1 may be wrong; "
-                                  "use a smaller integrate.sample_stride",
+             Status.UNDERSAMPLED: "r12 turned by more than pi/2 between two sample points, so near r12 = 0 that "
+                                  "the turn cannot be certified (theta1 may be off by 2 pi); use a smaller "
+                                  "integrate.sample_stride (1 follows near-collisions)",
              Status.MOMENTUM_DRIFT: "L or P drifted by more than 1e-4 from its initial value (round-off; "
                                     "engine.kernels.diagnostics); excluded from statistics",
              Status.INACCURATE_ENERGY: "the energy error exceeded 10% of E: the time step is too large for this "

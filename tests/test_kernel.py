@@ -175,6 +175,56 @@ def test_undersampled_rotation_is_flagged(paper):
     assert fine.theta[0] - np.arctan2(q[0, 0, 1] - q[0, 1, 1], q[0, 0, 0] - q[0, 1, 0]) > 10
 
 
+@pytest.mark.parametrize("integrator", ["euler", "yoshida4"])
+def test_certified_unwrapping_follows_theta1_through_near_collisions(integrator):
+    """At E = 30 and 1e4 (collisions allowed) the pair (1, 2) passes near r12 = 0 at every reversal of its
+    own rotation, where r12 turns by more than pi/2 within a step.  Sampling every step, the certificate
+    (the chord passes farther from r12 = 0 than the path can stray from it) accepts those turns: every
+    orbit is followed.  With sparser samples it fails for some orbits (flagged), and every orbit it does
+    accept has the theta1 of the every-step run: the same discrete trajectory, so the same winding, to the
+    turn angle's error near pi (1e-10 per turn), not off by 2 pi."""
+    from engine import microcanonical
+
+    prm = Parameters()
+    for energy in (30.0, 1e4):
+        q, v = microcanonical.sample(prm, energy, 32, seed=4)
+        every = simulate(q, v, dt=0.002, duration=2000.0, sample_stride=1, params=prm, integrator=integrator)
+        assert (every.status == 0).all()
+        for stride in (4, 10):
+            sparse = simulate(q, v, dt=0.002, duration=2000.0, sample_stride=stride, params=prm, integrator=integrator)
+            assert (sparse.status & Status.UNDERSAMPLED).any()
+            both = (sparse.status == 0) & (every.status == 0)
+            assert both.sum() >= 3
+            np.testing.assert_allclose(sparse.theta[both], every.theta[both], rtol=0, atol=1e-8)
+
+
+def test_the_second_difference_bounds_of_the_integrators():
+    """The certificate's kappa (engine.kernels.integrators.second_difference_bound): for Euler and Verlet
+    the second difference of the positions is dt^2 a(x[n]) itself (kappa = 1), checked on the NumPy
+    reference at E = 30; Yoshida-4's triple jump has kappa = 1.949 and its second differences stay
+    within kappa dt^2 max |a|."""
+    from engine import microcanonical
+    from engine.kernels.integrators import second_difference_bound
+
+    prm = Parameters()
+    assert second_difference_bound("euler") == second_difference_bound("verlet") == 1.0
+    assert second_difference_bound("yoshida4") == pytest.approx(1.949, abs=1e-3)
+    q0, v0 = microcanonical.sample(prm, 30.0, 4, seed=2)
+    dt = 0.05
+    for integrator in INTEGRATORS:
+        q, v, xs, acc = q0, v0, [q0], []
+        for _ in range(400):
+            acc.append(reference.acceleration(prm, q))
+            q, v = reference.step(prm, q, v, dt, integrator)
+            xs.append(q)
+        x, a = np.array(xs), np.array(acc)
+        second = x[2:] - 2 * x[1:-1] + x[:-2]
+        if integrator == "yoshida4":
+            assert np.abs(second).max() <= second_difference_bound(integrator) * dt * dt * np.abs(a).max()
+        else:
+            np.testing.assert_allclose(second, dt * dt * a[1:], rtol=0, atol=1e-12)
+
+
 def test_turn_angle_matches_atan2(rng):
     """The atan2-free turn angle (engine.kernels.angles) equals numpy's arctan2 to 1e-14 for turns up to
     pi/2 (the kernel flags larger turns between samples), to 1e-9 up to 3 rad, and to 1e-6 next to pi,

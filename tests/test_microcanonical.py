@@ -120,9 +120,8 @@ def test_zero_rest_length_is_the_integrable_limit():
         q, v = microcanonical.sample(prm, energy, 12, seed=3)
         np.testing.assert_allclose(model.energy(prm, q, v), energy, rtol=1e-10)
         res = simulate(q, v, dt=0.002, duration=T, params=prm, sample_stride=1)
-        ok = res.status == 0
-        assert ok.sum() >= 6  # orbits through r12 ~ 0 turn faster than the samples: flagged undersampled
-        np.testing.assert_allclose(np.abs(res.theta[ok]) / T, np.sqrt(3.0), atol=2 * np.pi / T)
+        assert (res.status == 0).all()  # also the orbits through r12 ~ 0: the certified unwrapping follows them
+        np.testing.assert_allclose(np.abs(res.theta) / T, np.sqrt(3.0), atol=2 * np.pi / T)
     with pytest.raises(ValueError, match="triangle inequality"):
         Parameters(rest_lengths=[0.0, 2.0, 2.0])
     base = {"study": {"name": "z"}, "model": {"rest_lengths": [0.0, 0.0, 0.0]},

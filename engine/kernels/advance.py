@@ -37,7 +37,11 @@ launch starts and ends, at diagnostics points and by the observers at sample poi
 
 theta1 is unwrapped by accumulating the signed angle between the r12 of successive sample points,
 (engine.kernels.angles.turn_angle, no atan2 so that it runs in f64 on Vulkan), which is exact as long
-as r12 turns by less than pi between two samples; a turn above pi/2 flags the trajectory UNDERSAMPLED (choose a smaller sample stride).
+as r12 turns by less than pi between two samples.  A turn above pi/2 is accepted only where the sample
+chord passes far enough from r12 = 0 that the path between the samples cannot have gone round it the
+other way (engine.kernels.angles: the certified unwrapping); otherwise it flags the trajectory
+UNDERSAMPLED (choose a smaller sample stride).  Sampling every step follows theta1 through any
+near-collision.
 """
 
 import math
@@ -45,14 +49,15 @@ import math
 import taichi as ti
 
 from .. import backend
-from .angles import turn_angle
+from .angles import chord_distance2, clearance2, turn_angle
 from .diagnostics import make_diagnostics
 from .forces import make_acceleration
-from .integrators import make_step
+from .integrators import make_step, second_difference_bound
 from .layout import column, set_column, store, stored
 
 UNDERSAMPLED = 2
-"""Status bit (engine.results.Status.UNDERSAMPLED): r12 turned by more than pi/2 between two sample points."""
+"""Status bit (engine.results.Status.UNDERSAMPLED): r12 turned by more than pi/2 between two sample points
+and the chord between them passed too near r12 = 0 to certify the turn."""
 
 _cache: dict = {}
 
@@ -72,6 +77,7 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
     real = ti.f64 if precision == "f64" else ti.f32
     acceleration, potential = make_acceleration(real)
     step = make_step(integrator, acceleration)
+    kappa = second_difference_bound(integrator)
     energy, momenta, check_diagnostics, project_momenta = make_diagnostics(real, potential, lanes)
     caches_acceleration = integrator != "euler"
     lyap = next((o for o in observers if o.has_shadow), None)
@@ -125,6 +131,7 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
                 a_s = ti.Matrix.zero(real, 6, lanes)
                 prev_x = ti.Vector.zero(real, lanes)  # r12 at the previous sample point
                 prev_y = ti.Vector.zero(real, lanes)
+                clear2 = ti.Vector.zero(ti.f64, lanes)  # certified unwrapping: engine.kernels.angles
                 th = ti.Vector.zero(ti.f64, lanes)
                 flags = ti.Vector.zero(ti.i32, lanes)
                 emax = ti.Vector.zero(ti.f64, lanes)
@@ -145,6 +152,7 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
                     if ti.static(has_sec):
                         sec.load(l, x, u, qp, vp, gp, jc)
                     prev_x[l], prev_y[l] = x[0] - x[2], x[1] - x[3]
+                    clear2[l] = clearance2(diag[it, 0, l], p, kappa, dt_, stride)
                     th[l] = theta[it, l]
                     flags[l] = status[it, l]
                     emax[l], lmax[l], pmax[l] = diag[it, 1, l], diag[it, 2, l], diag[it, 3, l]
@@ -174,9 +182,11 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
                         x = q[0, l] - q[2, l]
                         y = q[1, l] - q[3, l]
                         turn = ti.cast(turn_angle(prev_x[l], prev_y[l], x, y), ti.f64)
+                        if ti.abs(turn) > 0.5 * math.pi:
+                            if ti.cast(chord_distance2(prev_x[l], prev_y[l], x, y), ti.f64) <= clear2[l]:
+                                flags[l] |= UNDERSAMPLED
                         prev_x[l], prev_y[l] = x, y
                         th[l] += turn
-                        flags[l] |= ti.select(ti.abs(turn) > 0.5 * math.pi, UNDERSAMPLED, 0)
                     if k % diag_every == 0 or b == n_blocks - 1:
                         store(state, it, q, v, lanes)  # read back from device memory: see the module docstring
                         check_diagnostics(state, diag, it, p, flags, emax, lmax, pmax)

@@ -1,4 +1,5 @@
-"""Signed angle between two plane vectors using only +, -, *, / and sqrt.
+"""Signed angle between two plane vectors using only +, -, *, / and sqrt, and the certificate that the
+angle between two samples of r12 is the angle its path turned by.
 
 SPIR-V (Taichi's vulkan arch) has no 64-bit atan2, sin or cos, so the unwrapping of theta1 cannot call
 atan2 in f64 there.  With c = a x b and d = a . b, the turn angle is
@@ -10,6 +11,23 @@ then u = tan(phi / 8).  For the turns the kernel accepts (|phi| <= pi/2, larger 
 |u| <= tan(pi/16) ~ 0.199, where the odd Taylor series to u^23 is exact to ~1e-18; up to |phi| = pi
 the error stays below ~1e-10.  phi = 8 atan(u).  Every arch runs this same code, so CPU and GPU results agree to round-off.
 The turn of exactly pi (d = -|a||b|) is returned as +pi.
+
+**Certified unwrapping.**  theta1 is the winding of the integrated r12: of the polygon through its
+positions at the whole steps (for Euler and Verlet exactly the path the drifts move it along).  Between
+two sample points s = stride steps apart, the sample chord from a to b turns by phi, and the polygon
+turned by the same phi exactly when the loop it closes with the chord does not wind around r12 = 0.  The
+polygon's vertices have second differences at most g = kappa dt^2 A
+(engine.kernels.integrators.second_difference_bound; A bounds |d^2 r12/dt^2|), so vertex n lies within
+g n (s - n) / 2 <= g floor(s^2 / 4) / 2 of the chord point n / s of the way along (a discrete function
+vanishing at both ends with second differences <= g lies below g n (s - n) / 2).  If the chord passes
+farther than that from the origin, the straight homotopy from polygon to chord never touches it and phi
+is the polygon's turn, however large.  With stride 1 the polygon is the chord and every turn is certified
+(but one through r12 = 0 exactly).  From the energy, each spring's |r - L| <= sqrt(2 E / k), so
+
+    A = sqrt(2 E) [sqrt(k12) (1/m1 + 1/m2) + sqrt(k13) / m1 + sqrt(k23) / m2].
+
+The kernel takes E as twice the initial energy (a margin far above any energy error a run is accepted
+with) and flags a turn above pi/2 only when this certificate fails (``clearance2``).
 """
 import math
 
@@ -42,3 +60,28 @@ def turn_angle(ax, ay, bx, by):
         u = u / (1.0 + ti.sqrt(1.0 + u * u))  # tan(phi / 8)
         out = 8.0 * atan_small(u)
     return out
+
+
+@ti.func
+def chord_distance2(ax, ay, bx, by):
+    """Squared distance of the origin from the segment from a to b."""
+    dx = bx - ax
+    dy = by - ay
+    dd = dx * dx + dy * dy
+    t = dd * 0.0
+    if dd > 0.0:
+        t = ti.min(ti.max(-(ax * dx + ay * dy) / dd, 0.0), 1.0)
+    px = ax + t * dx
+    py = ay + t * dy
+    return px * px + py * py
+
+
+@ti.func
+def clearance2(energy0: ti.f64, prm, kappa: ti.template(), dt: ti.f64, stride: ti.i32) -> ti.f64:
+    """(kappa A dt^2 floor(stride^2 / 4) / 2)^2 with A the bound on |d^2 r12 / dt^2| at energy
+    2 * energy0 (module docstring): a sample chord farther than this from r12 = 0 turns as r12 did."""
+    im1, im2 = ti.cast(prm[0], ti.f64), ti.cast(prm[1], ti.f64)
+    k12, k13, k23 = ti.cast(prm[3], ti.f64), ti.cast(prm[4], ti.f64), ti.cast(prm[5], ti.f64)
+    a = ti.sqrt(4.0 * ti.max(energy0, 0.0)) * (ti.sqrt(k12) * (im1 + im2) + ti.sqrt(k13) * im1 + ti.sqrt(k23) * im2)
+    d = kappa * a * dt * dt * ti.cast((stride * stride) // 4, ti.f64) / 2.0
+    return d * d
