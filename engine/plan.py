@@ -1,8 +1,8 @@
 """Planning a run: from a validated study to initial states, chunks and a memory estimate; nothing runs.
 
 A *chunk* is a fixed set of trajectories (``run.chunk_size``) integrated as one ensemble; the
-trajectories that keep a theta series (replica 0 of the first ``observe.series.groups`` groups) form
-chunk 0, the only one with the series observable on.  Chunking is fixed by the study, so every
+trajectories that keep a theta series (the first ``observe.series.replicas`` replicas of the first
+``observe.series.groups`` groups) form chunk 0, the only one with the series observable on.  Chunking is fixed by the study, so every
 executor and worker count gives the same numbers.  engine.runner executes the plan.
 """
 from __future__ import annotations
@@ -77,8 +77,8 @@ def plan(study: Study, source: str = "<study>") -> Plan:
     check_energies(energy, groups["energy"].to_numpy()[group], collision, source,
                    f"a replica (initial.perturbation = {ini.perturbation:g})", REPLICA_ENERGY_TOLERANCE)
     # chunks: the series-keeping trajectories first (their own chunk), then chunk_size at a time
-    series_groups = cfg.series.groups if cfg.series else 0
-    keep = np.flatnonzero((replica == 0) & (group < series_groups))
+    series_groups, series_replicas = (cfg.series.groups, cfg.series.replicas) if cfg.series else (0, 0)
+    keep = np.flatnonzero((replica < series_replicas) & (group < series_groups))
     rest = np.setdiff1d(np.arange(qq.shape[0]), keep)
     spans = ([keep] if keep.size else []) + [rest[i: i + study.run.chunk_size]
                                               for i in range(0, rest.size, study.run.chunk_size)]
@@ -200,7 +200,7 @@ def memory_needed(study: Study, cfg: ObserveConfig, n_groups: int) -> tuple[int,
     need = n * per_traj * 3 + min(n, study.run.chunk_size) * per_traj * 2 + n * INITIAL_STATE_BYTES
     kept = ""
     if cfg.series:
-        n_keep = min(cfg.series.groups, n_groups)  # replica 0 of the first groups
+        n_keep = min(cfg.series.groups, n_groups) * min(cfg.series.replicas, study.initial.replicas)
         series_bytes = n_keep * cfg.series.point_bytes(study.integrate.duration)
         need += series_bytes
         kept += f" + {series_bytes / 2**30:.1f} GiB of kept series"

@@ -468,6 +468,21 @@ def test_series_until_keeps_the_first_points_and_changes_nothing_else(reference_
     pd.testing.assert_frame_equal(read_summary(path), read_summary(ref_path))
 
 
+def test_series_replicas_keep_more_trajectories_of_each_group(reference_run, tmp_path):
+    """observe.series.replicas = 3 keeps the first three replicas of the kept group (for statistics over
+    replicas); replica 0's series is the reference run's, and so are the statistics but lambda: the kept
+    trajectories form their own chunk, so the chunks change, and the Lyapunov shadows' initial directions
+    are drawn per chunk (seed + chunk index)."""
+    _, ref_path = reference_run
+    st = study_mod.load(TINY, ["observe.series.replicas=3"])
+    path = runner.run(st, Store(tmp_path / "store"), progress=False)
+    many, one = pd.read_parquet(path / "series.parquet"), pd.read_parquet(ref_path / "series.parquet")
+    assert sorted(many.groupby("trajectory").replica.first()) == [0, 1, 2] and set(many.group) == {0}
+    pd.testing.assert_frame_equal(many[many.replica == 0].reset_index(drop=True), one)
+    pd.testing.assert_frame_equal(read_summary(path).drop(columns="lyapunov"),
+                                  read_summary(ref_path).drop(columns="lyapunov"))
+
+
 @pytest.mark.parametrize("sig", [signal.SIGTERM, signal.SIGHUP])
 def test_sigterm_and_sighup_save_and_the_printed_command_resumes(reference_run, tmp_path, sig):
     """What SLURM/docker (SIGTERM) or a closed terminal (SIGHUP) send: the run checkpoints, is marked

@@ -2,8 +2,9 @@
 
 Every ``stride`` (time) the kernel appends theta1, x1, y1, x2, y2, x3, y3 to a per-trajectory buffer
 of ``capacity`` points, which the host drains after each launch (engine.ensemble keeps launches short
-enough that it never overflows).  A study keeps the series of replica 0 of its first ``groups`` groups,
-up to time ``until`` (None: the whole run); the notebook API keeps it for every trajectory.
+enough that it never overflows).  A study keeps the series of the first ``replicas`` replicas (default
+replica 0 alone) of its first ``groups`` groups, up to time ``until`` (None: the whole run); the
+notebook API keeps it for every trajectory.
 Kernel part: engine.kernels.observers.Series.  Table: ``series`` (long format, one row per point).
 """
 from __future__ import annotations
@@ -24,7 +25,8 @@ WIDTH = 1 + len(POSITIONS)
 class SeriesConfig(Observable):
     name: ClassVar[str] = "series"
     stride: float = Field(default=1.0, gt=0)
-    groups: int = Field(default=4, ge=1, le=1000, description="a study keeps the series of the first N groups' replica 0")
+    groups: int = Field(default=4, ge=1, le=1000, description="a study keeps the series of the first N groups")
+    replicas: int = Field(default=1, ge=1, le=10_000, description="... of their first R replicas (1: replica 0)")
     capacity: int = Field(default=4096, ge=16, le=1 << 20, description="points per trajectory between two drains")
     until: float | None = Field(default=None, gt=0, description="keep the series up to this time (default: all)")
 
