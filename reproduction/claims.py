@@ -500,9 +500,14 @@ def reference_and_variants(runs: list, nonempty: bool = False) -> tuple[list, li
             [r for r in runs if _setting(r[1]) != REFERENCE_SETTING])
 
 
-PEAK_AGREE, SLOPE_AGREE = 0.02, 0.3
-"""Spectra agree when the velocity peaks are within 2% and the lowest-decade slopes within 0.3 (the
-spectral-slope claim's tolerance)."""
+PEAK_AGREE, SLOPE_AGREE, SPEED_AGREE = 0.02, 0.3, 0.1
+"""Tolerances of the robustness claims beyond alpha: the velocity peak within 2% (relative), the
+lowest-decade slope within 0.3 (the spectral-slope claim's tolerance), the median bout speed within 10%
+(relative), each for the replica means of a group, unless their 95% intervals overlap."""
+MIN_SPEED_BOUTS = 5
+"""Completed bouts a kept series needs for its median bout speed to count."""
+MIN_REPLICAS = 3
+"""Kept replicas a group needs in both runs for its features to be compared."""
 
 
 def spectrum_features(one: pd.DataFrame) -> tuple[float, float, float, float]:
@@ -513,39 +518,6 @@ def spectrum_features(one: pd.DataFrame) -> tuple[float, float, float, float]:
     band = (omega > 0.5) & (omega < 3)
     lo, hi = lowest_decade(omega)
     return float(omega[band][np.argmax(p_vel[band])]), spectral_slope(omega, p_theta, lo, hi), lo, hi
-
-
-def spectrum_robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim:
-    """SI Methods: the spectra do not depend on dt, integrator or precision.
-
-    ``runs``: (reference, manifest, series) of paper_robustness runs (the kept series of each energy's
-    first replica).  Ours: per variant and group, the velocity spectrum's peak and the theta spectrum's
-    lowest-decade slope against the reference run's (euler, dt 0.01, f64).  Criterion, written before the
-    run: every peak within PEAK_AGREE (relative) and every slope within SLOPE_AGREE of the reference's."""
-    paper = "the spectra do not depend on dt, integrator or precision (SI Methods)"
-    crit = f"every group: velocity peak within {PEAK_AGREE:.0%}, lowest-decade slope within {SLOPE_AGREE:g} of the reference"
-
-    ref, variants = reference_and_variants(runs, nonempty=True)
-    if not ref or not variants:
-        return Claim("robustness of spectra", paper, f"{len(runs)} run(s) with series", crit, NO_DATA)
-    base = {g: spectrum_features(one) for g, one in ref[-1][2].groupby("group")}
-    parts, ok = [], True
-    for name, manifest, series in variants:
-        dp, ds = [], []
-        for g, one in series.groupby("group"):
-            if g in base:
-                peak, slope, _, _ = spectrum_features(one)
-                dp.append(abs(peak / base[g][0] - 1))
-                ds.append(abs(slope - base[g][1]))
-        ok &= bool(dp) and max(dp) <= PEAK_AGREE and max(ds) <= SLOPE_AGREE
-        integrator, dt, precision = _setting(manifest)
-        parts.append(f"{integrator} dt={dt:g} {precision}: max peak shift {max(dp):.2%}, max slope change {max(ds):.3g}"
-                     if dp else f"{name}: no common groups")
-    return Claim("robustness of spectra", paper, "; ".join(parts), crit, _verdict(ok),
-                 ", ".join([ref[-1][0]] + [v[0] for v in variants]))
-
-
-SPEED_AGREE, MIN_SPEED_BOUTS = 0.1, 20
 
 
 def bout_speeds(one: pd.DataFrame, window: float) -> np.ndarray:
@@ -561,32 +533,81 @@ def bout_speeds(one: pd.DataFrame, window: float) -> np.ndarray:
     return np.abs(np.diff(theta[turns])) / np.diff(t[turns]) if turns.size > 1 else np.zeros(0)
 
 
-def bout_speed_claim(runs: list[tuple[str, Manifest, pd.DataFrame]], window: float) -> Claim:
-    """SI Methods: the bout speeds do not depend on dt, integrator or precision.  Ours: the median speed of
-    the completed bouts of each kept series (bout_speeds) against the reference run's.  Criterion, written
-    before the run: every group with at least MIN_SPEED_BOUTS bouts in both runs has its median speed within
-    SPEED_AGREE (relative) of the reference's."""
-    paper = "the bout speeds do not depend on dt, integrator or precision (SI Methods)"
-    crit = f"every group with >= {MIN_SPEED_BOUTS} bouts in both: median bout speed within {SPEED_AGREE:.0%} of the reference"
+def replica_features(series: pd.DataFrame, window: float) -> pd.DataFrame:
+    """Per group of kept series (observe.series.replicas of them): the replicas' mean velocity peak,
+    lowest-decade slope and median bout speed (``peak``, ``slope``, ``speed``), each with a 95% interval
+    mean +- Z95 s / sqrt(n) over its n replicas (``_lo``, ``_hi``; NaN below MIN_REPLICAS), ``n`` and
+    ``energy`` where the series has it.  A bout speed counts only from a series with MIN_SPEED_BOUTS
+    completed bouts.  One chaotic trajectory's features scatter from replica to replica, so a change of
+    integrator (a different trajectory) is judged against that scatter."""
+    rows = []
+    for (g, trajectory), one in series.groupby(["group", "trajectory"]):
+        peak, slope, _, _ = spectrum_features(one)
+        speeds = bout_speeds(one, window)
+        rows.append({"group": g, "peak": peak, "slope": slope,
+                     "speed": float(np.median(speeds)) if speeds.size >= MIN_SPEED_BOUTS else np.nan,
+                     "energy": one.energy.iloc[0] if "energy" in one else np.nan})
+    per = pd.DataFrame(rows, columns=["group", "peak", "slope", "speed", "energy"])
+    out = per.groupby("group").agg(energy=("energy", "first"), n=("peak", "size"))
+    for c in ("peak", "slope", "speed"):
+        grouped = per.groupby("group")[c]
+        mean, sem, n = grouped.mean(), grouped.sem(), grouped.count()
+        half = np.where(n >= MIN_REPLICAS, comparison.Z95 * sem, np.nan)
+        out[c], out[f"{c}_lo"], out[f"{c}_hi"] = mean, mean - half, mean + half
+    return out.reset_index()
 
+
+def _features_agree(pairs: pd.DataFrame, tolerance: float, relative: bool) -> pd.Series:
+    """Per paired group (engine.comparison.paired on replica_features): the 95% intervals overlap, or the
+    means differ by at most ``tolerance`` (relative to the reference's where ``relative``)."""
+    scale = pairs.alpha_a.abs() if relative else 1.0
+    return pairs.overlap | (pairs.d_alpha.abs() <= tolerance * scale)
+
+
+def feature_robustness_claims(runs: list[tuple[str, Manifest, pd.DataFrame]], window: float) -> list[Claim]:
+    """SI Methods: the spectra and the bout speeds do not depend on dt, integrator or precision.
+
+    ``runs``: (reference, manifest, series) of paper_robustness runs, each keeping the series of several
+    replicas per group (the series' energy column mapped from the summary).  Ours: replica_features of
+    each run, paired group by group with the reference run's (euler, dt 0.01, f64).  Criteria (revised
+    before this rerun, docs/REPRODUCTION.md; the first compared one trajectory per group): for every
+    variant and every group with MIN_REPLICAS replicas in both, (spectra) the mean velocity peak within
+    PEAK_AGREE (relative) and the mean lowest-decade slope within SLOPE_AGREE, each unless the 95%
+    intervals overlap; (bout speeds) the mean of the replicas' median bout speeds within SPEED_AGREE
+    (relative) unless the intervals overlap."""
+    spectra_paper = "the spectra do not depend on dt, integrator or precision (SI Methods)"
+    speed_paper = "the bout speeds do not depend on dt, integrator or precision (SI Methods)"
+    crit_s = (f"every group (>= {MIN_REPLICAS} replicas): replica-mean velocity peak within {PEAK_AGREE:.0%} and "
+              f"lowest-decade slope within {SLOPE_AGREE:g} of the reference, or their 95% intervals overlap")
+    crit_b = (f"every group (>= {MIN_REPLICAS} replicas with >= {MIN_SPEED_BOUTS} bouts): replica-mean median bout "
+              f"speed within {SPEED_AGREE:.0%} of the reference, or the 95% intervals overlap")
     ref, variants = reference_and_variants(runs, nonempty=True)
     if not ref or not variants:
-        return Claim("robustness of bout speeds", paper, f"{len(runs)} run(s) with series", crit, NO_DATA)
-    base = {g: bout_speeds(one, window) for g, one in ref[-1][2].groupby("group")}
-    parts, ok, compared = [], True, 0
-    for name, manifest, series in variants:
-        shifts = []
-        for g, one in series.groupby("group"):
-            speeds = bout_speeds(one, window)
-            if g in base and min(len(speeds), len(base[g])) >= MIN_SPEED_BOUTS:
-                shifts.append(abs(np.median(speeds) / np.median(base[g]) - 1))
-        compared += len(shifts)
-        ok &= all(x <= SPEED_AGREE for x in shifts)
+        return [Claim("robustness of spectra", spectra_paper, f"{len(runs)} run(s) with series", crit_s, NO_DATA),
+                Claim("robustness of bout speeds", speed_paper, f"{len(runs)} run(s) with series", crit_b, NO_DATA)]
+    base = replica_features(ref[-1][2], window)
+    spectra_parts, speed_parts, spectra_ok, speed_ok, n_spectra, n_speed = [], [], True, True, 0, 0
+    for _, manifest, series in variants:
+        mine = replica_features(series, window)
         integrator, dt, precision = _setting(manifest)
-        parts.append(f"{integrator} dt={dt:g} {precision}: {len(shifts)} groups, max change "
-                     f"{max(shifts) if shifts else np.nan:.1%}")
-    return Claim("robustness of bout speeds", paper, "; ".join(parts), crit, _verdict(ok and compared > 0),
-                 ", ".join([ref[-1][0]] + [v[0] for v in variants]))
+        name = f"{integrator} dt={dt:g} {precision}"
+        peak, slope, speed = (comparison.paired(base, mine, c).dropna(subset=["lo_a", "lo_b"])
+                              for c in ("peak", "slope", "speed"))
+        ok_peak, ok_slope = _features_agree(peak, PEAK_AGREE, True), _features_agree(slope, SLOPE_AGREE, False)
+        ok_speed = _features_agree(speed, SPEED_AGREE, True)
+        spectra_ok &= bool(ok_peak.all() and ok_slope.all())
+        speed_ok &= bool(ok_speed.all())
+        n_spectra, n_speed = n_spectra + len(peak), n_speed + len(speed)
+        largest = lambda p: (p.d_alpha / p.alpha_a).abs().max() if len(p) else np.nan  # noqa: E731
+        spectra_parts.append(f"{name}: {int(ok_peak.sum())}/{len(peak)} peaks agree (max shift {largest(peak):.1%}), "
+                             f"{int(ok_slope.sum())}/{len(slope)} slopes (max change "
+                             f"{slope.d_alpha.abs().max() if len(slope) else np.nan:.3g})")
+        speed_parts.append(f"{name}: {int(ok_speed.sum())}/{len(speed)} groups agree (max change {largest(speed):.1%})")
+    source = ", ".join([ref[-1][0]] + [v[0] for v in variants])
+    return [Claim("robustness of spectra", spectra_paper, "; ".join(spectra_parts), crit_s,
+                  _verdict(spectra_ok) if n_spectra else NO_DATA, source),
+            Claim("robustness of bout speeds", speed_paper, "; ".join(speed_parts), crit_b,
+                  _verdict(speed_ok) if n_speed else NO_DATA, source)]
 
 
 # ----------------------------------------------------------------------------- islands among random states (main text)
@@ -897,7 +918,17 @@ MIN_FITTED = 5
 """Fitted samples an energy needs before its median alpha is judged."""
 
 
-def high_energy_claims(summary: pd.DataFrame, trajectories: pd.DataFrame, source: str = "") -> list[Claim]:
+def reversal_rates(summary: pd.DataFrame, duration: float) -> pd.Series:
+    """Per energy: completed bouts (reversals of theta1's direction) per unit time per trajectory, from
+    the bouts observer's counts (summary ``n_bouts`` over ``n_trajectories`` x ``duration``)."""
+    if "n_bouts" not in summary or not duration:
+        return pd.Series(dtype=float)
+    by = summary.groupby(summary.energy.round(6))
+    return by.n_bouts.sum() / (by.n_trajectories.sum() * duration)
+
+
+def high_energy_claims(summary: pd.DataFrame, trajectories: pd.DataFrame, source: str = "",
+                       duration: float | None = None) -> list[Claim]:
     """Beyond the paper: it expects the system to approach the zero-rest-length (integrable) behaviour at
     "extremely high energy" without exploring it.  Ours, per energy of studies/high_energy.toml (1.5 to 1e4,
     collisions allowed).  Criteria, written before the run: at the highest energy (a) the median Lyapunov
@@ -905,7 +936,8 @@ def high_energy_claims(summary: pd.DataFrame, trajectories: pd.DataFrame, source
     (zero rest length: 2).  Revisions after the first outcome (docs/REPRODUCTION.md): lambda is read from
     every trajectory (the trajectories table), not only the fitted ones, since the exclusions are of theta1
     near collisions and do not touch lambda; alpha is judged only with at least MIN_FITTED fitted samples
-    at the highest energy."""
+    at the highest energy.  With ``duration`` and a bouts observer, the text adds how often theta1 reverses
+    (reversal_rates) and its power law above E = 10: what keeps alpha from 2."""
     paper = "at extremely high energy the system approaches the zero-rest-length, integrable behaviour (expected, not explored)"
     crit_l = "highest E: median lambda (every trajectory) <= 1/3 of the scan's largest"
     crit_a = f"highest E: median alpha >= 1.9 over >= {MIN_FITTED} fitted samples"
@@ -915,7 +947,7 @@ def high_energy_claims(summary: pd.DataFrame, trajectories: pd.DataFrame, source
     lam = trajectories.groupby(trajectories.energy.round(6)).lyapunov.median()
     energies = lam.index.to_numpy()
     big = energies >= 10
-    slope = float(np.polyfit(np.log(energies[big]), np.log(lam.to_numpy()[big]), 1)[0]) if big.sum() >= 2 else np.nan
+    power = lambda y: float(np.polyfit(np.log(energies[big]), np.log(y[big]), 1)[0]) if big.sum() >= 2 else np.nan  # noqa: E731
     lam_ok = bool(lam.iloc[-1] <= lam.max() / 3)
     rows = summary.dropna(subset=["alpha"])
     fitted = rows.groupby(rows.energy.round(6).to_numpy()).alpha
@@ -923,9 +955,13 @@ def high_energy_claims(summary: pd.DataFrame, trajectories: pd.DataFrame, source
     excluded = (trajectories.status != 0).groupby(trajectories.energy.round(6)).sum()
     top = energies[-1]
     lam_text = (", ".join(f"{e:g}: {v:.3g}" for e, v in lam.items()) +
-                f"; lambda ~ E^{slope:.2f} for E >= 10 (the perturbation L / r falls like E^-1/2)")
+                f"; lambda ~ E^{power(lam.to_numpy()):.2f} for E >= 10 (the perturbation L / r falls like E^-1/2)")
     alpha_text = "; ".join(f"E = {e:g}: {int(n_fit.get(e, 0))} fitted, {int(excluded.get(e, 0))} excluded, median alpha "
                            f"{med.get(e, np.nan):.3f}" for e in energies)
+    rates = reversal_rates(summary, duration).reindex(energies)
+    if rates.notna().all() and (rates > 0).all():
+        alpha_text += ("; theta1 reverses " + ", ".join(f"{r:.3g}" for r in rates) + " times per unit time, "
+                       f"~ E^{power(rates.to_numpy()):.2f} for E >= 10")
     judged = int(n_fit.get(top, 0)) >= MIN_FITTED
     return [Claim("high energy", paper + ": lambda", "median lambda by E: " + lam_text, crit_l, _verdict(lam_ok), source),
             Claim("high energy", paper + ": alpha", alpha_text, crit_a,

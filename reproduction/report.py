@@ -222,15 +222,21 @@ def _robustness(rep: Report, runs: list[Run]) -> None:
             pairs.append((run.ref, run.manifest, s))
     rep.claims.append(C.robustness_claim(pairs))
     rep.claims.append(C.nu_robustness_claim(pairs))
-    kept = [(run.ref, run.manifest, run.table("series")) for run in runs]
-    rep.claims.append(C.spectrum_robustness_claim(kept))
-    rep.claims.append(C.bout_speed_claim(kept, MEAN_PERIOD * 2))
-    if C.reference_and_variants(kept, nonempty=True)[0]:
-        one = pd.concat([k[2][k[2].group == k[2].group.max()].assign(trajectory=f"{k[1].integrator} dt={k[1].dt:g} "
-                                                                                 f"{k[1].precision}")
+    kept = [(run.ref, run.manifest, _series_with(run, "energy")) for run in runs]
+    rep.claims += C.feature_robustness_claims(kept, MEAN_PERIOD * 2)
+    ref = C.reference_and_variants(kept, nonempty=True)[0]
+    if ref:
+        one = pd.concat([k[2][(k[2].group == k[2].group.max()) & (k[2].replica == 0)]
+                         .assign(trajectory=f"{k[1].integrator} dt={k[1].dt:g} {k[1].precision}")
                          for k in kept if len(k[2])], ignore_index=True)
-        rep.figures.append(("Spectra of the highest-energy group for each integrator, time step and precision "
-                            "(SI Methods)", figures.spectrum_figure(one)))
+        rep.figures.append(("Spectra of the highest-energy group's replica 0 for each integrator, time step and "
+                            "precision (SI Methods)", figures.spectrum_figure(one)))
+        base = C.replica_features(ref[-1][2], MEAN_PERIOD * 2)
+        for column, symbol, what in (("peak", "ω_peak", "velocity-spectrum peak"), ("speed", "bout speed", "median bout speed")):
+            diffs = pd.concat([comparison.paired(base, C.replica_features(s, MEAN_PERIOD * 2), column)
+                               for _, m, s in kept if len(s) and m is not ref[-1][1]], ignore_index=True)
+            rep.figures.append((f"The replicas' mean {what} of each variant minus the reference's, per group, with "
+                                "its 95% half-width (SI Methods)", figures.comparison_figure(diffs, ("reference", "variant"), symbol)))
     if pairs:
         both = pd.concat([s.assign(run=f"{m.integrator} dt={m.dt:g} {m.precision}") for _, m, s in pairs],
                          ignore_index=True)
@@ -250,12 +256,17 @@ def _high_energy(rep: Report, run: Run | None, integrable: Run | None) -> None:
         return
     summary = run.table("summary")
     trajectories = run.table("trajectories")
-    rep.claims += C.high_energy_claims(summary, trajectories, run.ref)
+    rep.claims += C.high_energy_claims(summary, trajectories, run.ref, run.manifest.duration)
     every = [trajectories.assign(run="rest length 2")]
     if integrable is not None:
         every.append(integrable.table("trajectories").assign(run="rest length 0 (integrable)"))
     rep.figures.append(("The Lyapunov exponent of every trajectory against E up to 1e4, beside zero rest length "
                         "(beyond the paper)", figures.lyapunov_energy_figure(pd.concat(every, ignore_index=True))))
+    alphas = [summary.assign(run="rest length 2")]
+    if integrable is not None:
+        alphas.append(integrable.table("summary").assign(run="rest length 0 (integrable)"))
+    rep.figures.append(("alpha of every state against E up to 1e4, beside zero rest length (beyond the paper)",
+                        figures.alpha_energy_figure(pd.concat(alphas, ignore_index=True))))
 
 
 def _reflection_strobe(rep: Report, run: Run | None) -> None:

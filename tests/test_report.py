@@ -438,27 +438,46 @@ def test_high_energy_claims_look_for_the_integrable_limit():
     more = pd.concat([summary, pd.DataFrame({"energy": [1e4], "alpha": [2.0]})])
     assert C.high_energy_claims(more, traj)[1].verdict == C.AGREES
     assert C.high_energy_claims(summary, traj.assign(lyapunov=0.3))[0].verdict == C.DISAGREES
+    bouts = summary.assign(n_bouts=np.repeat([100, 10, 1], 6), n_trajectories=1)  # per 1e3: 0.1 ... 0.001
+    ours = C.high_energy_claims(bouts, traj, duration=1e3)[1].ours
+    assert "reverses 0.1, 0.01, 0.001 times per unit time, ~ E^-0.33 for E >= 10" in ours
+    np.testing.assert_allclose(C.reversal_rates(bouts, 1e3), [0.1, 0.01, 0.001])
     assert [c.verdict for c in C.high_energy_claims(pd.DataFrame(), traj)] == [C.NO_DATA, C.NO_DATA]
 
 
-def test_spectrum_robustness_claim_compares_peaks_and_slopes():
+def _M(**settings):
     from engine.store import Manifest
 
-    def M(**settings):
-        return Manifest(study_name="s", run_id="20260101-000000-000000", **settings)
+    return Manifest(study_name="s", run_id="20260101-000000-000000", **settings)
 
-    def series(w):  # a random walk plus an oscillation at w: a peak and a low-frequency slope of -2
-        rng = np.random.default_rng(1)
-        t = np.arange(0, 20_000.0, 0.5)
-        theta = np.cumsum(rng.standard_normal(t.size)) * 0.05 + 0.3 * np.sin(w * t)
-        return pd.DataFrame({"group": 0, "time": t, "theta": theta})
 
-    ref = ("s/ref", M(integrator="euler", dt=0.01, precision="f64"), series(1.2247))
-    same = ("s/v", M(integrator="verlet", dt=0.01, precision="f64"), series(1.23))
-    off = ("s/w", M(integrator="euler", dt=0.005, precision="f64"), series(1.4))
-    assert C.spectrum_robustness_claim([ref, same]).verdict == C.AGREES
-    assert C.spectrum_robustness_claim([ref, same, off]).verdict == C.DISAGREES
-    assert C.spectrum_robustness_claim([same]).verdict == C.NO_DATA
+def _kept_series(w: float, speed: float, replicas: int = 4) -> pd.DataFrame:
+    """Kept series of two groups: a random walk plus an oscillation at w (a velocity peak and a low-frequency
+    slope of -2), and bouts of 100 time units at +-speed (1% slower from replica to replica)."""
+    t, frames = np.arange(0, 20_000.0, 0.5), []
+    for r in range(replicas):
+        walk = np.cumsum(np.random.default_rng(r).standard_normal(t.size)) * 0.05 + 0.3 * np.sin(w * t)
+        bouts = speed * (1 - 0.01 * r) * 50 * (2 / np.pi) * np.arcsin(np.sin(2 * np.pi * t / 200))
+        for g, theta in enumerate((walk, bouts)):
+            frames.append(pd.DataFrame({"group": g, "trajectory": 2 * r + g, "replica": r, "time": t, "theta": theta,
+                                        "energy": 0.5 + g}))
+    return pd.concat(frames, ignore_index=True)
+
+
+def test_feature_robustness_claims_compare_replica_means():
+    ref = ("s/ref", _M(integrator="euler", dt=0.01, precision="f64"), _kept_series(1.2247, 0.3))
+    same = ("s/v", _M(integrator="verlet", dt=0.01, precision="f64"), _kept_series(1.23, 0.305))
+    off = ("s/w", _M(integrator="euler", dt=0.005, precision="f64"), _kept_series(1.4, 0.3))
+    fast = ("s/f", _M(integrator="yoshida4", dt=0.01, precision="f64"), _kept_series(1.2247, 0.4))
+    features = C.replica_features(ref[2], 10.0)
+    assert list(features.n) == [4, 4] and features.peak[0] == pytest.approx(1.2247, rel=0.01)
+    assert features.speed_lo[1] < features.speed[1] < features.speed_hi[1]  # the replicas' 1% steps: an interval
+    assert [c.verdict for c in C.feature_robustness_claims([ref, same], 10.0)] == [C.AGREES, C.AGREES]
+    assert C.feature_robustness_claims([ref, same, off], 10.0)[0].verdict == C.DISAGREES  # a 14% peak shift
+    assert C.feature_robustness_claims([ref, fast], 10.0)[1].verdict == C.DISAGREES  # 33% faster bouts
+    one = ("s/v", _M(integrator="verlet", dt=0.01, precision="f64"), _kept_series(1.23, 0.3, replicas=1))
+    assert [c.verdict for c in C.feature_robustness_claims([ref, one], 10.0)] == [C.NO_DATA, C.NO_DATA]
+    assert [c.verdict for c in C.feature_robustness_claims([same], 10.0)] == [C.NO_DATA, C.NO_DATA]
 
 
 def test_strobed_alpha_matches_on_a_walk_and_the_hold_is_causal(rng):
@@ -479,18 +498,10 @@ def test_strobed_alpha_matches_on_a_walk_and_the_hold_is_causal(rng):
     assert C.strobe_claim(pd.DataFrame()).verdict == C.NO_DATA
 
 
-def test_bout_speed_claim_reads_the_speeds_between_turning_points():
-    from engine.store import Manifest
-
+def test_bout_speeds_are_read_between_turning_points():
     t = np.arange(0, 20_000.0, 0.5)
-    tri = lambda speed: pd.DataFrame({"group": 0, "time": t, "theta": speed * 50 * (2 / np.pi) *  # noqa: E731
-                                      np.arcsin(np.sin(2 * np.pi * t / 200))})  # bouts of 100 at +-speed
-    speeds = C.bout_speeds(tri(0.3), 10.0)
+    tri = pd.DataFrame({"group": 0, "time": t, "theta": 0.3 * 50 * (2 / np.pi) *
+                        np.arcsin(np.sin(2 * np.pi * t / 200))})  # bouts of 100 at +-0.3
+    speeds = C.bout_speeds(tri, 10.0)
     # turning points are resolved at the window (10 of a 100-long bout): the speed reads low by up to 10%
     assert len(speeds) > 150 and np.median(speeds) == pytest.approx(0.3 * 0.95, rel=0.05)
-
-    def M(**settings):
-        return Manifest(study_name="s", run_id="20260101-000000-000000", **settings)
-    ref = ("s/ref", M(integrator="euler", dt=0.01, precision="f64"), tri(0.3))
-    assert C.bout_speed_claim([ref, ("s/v", M(integrator="verlet", dt=0.01, precision="f64"), tri(0.31))], 10.0).verdict == C.AGREES
-    assert C.bout_speed_claim([ref, ("s/v", M(integrator="verlet", dt=0.01, precision="f64"), tri(0.4))], 10.0).verdict == C.DISAGREES
