@@ -182,9 +182,8 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
                         x = q[0, l] - q[2, l]
                         y = q[1, l] - q[3, l]
                         turn = ti.cast(turn_angle(prev_x[l], prev_y[l], x, y), ti.f64)
-                        if ti.abs(turn) > 0.5 * math.pi:
-                            if ti.cast(chord_distance2(prev_x[l], prev_y[l], x, y), ti.f64) <= clear2[l]:
-                                flags[l] |= UNDERSAMPLED
+                        uncertified = ti.cast(chord_distance2(prev_x[l], prev_y[l], x, y), ti.f64) <= clear2[l]
+                        flags[l] |= ti.select((ti.abs(turn) > 0.5 * math.pi) & uncertified, UNDERSAMPLED, 0)
                         prev_x[l], prev_y[l] = x, y
                         th[l] += turn
                     if k % diag_every == 0 or b == n_blocks - 1:

@@ -68,9 +68,7 @@ def chord_distance2(ax, ay, bx, by):
     dx = bx - ax
     dy = by - ay
     dd = dx * dx + dy * dy
-    t = dd * 0.0
-    if dd > 0.0:
-        t = ti.min(ti.max(-(ax * dx + ay * dy) / dd, 0.0), 1.0)
+    t = ti.select(dd > 0.0, ti.min(ti.max(-(ax * dx + ay * dy) / dd, 0.0), 1.0), 0.0)  # branch-free: SIMD
     px = ax + t * dx
     py = ay + t * dy
     return px * px + py * py
