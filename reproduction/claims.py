@@ -564,12 +564,12 @@ def _features_agree(pairs: pd.DataFrame, tolerance: float, relative: bool) -> pd
     return pairs.overlap | (pairs.d_alpha.abs() <= tolerance * scale)
 
 
-def feature_robustness_claims(runs: list[tuple[str, Manifest, pd.DataFrame]], window: float) -> list[Claim]:
+def feature_robustness_claims(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> list[Claim]:
     """SI Methods: the spectra and the bout speeds do not depend on dt, integrator or precision.
 
-    ``runs``: (reference, manifest, series) of paper_robustness runs, each keeping the series of several
-    replicas per group (the series' energy column mapped from the summary).  Ours: replica_features of
-    each run, paired group by group with the reference run's (euler, dt 0.01, f64).  Criteria (revised
+    ``runs``: (reference, manifest, replica_features) of paper_robustness runs, each keeping the series
+    of several replicas per group.  Ours: each run's features paired group by group with the reference
+    run's (euler, dt 0.01, f64).  Criteria (revised
     before this rerun, docs/REPRODUCTION.md; the first compared one trajectory per group): for every
     variant and every group with MIN_REPLICAS replicas in both, (spectra) the mean velocity peak within
     PEAK_AGREE (relative) and the mean lowest-decade slope within SLOPE_AGREE, each unless the 95%
@@ -585,10 +585,9 @@ def feature_robustness_claims(runs: list[tuple[str, Manifest, pd.DataFrame]], wi
     if not ref or not variants:
         return [Claim("robustness of spectra", spectra_paper, f"{len(runs)} run(s) with series", crit_s, NO_DATA),
                 Claim("robustness of bout speeds", speed_paper, f"{len(runs)} run(s) with series", crit_b, NO_DATA)]
-    base = replica_features(ref[-1][2], window)
+    base = ref[-1][2]
     spectra_parts, speed_parts, spectra_ok, speed_ok, n_spectra, n_speed = [], [], True, True, 0, 0
-    for _, manifest, series in variants:
-        mine = replica_features(series, window)
+    for _, manifest, mine in variants:
         integrator, dt, precision = _setting(manifest)
         name = f"{integrator} dt={dt:g} {precision}"
         peak, slope, speed = (comparison.paired(base, mine, c).dropna(subset=["lo_a", "lo_b"])

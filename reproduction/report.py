@@ -223,18 +223,18 @@ def _robustness(rep: Report, runs: list[Run]) -> None:
     rep.claims.append(C.robustness_claim(pairs))
     rep.claims.append(C.nu_robustness_claim(pairs))
     kept = [(run.ref, run.manifest, _series_with(run, "energy")) for run in runs]
-    rep.claims += C.feature_robustness_claims(kept, MEAN_PERIOD * 2)
-    ref = C.reference_and_variants(kept, nonempty=True)[0]
+    features = [(name, m, C.replica_features(s, MEAN_PERIOD * 2) if len(s) else pd.DataFrame()) for name, m, s in kept]
+    rep.claims += C.feature_robustness_claims(features)
+    ref = C.reference_and_variants(features, nonempty=True)[0]
     if ref:
         one = pd.concat([k[2][(k[2].group == k[2].group.max()) & (k[2].replica == 0)]
                          .assign(trajectory=f"{k[1].integrator} dt={k[1].dt:g} {k[1].precision}")
                          for k in kept if len(k[2])], ignore_index=True)
         rep.figures.append(("Spectra of the highest-energy group's replica 0 for each integrator, time step and "
                             "precision (SI Methods)", figures.spectrum_figure(one)))
-        base = C.replica_features(ref[-1][2], MEAN_PERIOD * 2)
         for column, symbol, what in (("peak", "ω_peak", "velocity-spectrum peak"), ("speed", "bout speed", "median bout speed")):
-            diffs = pd.concat([comparison.paired(base, C.replica_features(s, MEAN_PERIOD * 2), column)
-                               for _, m, s in kept if len(s) and m is not ref[-1][1]], ignore_index=True)
+            diffs = pd.concat([comparison.paired(ref[-1][2], f, column)
+                               for _, m, f in features if len(f) and m is not ref[-1][1]], ignore_index=True)
             rep.figures.append((f"The replicas' mean {what} of each variant minus the reference's, per group, with "
                                 "its 95% half-width (SI Methods)", figures.comparison_figure(diffs, ("reference", "variant"), symbol)))
     if pairs:

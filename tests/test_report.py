@@ -465,19 +465,22 @@ def _kept_series(w: float, speed: float, replicas: int = 4) -> pd.DataFrame:
 
 
 def test_feature_robustness_claims_compare_replica_means():
-    ref = ("s/ref", _M(integrator="euler", dt=0.01, precision="f64"), _kept_series(1.2247, 0.3))
-    same = ("s/v", _M(integrator="verlet", dt=0.01, precision="f64"), _kept_series(1.23, 0.305))
-    off = ("s/w", _M(integrator="euler", dt=0.005, precision="f64"), _kept_series(1.4, 0.3))
-    fast = ("s/f", _M(integrator="yoshida4", dt=0.01, precision="f64"), _kept_series(1.2247, 0.4))
-    features = C.replica_features(ref[2], 10.0)
+    def run(name, w, speed, replicas=4, **settings):
+        return name, _M(**settings), C.replica_features(_kept_series(w, speed, replicas), 10.0)
+
+    ref = run("s/ref", 1.2247, 0.3, integrator="euler", dt=0.01, precision="f64")
+    same = run("s/v", 1.23, 0.305, integrator="verlet", dt=0.01, precision="f64")
+    off = run("s/w", 1.4, 0.3, integrator="euler", dt=0.005, precision="f64")
+    fast = run("s/f", 1.2247, 0.4, integrator="yoshida4", dt=0.01, precision="f64")
+    features = ref[2]
     assert list(features.n) == [4, 4] and features.peak[0] == pytest.approx(1.2247, rel=0.01)
     assert features.speed_lo[1] < features.speed[1] < features.speed_hi[1]  # the replicas' 1% steps: an interval
-    assert [c.verdict for c in C.feature_robustness_claims([ref, same], 10.0)] == [C.AGREES, C.AGREES]
-    assert C.feature_robustness_claims([ref, same, off], 10.0)[0].verdict == C.DISAGREES  # a 14% peak shift
-    assert C.feature_robustness_claims([ref, fast], 10.0)[1].verdict == C.DISAGREES  # 33% faster bouts
-    one = ("s/v", _M(integrator="verlet", dt=0.01, precision="f64"), _kept_series(1.23, 0.3, replicas=1))
-    assert [c.verdict for c in C.feature_robustness_claims([ref, one], 10.0)] == [C.NO_DATA, C.NO_DATA]
-    assert [c.verdict for c in C.feature_robustness_claims([same], 10.0)] == [C.NO_DATA, C.NO_DATA]
+    assert [c.verdict for c in C.feature_robustness_claims([ref, same])] == [C.AGREES, C.AGREES]
+    assert C.feature_robustness_claims([ref, same, off])[0].verdict == C.DISAGREES  # a 14% peak shift
+    assert C.feature_robustness_claims([ref, fast])[1].verdict == C.DISAGREES  # 33% faster bouts
+    one = run("s/v", 1.23, 0.3, replicas=1, integrator="verlet", dt=0.01, precision="f64")
+    assert [c.verdict for c in C.feature_robustness_claims([ref, one])] == [C.NO_DATA, C.NO_DATA]
+    assert [c.verdict for c in C.feature_robustness_claims([same])] == [C.NO_DATA, C.NO_DATA]
 
 
 def test_strobed_alpha_matches_on_a_walk_and_the_hold_is_causal(rng):
