@@ -24,6 +24,7 @@ from . import backend
 from .kernels.advance import build_kernels
 from .kernels.integrators import INTEGRATORS
 from .kernels.layout import build_set_column
+from .kernels.schedule import resolve_schedule
 from .model import Parameters
 from .observables import ObserveConfig, Observers, assign_offsets
 from .results import CROSSING_COLUMNS, DIAG_COLUMNS, DIAG_EVERY, STATE_COLUMNS, Checkpoint, EnsembleResult, LaneLayout
@@ -75,6 +76,9 @@ class Ensemble:
         of every launch: advance calls of a multiple of diag_every samples keep the maxima independent of
         the slicing); 1 checks at every sample point.
     lanes: trajectories per outer-loop iteration (compile-time; default 16 on CPU, 1 on GPU).
+    schedule: the order of the lanes' steps (engine.kernels.schedule): ``pipelined`` interleaves the two
+        halves of the lanes, ``sequential`` steps them in turn; the numbers are the same to the bit.
+        None: pipelined for an even number of lanes, else sequential.
     block_dim: GPU threads per block.  (On the CPU, Taichi 1.7.4 hands each thread 512 outer iterations
         at a time whatever loop_config says -- measured; :func:`spread_factor` works around it.)
     seed: of the Lyapunov shadow's random direction.
@@ -83,7 +87,7 @@ class Ensemble:
     def __init__(self, params: Parameters, q, v, *, dt: float, integrator: str = "euler", precision: str = "f64",
                  arch: str = "cpu", sample_stride: int = 10, observe: ObserveConfig | Observers | None = None,
                  lanes: int | None = None, threads: int | None = None, block_dim: int = 128, seed: int = 0,
-                 diag_every: int = DIAG_EVERY):
+                 diag_every: int = DIAG_EVERY, schedule: str | None = None):
         _positive("dt", dt)
         _positive("sample_stride", sample_stride, integer=True)
         if integrator not in INTEGRATORS:
@@ -104,6 +108,7 @@ class Ensemble:
         self.diag_every = int(diag_every)
         lanes = int(lanes) if lanes is not None else default_lanes(self.arch)
         _positive("lanes", lanes, integer=True)
+        self.schedule = resolve_schedule(schedule, lanes)
         if not isinstance(observe, Observers):
             observe = (observe if observe is not None else ObserveConfig(msd=None)).build(self.sample_dt, params)
         self.observers = observe
@@ -142,7 +147,8 @@ class Ensemble:
         self.crossings: list[np.ndarray] = []
         self.crossings_dropped = 0
         self.series: list[np.ndarray] = []  # drained parts of the strobed series, (N, points, 7) each
-        self._initialise, self._advance = build_kernels(lanes, integrator, precision, kernels, block_dim)
+        self._initialise, self._advance = build_kernels(lanes, integrator, precision, kernels, block_dim,
+                                                        self.schedule)
         self._initialise(self._state, self._diag, self._prm)
         self.spread = spread_factor(self.n_iter, ti.lang.impl.current_cfg().cpu_max_num_threads, self.arch)
         self.samples = 0

@@ -14,7 +14,9 @@ iterations of ``lanes`` trajectories each (lanes innermost, so one iteration tou
 Inside an outer iteration the ``lanes`` trajectories live in local (6, lanes) arrays and every step is
 a *runtime* loop over the lanes, innermost: LLVM's loop vectoriser turns it into SIMD across
 trajectories (4 doubles or 8 floats per AVX2 instruction), which unrolled per-lane code does not get
-(the SLP vectoriser packs such code two-wide at best; benchmarks/RESULTS.md has the comparison).  On a
+(the SLP vectoriser packs such code two-wide at best; benchmarks/RESULTS.md has the comparison).  The
+steps between two sample points run in the order engine.kernels.schedule gives: on the CPU the two
+halves of the lanes are interleaved, one half's divisions beside the other half's arithmetic.  On a
 GPU ``lanes`` is 1 and the loop disappears.
 
 Taichi 1.7.4's CPU runtime hands a thread blocks of 512 outer iterations whatever ``block_dim`` says,
@@ -52,8 +54,9 @@ from .. import backend
 from .angles import chord_distance2, clearance2, turn_angle
 from .diagnostics import make_diagnostics
 from .forces import make_acceleration
-from .integrators import make_step, second_difference_bound
+from .integrators import make_phases, second_difference_bound, substeps
 from .layout import column, set_column, store, stored
+from .schedule import make_schedule
 
 UNDERSAMPLED = 2
 """Status bit (engine.results.Status.UNDERSAMPLED): r12 turned by more than pi/2 between two sample points
@@ -62,21 +65,23 @@ and the chord between them passed too near r12 = 0 to certify the turn."""
 _cache: dict = {}
 
 
-def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple = (), block_dim: int = 128):
+def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple = (), block_dim: int = 128,
+                  schedule: str | None = None):
     """Compile (or fetch) the ``initialise`` and ``advance`` kernels for one static configuration.
 
     ``observers`` is a tuple of bound observers (engine.kernels.observers, engine.kernels.poincare) with
     ``sample(acc, it, k, th, q)`` ti.funcs and a hashable ``key``; they are inlined at every sample point.
     At most one has a shadow trajectory (``has_shadow``: Lyapunov) and at most one records crossings
     (``records_crossings``: Poincare); their hooks are inlined where the loop below calls them.
+    ``schedule`` orders the lanes' steps (engine.kernels.schedule); None takes the default for ``lanes``.
     """
-    key = (lanes, integrator, precision, tuple(o.key for o in observers), block_dim,
+    key = (lanes, integrator, precision, tuple(o.key for o in observers), block_dim, schedule,
            backend.program_key())
     if key in _cache:
         return _cache[key]
     real = ti.f64 if precision == "f64" else ti.f32
-    acceleration, potential = make_acceleration(real)
-    step = make_step(integrator, acceleration)
+    spring_factors, acceleration_from, acceleration, potential = make_acceleration(real)
+    size, prepare, complete = make_phases(integrator, spring_factors, acceleration_from)
     kappa = second_difference_bound(integrator)
     energy, momenta, check_diagnostics, project_momenta = make_diagnostics(real, potential, lanes)
     caches_acceleration = integrator != "euler"
@@ -87,6 +92,8 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
         lyap.compile_for(real)
     if has_sec:
         sec.compile_for(real, acceleration)
+    run_steps = make_schedule(schedule, lanes, len(substeps(integrator)), size, prepare,
+                              complete, has_lyap)
     state_t = ti.types.ndarray(dtype=real, ndim=3)
     f64_2 = ti.types.ndarray(dtype=ti.f64, ndim=2)
     f64_3 = ti.types.ndarray(dtype=ti.f64, ndim=3)
@@ -126,9 +133,11 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
                 q = ti.Matrix.zero(real, 6, lanes)
                 v = ti.Matrix.zero(real, 6, lanes)
                 a = ti.Matrix.zero(real, 6, lanes)
+                w = ti.Matrix.zero(real, 3, lanes)  # spring factors: engine.kernels.forces
                 qs = ti.Matrix.zero(real, 6, lanes)  # Lyapunov shadow
                 vs = ti.Matrix.zero(real, 6, lanes)
                 a_s = ti.Matrix.zero(real, 6, lanes)
+                ws = ti.Matrix.zero(real, 3, lanes)
                 prev_x = ti.Vector.zero(real, lanes)  # r12 at the previous sample point
                 prev_y = ti.Vector.zero(real, lanes)
                 clear2 = ti.Vector.zero(ti.f64, lanes)  # certified unwrapping: engine.kernels.angles
@@ -164,19 +173,7 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
                             set_column(a_s, l, acceleration(xs, p))
                 h = dt * stride
                 for b in range(n_blocks):
-                    for _ in range(stride):
-                        for l in range(lanes):  # innermost: vectorised across trajectories
-                            x, u, w = step(column(q, l), column(v, l), column(a, l), p, dt)
-                            set_column(q, l, x)
-                            set_column(v, l, u)
-                            if ti.static(caches_acceleration):
-                                set_column(a, l, w)
-                            if ti.static(has_lyap):
-                                x, u, w = step(column(qs, l), column(vs, l), column(a_s, l), p, dt)
-                                set_column(qs, l, x)
-                                set_column(vs, l, u)
-                                if ti.static(caches_acceleration):
-                                    set_column(a_s, l, w)
+                    run_steps(stride, q, v, a, w, qs, vs, a_s, ws, p, dt)
                     k = sample0 + b + 1  # global index of this sample point
                     for l in range(lanes):
                         x = q[0, l] - q[2, l]

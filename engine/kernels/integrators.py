@@ -9,13 +9,17 @@ cached ``a = acceleration(x)``.
   c1 = 1 / (2 - 2^(1/3)), c0 = 1 - 2 c1: 3 evaluations per step.
 
 All three are symplectic and conserve P and L exactly up to round-off (pairwise central forces).
-Each returns the new (q, v, a); ``a`` is unused by ``euler`` but kept so every step has one signature.
+Each step is a fixed sequence of sub-steps with one force evaluation each (``substeps``);
+``make_phases`` splits each sub-step where it evaluates the force, so that the kernel can interleave the
+halves of its lanes (engine.kernels.schedule).
 
 ``second_difference_bound`` gives the constant kappa of |x[n+1] - 2 x[n] + x[n-1]| <= kappa dt^2 A
 (A a bound on |a|), which the certified unwrapping of theta1 uses (engine.kernels.angles).
 """
 import numpy as np
 import taichi as ti
+
+from .layout import column, set_column
 
 INTEGRATORS = ("euler", "verlet", "yoshida4")
 
@@ -26,6 +30,12 @@ YOSHIDA_C0 = 1.0 - 2.0 * YOSHIDA_C1
 def _check(integrator: str) -> None:
     if integrator not in INTEGRATORS:
         raise ValueError(f"integrator must be one of {', '.join(INTEGRATORS)}; got {integrator!r}")
+
+
+def substeps(integrator: str) -> tuple:
+    """The step sizes of one step's sub-steps, as multiples of dt: one force evaluation each."""
+    _check(integrator)
+    return {"euler": (1.0,), "verlet": (1.0,), "yoshida4": (YOSHIDA_C1, YOSHIDA_C0, YOSHIDA_C1)}[integrator]
 
 
 def second_difference_bound(integrator: str) -> float:
@@ -42,7 +52,7 @@ def second_difference_bound(integrator: str) -> float:
     _check(integrator)
     if integrator == "euler":
         return 1.0
-    subs = (1.0,) if integrator == "verlet" else (YOSHIDA_C1, YOSHIDA_C0, YOSHIDA_C1)
+    subs = substeps(integrator)
     beta, gamma = np.zeros(len(subs) + 1), np.zeros(len(subs) + 1)
     for j, c in enumerate(subs):  # kick c/2, drift c, kick c/2
         gamma[j] += c / 2
@@ -53,34 +63,52 @@ def second_difference_bound(integrator: str) -> float:
     return float(np.abs(previous[:-1]).sum() + abs(shared) + np.abs(current[1:]).sum())
 
 
-def make_step(integrator: str, acceleration):
-    _check(integrator)
+def make_phases(integrator: str, spring_factors, acceleration_from):
+    """Each sub-step split where it evaluates the force, for the kernel's schedules (engine.kernels.schedule).
+
+    Returns ``size(j, dt) -> h``, the size c_j dt of sub-step ``j`` (a runtime index, so that a schedule
+    loops over the sub-steps instead of unrolling them), and ``prepare(h, q, v, a, w, l, prm, dt)`` and
+    ``complete(h, q, v, a, w, l, prm, dt)``, acting in place on lane ``l`` of the local (6, lanes) arrays
+    q, v, a (the cached acceleration) and the (3, lanes) array w of spring factors (engine.kernels.forces):
+
+    * euler:  prepare: w = w(q);  complete: v <- v + dt a(q, w);  q <- q + dt v.
+    * verlet and each sub-step of yoshida4:  prepare: v <- v + h/2 a;  q <- q + h v;  w = w(q);
+      complete: a <- a(q, w);  v <- v + h/2 a.
+
+    prepare then complete is exactly one sub-step: the same operations in the same order as the maps in
+    the module docstring, whichever schedule interleaves the lanes."""
+    coefficients = substeps(integrator)
 
     @ti.func
-    def verlet(q, v, a, prm, h):
-        v += 0.5 * h * a
-        q += h * v
-        a = acceleration(q, prm)
-        v += 0.5 * h * a
-        return q, v, a
+    def size(j, dt):
+        c = coefficients[0]  # yoshida4: C1, C0, C1 -- the outer two equal
+        if ti.static(len(coefficients) == 3):
+            c = ti.select(j == 1, coefficients[1], coefficients[0])
+        h = dt
+        if ti.static(coefficients != (1.0,)):
+            h = c * dt
+        return h
 
-    if integrator == "euler":
+    @ti.func
+    def prepare(h, q: ti.template(), v: ti.template(), a: ti.template(), w: ti.template(), l, prm, dt):
+        x = column(q, l)
+        if ti.static(integrator != "euler"):
+            u = column(v, l) + 0.5 * h * column(a, l)
+            x += h * u
+            set_column(v, l, u)
+            set_column(q, l, x)
+        set_column(w, l, spring_factors(x, prm))
 
-        @ti.func
-        def step(q, v, a, prm, dt):
-            v += dt * acceleration(q, prm)
-            q += dt * v
-            return q, v, a
+    @ti.func
+    def complete(h, q: ti.template(), v: ti.template(), a: ti.template(), w: ti.template(), l, prm, dt):
+        x, u = column(q, l), column(v, l)
+        f = acceleration_from(x, column(w, l), prm)
+        if ti.static(integrator == "euler"):
+            u += dt * f
+            set_column(q, l, x + dt * u)
+        else:
+            u += 0.5 * h * f
+            set_column(a, l, f)
+        set_column(v, l, u)
 
-    elif integrator == "verlet":
-        step = verlet
-    else:
-
-        @ti.func
-        def step(q, v, a, prm, dt):
-            q, v, a = verlet(q, v, a, prm, YOSHIDA_C1 * dt)
-            q, v, a = verlet(q, v, a, prm, YOSHIDA_C0 * dt)
-            q, v, a = verlet(q, v, a, prm, YOSHIDA_C1 * dt)
-            return q, v, a
-
-    return step
+    return size, prepare, complete

@@ -11,13 +11,13 @@ from .. import backend
 
 @ti.func
 def column(m: ti.template(), l):
-    """Trajectory l of a (6, lanes) local array, as a 6-vector."""
-    return ti.Vector([m[r, l] for r in ti.static(range(6))])
+    """Trajectory l of a (rows, lanes) local array, as a vector."""
+    return ti.Vector([m[r, l] for r in ti.static(range(m.n))])
 
 
 @ti.func
 def set_column(m: ti.template(), l, x):
-    for r in ti.static(range(6)):
+    for r in ti.static(range(m.n)):
         m[r, l] = x[r]
 
 
