@@ -5,6 +5,8 @@ Peers: a NumPy ensemble integrator vectorised over trajectories and a Numba ``nj
 one with one trajectory per ``prange`` iteration (if numba is installed: ``pip install .[bench]``),
 both symplectic Euler in f64 with no statistics -- the engine's "observers off" row still unwraps
 theta and tracks E, L, P at every sample point, so the comparison favours the peers.
+The "sequential" rows run the engine with its lanes stepped one after another instead of the default
+pipelined schedule (engine.kernels.schedule), the alternative measured beside it.
 Each timing is warmed up first and repeated; the median is reported.
 """
 from __future__ import annotations
@@ -95,10 +97,11 @@ def _median_time(fn, repeat):
     return pystats.median(times)
 
 
-def time_engine(q, v, steps, repeat, integrator="euler", precision="f64", observers="off", threads=None):
+def time_engine(q, v, steps, repeat, integrator="euler", precision="f64", observers="off", threads=None,
+                schedule=None):
     prm = Parameters()
     ens = Ensemble(prm, q, v, dt=0.01, integrator=integrator, precision=precision, observe=OBSERVER_SETS[observers],
-                   threads=threads)
+                   threads=threads, schedule=schedule)
     ens.advance(10)  # compile + warm-up
     t = _median_time(lambda: ens.advance(steps), repeat)
     return q.shape[0] * steps / t
@@ -213,6 +216,9 @@ def main(args) -> int:
                 if args.quick and obs != "msd":
                     continue
                 row[f"engine {prec} euler {obs}"] = time_engine(q, v, steps, repeat, "euler", prec, obs)
+            for obs in ("off", "msd"):  # the alternative schedule, same run (engine.kernels.schedule)
+                row[f"engine {prec} euler {obs} sequential"] = time_engine(q, v, steps, repeat, "euler", prec, obs,
+                                                                           schedule="sequential")
         np_steps = max(10, min(steps, int(2e7 / n)))
         row["numpy f64 euler"] = n * np_steps / _median_time(lambda: numpy_euler(q, v, 0.01, np_steps), repeat)
         if numba_run is not None:
@@ -258,6 +264,10 @@ def format_table(result: dict) -> str:
     for k in ("engine f32 euler off", "engine f32 euler msd"):
         f64 = k.replace("f32", "f64")
         lines.append(f"{k} / {f64}".ljust(50) + "".join(f"{r[k] / r[f64]:<10.2f}" for r in rows))
+    for k in ("engine f64 euler off", "engine f64 euler msd", "engine f32 euler off", "engine f32 euler msd"):
+        if f"{k} sequential" in rows[0]:
+            lines.append(f"{k}: pipelined / sequential".ljust(50)
+                         + "".join(f"{r[k] / r[k + ' sequential']:<10.2f}" for r in rows))
     for energy, row in result.get("precision", {}).items():
         a64, a32 = row["f64"], row["f32"]
         lines.append(f"alpha at E = {energy}: f64 {a64[0]:.3f} [{a64[1]:.3f}, {a64[2]:.3f}], f32 {a32[0]:.3f} "

@@ -14,8 +14,10 @@ def test_bench_quick_runs_and_writes_json(tmp_path):
     result = json.loads(out_json.read_text())
     row = result["rows"][0]
     assert row["N"] == 512
-    for key in ("engine f64 euler off", "engine f64 euler msd", "engine f32 euler off", "numpy f64 euler"):
+    for key in ("engine f64 euler off", "engine f64 euler msd", "engine f32 euler off", "numpy f64 euler",
+                "engine f64 euler off sequential", "engine f64 euler msd sequential"):
         assert row[key] > 0
+    assert "engine f64 euler msd: pipelined / sequential" in out.stdout
     assert "engine f64 euler off / numpy f64 euler" in out.stdout
     assert result["bytes_per_trajectory"]["msd"] < 4096
     assert result["divider_peak"]["f32"] > result["divider_peak"]["f64"] > 0

@@ -297,6 +297,41 @@ def test_turn_angle_matches_atan2(rng):
     np.testing.assert_allclose(np.abs(got[wide]), np.abs(expected[wide]), atol=1e-6, rtol=0)
 
 
+
+def test_chord_within_matches_the_distance_from_the_origin(rng):
+    """The division-free certificate test (engine.kernels.angles.chord_within) agrees with the segment's
+    distance from the origin computed in NumPy, away from the boundary (|distance^2 - r2| > 1e-9)."""
+    import taichi as ti
+
+    from engine import backend
+    from engine.kernels.angles import chord_within
+
+    backend.ensure("cpu", "f64")
+    n = 4000
+    a, b = rng.standard_normal((2, n, 2))
+    b[:20] = a[:20]  # degenerate chords: a point
+    b[20:40] = -a[20:40]  # through the origin
+    r2 = rng.uniform(0.0, 1.0, n)
+    a_nd, b_nd, r_nd = ti.ndarray(ti.f64, (n, 2)), ti.ndarray(ti.f64, (n, 2)), ti.ndarray(ti.f64, n)
+    out = ti.ndarray(ti.i32, n)
+    a_nd.from_numpy(a)
+    b_nd.from_numpy(b)
+    r_nd.from_numpy(r2)
+
+    @ti.kernel
+    def within(a: ti.types.ndarray(), b: ti.types.ndarray(), r2: ti.types.ndarray(), out: ti.types.ndarray()):
+        for i in range(out.shape[0]):
+            out[i] = ti.select(chord_within(a[i, 0], a[i, 1], b[i, 0], b[i, 1], r2[i]), 1, 0)
+
+    within(a_nd, b_nd, r_nd, out)
+    d = b - a
+    dd = np.sum(d * d, -1)
+    t = np.clip(np.divide(-np.sum(a * d, -1), dd, out=np.zeros(n), where=dd > 0), 0.0, 1.0)
+    dist2 = np.sum((a + t[:, None] * d) ** 2, -1)
+    clear = np.abs(dist2 - r2) > 1e-9
+    np.testing.assert_array_equal(out.to_numpy()[clear].astype(bool), (dist2 <= r2)[clear])
+    assert clear.sum() > 0.99 * n
+
 def test_f32_runs_close_to_f64(shell_states):
     a = simulate(*shell_states, dt=0.01, duration=10.0, precision="f64")
     b = simulate(*shell_states, dt=0.01, duration=10.0, precision="f32")

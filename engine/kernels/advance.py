@@ -51,7 +51,7 @@ import math
 import taichi as ti
 
 from .. import backend
-from .angles import chord_distance2, clearance2, turn_angle
+from .angles import chord_within, clearance2, turn_angle
 from .diagnostics import make_diagnostics
 from .forces import make_acceleration
 from .integrators import make_phases, second_difference_bound, substeps
@@ -179,7 +179,7 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
                         x = q[0, l] - q[2, l]
                         y = q[1, l] - q[3, l]
                         turn = ti.cast(turn_angle(prev_x[l], prev_y[l], x, y), ti.f64)
-                        uncertified = ti.cast(chord_distance2(prev_x[l], prev_y[l], x, y), ti.f64) <= clear2[l]
+                        uncertified = chord_within(prev_x[l], prev_y[l], x, y, clear2[l])
                         flags[l] |= ti.select((ti.abs(turn) > 0.5 * math.pi) & uncertified, UNDERSAMPLED, 0)
                         prev_x[l], prev_y[l] = x, y
                         th[l] += turn

@@ -6,8 +6,8 @@ atan2 in f64 there.  With c = a x b and d = a . b, the turn angle is
 
     phi = 2 atan(t),  t = c / (|a| |b| + d) = tan(phi / 2),
 
-and atan is reduced twice by the half-angle identity atan(u) = 2 atan(u / (1 + sqrt(1 + u^2))):
-then u = tan(phi / 8).  For the turns the kernel accepts (|phi| <= pi/2, larger ones are flagged)
+and atan is reduced twice by the half-angle identity atan(u) = 2 atan(u / (1 + sqrt(1 + u^2))),
+written homogeneously so that one division remains: then u = tan(phi / 8).  For the turns the kernel accepts (|phi| <= pi/2, larger ones are flagged)
 |u| <= tan(pi/16) ~ 0.199, where the odd Taylor series to u^23 is exact to ~1e-18; up to |phi| = pi
 the error stays below ~1e-10.  phi = 8 atan(u).  Every arch runs this same code, so CPU and GPU results agree to round-off.
 The turn of exactly pi (d = -|a||b|) is returned as +pi.
@@ -21,7 +21,7 @@ polygon's vertices have second differences at most g = kappa dt^2 A
 g n (s - n) / 2 <= g floor(s^2 / 4) / 2 of the chord point n / s of the way along (a discrete function
 vanishing at both ends with second differences <= g lies below g n (s - n) / 2).  If the chord passes
 farther than that from the origin, the straight homotopy from polygon to chord never touches it and phi
-is the polygon's turn, however large.  With stride 1 the polygon is the chord and every turn is certified
+is the polygon's turn, however large (``chord_within`` tests the distance without a division).  With stride 1 the polygon is the chord and every turn is certified
 (but one through r12 = 0 exactly).  From the energy, each spring's |r - L| <= sqrt(2 E / k), so
 
     A = sqrt(2 E) [sqrt(k12) (1/m1 + 1/m2) + sqrt(k13) / m1 + sqrt(k23) / m2].
@@ -48,30 +48,33 @@ def atan_small(u):
 
 @ti.func
 def turn_angle(ax, ay, bx, by):
-    """Signed angle from vector a to vector b, in (-pi, pi]."""
+    """Signed angle from vector a to vector b, in (-pi, pi].
+
+    The half-angle reductions in homogeneous form, one division in all: with e0 = |a||b| + a.b,
+    tan(phi / 2) = c / e0, and e_{k+1} = e_k + sqrt(e_k^2 + c^2) gives tan(phi / 2^(k+2)) = c / e_{k+1},
+    a sum of positive terms (no cancellation) for every turn but one of nearly pi, where e0 cancels."""
     c = ax * by - ay * bx
     d = ax * bx + ay * by
-    norm = ti.sqrt((ax * ax + ay * ay) * (bx * bx + by * by))
-    out = c * 0.0 + math.pi
-    den = norm + d
-    if den > 0.0:
-        u = c / den  # tan(phi / 2)
-        u = u / (1.0 + ti.sqrt(1.0 + u * u))  # tan(phi / 4)
-        u = u / (1.0 + ti.sqrt(1.0 + u * u))  # tan(phi / 8)
-        out = 8.0 * atan_small(u)
-    return out
+    e0 = ti.sqrt((ax * ax + ay * ay) * (bx * bx + by * by)) + d
+    c2 = c * c
+    e = e0 + ti.sqrt(e0 * e0 + c2)  # c / e = tan(phi / 4)
+    e += ti.sqrt(e * e + c2)  # c / e = tan(phi / 8)
+    return ti.select(e0 > 0.0, 8.0 * atan_small(c / e), math.pi)  # branch-free, so that the lane loop vectorises
 
 
 @ti.func
-def chord_distance2(ax, ay, bx, by):
-    """Squared distance of the origin from the segment from a to b."""
+def chord_within(ax, ay, bx, by, r2: ti.f64):
+    """Whether the segment from a to b passes within sqrt(r2) of the origin, without a division.
+
+    With d = b - a, the nearest point is a + t d, t = -(a.d) / |d|^2 clamped to [0, 1]: an end point, or
+    inside, at distance |a x d| / |d| = |a x b| / |d|, so the test is (a x b)^2 <= r2 |d|^2 there."""
     dx = bx - ax
     dy = by - ay
-    dd = dx * dx + dy * dy
-    t = ti.select(dd > 0.0, ti.min(ti.max(-(ax * dx + ay * dy) / dd, 0.0), 1.0), 0.0)  # branch-free: SIMD
-    px = ax + t * dx
-    py = ay + t * dy
-    return px * px + py * py
+    dd = ti.cast(dx * dx + dy * dy, ti.f64)
+    s = ti.cast(-(ax * dx + ay * dy), ti.f64)  # t |d|^2
+    c = ti.cast(ax * by - ay * bx, ti.f64)
+    end = ti.cast(ti.select(s <= 0.0, ax * ax + ay * ay, bx * bx + by * by), ti.f64)
+    return ti.select((s > 0.0) & (s < dd), c * c <= r2 * dd, end <= r2)
 
 
 @ti.func
