@@ -6,10 +6,10 @@ with the spring factors k (L / r - 1) and so with the step's three square roots 
 first goes through the divider, a unit that is not pipelined, and the second through the FMA and add
 pipes.
 
-* ``sequential``: each runtime lane loop runs prepare then complete for its lanes.  A complete phase
-  waits for its divisions, and its ~50 dependent operations fill the out-of-order scheduler, so the next
-  lanes' divisions cannot start early: the divider's time and the arithmetic's time add up
-  (benchmarks/RESULTS.md, "Past the divider").
+* ``sequential``: each runtime lane loop runs prepare then complete for its lanes.  Measured on a CPU,
+  the divider's time and the arithmetic's time then add up (benchmarks/RESULTS.md, "Past the
+  divider"); most likely a complete phase's ~50 operations, all waiting on its divisions, fill the
+  out-of-order scheduler, so the next lanes' divisions cannot start early.
 * ``pipelined``: the work is split into two streams X and Y, and every lane loop does one stream's
   prepare beside the other's complete, which do not depend on each other.  X runs one phase ahead:
 
