@@ -81,11 +81,11 @@ def make_phases(integrator: str, spring_factors, acceleration_from):
 
     @ti.func
     def size(j, dt):
-        c = coefficients[0]  # yoshida4: C1, C0, C1 -- the outer two equal
-        if ti.static(len(coefficients) == 3):
-            c = ti.select(j == 1, coefficients[1], coefficients[0])
         h = dt
         if ti.static(coefficients != (1.0,)):
+            c = coefficients[0]
+            for k in ti.static(range(1, len(coefficients))):
+                c = ti.select(j == k, coefficients[k], c)
             h = c * dt
         return h
 
