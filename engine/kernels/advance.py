@@ -51,7 +51,7 @@ import math
 import taichi as ti
 
 from .. import backend
-from .angles import chord_within, clearance2, turn_angle
+from .angles import chord_within, clearance2, turn_from_tangent, turn_tangent
 from .diagnostics import make_diagnostics
 from .forces import make_acceleration
 from .integrators import make_phases, second_difference_bound, substeps
@@ -141,6 +141,9 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
                 prev_x = ti.Vector.zero(real, lanes)  # r12 at the previous sample point
                 prev_y = ti.Vector.zero(real, lanes)
                 clear2 = ti.Vector.zero(ti.f64, lanes)  # certified unwrapping: engine.kernels.angles
+                tangent = ti.Vector.zero(real, lanes)  # tan(turn / 8) at a sample point
+                below_pi = ti.Vector.zero(ti.i32, lanes)
+                uncertified = ti.Vector.zero(ti.i32, lanes)
                 th = ti.Vector.zero(ti.f64, lanes)
                 flags = ti.Vector.zero(ti.i32, lanes)
                 emax = ti.Vector.zero(ti.f64, lanes)
@@ -175,13 +178,15 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
                 for b in range(n_blocks):
                     run_steps(stride, q, v, a, w, qs, vs, a_s, ws, p, dt)
                     k = sample0 + b + 1  # global index of this sample point
-                    for l in range(lanes):
+                    for l in range(lanes):  # the square roots and divisions of theta1's turn ...
                         x = q[0, l] - q[2, l]
                         y = q[1, l] - q[3, l]
-                        turn = ti.cast(turn_angle(prev_x[l], prev_y[l], x, y), ti.f64)
-                        uncertified = chord_within(prev_x[l], prev_y[l], x, y, clear2[l])
-                        flags[l] |= ti.select((ti.abs(turn) > 0.5 * math.pi) & uncertified, UNDERSAMPLED, 0)
+                        tangent[l], below_pi[l] = turn_tangent(prev_x[l], prev_y[l], x, y)
+                        uncertified[l] = chord_within(prev_x[l], prev_y[l], x, y, clear2[l])
                         prev_x[l], prev_y[l] = x, y
+                    for l in range(lanes):  # ... apart from the series, so that the divider runs unstalled
+                        turn = ti.cast(turn_from_tangent(tangent[l], below_pi[l]), ti.f64)
+                        flags[l] |= ti.select((ti.abs(turn) > 0.5 * math.pi) & (uncertified[l] != 0), UNDERSAMPLED, 0)
                         th[l] += turn
                     if k % diag_every == 0 or b == n_blocks - 1:
                         store(state, it, q, v, lanes)  # read back from device memory: see the module docstring

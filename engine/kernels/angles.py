@@ -47,8 +47,9 @@ def atan_small(u):
 
 
 @ti.func
-def turn_angle(ax, ay, bx, by):
-    """Signed angle from vector a to vector b, in (-pi, pi].
+def turn_tangent(ax, ay, bx, by):
+    """tan(phi / 8) of the signed angle phi from vector a to vector b, and whether phi is below pi (else
+    phi = pi): the part of :func:`turn_angle` that needs square roots and the division.
 
     The half-angle reductions in homogeneous form, one division in all: with e0 = |a||b| + a.b,
     tan(phi / 2) = c / e0, and e_{k+1} = e_k + sqrt(e_k^2 + c^2) gives tan(phi / 2^(k+2)) = c / e_{k+1},
@@ -59,7 +60,21 @@ def turn_angle(ax, ay, bx, by):
     c2 = c * c
     e = e0 + ti.sqrt(e0 * e0 + c2)  # c / e = tan(phi / 4)
     e += ti.sqrt(e * e + c2)  # c / e = tan(phi / 8)
-    return ti.select(e0 > 0.0, 8.0 * atan_small(c / e), math.pi)  # branch-free, so that the lane loop vectorises
+    return c / e, e0 > 0.0
+
+
+@ti.func
+def turn_from_tangent(u, below_pi):
+    """phi from :func:`turn_tangent`'s tan(phi / 8): 8 atan(u), or pi; branch-free, so that the lane loop
+    vectorises."""
+    return ti.select(below_pi, 8.0 * atan_small(u), math.pi)
+
+
+@ti.func
+def turn_angle(ax, ay, bx, by):
+    """Signed angle from vector a to vector b, in (-pi, pi]."""
+    u, below_pi = turn_tangent(ax, ay, bx, by)
+    return turn_from_tangent(u, below_pi)
 
 
 @ti.func
