@@ -2,8 +2,8 @@
 
 A *chunk* is a fixed set of trajectories (``run.chunk_size``) integrated as one ensemble; the
 trajectories that keep a theta series (the first ``observe.series.replicas`` replicas of the first
-``observe.series.groups`` groups) form chunk 0, the only one with the series observable on.  Chunking is fixed by the study, so every
-executor and worker count gives the same numbers.  engine.runner executes the plan.
+``observe.series.groups`` groups) form chunk 0, the only one with the series observable on.  Chunking
+is fixed by the study, so every executor and worker count gives the same numbers.  engine.runner executes the plan.
 """
 from __future__ import annotations
 

@@ -124,7 +124,6 @@ def test_slices_and_lanes_do_not_change_the_numbers(shell_states):
     np.testing.assert_allclose(narrow.result().q, a.q, atol=1e-10, rtol=0)
 
 
-
 @pytest.mark.parametrize("integrator,precision", [("euler", "f64"), ("yoshida4", "f64"), ("euler", "f32")])
 def test_the_pipelined_schedule_gives_the_sequential_numbers(shell_states, integrator, precision):
     """Interleaving the two halves of the lanes (engine.kernels.schedule) reorders work between
@@ -154,6 +153,7 @@ def test_the_schedule_is_checked():
         Ensemble(Parameters(), q, v, dt=0.01, lanes=5, schedule="pipelined")
     with pytest.raises(ValueError, match="schedule must be one of"):
         Ensemble(Parameters(), q, v, dt=0.01, schedule="interleaved")
+
 
 def test_linear_mode_frequencies_in_the_spectrum(paper):
     """A small-amplitude normal-mode run: the spectrum of r12(t) peaks at sqrt(3) and sqrt(3/2)."""
@@ -295,7 +295,6 @@ def test_turn_angle_matches_atan2(rng):
     np.testing.assert_allclose(got[accepted], expected[accepted], atol=1e-14, rtol=0)
     np.testing.assert_allclose(got[middle], expected[middle], atol=1e-9, rtol=0)
     np.testing.assert_allclose(np.abs(got[wide]), np.abs(expected[wide]), atol=1e-6, rtol=0)
-
 
 
 def test_chord_within_matches_the_distance_from_the_origin(rng):

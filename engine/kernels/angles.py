@@ -7,10 +7,11 @@ atan2 in f64 there.  With c = a x b and d = a . b, the turn angle is
     phi = 2 atan(t),  t = c / (|a| |b| + d) = tan(phi / 2),
 
 and atan is reduced twice by the half-angle identity atan(u) = 2 atan(u / (1 + sqrt(1 + u^2))),
-written homogeneously so that one division remains: then u = tan(phi / 8).  For the turns the kernel accepts (|phi| <= pi/2, larger ones are flagged)
-|u| <= tan(pi/16) ~ 0.199, where the odd Taylor series to u^23 is exact to ~1e-18; up to |phi| = pi
-the error stays below ~1e-10.  phi = 8 atan(u).  Every arch runs this same code, so CPU and GPU results agree to round-off.
-The turn of exactly pi (d = -|a||b|) is returned as +pi.
+written homogeneously so that one division remains: then u = tan(phi / 8).  For the turns the kernel
+accepts without a certificate (|phi| <= pi/2) |u| <= tan(pi/16) ~ 0.199, where the odd Taylor series
+to u^23 is exact to ~1e-18; up to |phi| = pi the error stays below ~1e-10.  phi = 8 atan(u).  Every
+arch runs this same code, so CPU and GPU results agree to round-off.  The turn of exactly pi
+(d = -|a||b|) is returned as +pi.
 
 **Certified unwrapping.**  theta1 is the winding of the integrated r12: of the polygon through its
 positions at the whole steps (for Euler and Verlet exactly the path the drifts move it along).  Between
@@ -21,8 +22,8 @@ polygon's vertices have second differences at most g = kappa dt^2 A
 g n (s - n) / 2 <= g floor(s^2 / 4) / 2 of the chord point n / s of the way along (a discrete function
 vanishing at both ends with second differences <= g lies below g n (s - n) / 2).  If the chord passes
 farther than that from the origin, the straight homotopy from polygon to chord never touches it and phi
-is the polygon's turn, however large (``chord_within`` tests the distance without a division).  With stride 1 the polygon is the chord and every turn is certified
-(but one through r12 = 0 exactly).  From the energy, each spring's |r - L| <= sqrt(2 E / k), so
+is the polygon's turn, however large (``chord_within`` tests the distance without a division).  With
+stride 1 the polygon is the chord and every turn is certified (but one through r12 = 0 exactly).  From the energy, each spring's |r - L| <= sqrt(2 E / k), so
 
     A = sqrt(2 E) [sqrt(k12) (1/m1 + 1/m2) + sqrt(k13) / m1 + sqrt(k23) / m2].
 
