@@ -13,15 +13,14 @@ iteration, one process, f64:
   factors beside the other half's force arithmetic, engine.kernels.schedule).
 
 The pipelined and sequential forms of each factor must give the same final states to the bit.
-Run: ``python benchmarks/divider_overlap.py``.
+Initial states and timing as in benchmarks/lane_loop.py.  Run: ``python benchmarks/divider_overlap.py``.
 """
-import time
-
 import numpy as np
 import taichi as ti
 
-PAIRS = ((0, 1), (0, 2), (1, 2))
-LANES, HALF = 16, 8
+from benchmarks.lane_loop import LANES, PAIRS, lane_states, time_lane_kernel
+
+HALF = LANES // 2
 N, STEPS = 100_000, 2000
 
 
@@ -105,41 +104,20 @@ def kernels(form):
     return build(False), build(True)
 
 
-def initial_state():
-    rng = np.random.default_rng(0)
-    n_iter = N // LANES
-    state = np.zeros((n_iter, 12, LANES))
-    for m, angle in enumerate((0.0, 2 * np.pi / 3, 4 * np.pi / 3)):
-        state[:, 2 * m] = 2 / np.sqrt(3) * np.cos(angle) + 0.1 * rng.standard_normal((n_iter, LANES))
-        state[:, 2 * m + 1] = 2 / np.sqrt(3) * np.sin(angle) + 0.1 * rng.standard_normal((n_iter, LANES))
-    return state
-
-
-def throughput(kernel, start):
-    state = ti.ndarray(ti.f64, start.shape)
-    state.from_numpy(start)
-    kernel(state, 10, 0.01)
-    times = []
-    for _ in range(3):
-        t0 = time.perf_counter()
-        kernel(state, STEPS, 0.01)
-        ti.sync()
-        times.append(time.perf_counter() - t0)
-    state.from_numpy(start)
-    kernel(state, 100, 0.01)
-    return N * STEPS / min(times), state.to_numpy()
-
-
 def main():
     ti.init(arch=ti.cpu, default_fp=ti.f64, log_level=ti.WARN)
-    start = initial_state()
+    start = lane_states(N)
+
+    def throughput(kernel):
+        return time_lane_kernel(kernel, ti.f64, start, STEPS, summary=min)
+
     print("steps/s (best of 3), N = 1e5, f64, 16 lanes")
     for form in ("none", "sqrt", "div"):
-        rate, _ = throughput(kernels(form)[0], start)
+        rate, _ = throughput(kernels(form)[0])
         print(f"  {form:8s} sequential {rate:.3g}")
     for form in ("divide", "rsqrt"):
         sequential, pipelined = kernels(form)
-        (r_seq, s_seq), (r_pipe, s_pipe) = throughput(sequential, start), throughput(pipelined, start)
+        (r_seq, s_seq), (r_pipe, s_pipe) = throughput(sequential), throughput(pipelined)
         same = "identical" if np.array_equal(s_seq, s_pipe) else "DIFFERENT"
         print(f"  {form:8s} sequential {r_seq:.3g}  pipelined {r_pipe:.3g}  ({r_pipe / r_seq:.2f}x; states {same})")
 

@@ -83,27 +83,38 @@ def kernels(real):
     return {"unrolled": unrolled, "lane loop": lane_loop}
 
 
-def main(precision="f64", n=100_000, steps=1000, repeat=3):
-    real = ti.f64 if precision == "f64" else ti.f32
-    ti.init(arch=ti.cpu, default_fp=real, offline_cache=False, log_level=ti.WARN, unrolling_limit=0)
+def lane_states(n, dtype=np.float64):
+    """n perturbed triangles (rest lengths 2) in the kernels' (n / LANES, 12, LANES) layout, seed 0."""
     rng = np.random.default_rng(0)
     base = np.array([0, 0, 2, 0, 1, np.sqrt(3)])
     flat = np.concatenate([base + 0.1 * rng.standard_normal((n, 6)), 0.1 * rng.standard_normal((n, 6))], axis=1)
-    host = flat.reshape(n // LANES, LANES, 12).transpose(0, 2, 1).astype(np.float64 if precision == "f64" else np.float32)
+    return np.ascontiguousarray(flat.reshape(n // LANES, LANES, 12).transpose(0, 2, 1).astype(dtype))
+
+
+def time_lane_kernel(kernel, real, host, steps, repeat=3, summary=np.median):
+    """Triangle-steps per second of ``kernel(state, steps, dt)`` on a device copy of ``host`` (warmed up
+    first; ``summary`` of ``repeat`` launches) and the final state."""
+    state = ti.ndarray(real, host.shape)
+    state.from_numpy(host)
+    kernel(state, 10, 0.01)  # compile and warm up
+    ti.sync()
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        kernel(state, steps, 0.01)
+        ti.sync()
+        times.append(time.perf_counter() - t0)
+    return host.shape[0] * host.shape[2] * steps / summary(times), state.to_numpy()
+
+
+def main(precision="f64", n=100_000, steps=1000, repeat=3):
+    real = ti.f64 if precision == "f64" else ti.f32
+    ti.init(arch=ti.cpu, default_fp=real, offline_cache=False, log_level=ti.WARN, unrolling_limit=0)
+    host = lane_states(n, np.float64 if precision == "f64" else np.float32)
     finals = {}
     for name, kernel in kernels(real).items():
-        state = ti.ndarray(real, host.shape)
-        state.from_numpy(np.ascontiguousarray(host))
-        kernel(state, 10, 0.01)  # compile and warm up
-        ti.sync()
-        times = []
-        for _ in range(repeat):
-            t0 = time.perf_counter()
-            kernel(state, steps, 0.01)
-            ti.sync()
-            times.append(time.perf_counter() - t0)
-        finals[name] = state.to_numpy()
-        print(f"{precision} {name:10s} {n * steps / np.median(times):.3g} steps/s")
+        rate, finals[name] = time_lane_kernel(kernel, real, host, steps, repeat)
+        print(f"{precision} {name:10s} {rate:.3g} steps/s")
     same = np.array_equal(finals["unrolled"], finals["lane loop"])
     print(f"final states bit-for-bit equal: {same}")
     return 0 if same else 1
