@@ -21,7 +21,7 @@ from typing import Callable
 
 import numpy as np
 
-from . import model
+from . import fixed_order, model
 from .model import Parameters
 
 FAMILIES = ("normal_modes", "shape_modes")
@@ -78,12 +78,12 @@ def normal_modes(params: Parameters, amplitudes, phases, check: bool = True):
     """
     a, ph = _broadcast(amplitudes, phases)
     modes = model.normal_modes(params)
-    binv = np.linalg.inv(modes.B)
+    binv_t = fixed_order.inverse(modes.B).T
     u = np.zeros((a.shape[0], 6))
     u_dot = np.zeros((a.shape[0], 6))
     u[:, :3] = a * np.cos(ph)
     u_dot[:, :3] = -a * modes.frequencies[:3] * np.sin(ph)
-    dr, dv = u @ binv.T, u_dot @ binv.T  # SI ordering x1, x2, x3, y1, y2, y3
+    dr, dv = fixed_order.matmul(u, binv_t), fixed_order.matmul(u_dot, binv_t)  # SI ordering x1, x2, x3, y1, y2, y3
 
     def to_xy(flat):
         return np.stack([flat[:, :3], flat[:, 3:]], axis=-1)

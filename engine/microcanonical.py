@@ -32,7 +32,7 @@ from itertools import product
 
 import numpy as np
 
-from . import model
+from . import fixed_order, model
 from .model import Parameters
 
 PILOT = 1 << 14
@@ -48,8 +48,8 @@ def _distance_to_shape(params: Parameters) -> np.ndarray:
     basis = np.array([[1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [1.0, 0.0, 1.0]])  # (|w|, w1, w2) with w3 = 0
     w = np.column_stack([basis[:, 1], basis[:, 2], np.sqrt(np.clip(basis[:, 0]**2 - basis[:, 1]**2 - basis[:, 2]**2, 0, None))])
     s = model.shape_squared_distances(params, w)  # rows: s(basis_k); s = A x, so S = X A^T
-    a = np.linalg.solve(basis, s).T
-    return np.linalg.inv(a)
+    a = fixed_order.matmul(fixed_order.inverse(basis), s).T
+    return fixed_order.inverse(a)
 
 
 class ShapeBounds:
@@ -60,7 +60,7 @@ class ShapeBounds:
         lo = np.clip(params.rest_lengths - reach, 0, None) ** 2
         hi = (params.rest_lengths + reach) ** 2
         corners = np.array(list(product(*zip(lo, hi))))  # the 8 corners of the box of r_ij^2
-        x = corners @ _distance_to_shape(params).T  # (|w|, w1, w2) at the corners (linear: extremes there)
+        x = fixed_order.matmul(corners, _distance_to_shape(params).T)  # (|w|, w1, w2) at the corners (linear: extremes there)
         self.w_lo, self.w_hi = max(float(x[:, 0].min()), 0.0), float(x[:, 0].max())
         self.w1 = float(x[:, 1].min()), float(x[:, 1].max())
         self.w2 = float(x[:, 2].min()), float(x[:, 2].max())

@@ -27,17 +27,69 @@ def _reference_module():
 
 
 @pytest.mark.parametrize("case", ["tiny", "sections", "api"])
-def test_reference_outputs_are_bit_identical(case):
-    """Every table of three small runs equals, bit for bit, what the code gave before the observables
-    refactoring (tests/reference_outputs, written by scripts/reference_outputs.py on this machine
-    type).  A change meant to move the numbers rewrites them and says so in its commit."""
+def test_reference_outputs_are_unchanged(case):
+    """Every table of three small runs equals the stored references (tests/reference_outputs, written by
+    scripts/reference_outputs.py): bit for bit on the machine type that wrote them, elsewhere as that
+    script's docstring states.  A change meant to move the numbers rewrites them and says so in its commit."""
+    from engine import machine
+
     ref = _reference_module()
-    tables = ref.compute(case)
-    folder = ref.REFERENCE / case
-    assert sorted(tables) == sorted(p.stem for p in folder.glob("*.parquet"))
-    for name, df in tables.items():
-        pd.testing.assert_frame_equal(df.reset_index(drop=True), pd.read_parquet(folder / f"{name}.parquet"),
-                                      check_exact=True, obj=f"{case}/{name}")
+    how = ref.check(case, ref.compute(case))
+    if ref.recorded_signature() == machine.signature():
+        assert how == "exact"
+
+
+def _narrower_simd_environment() -> dict | None:
+    """Environment variables that run NumPy one SIMD level narrower than this machine (and OpenBLAS on
+    narrower kernels): another machine type on the host side; None where NumPy runs at its baseline."""
+    import os
+
+    from engine import machine
+
+    top = machine.numpy_simd()
+    try:
+        from numpy._core._multiarray_umath import __cpu_dispatch__
+    except ImportError:
+        from numpy.core._multiarray_umath import __cpu_dispatch__
+    if top not in __cpu_dispatch__:
+        return None
+    blas = {"avx512": "Haswell", "avx2": "Sandybridge"}.get(machine.vector_level())
+    return dict(os.environ, NPY_DISABLE_CPU_FEATURES=top, **({"OPENBLAS_CORETYPE": blas} if blas else {}))
+
+
+def test_reference_outputs_hold_on_a_narrower_simd_width():
+    """On a host whose NumPy dispatches one SIMD level lower (and whose OpenBLAS uses narrower kernels):
+    the machine signature changes, the trajectories stay the same to the bit (initial states without
+    BLAS, engine.fixed_order) and every table agrees with the references within the stated tolerance."""
+    env = _narrower_simd_environment()
+    if env is None:
+        pytest.skip("NumPy runs at its baseline here: there is no narrower SIMD level to emulate")
+    code = ("import sys; sys.path.insert(0, 'scripts'); import reference_outputs as r; from engine import machine; "
+            "t = r.compute('api'); print(machine.signature(), r.check('api', t), "
+            "r.kernel_agrees(t, r.reference('api')))")
+    out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-3000:]
+    signature, how, same_kernel = out.stdout.split()[-3:]
+    assert signature != __import__("engine.machine", fromlist=["signature"]).signature()
+    assert how in ("tolerance", "exact") and same_kernel == "True"
+
+
+def test_the_reference_comparison_catches_a_moved_number():
+    """The comparisons can fail: a statistic moved by 1e-6 fails the tolerance comparison; one moved by
+    ten of its intervals fails the statistical one; an unchanged copy passes both."""
+    ref = _reference_module()
+    stored = ref.reference("api")
+    same = {k: v.copy() for k, v in stored.items()}
+    ref.compare_close(same, stored, "api")
+    ref.compare_statistics(same, stored, "api")
+    nudged = dict(same, summary=same["summary"].assign(alpha=same["summary"].alpha * (1 + 1e-6)))
+    with pytest.raises(AssertionError):
+        ref.compare_close(nudged, stored, "api")
+    ref.compare_statistics(nudged, stored, "api")  # within the intervals
+    s = same["summary"]
+    moved = dict(same, summary=s.assign(alpha=s.alpha + 10 * (s.alpha_hi - s.alpha_lo + s.alpha_sys)))
+    with pytest.raises(AssertionError, match="alpha of groups"):
+        ref.compare_statistics(moved, stored, "api")
 
 
 SERIES_AND_SECTIONS = {
