@@ -585,32 +585,40 @@ def test_an_address_restores_a_selection_and_follows_it(browser, store):
 
 
 def test_a_zoom_survives_two_polls_of_a_running_run(browser, store):
-    """A run still writing is redrawn by the poll when its tables change; the zoom a user set must stay
-    (uirevision)."""
-    src = store.run_dir(*parse_run_ref(ref_of(store, "tiny")))
+    """A run still writing is redrawn by the poll when its tables change; the energy range a user zoomed
+    to (a mouse drag on alpha(E)) must stay on alpha(E) and on D(E), which shares the axis, through the
+    redraw with the new numbers and the poll after it.  Each step waits for the state it asserts."""
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    src = store.run_dir(*parse_run_ref(ref_of(store, "tiny-map")))
     live = store.root / "tiny-live" / "20000101-000000-000000"  # sorts first: no page's default changes
     shutil.copytree(src, live)
-    m = store.manifest("tiny", src.name)
+    m = store.manifest("tiny-map", src.name)
     store.write_manifest(live, m.model_copy(update={"study_name": "tiny-live", "run_id": live.name, "status": "running"}))
+    plot = "document.querySelector('#%s .js-plotly-plot')"
+    ranges = f"return [{plot % 'alpha-graph'}.layout.xaxis.range, {plot % 'd-graph'}.layout.xaxis.range]"
     try:
         browser.get(browser.base + f"/alpha-energy?runs=tiny-live/{live.name}")
         wait_for(browser, "return document.getElementById('ae-message').innerText.includes('runs: tiny-live/')")
-        assert trace_points(browser, "alpha-graph") == [3]
-        browser.execute_script("""
-            const el = document.querySelector('#alpha-graph .js-plotly-plot');
-            window.firstTrace = el.data[0];
-            Plotly.relayout(el, {'xaxis.range': [0.5, 0.7], 'yaxis.range': [1.0, 1.8]});""")
+        assert browser.execute_script(f"return {plot % 'd-graph'}.data.length") > 0  # D has points to zoom
+        before = browser.execute_script(ranges)[0]
+        drag = browser.find_element("css selector", "#alpha-graph .nsewdrag")
+        w = drag.size["width"]
+        ActionChains(browser).move_to_element_with_offset(drag, -w // 4, 0).click_and_hold() \
+            .move_by_offset(w // 5, 0).release().perform()  # a box zoom over a fifth of the energy axis
+        wait_for(browser, f"const r = {plot % 'alpha-graph'}.layout.xaxis.range; return r[1] - r[0] < "
+                          f"0.5 * ({before[1]} - {before[0]})")
+        zoom = wait_for(browser, f"const r = {ranges[7:]}; return Math.abs(r[0][0] - r[1][0]) < 1e-9 && r;")[0]
+        total = f"{plot % 'alpha-graph'}.data.filter(t => t.customdata).flatMap(t => Array.from(t.y._inputArray || t.y)).reduce((a, b) => a + b, 0)"
+        browser.execute_script(f"window.firstSum = {total};")
         summary = store.read_table("tiny-live", live.name, "summary")
-        time.sleep(0.5)
-        store.write_table(live, "summary", summary.assign(alpha=summary.alpha + 0.01))  # the run wrote more
-        time.sleep(2 * 3.0 + 1.5)  # two poll intervals (dashboard.app.POLL_MS) and a margin
-        redrawn, xr = browser.execute_script("""
-            const el = document.querySelector('#alpha-graph .js-plotly-plot');
-            return [el.data[0] !== window.firstTrace, el.layout.xaxis.range];""")
-        assert redrawn  # the poll did redraw the running run's figure
-        np.testing.assert_allclose(xr, [0.5, 0.7])
-        d_range = browser.execute_script("return document.querySelector('#d-graph .js-plotly-plot').layout.xaxis.range")
-        np.testing.assert_allclose(d_range, [0.5, 0.7])  # alpha and D share the energy axis
+        store.write_table(live, "summary", summary.assign(alpha=summary.alpha + 0.25))  # the run wrote more
+        wait_for(browser, f"return Math.abs({total} - window.firstSum - {0.25 * summary.alpha.notna().sum()}) < 1e-6 "
+                          f"&& (window.redrawn = {plot % 'alpha-graph'}.data[0]);")
+        wait_for(browser, f"return {plot % 'alpha-graph'}.data[0] !== window.redrawn")  # and the next poll
+        a, d = browser.execute_script(ranges)
+        np.testing.assert_allclose(a, zoom)
+        np.testing.assert_allclose(d, zoom)  # alpha and D share the energy axis
     finally:
         shutil.rmtree(live.parent)
     assert severe_console_errors(browser) == []
