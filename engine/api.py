@@ -28,6 +28,7 @@ from .analysis import FitConfig
 from .ensemble import Ensemble
 from .model import Parameters
 from .observables import ObserveConfig
+from .observables.base import check_sample_count
 from .observables.poincare import crossings_table
 from .results import EnsembleResult
 from .tables import Tables, group_tables
@@ -42,6 +43,7 @@ def steps_for(duration: float, dt: float, sample_stride: int) -> int:
     if abs(n * dt - duration) > 1e-9 * duration or n % sample_stride:
         raise ValueError(f"duration / dt = {duration / dt:g} must be a whole multiple of sample_stride "
                          f"({sample_stride})")
+    check_sample_count(duration, dt * sample_stride)
     return n
 
 
@@ -86,13 +88,15 @@ def measure(q, v, *, group=None, replica=None, dt: float, duration: float,
     """
     params = params or Parameters()
     observe = observe if observe is not None else ObserveConfig()
+    n_steps = steps_for(duration, dt, sample_stride)
+    observe.check_run(duration, dt * sample_stride)  # before integrating: no run is lost to its fits
     q, v = np.asarray(q, float), np.asarray(v, float)
     n = q.shape[0]
     group = np.arange(n) if group is None else np.asarray(group)
     replica = np.zeros(n, int) if replica is None else np.asarray(replica)
     ens = Ensemble(params, q, v, dt=dt, integrator=integrator, precision=precision, arch=arch,
                    sample_stride=sample_stride, lanes=lanes, observe=observe, seed=seed)
-    _integrate(ens, steps_for(duration, dt, sample_stride), slice_steps, progress)
+    _integrate(ens, n_steps, slice_steps, progress)
     energy = model.energy(params, q, v)
     tables = group_tables(ens.result(), ens.accumulators(), ens.observers, group, replica, energy, fit=fit)
     if observe.series is not None:

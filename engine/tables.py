@@ -31,6 +31,8 @@ class Tables:
     series: pd.DataFrame = field(default_factory=pd.DataFrame)
     poincare: pd.DataFrame = field(default_factory=pd.DataFrame)
     poincare_dropped: int = 0
+    warnings: list[str] = field(default_factory=list)
+    """Statistics that could not be computed, and why (their columns are NaN)."""
 
 
 def trajectories_table(res: EnsembleResult, group: np.ndarray, replica: np.ndarray, energy: np.ndarray,
@@ -71,6 +73,7 @@ class GroupStatistics:
         for r in self.readouts:
             summary.update(r.group_summary(groups, fit, summary))
         self.summary = pd.DataFrame(summary)
+        self.warnings = [line for r in self.readouts for line in r.warnings()]
         if params is not None and len(self.summary):
             self.summary = self.summary.merge(params, left_on="group", right_index=True, how="left")
 
@@ -95,7 +98,7 @@ class GroupStatistics:
 
     def tables(self) -> Tables:
         return Tables(summary=self.summary, trajectories=self.trajectories, msd=self.table("msd"),
-                      bouts=self.table("bouts"))
+                      bouts=self.table("bouts"), warnings=self.warnings)
 
 
 def group_tables(res: EnsembleResult, acc: np.ndarray, observers: Observers, group: np.ndarray,

@@ -125,7 +125,8 @@ def test_zero_rest_length_is_the_integrable_limit():
     with pytest.raises(ValueError, match="triangle inequality"):
         Parameters(rest_lengths=[0.0, 2.0, 2.0])
     base = {"study": {"name": "z"}, "model": {"rest_lengths": [0.0, 0.0, 0.0]},
-            "initial": {"family": "microcanonical", "energy": [5.0]}, "integrate": {"dt": 0.01, "duration": 10.0}}
+            "initial": {"family": "microcanonical", "energy": [5.0]}, "integrate": {"dt": 0.01, "duration": 10.0},
+            "observe": {"msd": {"segment": 10.0}}}
     assert study_mod.parse(base).params().zero_rest_length  # E = 5 > 2: no collision threshold here
     with pytest.raises(study_mod.StudyError, match="no equilibrium triangle"):
         study_mod.parse({**base, "initial": {"family": "normal_modes", "amplitudes": [0.1, 0.1, 0.1],

@@ -236,7 +236,7 @@ def test_in_kernel_accumulators_equal_numpy_on_the_stored_series():
     expected_counts = [len(range(0, 3000 - lag + 1, 500)) for lag in msd.lags]
     np.testing.assert_array_equal(seg.counts, expected_counts)
     mt_sums = acc[:, mt.offset + mt.levels * mt.p:][:, : mt.n_lags * 2]
-    np.testing.assert_allclose(mt_sums.reshape(5, -1, 2), numpy_moments_multitau(theta, mt.lag_table(), mt.twice),
+    np.testing.assert_allclose(mt_sums.reshape(5, -1, 2), numpy_moments_multitau(theta, obs.config.multitau.lag_table(), mt.twice),
                                rtol=1e-12, atol=1e-12)
     hist, first = numpy_bouts(theta, bouts.window, bouts.n_bins)
     b = obs.readout("bouts", acc, res)
@@ -263,7 +263,7 @@ def test_segment_and_multitau_estimators_agree():
         q, v, _ = initial.rescale_to_energy(prm, "normal_modes", [[1.3, 1.3, 1.3]], [[0, np.pi / 8, 0]], [energy])
         q, v, g, r = initial.replicas(prm, q, v, 8)
         multitau = MultiTauMoments(16, 10, (4,))
-        lags = sorted(lag for lag, _ in multitau.lag_table() if lag < 5000)  # the same lags for both
+        lags = sorted(lag for lag, _ in ob.MultiTauConfig(p=16, levels=10).lag_table() if lag < 5000)  # the same lags for both
         config = ob.ObserveConfig(msd=ob.MSDConfig(segment=1000.0), multitau=ob.MultiTauConfig(p=16, levels=10))
         segments = SegmentMoments(10_000, lags, tuple(round(2 * q) for q in ob.DEFAULT_MOMENTS))
         obs = ob.Observers(config, {"msd": segments, "multitau": multitau}, 0.1)  # custom lags: kernel parts by hand

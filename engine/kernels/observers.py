@@ -129,13 +129,6 @@ class MultiTauMoments(Observer):
     def key(self):
         return ("multitau", self.p, self.levels, self.twice, self.offset)
 
-    def lag_table(self):
-        """(lag in samples, level) for every lag column, in column order."""
-        out = [(i, 0) for i in range(1, self.p + 1)]
-        for h in range(1, self.levels):
-            out += [(i << h, h) for i in range(self.p // 2 + 1, self.p + 1)]
-        return out
-
     def initial_columns(self, start):
         return {h * self.p: start.theta0 for h in range(self.levels)}  # theta(0) at ring index 0 of every level
 

@@ -75,6 +75,11 @@ class ObserveConfig:
         """A copy with some observables set (a config) or switched off (None)."""
         return ObserveConfig(**({name: self._on.get(name) for name in REGISTRY} | changes))
 
+    def check_run(self, duration: float, sample_dt: float) -> None:
+        """Every observable's :meth:`Observable.check_run`: ValueError before anything is integrated."""
+        for cfg in self:
+            cfg.check_run(duration, sample_dt)
+
     def build(self, sample_dt: float, params) -> "Observers":
         """The kernel parts for sample interval ``sample_dt`` (= dt * sample_stride), columns assigned."""
         kernels = {c.name: c.build(sample_dt, params) for c in self}

@@ -56,6 +56,12 @@ class Observable(Strict):
         and the model ``params`` (engine.model.Parameters)."""
         raise NotImplementedError
 
+    def check_run(self, duration: float, sample_dt: float) -> None:
+        """Raise ValueError (one line, naming the key) if this config cannot give its statistics on a run
+        of ``duration`` sampled every ``sample_dt``: checked before anything is integrated, so that no
+        finished integration is lost to a fit (a segment longer than the run, a fit window without two
+        lags).  The default checks nothing."""
+
     def readout(self, kernel, acc: np.ndarray, result, sample_dt: float) -> "Readout":
         """Per-trajectory read-back of the kernel part's columns of ``acc`` (N, columns) at the end of
         ``result`` (an engine.results.EnsembleResult)."""
@@ -82,9 +88,23 @@ class Readout:
         trajectories, group by group."""
         return None
 
+    def warnings(self) -> list[str]:
+        """Lines saying which statistics could not be computed and why (their columns are NaN); the
+        runner records them in the manifest beside the run's other warnings."""
+        return []
+
 
 MAX_SAMPLES = 2**31 - 1
 """Sample intervals a window, segment or lag may span at most (int32 on the device)."""
+
+
+def check_sample_count(duration: float, sample_dt: float) -> None:
+    """Refuse a run of more than MAX_SAMPLES sample points (the device counts them in 32 bits)."""
+    n = duration / sample_dt
+    if n > MAX_SAMPLES:
+        raise ValueError(f"duration = {duration:g} is {n:.3g} sample points of dt * sample_stride = {sample_dt:g}; at "
+                         f"most {MAX_SAMPLES} ({MAX_SAMPLES * sample_dt:.3g} time units) fit the device's 32-bit "
+                         "counters: use a larger sample_stride or split the run")
 
 
 def whole_samples(name: str, time: float, sample_dt: float, minimum: int = 1) -> int:
@@ -97,6 +117,14 @@ def whole_samples(name: str, time: float, sample_dt: float, minimum: int = 1) ->
         raise ValueError(f"{name} = {time:g} must be a whole multiple (>= {minimum}) of the sample interval "
                          f"{sample_dt:g} (dt * sample_stride)")
     return n
+
+
+def lags_in_window(name: str, lags: np.ndarray, window) -> None:
+    """Refuse a fit ``window`` that holds fewer than two of the run's ``lags`` (time units)."""
+    inside = int(((lags >= window[0]) & (lags <= window[1])).sum())
+    if inside < 2:
+        raise ValueError(f"{name} = [{window[0]:g}, {window[1]:g}] holds {inside} of this run's lags "
+                         f"({lags.min():g} .. {lags.max():g}); a fit needs two: widen the window or run longer")
 
 
 def assign_offsets(kernels, lanes: int) -> tuple:

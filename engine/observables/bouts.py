@@ -73,6 +73,12 @@ class BoutsConfig(Observable):
     scan_from: float = Field(default=2.0, ge=1, description="shortest candidate cutoff (smoothing windows)")
     gof_samples: int = Field(default=100, ge=0, le=10_000)
 
+    def check_run(self, duration, sample_dt):
+        self.window_samples(sample_dt)
+        if 3 * self.window > duration:
+            raise ValueError(f"bouts.window = {self.window:g} leaves fewer than three smoothing blocks in the run "
+                             f"(integrate.duration = {duration:g}): no bout can end; use a run of at least 3 windows")
+
     def window_samples(self, sample_dt: float) -> int:
         n = max(1, round(self.window / sample_dt))  # a smoothing width: rounded to samples
         if n > MAX_SAMPLES:

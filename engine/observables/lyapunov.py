@@ -25,6 +25,12 @@ class LyapunovConfig(Observable):
 
         return Lyapunov(self.d0, whole_samples("lyapunov.renorm", self.renorm, sample_dt))
 
+    def check_run(self, duration, sample_dt):
+        whole_samples("lyapunov.renorm", self.renorm, sample_dt)
+        if self.renorm > duration:
+            raise ValueError(f"lyapunov.renorm = {self.renorm:g} is longer than the run (integrate.duration = "
+                             f"{duration:g}): no renormalisation, no exponent")
+
     def readout(self, kernel, acc, result, sample_dt):
         time = result.time
         lam = acc[:, kernel.offset + kernel.LOG_SUM] / time if time > 0 else np.full(acc.shape[0], np.nan)

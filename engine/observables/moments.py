@@ -21,10 +21,17 @@ ESTIMATORS = ("segments", "multitau")
 """Values of the msd table's ``estimator`` column (a categorical with these categories)."""
 
 
+MAX_ORDER = 16.0
+"""Largest moment order q: the kernel forms |x|^q from sqrt(|x|) by 2q - 1 unrolled products, and S_q
+beyond q ~ 10 is dominated by a handful of samples anyway."""
+
+
 def half_integer_orders(moments) -> tuple[int, ...]:
-    """2q for each q; raises unless every q is a distinct positive multiple of 1/2."""
+    """2q for each q; raises unless every q is a distinct multiple of 1/2 in (0, MAX_ORDER]."""
     twice = []
     for q in moments:
+        if not 0 < float(q) <= MAX_ORDER:
+            raise ValueError(f"moments must lie in (0, {MAX_ORDER:g}]; got {q!r}")
         n = round(2 * float(q))
         if n < 1 or abs(2 * float(q) - n) > 1e-12:
             raise ValueError(f"moments must be positive multiples of 0.5; got {q!r}")
@@ -79,6 +86,10 @@ class MomentsReadout(Readout):
 
     def __init__(self, moments: Moments, estimator: str, window):
         self.m, self.estimator, self.window = moments, estimator, tuple(window)
+        self._warnings: list[str] = []
+
+    def warnings(self):
+        return list(self._warnings)
 
     def means(self, groups, sel: slice) -> np.ndarray:
         """Per-group S_q(lag) of the groups in ``sel``, (g, n_lags, n_q): sums over the good
@@ -112,6 +123,13 @@ class MomentsReadout(Readout):
         zetas = ["zeta_" + format(q, "g") for q in m.moments]
         bilinear = ("zeta_slope_low", "zeta_slope_high", "zeta_q_c") if len(m.moments) >= 3 else ()
         out = {c: np.full(n, np.nan) for c in (*fits, *zetas, *bilinear)}
+        lo, hi = self.window
+        fitted = int(((m.lags >= lo) & (m.lags <= hi) & (m.counts > 0)).sum())
+        if fitted < 2:  # only where the run was not checked first (engine.observables.Observable.check_run)
+            self._warnings.append(f"{self.estimator}: the fit window [{lo:g}, {hi:g}] holds {fitted} lags with data: "
+                                  "alpha, K_alpha, D and zeta are NaN (the msd rows are stored); widen the window "
+                                  "or run longer")
+            return out
         msd = m.sums[:, :, list(m.moments).index(2.0)] if fits else None
 
         def fit_slice(sel):  # writes only its own groups' entries of out

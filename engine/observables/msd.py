@@ -14,7 +14,7 @@ from typing import ClassVar
 import numpy as np
 from pydantic import Field, model_validator
 
-from .base import Observable, whole_samples
+from .base import Observable, lags_in_window, whole_samples
 from ..analysis import default_window
 from .moments import DEFAULT_MOMENTS, Moments, MomentsReadout, check_window, half_integer_orders
 
@@ -51,13 +51,24 @@ class MSDConfig(Observable):
         """The fit window in time: ``window``, or [d/20, d/2] of the segment."""
         return tuple(self.window) if self.window is not None else default_window(self.segment)
 
+    def segment_and_lags(self, sample_dt) -> tuple[int, tuple[int, ...]]:
+        """The segment and the lags in sample intervals."""
+        seg = whole_samples("msd.segment", self.segment, sample_dt, minimum=4)
+        longest = seg - 1 if self.max_lag is None else round(self.max_lag / sample_dt)
+        return seg, log_lags(max(1, min(seg - 1, longest)), self.n_lags)
+
+    def check_run(self, duration, sample_dt):
+        if self.segment > duration * (1 + 1e-12):
+            raise ValueError(f"msd.segment = {self.segment:g} is longer than the run (integrate.duration = {duration:g}): "
+                             "no segment would complete; use a segment of at most the duration (the paper: 1 << d << T)")
+        lags_in_window("msd.window" if self.window is not None else f"msd.window (default [d/20, d/2] of segment "
+                       f"{self.segment:g})", np.array(self.segment_and_lags(sample_dt)[1]) * sample_dt, self.fit_window)
+
     def build(self, sample_dt, params):
         from ..kernels.observers import SegmentMoments
 
-        seg = whole_samples("msd.segment", self.segment, sample_dt, minimum=4)
-        longest = seg - 1 if self.max_lag is None else round(self.max_lag / sample_dt)
-        max_lag = max(1, min(seg - 1, longest))
-        return SegmentMoments(seg, log_lags(max_lag, self.n_lags), half_integer_orders(self.moments))
+        seg, lags = self.segment_and_lags(sample_dt)
+        return SegmentMoments(seg, lags, half_integer_orders(self.moments))
 
     def readout(self, kernel, acc, result, sample_dt):
         samples = result.samples

@@ -12,7 +12,7 @@ from typing import ClassVar
 import numpy as np
 from pydantic import Field, model_validator
 
-from .base import Observable
+from .base import Observable, lags_in_window
 from ..analysis import default_window
 from .moments import Moments, MomentsReadout, check_window, half_integer_orders
 
@@ -34,6 +34,18 @@ class MultiTauConfig(Observable):
             raise ValueError(f"p must be even; got {self.p}")
         return self
 
+    def lag_table(self) -> list[tuple[int, int]]:
+        """(lag in samples, level) of every lag column, in column order: 1..p at level 0, then
+        p/2 + 1 .. p at spacing 2^h for each level h >= 1."""
+        out = [(i, 0) for i in range(1, self.p + 1)]
+        for h in range(1, self.levels):
+            out += [(i << h, h) for i in range(self.p // 2 + 1, self.p + 1)]
+        return out
+
+    def check_run(self, duration, sample_dt):
+        lags = np.array([lag for lag, _ in self.lag_table()]) * sample_dt
+        lags_in_window("multitau.window", lags[lags <= duration * (1 + 1e-12)], self.window)
+
     def build(self, sample_dt, params):
         from ..kernels.observers import MultiTauMoments
 
@@ -41,7 +53,7 @@ class MultiTauConfig(Observable):
 
     def readout(self, kernel, acc, result, sample_dt):
         samples = result.samples
-        table = kernel.lag_table()
+        table = self.lag_table()
         lags = np.array([lag for lag, _ in table])
         level = np.array([h for _, h in table])
         nq = len(kernel.twice)

@@ -35,6 +35,12 @@ class SeriesConfig(Observable):
 
         return Series(whole_samples("series.stride", self.stride, sample_dt), self.capacity)
 
+    def check_run(self, duration, sample_dt):
+        whole_samples("series.stride", self.stride, sample_dt)
+        if self.stride > duration:
+            raise ValueError(f"series.stride = {self.stride:g} is longer than the run (integrate.duration = {duration:g}): "
+                             "no point would be kept")
+
     def readout(self, kernel, acc, result, sample_dt):
         return Readout()  # the points are drained to the host, not accumulated: see table()
 
