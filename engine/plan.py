@@ -61,10 +61,10 @@ def plan(study: Study, source: str = "<study>") -> Plan:
     """Expand the study into initial states and chunks; refuse energies past the collision threshold
     and studies too large for this machine's memory (StudyError, one line)."""
     params = study.params()
-    groups = study.groups()
     ini = study.initial
     cfg = study.observe_config()
-    check_memory(study, cfg, len(groups), source)  # from the counts, before any state is built
+    check_memory(study, cfg, study.n_groups(), source)  # from the counts, before the groups or any state is built
+    groups = study.groups()
     with np.errstate(over="ignore", invalid="ignore"):  # absurd amplitudes overflow: refused just below
         q, v = _initial_states(study, groups, source)
         groups["energy"] = model.energy(params, q, v)
@@ -197,7 +197,8 @@ def memory_needed(study: Study, cfg: ObserveConfig, n_groups: int) -> tuple[int,
         per_traj = cfg.replace(series=None).build(study.integrate.sample_dt, study.params()).bytes_per_trajectory()
     except ValueError as e:
         raise StudyError(f"[observe]: {e}") from None
-    need = n * per_traj * 3 + min(n, study.run.chunk_size) * per_traj * 2 + n * INITIAL_STATE_BYTES
+    need = (n * per_traj * 3 + min(n, study.run.chunk_size) * per_traj * 2 + n * INITIAL_STATE_BYTES
+            + n_groups * GROUP_ROW_BYTES)
     kept = ""
     if cfg.series:
         n_keep = min(cfg.series.groups, n_groups) * min(cfg.series.replicas, study.initial.replicas)
@@ -215,6 +216,9 @@ def memory_needed(study: Study, cfg: ObserveConfig, n_groups: int) -> tuple[int,
 INITIAL_STATE_BYTES = 4 * 12 * 8
 """Host bytes per trajectory of the initial states while they are built (q and v, and copies of them
 for the replicas and the chunks)."""
+GROUP_ROW_BYTES = 3 * 16 * 8
+"""Host bytes per group of the groups table while it is built: about 16 float64 columns (parameters,
+grid axes, the rescale's results), three copies at once (the meshgrid, the columns, the DataFrame)."""
 
 
 def check_memory(study: Study, cfg: ObserveConfig, n_groups: int, source: str) -> None:

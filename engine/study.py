@@ -24,6 +24,7 @@ except ModuleNotFoundError:  # Python 3.10
 from .errors import StudyError  # noqa: F401 (raised here, re-exported)
 from .observables import REGISTRY, ObserveConfig
 from .observables.base import Strict as _Strict
+from .observables.base import check_sample_count
 from .observables.base import finite as _finite
 
 
@@ -158,6 +159,7 @@ class IntegrateSection(_Strict):
                              f"sample_stride = {self.sample_stride}")
         if self.slice_steps is not None and self.slice_steps % self.sample_stride:
             raise ValueError("slice_steps must be a multiple of sample_stride")
+        check_sample_count(self.duration, self.sample_dt)
         return self
 
     @property
@@ -214,13 +216,10 @@ class Study(_Strict):
 
         return Parameters(self.model.masses, self.model.stiffness, self.model.rest_lengths)
 
-    def groups(self) -> pd.DataFrame:
-        """One row per group (initial condition): amplitude_1..3, phase_1..3, energy_target (NaN = as
-        given), plus a column per grid axis.  Groups of the random families (energy_shell, microcanonical)
-        carry their sample index ``shell_sample``."""
+    def axes(self) -> list[tuple[str, np.ndarray]]:
+        """The sweep's axes (the energies, then the grid axes) with their values, checked: no parameter
+        twice, none empty."""
         ini = self.initial
-        base = {f"amplitude_{i + 1}": a for i, a in enumerate(ini.amplitudes)}
-        base.update({f"phase_{i + 1}": p for i, p in enumerate(ini.phases)})
         axes = [("energy", np.asarray(ini.energy, float))] if ini.energy else []
         axes += [(ax.parameter, ax.points()) for ax in ini.grid]
         names = [n for n, _ in axes]
@@ -228,10 +227,45 @@ class Study(_Strict):
             raise ValueError(f"a parameter appears twice among energy and the grid axes: {names}")
         if any(pts.size == 0 for _, pts in axes):
             raise ValueError(f"an axis has no values: {[n for n, pts in axes if pts.size == 0]}")
-        count = math.prod(pts.size for _, pts in axes) * (ini.states_per_energy if ini.family in RANDOM_FAMILIES else 1)
+        return axes
+
+    def n_groups(self) -> int:
+        """How many groups the study has, from the axes' lengths alone (nothing is built)."""
+        ini = self.initial
+        return math.prod(pts.size for _, pts in self.axes()) * (ini.states_per_energy if ini.family in RANDOM_FAMILIES else 1)
+
+    def energy_targets(self) -> np.ndarray:
+        """The distinct energies groups are rescaled to (from the energy axis), empty if none."""
+        return np.unique(np.concatenate([pts for name, pts in self.axes() if name == "energy"] or [np.zeros(0)]))
+
+    def check_groups(self) -> None:
+        """Everything :meth:`groups` would refuse, from the axes alone (ValueError), so that a study too
+        large to build is refused without building it."""
+        ini = self.initial
+        axes = dict(self.axes())
+        count = self.n_groups()
         if count > MAX_GROUPS or count * ini.replicas > MAX_TRAJECTORIES:
             raise ValueError(f"{count} groups x {ini.replicas} replicas is more than this engine runs in one study "
                              f"({MAX_GROUPS:.0e} groups, {MAX_TRAJECTORIES:.0e} trajectories); split it into studies")
+        if ini.family == "section":
+            if not set(SECTION_AXES) <= set(axes) or "energy" not in axes:
+                raise ValueError("the section family needs grid axes J1_over_J2 and psi1 and an energy")
+            if ((axes["J1_over_J2"] < 0) | (axes["J1_over_J2"] > 1)).any():
+                raise ValueError("J1_over_J2 must lie in [0, 1]")
+        elif set(SECTION_AXES) & set(axes):
+            raise ValueError("grid axes J1_over_J2 and psi1 belong to the section family")
+        if ini.family in RANDOM_FAMILIES and "energy" not in axes:
+            raise ValueError(f"{ini.family} needs energies: set initial.energy or an energy grid axis")
+
+    def groups(self) -> pd.DataFrame:
+        """One row per group (initial condition): amplitude_1..3, phase_1..3, energy_target (NaN = as
+        given), plus a column per grid axis.  Groups of the random families (energy_shell, microcanonical)
+        carry their sample index ``shell_sample``."""
+        self.check_groups()
+        ini = self.initial
+        base = {f"amplitude_{i + 1}": a for i, a in enumerate(ini.amplitudes)}
+        base.update({f"phase_{i + 1}": p for i, p in enumerate(ini.phases)})
+        axes = self.axes()
         values = np.meshgrid(*[pts for _, pts in axes], indexing="ij") if axes else []  # product order
         n = values[0].size if axes else 1
         cols = {k: np.full(n, float(v)) for k, v in base.items()}
@@ -240,16 +274,7 @@ class Study(_Strict):
             cols[name if name != "energy" else "energy_target"] = v.reshape(-1).astype(float)
             _apply(cols, name, v.reshape(-1).astype(float), ini.family)
         df = pd.DataFrame(cols)
-        if ini.family == "section":
-            if not set(SECTION_AXES) <= set(names) or df["energy_target"].isna().any():
-                raise ValueError("the section family needs grid axes J1_over_J2 and psi1 and an energy")
-            if ((df.J1_over_J2 < 0) | (df.J1_over_J2 > 1)).any():
-                raise ValueError("J1_over_J2 must lie in [0, 1]")
-        elif set(SECTION_AXES) & set(names):
-            raise ValueError("grid axes J1_over_J2 and psi1 belong to the section family")
         if ini.family in RANDOM_FAMILIES:
-            if df["energy_target"].isna().any():
-                raise ValueError(f"{ini.family} needs energies: set initial.energy or an energy grid axis")
             df = df.loc[df.index.repeat(ini.states_per_energy)].reset_index(drop=True)
             df["shell_sample"] = np.tile(np.arange(ini.states_per_energy), len(df) // ini.states_per_energy)
         df.index.name = "group"
@@ -326,8 +351,16 @@ def apply_overrides(raw: dict, overrides, source: str = "<study>") -> dict:
 
 
 def parse(raw: dict, source: str = "<study>") -> Study:
+    """Validate a study's raw table (from TOML) with strict types: a number where a number is asked for
+    (an integer for counts: ``1e3`` is refused, ``1000`` taken), a boolean for a switch, text for text;
+    nothing is coerced (``replicas = true`` or ``dt = "0.01"`` are errors).  StudyError, one line."""
     try:
-        study = Study.model_validate(raw)
+        text = json.dumps(raw, allow_nan=True)
+    except TypeError:
+        raise StudyError(f"{source}: a date or time value is not a study value (numbers, text, booleans, lists, "
+                         "tables)") from None
+    try:
+        study = Study.model_validate_json(text, strict=True)
     except ValidationError as e:
         err = e.errors()[0]
         msg = err["msg"].removeprefix("Value error, ")
@@ -337,17 +370,21 @@ def parse(raw: dict, source: str = "<study>") -> Study:
         more = f"; and {len(e.errors()) - 1} more problem(s)" if len(e.errors()) > 1 else ""
         raise StudyError(f"{source}: {_location(err)}: {msg}{got}{more}") from None
     try:
-        groups = study.groups()
+        study.check_groups()
         study.params()
     except ValueError as e:
         raise StudyError(f"{source}: [initial]: {e}") from None
     collision = study.params().collision_energy
     if not study.initial.allow_collisions:
-        targets = groups["energy_target"].dropna()
+        targets = study.energy_targets()
         if (targets >= collision).any():
             raise StudyError(f"{source}: [initial] energy: {targets.max():g} is at or above the pair-collision "
                              f"threshold E = {collision:g}, where theta1 is undefined; set "
                              "initial.allow_collisions = true to run it anyway")
+    try:
+        study.observe_config().check_run(study.integrate.duration, study.integrate.sample_dt)
+    except ValueError as e:
+        raise StudyError(f"{source}: [observe] {e}") from None
     if study.params().zero_rest_length and study.initial.family != "microcanonical":
         raise StudyError(f"{source}: [initial] family: zero rest length has no equilibrium triangle, so no normal "
                          f"modes ({study.initial.family!r}); use family = \"microcanonical\"")
