@@ -134,12 +134,12 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")  # no banner on stdout (Dask workers inherit it)
     args = _parser().parse_args(argv)
-    from .errors import BackendError, StoreError, StudyError
+    from .errors import BackendError, RunError, StoreError, StudyError
 
     try:
         return {"run": cmd_run, "list": cmd_list, "show": cmd_show, "dashboard": cmd_dashboard,
                 "report": cmd_report, "bench": cmd_bench}[args.command](args)
-    except (StudyError, StoreError, BackendError) as e:
+    except (StudyError, StoreError, BackendError, RunError) as e:
         print(f"threebody: error: {e}", file=sys.stderr)
         return 2
     except BrokenPipeError:  # `threebody show ... | head`: the reader left; nothing to say

@@ -15,3 +15,8 @@ class StoreError(ValueError):
 
 class BackendError(RuntimeError):
     """The requested arch or precision cannot run on this machine."""
+
+
+class RunError(RuntimeError):
+    """A run stopped by what it runs on (a Dask cluster that went away, a chunk that keeps losing its
+    worker, memory the device would not give); the message is one line and says how to resume."""

@@ -160,47 +160,71 @@ class Checkpoint:
 
     ARRAYS = DEVICE + ("series", "crossings")
 
-    def checksum(self) -> bytes:
-        """SHA-256 over every array (dtype, shape and bytes, in a fixed order) and the two counters."""
+    def checksum(self, owner: str = "") -> bytes:
+        """SHA-256 over every array (dtype, shape and bytes, in a fixed order), the two counters and
+        ``owner`` (the run's fingerprint and the chunk index), so a checkpoint copied onto another
+        chunk's or another study's file fails its check."""
         h = hashlib.sha256()
         for name in self.ARRAYS:
             a = np.ascontiguousarray(getattr(self, name))
             h.update(f"{name}:{a.dtype.str}:{a.shape};".encode())
             h.update(a.data)
-        h.update(f"samples:{self.samples};dropped:{self.crossings_dropped}".encode())
+        h.update(f"samples:{self.samples};dropped:{self.crossings_dropped};owner:{owner}".encode())
         return h.digest()
 
-    def write(self, f) -> None:
+    def write(self, f, owner: str = "") -> None:
         """Write as .npz to the binary file object ``f`` (streamed: no copy of the whole in memory), with
-        its :meth:`checksum`."""
+        its ``owner`` (:func:`checkpoint_owner`) and :meth:`checksum`."""
         np.savez(f, **{k: getattr(self, k) for k in self.DEVICE}, samples=np.array(self.samples),
                  series=self.series, crossings=self.crossings, crossings_dropped=np.array(self.crossings_dropped),
-                 checksum=np.frombuffer(self.checksum(), np.uint8))
+                 owner=np.array(owner), checksum=np.frombuffer(self.checksum(owner), np.uint8))
 
     @classmethod
-    def load(cls, path) -> "Checkpoint":
-        """Read a checkpoint.  DamagedCheckpoint if it cannot be read whole (truncated, not an .npz, a
-        missing array) or its checksum does not match its contents; ValueError if it holds another number
-        of diagnostics columns than DIAG_COLUMNS (written by an earlier version: L0 and P0 were added on
-        2026-12-14)."""
+    def load(cls, path, owner: str = "") -> "Checkpoint":
+        """Read a checkpoint written for ``owner``.  DamagedCheckpoint if it cannot be read whole
+        (truncated, not an .npz, a missing array), belongs to another chunk or study, or its checksum
+        does not match its contents; ValueError if it holds another number of diagnostics columns than
+        DIAG_COLUMNS (written by an earlier version: L0 and P0 were added on 2026-12-14)."""
         try:
             with np.load(path) as z:
                 ckpt = cls(**{k: z[k] for k in cls.DEVICE}, samples=int(z["samples"]), series=z["series"],
                            crossings=z["crossings"], crossings_dropped=int(z["crossings_dropped"]))
                 stored = bytes(z["checksum"]) if "checksum" in z.files else None
+                written_for = str(z["owner"]) if "owner" in z.files else None
         except (zipfile.BadZipFile, EOFError, KeyError, OSError, ValueError) as e:
             raise DamagedCheckpoint(f"{path}: damaged checkpoint ({type(e).__name__}: {e})") from None
-        if ckpt.diag.shape[1] != len(DIAG_COLUMNS):
-            raise ValueError(f"{path}: checkpoint has {ckpt.diag.shape[1]} diagnostics columns, this version "
+        if ckpt.diag.ndim != 3 or ckpt.diag.shape[1] != len(DIAG_COLUMNS):
+            raise ValueError(f"{path}: checkpoint has {ckpt.diag.shape[1:2]} diagnostics columns, this version "
                              f"{len(DIAG_COLUMNS)}: it was written by an earlier version; resume it with that "
                              "version or start the run again")
-        if stored != ckpt.checksum():
+        if written_for != owner:
+            raise DamagedCheckpoint(f"{path}: checkpoint of {written_for or 'an unnamed chunk'}, not of {owner}")
+        if stored != ckpt.checksum(owner):
             raise DamagedCheckpoint(f"{path}: damaged checkpoint (its checksum does not match its contents)")
         return ckpt
+
+    def check_shape(self, n_trajectories: int, n_acc: int, max_samples: int, path="checkpoint") -> None:
+        """DamagedCheckpoint unless the arrays hold ``n_trajectories`` in one lane layout with ``n_acc``
+        accumulator columns, at no more than ``max_samples`` sample points."""
+        n_iter, lanes = self.theta.shape if self.theta.ndim == 2 else (0, 0)
+        want = {"state": (n_iter, STATE_COLUMNS, lanes), "theta": (n_iter, lanes), "diag": (n_iter, len(DIAG_COLUMNS), lanes),
+                "status": (n_iter, lanes), "acc": (n_iter, n_acc, lanes)}
+        bad = [f"{k} {getattr(self, k).shape} (expected {v})" for k, v in want.items() if getattr(self, k).shape != v]
+        if lanes == 0 or not (n_iter - 1) * lanes < n_trajectories <= n_iter * lanes:
+            bad.append(f"{n_iter} x {lanes} slots for {n_trajectories} trajectories")
+        if not 0 <= self.samples <= max_samples:
+            bad.append(f"sample {self.samples} of {max_samples}")
+        if bad:
+            raise DamagedCheckpoint(f"{path}: checkpoint of another shape: {'; '.join(bad)}")
 
     @property
     def lanes(self) -> int:
         return self.theta.shape[1]
+
+
+def checkpoint_owner(fingerprint: str | None, chunk: int) -> str:
+    """The identity a chunk's checkpoint is written for: the study's fingerprint and the chunk index."""
+    return f"study {fingerprint}, chunk {chunk}"
 
 
 class DamagedCheckpoint(ValueError):

@@ -40,8 +40,10 @@ from . import __version__
 from .analysis import FitConfig
 from .observables.poincare import crossings_table
 from .plan import ChunkSpec, Plan, plan
-from .results import CROSSING_COLUMNS, DIAG_EVERY, Checkpoint, DamagedCheckpoint, RunArrays
+from .model import Parameters
+from .results import CROSSING_COLUMNS, DIAG_EVERY, Checkpoint, DamagedCheckpoint, RunArrays, checkpoint_owner
 from .store import Manifest, RunLock, Store, atomic_write, atomic_write_bytes
+from .errors import RunError
 from .study import Study, StudyError
 from .tables import GroupStatistics
 
@@ -53,7 +55,11 @@ LIVENESS_POLL = 5.0
 """Seconds between checks that the workers holding chunks are still there, while slices run."""
 
 MAX_LOSSES = 3
-"""Times a chunk may lose its Dask worker before the run gives up (a task that fails every time)."""
+"""Times a chunk may lose the Dask worker that held its progress before the run gives up."""
+
+MAX_STALLS = 10
+"""Times a chunk may fail before finishing a slice (resubmitted while a cluster settles after a loss, or a
+task that fails every time) before the run gives up."""
 
 SCHEDULER_TIMEOUT = 20.0
 """Seconds to wait for a Dask scheduler (``--scheduler``) before the run fails with one line."""
@@ -148,18 +154,23 @@ def _release_on_worker(run_key: str) -> None:
 
 
 @contextlib.contextmanager
-def _sigint_ignored():
-    """Ctrl-C goes to the terminal's whole process group; processes started in here inherit SIGINT
-    ignored (the disposition survives exec, and Python then installs no KeyboardInterrupt), so only this
-    process answers it, by stopping the run cleanly."""
+def _signals_held():
+    """Ctrl-C goes to the terminal's whole process group, and ``kill -TERM -PGID`` (SLURM's scancel,
+    systemd) to every process of it.  While the local cluster starts, Ctrl-C, SIGTERM and SIGHUP are
+    blocked in this thread: the threads and worker processes started in here inherit the blocked mask
+    (it survives exec), so they never see these signals and only this process answers them, by stopping
+    the run cleanly; a signal that arrives meanwhile stays pending and is handled when this returns."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()  # started later, it would unblock SIGINT and SIGTERM in the thread starting it
+    signal.pthread_sigmask(signal.SIG_BLOCK, HANDLED_SIGNALS)
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, HANDLED_SIGNALS)
 
 
 class DaskExecutor:
@@ -180,13 +191,18 @@ class DaskExecutor:
         """What waiting on the task of a vanished worker raises here (CommClosedError is an OSError; a
         cancelled future, whose inputs were on that worker, a CancelledError; ChunkLost a RuntimeError)."""
 
-        if scheduler:
-            self.cluster, self.client = None, Client(scheduler, timeout=SCHEDULER_TIMEOUT)
-        else:
-            with _sigint_ignored():  # the workers and their nannies
-                self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                            dashboard_address=None, silence_logs=logging.ERROR)
-            self.client = Client(self.cluster)
+        self.cluster = self.client = None
+        try:
+            with _signals_held():  # the client's threads, the workers and their nannies
+                if scheduler:
+                    self.client = Client(scheduler, timeout=SCHEDULER_TIMEOUT)
+                else:
+                    self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                                dashboard_address=None, silence_logs=logging.ERROR)
+                    self.client = Client(self.cluster)
+        except BaseException:
+            self.close()
+            raise
         self.home: dict[int, str] = {}
         self.specs: dict[int, object] = {}
         self.traffic = {"sent": 0, "received": 0, "slices": 0}
@@ -223,7 +239,7 @@ class DaskExecutor:
             for fut in done:
                 index = futures[fut]
                 try:
-                    reached, address = fut.result()
+                    reached, address = self._result(fut, self.home.get(index), index)
                 except self.lost:
                     self.home.pop(index, None)
                     self.specs.clear()  # scattered again: the lost worker may have held any of them
@@ -243,8 +259,6 @@ class DaskExecutor:
 
     def checkpoint(self, spec: ChunkSpec, run_key: str) -> Checkpoint:
         """The chunk's state, fetched from its home worker; ChunkLost if that worker is gone."""
-        from dask.distributed import wait
-
         home = self.home.get(spec.index)
         if home is None or home not in self._alive():
             self.home.pop(spec.index, None)
@@ -252,30 +266,42 @@ class DaskExecutor:
         fut = self.client.submit(_checkpoint_on_worker, run_key, spec.index, workers=[home], allow_other_workers=False,
                                  pure=False)
         try:
-            while not fut.done():
-                with contextlib.suppress(TimeoutError):  # distributed's wait raises when the timeout passes
-                    wait([fut], timeout=LIVENESS_POLL)
-                if not fut.done() and home not in self._alive():  # pinned to a worker that left: forever
-                    fut.cancel()
-                    raise ChunkLost(f"chunk {spec.index}: its worker {home} is gone")
-            ckpt = fut.result()
+            ckpt = self._result(fut, home, spec.index)
         except self.lost as e:
             self.home.pop(spec.index, None)
             raise ChunkLost(f"chunk {spec.index}: its worker {home} is gone ({type(e).__name__})") from None
         self.traffic["received"] += len(pickle.dumps(ckpt))
         return ckpt
 
+    def _result(self, fut, home: str | None, index: int):
+        """The future's result, waited for LIVENESS_POLL seconds at a time while ``home``, the worker
+        it is pinned to, is alive; ChunkLost once that worker is gone.  A finished task's result lives on
+        its worker: fetching it from one that died meanwhile would wait forever for a recomputation that
+        the pin forbids elsewhere."""
+        while True:
+            try:
+                return fut.result(timeout=LIVENESS_POLL)
+            except TimeoutError:
+                if home is not None and home not in self._alive():
+                    fut.cancel()
+                    raise ChunkLost(f"chunk {index}: its worker {home} is gone") from None
+
+    def connected(self) -> bool:
+        """Whether the client still talks to a scheduler."""
+        return self.client.status == "running"
+
     def _alive(self) -> set[str]:
         """Addresses of the workers the scheduler knows now."""
         return set(self.client.scheduler_info().get("workers", {}))
 
     def close(self):
-        try:
-            for key in self.run_keys:  # an external cluster keeps running: free the ensembles it holds
-                self.client.run(_release_on_worker, key)
-        except self.lost:
-            pass
-        self.client.close()
+        if self.client is not None:
+            try:
+                for key in self.run_keys:  # an external cluster keeps running: free the ensembles it holds
+                    self.client.run(_release_on_worker, key)
+            except self.lost:
+                pass
+            self.client.close()
         if self.cluster is not None:
             self.cluster.close()
 
@@ -308,8 +334,10 @@ def _versions() -> dict:
     import numpy
     import taichi
 
+    from . import machine
+
     return {"threebody": __version__, "taichi": taichi.__version__, "numpy": numpy.__version__,
-            "python": sys.version.split()[0]}
+            "python": sys.version.split()[0], "machine": machine.signature(), "cpu": machine.description()}
 
 
 def run(study: Study, store: Store, *, source: str = "<study>", study_text: str | None = None,
@@ -330,7 +358,13 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
         from . import backend
 
         backend.ensure(it.arch, it.precision)
-    executor = make_executor(workers, scheduler)  # a cluster that cannot be had fails before anything is stored
+    stop = {"flag": False}
+    previous = _catch_signals(stop)  # from here a signal stops the run cleanly (one while a cluster starts too)
+    try:
+        executor = make_executor(workers, scheduler)  # a cluster that cannot be had fails before anything is stored
+    except BaseException:
+        _restore_signals(previous)
+        raise
     try:
         if resume:
             run_id, path, manifest = _resumable(store, study)
@@ -348,6 +382,7 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
                 atomic_write_bytes(path / "study.toml", study_text.encode())
     except BaseException:
         executor.close()
+        _restore_signals(previous)
         raise
     manifest.status, manifest.owner = "running", OWNER
     if label is not None:
@@ -355,17 +390,22 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
     manifest.heartbeat = time.strftime("%Y-%m-%dT%H:%M:%S")
     store.write_manifest(path, manifest)
     try:
-        return _loop(study, prep, store, path, manifest, executor, t_start, progress, stop_after_slices)
+        return _loop(study, prep, store, path, manifest, executor, t_start, progress, stop_after_slices, stop)
     except Interrupted:
         raise
     except BaseException as e:
         manifest.status, manifest.error = "failed", f"{type(e).__name__}: {e}"
         store.write_manifest(path, manifest)
+        if isinstance(executor, DaskExecutor) and isinstance(e, executor.lost) and not executor.connected():
+            raise RunError(f"the Dask scheduler went away ({type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}); "
+                           f"run {manifest.ref} is saved at its last checkpoints: resume it with --resume once the "
+                           "cluster is back") from None
         raise
     finally:
         executor.close()
         _release(path)
         lock.release()
+        _restore_signals(previous)
 
 
 def make_executor(workers: int | None, scheduler: str | None):
@@ -388,22 +428,20 @@ def make_executor(workers: int | None, scheduler: str | None):
 
 
 def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest, executor, t_start: float,
-          progress: bool, stop_after_slices: int | None) -> Path:
+          progress: bool, stop_after_slices: int | None, stop: dict) -> Path:
     """The slices of a run whose directory and lock are in hand, to the tables; the caller marks a
     failure."""
     it = study.integrate
     n_steps, n_traj = it.n_steps, prep.n_trajectories
     ckpts: dict[int, Checkpoint | None] = {}
+    target = it.n_steps // it.sample_stride
     for spec in prep.chunks:
-        ckpts[spec.index] = _load_checkpoint(_checkpoint_path(path, spec.index))
+        ckpts[spec.index] = _load_checkpoint(path, spec, manifest.fingerprint, target)
     samples = {i: 0 if c is None else c.samples for i, c in ckpts.items()}
     saved = dict(samples)  # sample reached by each chunk's checkpoint on disk
-    target = n_steps // it.sample_stride
     first = it.slice_steps or _auto_slice(n_steps, max(len(s.trajectories) for s in prep.chunks), it.sample_stride)
     slice_of = {s.index: first for s in prep.chunks}  # steps of each chunk's next slice
     adapt = it.slice_steps is None and isinstance(executor, LocalExecutor)
-    stop = {"flag": False}
-    previous = _catch_signals(stop)
     done_steps = sum(len(s.trajectories) * samples[s.index] for s in prep.chunks) * it.sample_stride
     bar = _progress_bar(progress, n_traj * n_steps, done_steps, n_traj)
     clock = _Clock(manifest.phases)
@@ -412,16 +450,28 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
     last_saved, key = time.time(), str(path)
 
     losses = {s.index: 0 for s in prep.chunks}
+    stalls = {s.index: 0 for s in prep.chunks}
+    advanced = {s.index: False for s in prep.chunks}  # a slice finished since the chunk's last (re)start
 
     def restart(index: int) -> None:
-        """A chunk whose worker went away: back to its last checkpoint on disk (or its initial state)."""
-        losses[index] += 1
-        if losses[index] > MAX_LOSSES:
-            raise RuntimeError(f"chunk {index} lost its worker {losses[index]} times; giving up (resume the run "
-                               "when the cluster is healthy)")
-        print(f"threebody: warning: chunk {index}: its worker went away; restarting it from sample {saved[index]}",
-              file=sys.stderr)
-        ckpts[index] = _load_checkpoint(_checkpoint_path(path, index))
+        """A chunk whose worker went away: back to its last checkpoint on disk (or its initial state).  A
+        loss is counted (and said) once per worker that held the chunk's progress; a chunk that fails
+        again before finishing a slice shows the same loss again (its task resubmitted while the cluster
+        settles), or a task that fails every time: those are counted apart, up to MAX_STALLS."""
+        if advanced[index]:
+            losses[index] += 1
+            if losses[index] > MAX_LOSSES:
+                raise RunError(f"chunk {index} lost its worker {losses[index]} times; giving up: resume the run "
+                               "(threebody run ... --resume) when the cluster is healthy")
+            print(f"threebody: warning: chunk {index}: its worker went away; restarting it from sample "
+                  f"{saved[index]}", file=sys.stderr)
+        else:
+            stalls[index] += 1
+            if stalls[index] > MAX_STALLS:
+                raise RunError(f"chunk {index} could not finish one slice in {stalls[index]} attempts (its workers "
+                               "keep going away); giving up: resume the run when the cluster is healthy")
+        advanced[index] = False
+        ckpts[index] = _load_checkpoint(path, prep.chunks[index], manifest.fingerprint, target)
         samples[index] = saved[index] = 0 if ckpts[index] is None else ckpts[index].samples
 
     def save_checkpoints():
@@ -435,7 +485,8 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
                 except ChunkLost:
                     restart(spec.index)
                     continue
-                atomic_write(_checkpoint_path(path, spec.index), c.write)
+                owner = checkpoint_owner(manifest.fingerprint, spec.index)
+                atomic_write(_checkpoint_path(path, spec.index), lambda f: c.write(f, owner))
                 manifest.checkpoint_bytes = (manifest.checkpoint_bytes or 0) + _checkpoint_path(path, spec.index).stat().st_size
                 saved[spec.index] = samples[spec.index]
         last_saved = clock.add("checkpoint", t)
@@ -466,13 +517,14 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
                 if adapt:
                     slice_of[index] = _resized_slice(slice_of[index], took, it.sample_stride)
                 spec = prep.chunks[index]
-                advanced = (reached - samples[index]) * it.sample_stride
+                advanced[index] = True
+                steps = (reached - samples[index]) * it.sample_stride
                 samples[index] = reached
                 ckpts[index] = ckpt  # None on the local executor: the live ensemble holds the state
                 slices += 1
                 record_progress()
                 if bar is not None:
-                    bar.update(len(spec.trajectories) * advanced)
+                    bar.update(len(spec.trajectories) * steps)
                     bar.set_postfix_str(f"t={min(samples.values()) * it.sample_dt:.4g}/{it.duration:g}")
             if time.time() - last_saved >= study.run.checkpoint_every:
                 save_checkpoints()
@@ -490,17 +542,21 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
     finally:
         if bar is not None:
             bar.close()
-        _restore_signals(previous)
 
 
-def _load_checkpoint(f: Path) -> Checkpoint | None:
-    """A chunk's checkpoint, or None (start the chunk from its initial state) when there is none or it is
-    damaged: the file is named on stderr and moved aside as ``*.damaged``; the kernel is deterministic, so
-    recomputing the chunk gives the numbers the checkpoint would have."""
+def _load_checkpoint(path: Path, spec: ChunkSpec, fingerprint: str | None, target: int) -> Checkpoint | None:
+    """A chunk's checkpoint, or None (start the chunk from its initial state) when there is none or it
+    cannot be trusted (damaged, another chunk's or study's, another shape): the file is named on stderr
+    and moved aside as ``*.damaged``; the kernel is deterministic, so recomputing the chunk gives the
+    numbers the checkpoint would have."""
+    f = _checkpoint_path(path, spec.index)
     if not f.exists():
         return None
     try:
-        return Checkpoint.load(f)
+        ckpt = Checkpoint.load(f, checkpoint_owner(fingerprint, spec.index))
+        ckpt.check_shape(len(spec.trajectories), spec.observe.build(spec.dt * spec.sample_stride,
+                                                                    Parameters(*spec.params)).n_columns, target, f)
+        return ckpt
     except DamagedCheckpoint as e:
         f.replace(f.with_suffix(".damaged"))
         print(f"threebody: warning: {e}; its chunk is recomputed from the start", file=sys.stderr)
@@ -635,6 +691,7 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
     t = clock.add("fit", t)
     fit_before = clock.spent["fit"]
     manifest.n_excluded, manifest.warnings = excluded_warning(res.status)
+    manifest.warnings = manifest.warnings + stats.warnings
     for line in manifest.warnings:
         print(f"threebody: warning: {manifest.ref}: {line}", file=sys.stderr)
     store.write_table(path, "summary", stats.summary)

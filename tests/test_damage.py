@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 from engine import runner, study as study_mod
-from engine.results import Checkpoint, DamagedCheckpoint
+from engine.results import Checkpoint, DamagedCheckpoint, checkpoint_owner
 from engine.store import Store, StoreError
 
 HERE = Path(__file__).parent
@@ -71,12 +71,13 @@ def test_a_damaged_table_is_named(runs, tmp_path):
         table.write_bytes(data)
 
 
-def checkpointed_run(tmp_path):
-    """A tiny run interrupted after some slices: its chunk checkpoints on disk."""
+def checkpointed_run(tmp_path, slices=3):
+    """A tiny run interrupted after some slices (the local executor runs the chunks one after another,
+    20 slices each): its chunk checkpoints on disk."""
     st = study_mod.load(TINY)
     store = Store(tmp_path / "s")
     with pytest.raises(runner.Interrupted):
-        runner.run(st, store, progress=False, stop_after_slices=3)
+        runner.run(st, store, progress=False, stop_after_slices=slices)
     (path,) = [p.parent for p in store.root.glob("*/*/manifest.json")]
     chunks = sorted((path / "chunks").glob("chunk_*.npz"))
     assert chunks
@@ -98,13 +99,43 @@ def test_a_damaged_checkpoint_is_detected_and_its_chunk_recomputed(runs, tmp_pat
         z["samples"] = z["samples"] + 100  # claims another time for the same state; the stored checksum kept
         np.savez(victim, **z)
     with pytest.raises(DamagedCheckpoint, match=victim.name):
-        Checkpoint.load(victim)
+        Checkpoint.load(victim, checkpoint_owner(st.fingerprint(), 0))
     out = runner.run(st, store, resume=True, progress=False)
     assert out == path
     assert victim.name in capfd.readouterr().err
     pd.testing.assert_frame_equal(pd.read_parquet(path / "summary.parquet"),
                                   pd.read_parquet(ref_paths[0] / "summary.parquet"))
     assert json.loads((path / "manifest.json").read_text())["status"] == "complete"
+
+
+@pytest.mark.parametrize("damage", ["swapped", "reshaped"])
+def test_a_checkpoint_of_another_chunk_or_shape_is_recomputed(runs, tmp_path, damage, capfd):
+    """Checkpoints are tied to their study and chunk inside the checksum: two chunks' files swapped (both
+    four trajectories: this resumed to wrong numbers, theta_final off by 64 rad, exit 0) are both named,
+    moved aside and recomputed; a checkpoint of the right chunk but another shape with a valid checksum
+    (it failed every resume and was never moved aside) likewise."""
+    store0, ref_paths = runs
+    st, store, path, chunks = checkpointed_run(tmp_path, slices=45)  # chunks 0 and 1 complete, chunk 2 begun
+    one, two = (path / "chunks" / f"chunk_0000{i}.npz" for i in (1, 2))
+    if damage == "swapped":
+        a, b = one.read_bytes(), two.read_bytes()
+        one.write_bytes(b)
+        two.write_bytes(a)
+        victims = [one, two]
+    else:
+        owner = checkpoint_owner(st.fingerprint(), 1)
+        c = Checkpoint.load(one, owner)
+        small = Checkpoint(**{k: getattr(c, k)[:0] for k in Checkpoint.DEVICE}, samples=c.samples)
+        with open(one, "wb") as f:
+            small.write(f, owner)  # a valid checksum for the wrong shape
+        victims = [one]
+    runner.run(st, store, resume=True, progress=False)
+    err = capfd.readouterr().err
+    assert all(f"{v.name}: checkpoint of" in err and "recomputed" in err for v in victims), err
+    pd.testing.assert_frame_equal(pd.read_parquet(path / "summary.parquet"),
+                                  pd.read_parquet(ref_paths[0] / "summary.parquet"))
+    pd.testing.assert_frame_equal(pd.read_parquet(path / "trajectories.parquet"),
+                                  pd.read_parquet(ref_paths[0] / "trajectories.parquet"))
 
 
 @pytest.fixture
