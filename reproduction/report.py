@@ -347,12 +347,15 @@ def to_markdown(rep: Report) -> str:
     def cell(x):
         return str(x).replace("|", "\\|").replace("\n", " ")
 
+    def stored(x):  # a string read from a manifest: no markup
+        return html.escape(cell(x), quote=False)
+
     lines = ["| topic | the paper | ours | criterion | verdict |", "|---|---|---|---|---|"]
     lines += [f"| {cell(c.topic)} | {cell(c.paper)} | {cell(c.ours)} | {cell(c.criterion)} | **{c.verdict}** |"
               for c in rep.claims]
     counts = pd.Series([c.verdict for c in rep.claims]).value_counts()
     lines += ["", "Verdicts: " + ", ".join(f"{n} {v}" for v, n in counts.items()) + ".", "",
-              "Runs: " + ", ".join(f"`{r.ref}` ({r.settings}, {r.manifest.wall_s:.0f} s)"
+              "Runs: " + ", ".join(f"`{stored(r.ref)}` ({stored(r.settings)}, {r.manifest.wall_s:.0f} s)"
                                    for r in rep.runs) + "."]
     return "\n".join(lines) + "\n"
 
@@ -377,7 +380,7 @@ def to_html(rep: Report) -> str:
         fig = go.Figure(fig).update_layout(height=450, title=title)
         figs.append(f"<h3>{html.escape(title)}</h3>" + fig.to_html(full_html=False, include_plotlyjs=(i == 0),
                                                                    config={"displaylogo": False}))
-    runs = "".join(f"<li><code>{html.escape(r.ref)}</code>: {r.settings}, {r.manifest.n_trajectories} "
+    runs = "".join(f"<li><code>{html.escape(r.ref)}</code>: {html.escape(r.settings)}, {r.manifest.n_trajectories} "
                    f"trajectories, {r.manifest.wall_s:.0f} s</li>" for r in rep.runs)
     return f"""<!DOCTYPE html><html><head><meta charset="utf-8"><title>threebody: reproduction report</title>
 <style>body{{font-family:sans-serif;max-width:1200px;margin:2em auto}} table{{border-collapse:collapse}}
