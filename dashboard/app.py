@@ -30,9 +30,12 @@ def runs_from_search(search: str | None) -> list[str] | None:
     for ref in ",".join(values).split(","):
         try:
             parse_run_ref(ref)
-            out.append(ref)
         except ValueError:
             continue
+        if ref not in out:
+            out.append(ref)
+        if len(out) == state.MAX_SELECTED:
+            break
     return out
 
 
@@ -58,10 +61,20 @@ def sync_selection(search, refs):
     return no_update, (wanted if wanted != (search or "") else no_update)
 
 
+def view_failed(error: Exception) -> None:
+    """Every callback's last resort (Dash's ``on_error``): a view that cannot be drawn says why in the
+    banner at the top of the page, instead of an HTTP 500 and a view that silently stays as it was."""
+    import logging
+
+    logging.getLogger("dashboard").exception("a callback failed")
+    dash.set_props("view-error", {"children": f"This view could not be drawn ({type(error).__name__}: "
+                                              f"{str(error)[:300]}); the other views are unaffected."})
+
+
 def create_app(store: str | Path = "results") -> dash.Dash:
     state.set_store(store)
     app = dash.Dash(__name__, use_pages=True, pages_folder=str(Path(__file__).parent / "pages"),
-                    title="threebody", suppress_callback_exceptions=True)
+                    title="threebody", suppress_callback_exceptions=True, on_error=view_failed)
     nav = html.Nav([html.Span("threebody", className="brand")] +
                    [dcc.Link(page["name"], href=page["relative_path"], id=f"nav-{page['module'].split('.')[-1]}")
                     for page in sorted(dash.page_registry.values(), key=lambda p: p.get("order", 99))] +
@@ -74,8 +87,10 @@ def create_app(store: str | Path = "results") -> dash.Dash:
         dcc.Location(id="address", refresh=False),
         dcc.Store(id="selected-runs", storage_type="session"),
         dcc.Interval(id="poll", interval=POLL_MS),
+        html.Div(id="view-error", className="view-error"),
         html.Main(dash.page_container),
     ])
+    app.callback(Output("view-error", "children"), Input("address", "pathname"))(lambda _: "")  # a new view
     app.callback(Output("selected-runs", "data", allow_duplicate=True), Output("address", "search"),
                  Input("address", "search"), Input("selected-runs", "data"),
                  prevent_initial_call="initial_duplicate")(sync_selection)

@@ -17,6 +17,10 @@ from engine.store import RUN_ID, NAME, Store, StoreError, read_parquet, read_sch
 MAX_POINTS = 20_000
 """Most points any figure ships to the browser; larger tables are aggregated or decimated on the server."""
 
+KEY_COLUMNS = {"summary": ("group", "energy"), "trajectories": ("group", "replica"), "msd": ("group", "lag"),
+               "bouts": ("group", "t_lo"), "poincare": ("trajectory", "energy"), "series": ("trajectory", "time")}
+"""Columns every stored table of each kind has: a file without them is another table, not a damaged read."""
+
 
 def parse_run_ref(ref: str) -> tuple[str, str]:
     """'STUDY/RUN_ID' -> (study, run_id); StoreError for anything else (.., slashes, absolute paths)."""
@@ -35,22 +39,34 @@ class Data:
     def catalogue(self) -> pd.DataFrame:
         return self.store.catalogue()
 
-    def table(self, ref: str, name: str, columns: tuple | None = None) -> pd.DataFrame | None:
-        """The table of a run (only ``columns``, if given), or None if the run has none (yet)."""
-        study, run_id = parse_run_ref(ref)
-        path = self.store.table_path(study, run_id, name)
+    def _path(self, ref: str, name: str) -> Path | None:
+        """Where a run's table is, None if it has none (yet); StoreError if it is not a table file of
+        that kind (a directory in its place, another table's columns)."""
+        path = self.store.table_path(*parse_run_ref(ref), name)
         if not path.exists():
             return None
+        if not path.is_file():
+            raise StoreError(f"{ref}: {path.name} is damaged (not a file)")
+        missing = [c for c in KEY_COLUMNS.get(name, ()) if c not in read_schema_names(path)]
+        if missing:
+            raise StoreError(f"{ref}: {path.name} is damaged (it has no {', '.join(missing)} column: another table?)")
+        return path
+
+    def table(self, ref: str, name: str, columns: tuple | None = None) -> pd.DataFrame | None:
+        """The table of a run (only ``columns``, if given), or None if the run has none (yet)."""
+        path = self._path(ref, name)
+        if path is None:
+            return None
         if columns:  # those the table has
-            have = set(self.columns(ref, name))
+            have = set(read_schema_names(path))
             columns = tuple(c for c in columns if c in have)
         return _read(str(path), path.stat().st_mtime_ns, tuple(columns) if columns else None).copy()
 
     def group_rows(self, ref: str, name: str, group: int) -> pd.DataFrame | None:
         """The rows of one group of a per-group table (msd, bouts), read with a Parquet filter so a
         million-group run is not loaded whole; None if the run has no such table."""
-        path = self.store.table_path(*parse_run_ref(ref), name)
-        if not path.exists():
+        path = self._path(ref, name)
+        if path is None:
             return None
         return read_parquet(path, filters=[("group", "==", int(group))])
 
@@ -72,8 +88,8 @@ class Data:
 
     def columns(self, ref: str, name: str) -> list[str]:
         """Column names of a run's table (from the Parquet schema; nothing else is read); [] if none."""
-        path = self.store.table_path(*parse_run_ref(ref), name)
-        return read_schema_names(path) if path.exists() else []
+        path = self._path(ref, name)
+        return read_schema_names(path) if path is not None else []
 
     def complete(self, refs) -> bool:
         """Whether every run in refs has finished (its tables will not change)."""

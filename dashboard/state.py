@@ -30,16 +30,24 @@ def hold(fig, refs, *keys):
     return fig.update_layout(uirevision="|".join([*map(str, refs or []), *map(str, keys)]))
 
 
+MAX_SELECTED = 50
+"""Runs one view shows at most (an address naming a run thousands of times is cut to its distinct first)."""
+
+
 def selected(refs, table: str = "summary") -> list[str]:
-    """Valid run references from the selection; by default the latest run that has ``table`` (the one
-    the page needs: a Poincare page defaults to the latest run with sections)."""
+    """Valid run references from the selection, each once, at most MAX_SELECTED; by default the latest
+    run that has ``table`` (the one the page needs: a Poincare page defaults to the latest run with
+    sections)."""
     out = []
-    for ref in refs or []:
+    for ref in refs if isinstance(refs, (list, tuple)) else []:
         try:
             parse_run_ref(ref)
-            out.append(ref)
         except ValueError:
             continue
+        if ref not in out:
+            out.append(ref)
+        if len(out) == MAX_SELECTED:
+            break
     if out:
         return out
     cat = _data.catalogue()

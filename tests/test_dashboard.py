@@ -305,7 +305,11 @@ def wait_for(driver, script, timeout=30):
         except Exception:
             pass
         time.sleep(0.25)
-    raise AssertionError(f"timed out waiting for: {script}")
+    try:
+        page = driver.execute_script("return window.location.href.slice(0, 300) + ' | ' + document.body.innerText")[:1500]
+    except Exception:
+        page = "?"
+    raise AssertionError(f"timed out waiting for: {script}\npage: {page}")
 
 
 def trace_points(driver, graph_id):
@@ -550,6 +554,75 @@ def test_damaged_runs_show_a_message_not_an_error(browser, store):
     assert severe_console_errors(browser) == []
 
 
+def _copy_run(store, study, new):
+    """A copy of a run of ``study`` under the study name ``new`` (its manifest renamed to match)."""
+    src = store.run_dir(*parse_run_ref(ref_of(store, study)))
+    dst = store.root / new / src.name
+    shutil.copytree(src, dst)
+    m = store.manifest(study, src.name)
+    store.write_manifest(dst, m.model_copy(update={"study_name": new}))
+    return dst
+
+
+def test_damaged_tables_and_bad_addresses_get_a_message(browser, store):
+    """What gave HTTP 500s: a damaged msd table on the group page, a summary replaced by a directory or by
+    another table, group=abc, a group the run does not have (it showed group 0), the phase map with the
+    same column on both axes, and an address naming one run thousands of times (11 s).  Each gets a message."""
+    from dashboard import app as app_mod, state
+
+    phase_map = page("phase_map")
+
+    runs = {name: _copy_run(store, "tiny", name) for name in ("bad-msd", "dir-summary", "other-summary")}
+    (runs["bad-msd"] / "msd.parquet").write_bytes(b"PAR1 not a parquet file")
+    (runs["dir-summary"] / "summary.parquet").unlink()
+    (runs["dir-summary"] / "summary.parquet").mkdir()
+    shutil.copy(runs["other-summary"] / "bouts.parquet", runs["other-summary"] / "summary.parquet")
+    ref = {name: f"{name}/{path.name}" for name, path in runs.items()}
+    message = "return document.getElementById('{0}') && document.getElementById('{0}').innerText"
+    try:
+        browser.get(browser.base + f"/group?run={ref['bad-msd']}&group=0")
+        wait_for(browser, "return document.getElementById('gr-msd').innerText.includes('msd.parquet is damaged')")
+        for name, text in (("dir-summary", "not a file"), ("other-summary", "another table")):
+            browser.get(browser.base + f"/alpha-energy?runs={ref[name]}")
+            wait_for(browser, f"{message.format('ae-message')}.includes('{text}')")
+        tiny = ref_of(store, "tiny")
+        browser.get(browser.base + f"/group?run={tiny}&group=abc")
+        wait_for(browser, f"{message.format('gr-message')}.includes('group must be a whole number')")
+        browser.get(browser.base + f"/group?run={tiny}&group=99")
+        wait_for(browser, f"{message.format('gr-message')}.includes('has no group 99')")
+        assert browser.execute_script("return document.getElementById('gr-fit').innerText") == ""  # not group 0
+        t = time.time()
+        browser.get(browser.base + "/alpha-energy?runs=" + ",".join([tiny] * 2000))  # 56 kB: within the server's URI limit
+        wait_for(browser, f"{message.format('ae-message')}.includes('runs: {tiny};')")
+        assert time.time() - t < 10 and trace_points(browser, "alpha-graph") == [3]  # one run, drawn once
+        assert app_mod.runs_from_search("?runs=" + ",".join([tiny] * 5000)) == [tiny]
+        state.set_store(store.root)
+        old, state.unchanged_on_poll = state.unchanged_on_poll, lambda refs: False
+        try:
+            fig, text = phase_map.update("energy_target", "energy_target", "alpha", [ref_of(store, "tiny-map")], 0)
+        finally:
+            state.unchanged_on_poll = old
+        assert "two different axes" in text and "two different axes" in fig.layout.annotations[0].text
+    finally:
+        for path in runs.values():
+            shutil.rmtree(path.parent)
+    assert severe_console_errors(browser) == []
+
+
+def test_a_view_that_fails_says_so_in_the_banner(browser, store, monkeypatch):
+    """Any callback that raises (here a figure function made to fail) shows why in the banner at the
+    top instead of an HTTP 500 and a view that silently stays as it was; the next page clears it."""
+    def broken(*args, **kwargs):
+        raise RuntimeError("injected failure")
+
+    monkeypatch.setattr(figures, "alpha_energy_figure", broken)
+    browser.get(browser.base + f"/alpha-energy?runs={ref_of(store, 'tiny')}")
+    wait_for(browser, "return document.getElementById('view-error').innerText.includes('injected failure')")
+    monkeypatch.undo()
+    browser.find_element("id", "nav-levy").click()
+    wait_for(browser, "return document.getElementById('view-error').innerText === ''")
+
+
 def test_failed_run_is_reported_plainly(browser, store):
     cat = store.catalogue()
     broken = cat[cat.study == "broken"].iloc[0]
@@ -557,6 +630,14 @@ def test_failed_run_is_reported_plainly(browser, store):
     wait_for(browser, "return document.getElementById('tr-message').innerText.includes('kept no theta series')")
     browser.get(browser.base + "/")
     wait_for(browser, "return document.body.innerText.includes('failed')")
+
+
+def page(name):
+    """A page module as the running app registered it (Dash imports pages as ``pages.NAME``; importing
+    ``dashboard.pages.NAME`` again would register its path twice and fail every later request)."""
+    import sys
+
+    return sys.modules[f"pages.{name}"]
 
 
 def ref_of(store, study):
@@ -637,7 +718,7 @@ def test_a_csv_download_is_the_stored_table(browser, store, tmp_path):
         time.sleep(0.2)
     got = pd.read_csv(tmp_path / name)
     stored = store.read_table(*parse_run_ref(ref), "summary")
-    from dashboard.pages.alpha_energy import COLUMNS
+    COLUMNS = page("alpha_energy").COLUMNS
 
     cols = [c for c in COLUMNS if c in stored]
     assert set(cols) <= set(got.columns) and len(got) == len(stored) and set(got.run) == {ref}

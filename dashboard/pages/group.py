@@ -33,24 +33,39 @@ def layout(run=None, group=None, **_):
     ])
 
 
+def url_group(url) -> int | None:
+    """The group an address names (``group=G``), None if it names none; StoreError unless G is a whole
+    number."""
+    text = (url or {}).get("group")
+    if text is None or text == "":
+        return None
+    try:
+        return int(str(text))
+    except ValueError:
+        raise StoreError(f"group must be a whole number; got {str(text)[:40]!r}") from None
+
+
 @callback(Output("gr-pick", "options"), Output("gr-pick", "value"), Output("gr-message", "children"),
           Input("gr-url", "data"), Input("selected-runs", "data"))
 def options(url, refs):
     try:
         ref = state.url_run(url, refs)
+        wanted = url_group(url)
         summary = state.data().table(ref, "summary", ("group", "energy")) if ref else None
     except (StoreError, ValueError) as e:
         return [], None, f"refused: {e}"
     if summary is None or summary.empty:
         return [], None, "No summary in this run."
-    wanted = url.get("group") if url else None
+    groups = set(summary.group)
     shown = summary.head(MAX_OPTIONS)
-    if wanted is not None and int(wanted) in set(summary.group) and int(wanted) not in set(shown.group):
-        shown = pd.concat([summary[summary.group == int(wanted)], shown])
+    if wanted in groups and wanted not in set(shown.group):
+        shown = pd.concat([summary[summary.group == wanted], shown])
     opts = [{"label": f"group {int(g)}: E = {e:.4g}", "value": int(g)} for g, e in zip(shown.group, shown.energy)]
-    value = int(wanted) if wanted is not None and int(wanted) in set(summary.group) else opts[0]["value"]
     more = f" (the first {MAX_OPTIONS} of {len(summary)} listed)" if len(summary) > MAX_OPTIONS else ""
-    return opts, value, f"run {ref}{more}"
+    if wanted is not None and wanted not in groups:
+        return opts, None, (f"run {ref} has no group {wanted} (its groups are {int(summary.group.min())} .. "
+                            f"{int(summary.group.max())}): choose one{more}")
+    return opts, wanted if wanted is not None else opts[0]["value"], f"run {ref}{more}"
 
 
 def _flag(row, name) -> bool:
@@ -95,20 +110,21 @@ def update(group, url, refs):
     try:
         ref = state.url_run(url, refs)
         summary = state.data().table(ref, "summary") if ref is not None and group is not None else None
+        if summary is None or group not in set(summary.group):
+            msg = figures.empty_figure("choose a group")
+            return "", "", msg, msg, msg, msg, msg
+        data = state.data()
+        row = summary[summary.group == group].iloc[0]
+        msd, bouts = data.group_rows(ref, "msd", group), data.group_rows(ref, "bouts", group)
+        series = data.group_rows(ref, "series", group)
+        window, smoothing = data.fit_window(ref), bout_window(data.manifest(ref))
     except (StoreError, ValueError) as e:
-        msg = figures.empty_figure(f"refused: {e}")
+        msg = figures.empty_figure(f"refused: {e}" if not isinstance(e, StoreError) else str(e))
         return "", "", msg, msg, msg, msg, msg
-    if summary is None or group not in set(summary.group):
-        msg = figures.empty_figure("choose a group")
-        return "", "", msg, msg, msg, msg, msg
-    data = state.data()
-    row = summary[summary.group == group].iloc[0]
-    msd, bouts = data.group_rows(ref, "msd", group), data.group_rows(ref, "bouts", group)
-    series = data.group_rows(ref, "series", group)
     series = series if series is not None else pd.DataFrame()
-    figs = (figures.msd_fit_figure(msd, row, data.fit_window(ref)), figures.zeta_figure(row),
+    figs = (figures.msd_fit_figure(msd, row, window), figures.zeta_figure(row),
             figures.bouts_figure(bouts, row), figures.nu_scan_figure(bouts, row),
-            figures.turning_points_figure(series, bout_window(data.manifest(ref))))
+            figures.turning_points_figure(series, smoothing))
     link = dcc.Link("θ₁(t), spectra and shape of this group's trajectory", href=f"/trajectory?run={ref}&group={group}",
                     id="gr-trajectory-link") if len(series) else ""
     return (fit_text(row), link, *(state.hold(f, [ref], group) for f in figs))

@@ -74,6 +74,9 @@ def update(x, y, value, refs, _):
     if not x or not y:
         return figures.phase_map_figure(summary, "", "", value), \
             f"{ref}: the run has no 2-D grid of initial conditions (see docs/study-format.md, [[initial.grid]])."
+    if x == y:
+        msg = f"choose two different axes (both are {x})"
+        return figures.empty_figure(msg), msg
     return state.hold(figures.phase_map_figure(summary, x, y, value), [ref], x, y, value), \
         f"{ref}: click a cell to open its group's MSD and bouts" + \
         ("; D, K_α and λ are drawn on a log₁₀ colour scale" if value in figures.LOG_COLOURS else "")
