@@ -95,7 +95,10 @@ def one_size(n: int, folder: Path, store: Path) -> dict:
                          capture_output=True, text=True)
     elapsed = time.perf_counter() - t
     if out.returncode != 0:
-        raise RuntimeError(out.stderr.strip().splitlines()[-1])
+        from engine.errors import RunError
+
+        lines = out.stderr.strip().splitlines() or ["no message"]
+        raise RunError(f"bench --end-to-end: the study of {n} cells failed: {lines[-1].removeprefix('threebody: error: ')}")
     rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024  # sizes run smallest first
     st = study_mod.load(path)
     s = Store(store)
@@ -124,7 +127,11 @@ def format_table(rows: list[dict]) -> str:
 
 
 def main(args) -> int:
+    from engine.errors import StoreError
+
     sizes = args.sizes or [10_000, 100_000, 1_000_000]
+    if args.keep and Path(args.keep).exists() and not Path(args.keep).is_dir():
+        raise StoreError(f"--keep {args.keep}: not a directory (a store to keep the runs in)")
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         store = Path(args.keep) if args.keep else Path(tmp) / "store"

@@ -8,6 +8,7 @@ is only valid until the next change of arch or precision.
 from __future__ import annotations
 
 import contextlib
+import os
 import sys
 
 from dataclasses import dataclass
@@ -75,8 +76,16 @@ def ensure(arch: str = "cpu", precision: str = "f64", threads: int | None = None
     )
     if threads is not None:
         kwargs["cpu_max_num_threads"] = threads
-    with contextlib.redirect_stdout(sys.stderr):  # Taichi prints "Starting on arch=..."; stdout is the program's
-        ti.init(**kwargs)
+    try:
+        with contextlib.redirect_stdout(sys.stderr), _stderr_held() as held:  # stdout is the program's
+            ti.init(**kwargs)
+        held.replay()  # "[Taichi] Starting on arch=...", and any warning
+    except RuntimeError as e:  # Taichi's own failures (its memory pool refused by ulimit -v, a broken driver)
+        _current = None
+        text = str(e).strip().splitlines()[-1] if str(e).strip() else type(e).__name__
+        hint = (": the process may use less memory than Taichi reserves (ulimit -v?); raise the limit"
+                if "alloc" in text.lower() or "memory" in text.lower() else "")
+        raise BackendError(f"Taichi could not start on arch {arch!r} ({text}){hint}") from None
     _generation += 1
     resolved = ti.lang.impl.current_cfg().arch.name
     resolved = {"x64": "cpu", "arm64": "cpu"}.get(resolved, resolved)
@@ -89,6 +98,34 @@ def ensure(arch: str = "cpu", precision: str = "f64", threads: int | None = None
         raise BackendError(f"precision f64 is not supported by arch {resolved!r} on this device; use --precision f32")
     _current, _resolved_arch = config, resolved
     return resolved
+
+
+class _Held:
+    text = ""
+
+    def replay(self) -> None:
+        sys.stderr.write(self.text)
+        sys.stderr.flush()
+
+
+@contextlib.contextmanager
+def _stderr_held():
+    """Hold what Taichi's C++ logger writes to file descriptor 2 while it initialises: replayed after a
+    start (:meth:`_Held.replay`), dropped after a failure, whose one-line BackendError says it instead
+    of Taichi's own "[E ...]" line beside it."""
+    import tempfile
+
+    sys.stderr.flush()
+    held, saved = _Held(), os.dup(2)
+    with tempfile.TemporaryFile() as f:
+        os.dup2(f.fileno(), 2)
+        try:
+            yield held
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            f.seek(0)
+            held.text = f.read().decode(errors="replace")
 
 
 def _supports_f64(ti) -> bool:

@@ -7,9 +7,12 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import io
 import os
 import sys
 from pathlib import Path
+
+from .errors import StoreError
 
 EPILOG = """examples:
   threebody run studies/smoke.toml              # run a study, results in ./results
@@ -24,15 +27,26 @@ EPILOG = """examples:
 """
 
 
+MAX_BENCH_SIZE = 10**7
+"""Largest ensemble ``bench`` times: its NumPy peer holds a dozen (N, 3, 2) arrays, and 1e7 takes minutes."""
+
+
 def _sizes(text: str) -> list[int]:
-    """``--sizes``: comma-separated ensemble sizes, each a whole number >= 1."""
+    """``--sizes``: comma-separated ensemble sizes, each a whole number in [1, MAX_BENCH_SIZE]."""
     try:
         sizes = [int(s) for s in text.split(",")]
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected comma-separated whole numbers, e.g. 1000,10000; got {text!r}") from None
-    if not sizes or min(sizes) < 1:
-        raise argparse.ArgumentTypeError(f"sizes must be >= 1; got {text!r}")
+    if not sizes or min(sizes) < 1 or max(sizes) > MAX_BENCH_SIZE:
+        raise argparse.ArgumentTypeError(f"sizes must lie in [1, {MAX_BENCH_SIZE:.0e}]; got {text!r}")
     return sizes
+
+
+def _store_path(text: str) -> str:
+    """``--store``: a directory path (not empty: that would be the current folder)."""
+    if not text.strip():
+        raise argparse.ArgumentTypeError("the store path is empty; name a directory (default ./results)")
+    return text
 
 
 def _bounded(lo: int, hi: int):
@@ -64,7 +78,8 @@ def _parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     def store_arg(p):
-        p.add_argument("--store", default="results", metavar="DIR", help="results store directory (default ./results)")
+        p.add_argument("--store", default="results", type=_store_path, metavar="DIR",
+                       help="results store directory (default ./results)")
 
     r = sub.add_parser("run", help="run (or resume) a study file", description="Run a study file: integrate every "
                        "initial condition and its replicas, compute the statistics on the fly, store the tables.")
@@ -170,7 +185,7 @@ def cmd_run(args) -> int:
     if args.label is not None and (len(args.label) > 80 or any(ord(c) < 32 for c in args.label)):
         raise study_mod.StudyError(f"--label: at most 80 characters and no control characters; got {args.label!r}")
     st = study_mod.load(args.study, overrides)
-    text = Path(args.study).read_text()
+    text = study_mod.read_text(args.study)
     if overrides:
         text = "".join(f"# run with --set {o}\n" for o in overrides) + text
     try:
@@ -202,6 +217,8 @@ def _resume_command(args) -> str:
 def cmd_list(args) -> int:
     from .store import Store
 
+    if not Path(args.store).is_dir():
+        raise StoreError(f"no store at {args.store} (not a directory){': run a study first (threebody run studies/smoke.toml)' if not Path(args.store).exists() else ''}")
     cat = Store(args.store).catalogue()
     if cat.empty:
         print(f"no runs in {args.store}")
@@ -210,12 +227,22 @@ def cmd_list(args) -> int:
     cat["size"] = (cat.pop("size_bytes") / 1e6).round(2).astype(str) + " MB"
     cat["wall_s"] = cat.wall_s.astype(float).round(1)
     cat["description"] = cat.description.map(lambda d: d if not isinstance(d, str) or len(d) <= 40 else d[:39] + "…")
+    for column in ("study", "label", "description", "overrides", "error", "owner"):
+        cat[column] = cat[column].map(printable)
     optional = lambda *names: [c for c in names if cat[c].notna().any()]  # noqa: E731
     columns = (["study", "run_id"] + optional("label") +
                ["status", "progress", "n_groups", "replicas", "dt", "duration", "arch", "precision", "started", "wall_s",
                 "size", "tables"] + optional("overrides", "description", "error"))
     print(cat[columns].fillna("").to_string(index=False))
     return 0
+
+
+def printable(text):
+    """A stored string made safe for a terminal: control characters (escape sequences, carriage
+    returns, a manifest's hand-edited bytes) shown as \\xNN instead of acting on the terminal."""
+    if not isinstance(text, str):
+        return text
+    return "".join(c if c.isprintable() else f"\\x{ord(c):02x}" if ord(c) < 256 else f"\\u{ord(c):04x}" for c in text)
 
 
 SHOW_COLUMNS = ["group", "energy", "alpha", "alpha_lo", "alpha_hi", "alpha_sys", "K_alpha", "D", "D_lo", "D_hi", "nu",
@@ -243,28 +270,38 @@ def cmd_show(args) -> int:
     if args.format != "text":
         df = store.read_table(study, run_id, args.table)
         text = df.to_csv(index=False) if args.format == "csv" else df.to_json(orient="records", double_precision=15) + "\n"
-        if args.out:
-            Path(args.out).write_text(text)
-            print(f"{study}/{run_id} {args.table}: {len(df)} rows written to {args.out}", file=sys.stderr)
-        else:
-            sys.stdout.write(text)
-        return 0
-    out = open(args.out, "w") if args.out else sys.stdout
-    try:
-        with contextlib.redirect_stdout(out):
-            m = store.manifest(study, run_id)
+    else:
+        m = store.manifest(study, run_id)
+        buffer = io.StringIO()
+        with contextlib.redirect_stdout(buffer):
             print(f"status {m.status}, {m.n_groups} groups, {m.n_trajectories} trajectories, arch {m.arch}, "
                   f"{m.precision}, {m.integrator}, dt {m.dt}, duration {m.duration}")
             _print_summary(store, study, run_id, all_columns=args.all_columns, table=args.table)
-    finally:
-        if args.out:
-            out.close()
+        text, df = buffer.getvalue(), None
+    if not args.out:
+        sys.stdout.write(text)
+        return 0
+    try:
+        Path(args.out).write_text(text)
+    except OSError as e:
+        raise StoreError(f"--out {args.out}: {e.strerror or e}") from None
+    if df is not None:
+        print(f"{study}/{run_id} {args.table}: {len(df)} rows written to {args.out}", file=sys.stderr)
     return 0
 
 
 def cmd_dashboard(args) -> int:
+    import socket
+
     from dashboard.app import serve
 
+    try:  # the address is tried before the app starts, so a wrong one is one line, not a server that exits
+        family = socket.getaddrinfo(args.host, args.port, type=socket.SOCK_STREAM)[0][0]
+        with socket.socket(family, socket.SOCK_STREAM) as probe:
+            probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+            probe.bind((args.host, args.port))
+    except (OSError, UnicodeError) as e:
+        raise StoreError(f"dashboard: cannot listen on {args.host}:{args.port} ({getattr(e, 'strerror', None) or e})") from None
     serve(args.store, host=args.host, port=args.port)
     return 0
 

@@ -38,28 +38,59 @@ killed with -9, or its machine went down); ``--resume`` continues a stale run.""
 
 
 class RunLock:
-    """An exclusive ``flock`` on ``RUN/.lock``, held by the process that writes the run.  The kernel drops
-    it when that process ends, however it ends (kill -9 included), so a held lock means a live writer.
-    On a network filesystem without flock support the lock is advisory at best (docs/store.md)."""
+    """An exclusive ``flock`` on the run's directory, held by the process that writes the run; the
+    kernel drops it when that process ends, however it ends (kill -9 included), so a held lock means a
+    live writer.  The lock is on the directory itself, not on a file in it, so deleting or replacing a
+    file cannot let a second writer in; ``RUN/.lock`` only names the owner (host:pid) for messages.
+    Where a filesystem cannot lock a directory, the ``.lock`` file is locked instead.  On a network
+    filesystem without flock support the lock is advisory at best (docs/store.md)."""
+
+    ACQUIRE_TRIES = 100
+    """Tries 10 ms apart before a held lock is reported: a reader's :meth:`held` holds a shared lock for
+    microseconds, which must not make a writer's start fail."""
 
     def __init__(self, run_dir: Path):
+        self.dir = run_dir
         self.path = run_dir / ".lock"
         self.fd: int | None = None
+
+    @staticmethod
+    def _open(run_dir: Path) -> int:
+        """A descriptor to lock: the directory, else (a filesystem that cannot) the .lock file."""
+        import fcntl
+
+        fd = os.open(run_dir, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+            fcntl.flock(fd, fcntl.LOCK_UN)
+            return fd
+        except BlockingIOError:
+            return fd  # lockable, and locked by a writer now
+        except OSError:
+            os.close(fd)
+            return os.open(run_dir / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
 
     def acquire(self, owner: str) -> None:
         import fcntl
 
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            holder = os.pread(fd, 200, 0).decode(errors="replace").strip() or "another process"
-            os.close(fd)
-            raise StoreError(f"run {self.path.parent.parent.name}/{self.path.parent.name} is being written by "
-                             f"{holder}; wait for it to finish or stop it first") from None
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, owner.encode(), 0)
+        fd = self._open(self.dir)
+        for attempt in range(self.ACQUIRE_TRIES):
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if attempt == self.ACQUIRE_TRIES - 1:
+                    os.close(fd)
+                    try:
+                        holder = self.path.read_text(errors="replace").strip()
+                    except OSError:
+                        holder = ""
+                    raise StoreError(f"run {self.dir.parent.name}/{self.dir.name} is being written by "
+                                     f"{holder or 'another process'}; wait for it to finish or stop it first") from None
+                time.sleep(0.01)
         self.fd = fd
+        atomic_write_bytes(self.path, owner.encode())
+        remove_temporary_files(self.dir)  # left by a writer killed mid-write: only the lock holder writes here
 
     def release(self) -> None:
         if self.fd is not None:
@@ -71,10 +102,10 @@ class RunLock:
         """Whether some process holds the run's lock now."""
         import fcntl
 
-        path = run_dir / ".lock"
-        if not path.exists():
+        try:
+            fd = RunLock._open(run_dir)
+        except OSError:
             return False
-        fd = os.open(path, os.O_RDONLY)
         try:
             fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
             return False
@@ -82,6 +113,15 @@ class RunLock:
             return True
         finally:
             os.close(fd)
+
+
+def remove_temporary_files(run_dir: Path) -> list[Path]:
+    """Remove the temporary files of atomic writes (``.NAME.XXXX.tmp``) in a run directory and its
+    chunks; returns them.  Only for the holder of the run's lock."""
+    found = [p for d in (run_dir, run_dir / "chunks") if d.is_dir() for p in d.glob(".*.tmp")]
+    for p in found:
+        p.unlink(missing_ok=True)
+    return found
 
 
 class Manifest(BaseModel):
@@ -293,26 +333,48 @@ class Store:
     def manifest(self, study: str, run_id: str) -> Manifest:
         path = self.run_dir(study, run_id) / "manifest.json"
         try:
-            return _read_manifest(path)
+            m = _read_manifest(path)
         except FileNotFoundError:
+            if path.parent.is_dir():
+                raise StoreError(f"run {study}/{run_id} is damaged: it has no manifest.json") from None
             raise StoreError(f"no run {study}/{run_id} in {self.root}") from None
         except (OSError, ValueError) as e:
             raise StoreError(f"run {study}/{run_id} is damaged: manifest.json: {damage(e)}") from None
+        if (m.study_name, m.run_id) != (study, run_id):
+            raise StoreError(f"run {study}/{run_id} is damaged: its manifest.json names run {m.study_name}/{m.run_id}")
+        return m
+
+    def run_dirs(self) -> list[Path]:
+        """Every run directory of the store (``STUDY/RUN_ID`` by name), with a manifest or not."""
+        if not self.root.is_dir():
+            return []
+        return sorted(p for p in self.root.glob("*/*") if p.is_dir() and NAME.match(p.parent.name)
+                      and RUN_ID.match(p.name))
 
     def catalogue(self) -> pd.DataFrame:
-        """One row per run: study, run_id, status, progress, sizes, arch, precision, timings."""
+        """One row per run directory: study, run_id (the directory's names), status, progress, sizes, arch,
+        precision, timings.  A directory whose manifest is missing, unreadable or names another run is
+        listed as damaged with the reason."""
         rows = []
-        for mpath in sorted(self.root.glob("*/*/manifest.json")):
+        for run_dir in self.run_dirs():
+            study, run_id = run_dir.parent.name, run_dir.name
             try:
-                m = _read_manifest(mpath)
+                m = _read_manifest(run_dir / "manifest.json")
+                if (m.study_name, m.run_id) != (study, run_id):
+                    raise ValueError(f"it names run {m.study_name}/{m.run_id}, not this directory")
                 row = {c: getattr(m, f) for c, f in zip(CATALOGUE, CATALOGUE_FIELDS) if f} | _study_columns(m)
-                if m.status == "running" and not RunLock.held(mpath.parent):
+                if m.status == "running" and not RunLock.held(run_dir):
                     row["status"] = STALE
+            except FileNotFoundError:
+                row = ({"study": study, "run_id": run_id, "status": "running", "progress": 0.0}  # starting
+                       if RunLock.held(run_dir) else
+                       {"study": study, "run_id": run_id, "status": DAMAGED, "progress": 0.0,
+                        "error": "no manifest.json (the run was stopped before it wrote one, or it was removed)"})
             except (OSError, ValueError) as e:  # shown, with the reason, instead of hiding the run or the store
-                row = {"study": mpath.parent.parent.name, "run_id": mpath.parent.name, "status": DAMAGED,
-                       "progress": 0.0, "error": f"manifest.json: {damage(e)}"}
-            row.update(size_bytes=_tree_size(mpath.parent),
-                       tables=",".join(t for t in TABLES if (mpath.parent / f"{t}.parquet").exists()))
+                row = {"study": study, "run_id": run_id, "status": DAMAGED, "progress": 0.0,
+                       "error": f"manifest.json: {damage(e)}"}
+            row.update(size_bytes=_tree_size(run_dir),
+                       tables=",".join(t for t in TABLES if (run_dir / f"{t}.parquet").exists()))
             rows.append(row)
         return pd.DataFrame(rows, columns=list(CATALOGUE))
 

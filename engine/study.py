@@ -304,18 +304,36 @@ def _location(err: dict) -> str:
     return f"[{head}] " + ".".join(rest) if rest else f"[{head}]"
 
 
+MAX_STUDY_BYTES = 1 << 20
+"""A study file is a page of TOML; anything larger (or a device such as /dev/zero) is not read."""
+
+
+def read_text(path: str | Path) -> str:
+    """The text of a study file: a regular file of at most MAX_STUDY_BYTES, UTF-8 (a byte-order mark
+    allowed); StudyError with one line otherwise."""
+    path = Path(path)
+    try:
+        if path.is_dir():
+            raise StudyError(f"{path}: is a directory, not a study file")
+        if not path.exists():
+            raise StudyError(f"{path}: no such study file")
+        if not path.is_file():
+            raise StudyError(f"{path}: not a regular file (a study file is UTF-8 TOML)")
+        if path.stat().st_size > MAX_STUDY_BYTES:
+            raise StudyError(f"{path}: {path.stat().st_size} bytes is not a study file (at most {MAX_STUDY_BYTES})")
+        return path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError:
+        raise StudyError(f"{path}: not a text file (a study file is UTF-8 TOML)") from None
+    except PermissionError:
+        raise StudyError(f"{path}: cannot be read (permission denied)") from None
+
+
 def load(path: str | Path, overrides: list[str] | tuple = ()) -> Study:
     """Read and validate a study file, after applying ``overrides`` (``section.key=value``, see
     :func:`apply_overrides`); any problem raises StudyError with one line."""
     path = Path(path)
     try:
-        raw = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise StudyError(f"{path}: no such study file") from None
-    except IsADirectoryError:
-        raise StudyError(f"{path}: is a directory, not a study file") from None
-    except UnicodeDecodeError:
-        raise StudyError(f"{path}: not a text file (a study file is UTF-8 TOML)") from None
+        raw = tomllib.loads(read_text(path))
     except tomllib.TOMLDecodeError as e:
         raise StudyError(f"{path}: not valid TOML: {e}") from None
     return parse(apply_overrides(raw, overrides, source=str(path)), source=str(path))

@@ -361,12 +361,22 @@ def to_markdown(rep: Report) -> str:
 
 
 def write_markdown(rep: Report, path: Path) -> None:
-    """Write the table to ``path``; if it exists and has the report markers, replace only that block."""
+    """Write the table to a new file ``path``, or replace only the block between the report markers of an
+    existing one; an existing file without both markers is left alone (StoreError): it is someone's
+    document, not a report."""
     block = f"{BEGIN}\n{to_markdown(rep)}{END}"
-    if path.exists() and BEGIN in (text := path.read_text()) and END in text:
-        path.write_text(re.sub(re.escape(BEGIN) + ".*?" + re.escape(END), lambda _: block, text, flags=re.S))
-    else:
+    check_markdown_target(path)
+    if not path.exists():
         path.write_text(block + "\n")
+        return
+    path.write_text(re.sub(re.escape(BEGIN) + ".*?" + re.escape(END), lambda _: block, path.read_text(), flags=re.S))
+
+
+def check_markdown_target(path: Path) -> None:
+    """StoreError unless ``path`` is new or holds both report markers."""
+    if path.exists() and not ((text := path.read_text()) and BEGIN in text and END in text):
+        raise StoreError(f"--markdown {path}: the file exists and has no {BEGIN} ... {END} block to replace; "
+                         "add the two markers where the table goes, or name a new file")
 
 
 def to_html(rep: Report) -> str:
@@ -397,6 +407,8 @@ are 95% bootstrap intervals; alpha_sys is the fit-window systematic beside them.
 def main(args) -> int:
     """``threebody report``: see the module docstring."""
     store = Store(args.store)
+    if args.markdown:
+        check_markdown_target(Path(args.markdown))  # before the work, not after it
     runs = select_runs(store, args.runs, full=args.full)
     if not runs:
         raise StoreError(f"no completed paper_* runs in {store.root}: run scripts/reproduce.sh (or the studies "

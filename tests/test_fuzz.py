@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -50,6 +51,8 @@ VALUES = st.one_of(PLAUSIBLE, PLAUSIBLE, PLAUSIBLE, SCALARS, st.lists(PLAUSIBLE,
                    st.lists(GRID_AXIS, max_size=3), st.dictionaries(st.text(max_size=3), SCALARS, max_size=2))
 MUTATIONS = st.lists(st.tuples(st.sampled_from(PATHS), VALUES), min_size=1, max_size=2)
 SOURCE = "fuzz.toml"
+TEXT_KEYS = {"name", "description", "family", "integrator", "precision", "arch", "surface"}
+"""The keys whose value is text (or a name from a list); every other key is a number, a list or a table."""
 
 
 def mutated(mutations) -> dict:
@@ -70,12 +73,19 @@ def assert_one_line(error: Exception) -> None:
 @settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
 @given(MUTATIONS)
 def test_any_study_is_valid_or_refused_in_one_line(mutations):
+    """...and nothing is coerced: a boolean is accepted only for the one switch (allow_collisions), a
+    string only where text or a name is asked for."""
     raw = mutated(mutations)
     try:
         study = study_mod.parse(raw, SOURCE)
     except StudyError as e:
         assert_one_line(e)
         return
+    for (section, key), value in mutations:
+        if isinstance(value, bool):
+            assert key == "allow_collisions", (section, key, value)
+        if isinstance(value, str):
+            assert key in TEXT_KEYS, (section, key, value)
     if len(study.groups()) * study.initial.replicas > 20_000:
         return  # valid; planning a large one is the memory check's business, tested apart
     try:
@@ -112,3 +122,46 @@ def test_refused_files_leave_the_store_alone(tmp_path):
         assert out.returncode == 2 and len(lines) == 1 and "Traceback" not in out.stderr, (name, out.stderr)
     assert _digest(store) == before
 
+
+
+@pytest.mark.parametrize("section, key, value, expect", [
+    ("initial", "replicas", True, "valid integer"), ("integrate", "dt", "0.01", "valid number"),
+    ("run", "chunk_size", 1e3, "valid integer"), ("initial", "allow_collisions", 1, "valid boolean"),
+    ("study", "description", 5, "valid string"), ("observe.msd", "moments", [2, 1e300], "moments must lie in"),
+    ("observe.multitau", "moments", [2, 17], "moments must lie in")])
+def test_wrong_types_and_absurd_moment_orders_are_refused(section, key, value, expect):
+    """Types were coerced (replicas = true ran 1 replica, dt = "0.01" ran) and a moment order of 1e300
+    hung the kernel's compilation."""
+    with pytest.raises(StudyError, match=expect):
+        study_mod.parse(mutated([((section, key), value)]), SOURCE)
+
+
+HUGE_GRID = """[study]
+name = "huge"
+[initial]
+replicas = 1
+[[initial.grid]]
+parameter = "energy"
+start = 0.1
+stop = 1.0
+num = 10000
+[[initial.grid]]
+parameter = "phase_difference"
+start = 0.0
+stop = 3.0
+num = 10000
+"""
+
+
+def test_a_huge_grid_is_refused_from_its_counts_in_bounded_memory(tmp_path):
+    """Two grid axes of 1e4 each (1e8 groups, within the group bound) reached 15 GB resident before the
+    memory check refused them: the table was built first.  Now the counts alone are checked."""
+    path = tmp_path / "huge.toml"
+    path.write_text(HUGE_GRID)
+    code = ("import resource, sys; from engine import plan, study; from engine.errors import StudyError\n"
+            "try:\n    plan.plan(study.load(sys.argv[1]), sys.argv[1])\nexcept StudyError as e:\n    print(e)\n"
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
+    out = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=120)
+    message, rss_kb = out.stdout.strip().splitlines()[-2:]  # after Taichi's banner
+    assert "study needs about" in message and "split it" in message, out.stdout + out.stderr
+    assert int(rss_kb) < 1 << 20  # under 1 GiB

@@ -123,3 +123,21 @@ def test_geometric_phase_of_a_closed_loop(paper):
 def test_bad_parameters(field, value):
     with pytest.raises(ValueError, match=field):
         Parameters(**{field: value})
+
+
+def test_fixed_order_products_and_inverse_match_blas(rng):
+    """engine.fixed_order (the initial states' BLAS-free linear algebra) agrees with NumPy's BLAS and
+    LAPACK to round-off, sums in index order (the result is the left-to-right sum, bit for bit), and
+    refuses a singular matrix."""
+    from engine import fixed_order
+
+    x, m = rng.standard_normal((50, 6)), rng.standard_normal((6, 4))
+    np.testing.assert_allclose(fixed_order.matmul(x, m), x @ m, rtol=1e-13, atol=1e-14)
+    by_hand = ((((x[:, 0, None] * m[0] + x[:, 1, None] * m[1]) + x[:, 2, None] * m[2]) + x[:, 3, None] * m[3])
+               + x[:, 4, None] * m[4]) + x[:, 5, None] * m[5]
+    assert np.array_equal(fixed_order.matmul(x, m), by_hand)
+    a = rng.standard_normal((6, 6))
+    np.testing.assert_allclose(fixed_order.inverse(a) @ a, np.eye(6), atol=1e-12)
+    np.testing.assert_allclose(fixed_order.inverse(a), np.linalg.inv(a), rtol=1e-10, atol=1e-12)
+    with pytest.raises(ValueError, match="singular"):
+        fixed_order.inverse(np.ones((3, 3)))
