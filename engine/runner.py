@@ -367,19 +367,10 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
         raise
     try:
         if resume:
-            run_id, path, manifest = _resumable(store, study)
+            _, path, manifest = _resumable(store, study)
             lock = _lock(path)
         else:
-            run_id, path = store.new_run(study.study.name)
-            manifest = Manifest(study_name=study.study.name, run_id=run_id, fingerprint=study.fingerprint(),
-                                study=study.model_dump(mode="json"), versions=_versions(), arch=it.arch,
-                                precision=it.precision, integrator=it.integrator, dt=it.dt, duration=it.duration,
-                                n_groups=int(len(prep.groups)), n_trajectories=int(n_traj), n_chunks=len(prep.chunks),
-                                status="running", progress=0.0, started=time.strftime("%Y-%m-%dT%H:%M:%S"), wall_s=0.0,
-                                label=label, overrides=list(overrides) if overrides else None)
-            lock = _lock(path)
-            if study_text is not None:
-                atomic_write_bytes(path / "study.toml", study_text.encode())
+            path, manifest, lock = _create_run(store, study, prep, label, overrides, study_text)
     except BaseException:
         executor.close()
         _restore_signals(previous)
@@ -406,6 +397,34 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
         _release(path)
         lock.release()
         _restore_signals(previous)
+
+
+def _create_run(store: Store, study: Study, prep: Plan, label, overrides, study_text) -> tuple[Path, Manifest, RunLock]:
+    """A new run directory that appears in the store whole: its manifest, study file and lock are made
+    under a hidden name first (engine.store.Store.new_run)."""
+    it, made = study.integrate, {}
+
+    def prepare(where: Path, run_id: str) -> None:
+        made["manifest"] = Manifest(
+            study_name=study.study.name, run_id=run_id, fingerprint=study.fingerprint(),
+            study=study.model_dump(mode="json"), versions=_versions(), arch=it.arch, precision=it.precision,
+            integrator=it.integrator, dt=it.dt, duration=it.duration, n_groups=int(len(prep.groups)),
+            n_trajectories=int(prep.n_trajectories), n_chunks=len(prep.chunks), status="running", progress=0.0,
+            started=time.strftime("%Y-%m-%dT%H:%M:%S"), wall_s=0.0, label=label,
+            overrides=list(overrides) if overrides else None, owner=OWNER)
+        made["lock"] = _lock(where)
+        if study_text is not None:
+            atomic_write_bytes(where / "study.toml", study_text.encode())
+        store.write_manifest(where, made["manifest"])
+
+    try:
+        _, path = store.new_run(study.study.name, prepare)
+    except BaseException:
+        if "lock" in made:
+            made["lock"].release()
+        raise
+    made["lock"].moved(path)
+    return path, made["manifest"], made["lock"]
 
 
 def make_executor(workers: int | None, scheduler: str | None):

@@ -13,6 +13,7 @@ import json
 import os
 import re
 import secrets
+import shutil
 import tempfile
 import time
 from contextlib import contextmanager
@@ -91,6 +92,10 @@ class RunLock:
         self.fd = fd
         atomic_write_bytes(self.path, owner.encode())
         remove_temporary_files(self.dir)  # left by a writer killed mid-write: only the lock holder writes here
+
+    def moved(self, run_dir: Path) -> None:
+        """The locked directory was renamed to ``run_dir`` (the lock is on its inode: it stays held)."""
+        self.dir, self.path = run_dir, run_dir / ".lock"
 
     def release(self) -> None:
         if self.fd is not None:
@@ -315,15 +320,35 @@ class Store:
             raise StoreError(f"not a run id: {run_id!r} (expected YYYYMMDD-HHMMSS-xxxxxx)")
         return self.root / study / run_id
 
-    def new_run(self, study: str) -> tuple[str, Path]:
+    def new_run(self, study: str, prepare=None) -> tuple[str, Path]:
+        """A fresh run directory ``STUDY/RUN_ID`` (the id never reused).  With ``prepare(path, run_id)``
+        the directory is made visible whole: it is prepared under a hidden name (its manifest, study
+        file and lock written by ``prepare``) and then renamed into place, so no reader ever sees a run
+        without its manifest, nor an unlocked one that a --resume could take over."""
+        self.run_dir(study, "20000101-000000-000000")  # the study name is one
         for _ in range(10):
             run_id = time.strftime("%Y%m%d-%H%M%S") + "-" + secrets.token_hex(3)
             path = self.run_dir(study, run_id)
+            if prepare is None:
+                try:
+                    path.mkdir(parents=True, exist_ok=False)
+                    return run_id, path
+                except FileExistsError:
+                    continue
+            path.parent.mkdir(parents=True, exist_ok=True)
+            hidden = Path(tempfile.mkdtemp(prefix=f".{run_id}.", dir=path.parent))
             try:
-                path.mkdir(parents=True, exist_ok=False)
+                prepare(hidden, run_id)
+                if path.exists():
+                    raise FileExistsError(path)
+                os.rename(hidden, path)
                 return run_id, path
             except FileExistsError:
+                shutil.rmtree(hidden, ignore_errors=True)
                 continue
+            except BaseException:
+                shutil.rmtree(hidden, ignore_errors=True)
+                raise
         raise StoreError("could not create a fresh run directory")
 
     # ------------------------------------------------------------------ manifests

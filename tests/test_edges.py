@@ -38,9 +38,12 @@ def test_commands_that_gave_tracebacks_fail_in_one_line(tmp_path):
     one_line("dashboard", "--host", "999.1.1.1", "--store", str(tmp_path), expect="cannot listen on 999.1.1.1")
     one_line("list", "--store", "", expect="the store path is empty")
     one_line("list", "--store", str(tmp_path / "nonexistent"), expect="no store at")
-    limit = lambda: resource.setrlimit(resource.RLIMIT_AS, (3 << 30, 3 << 30))  # noqa: E731 (ulimit -v)
+    limit = lambda: resource.setrlimit(resource.RLIMIT_AS, (1500 << 20, 1500 << 20))  # noqa: E731 (ulimit -v)
+    # 1.5 GB: Python with NumPy, pandas and Taichi loaded takes 0.7 GB, Taichi's memory pool asks for 1 GB more;
+    # one malloc arena and one BLAS thread, so that the threads' own reservations do not decide it
+    quiet = dict(os.environ, MALLOC_ARENA_MAX="1", OPENBLAS_NUM_THREADS="1")
     one_line("run", str(TINY), "--store", str(tmp_path / "s"), "--quiet", expect="Taichi could not start",
-             preexec_fn=limit)
+             preexec_fn=limit, env=quiet)
 
 
 def test_show_to_a_full_device_names_the_file_not_the_store(tmp_path):
@@ -67,7 +70,7 @@ SHORT = {"study": {"name": "short"}, "initial": {"energy": [0.5], "replicas": 2}
     ({"integrate": {"duration": 1e18}}, "32-bit counters"),
     ({"observe": {"msd": {"segment": 500.0}, "bouts": {"window": 400.0}}}, "fewer than three smoothing blocks"),
     ({"observe": {"msd": {"segment": 500.0}, "lyapunov": {"renorm": 2000.0}}}, "lyapunov.renorm = 2000"),
-    ({"observe": {"msd": {"segment": 500.0}, "multitau": {"window": [2000.0, 3000.0]}}}, "multitau.window"),
+    ({"observe": {"msd": {"segment": 500.0}, "multitau": {"window": [2000.0, 3000.0]}}}, None),  # not fitted: fine
 ])
 def test_a_short_run_is_refused_before_it_integrates(tmp_path, change, expect):
     """What a run's fits need is checked before anything runs: the run failed after integrating ("fit
@@ -75,6 +78,9 @@ def test_a_short_run_is_refused_before_it_integrates(tmp_path, change, expect):
     raw = json.loads(json.dumps(SHORT))
     for section, values in change.items():
         raw.setdefault(section, {}).update(values)
+    if expect is None:
+        study_mod.parse(raw, "short.toml")
+        return
     with pytest.raises(StudyError, match=expect.replace("(", r"\(").replace(")", r"\)")):
         study_mod.parse(raw, "short.toml")
     path = tmp_path / "short.toml"
@@ -102,6 +108,9 @@ def test_the_api_checks_the_run_before_it_integrates():
     q, v, _ = initial.rescale_to_energy(prm, "normal_modes", [[1.3, 1.3, 1.3]], [[0, np.pi / 8, 0]], [0.5])
     with pytest.raises(ValueError, match="longer than the run"):
         measure(q, v, dt=0.01, duration=100.0)  # the default segment is 5000
+    multitau = ob.ObserveConfig(msd=None, multitau=ob.MultiTauConfig(p=8, levels=4))  # lags up to 6.4
+    with pytest.raises(ValueError, match=r"multitau.window = \[250, 2500\] holds 0"):
+        measure(q, v, dt=0.01, duration=100.0, observe=multitau)
 
 
 def test_a_fit_window_without_data_gives_nan_and_a_warning():

@@ -158,9 +158,10 @@ def test_a_huge_grid_is_refused_from_its_counts_in_bounded_memory(tmp_path):
     memory check refused them: the table was built first.  Now the counts alone are checked."""
     path = tmp_path / "huge.toml"
     path.write_text(HUGE_GRID)
-    code = ("import resource, sys; from engine import plan, study; from engine.errors import StudyError\n"
+    code = ("import sys; from engine import plan, study; from engine.errors import StudyError\n"
             "try:\n    plan.plan(study.load(sys.argv[1]), sys.argv[1])\nexcept StudyError as e:\n    print(e)\n"
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)")
+            "print([l.split()[1] for l in open('/proc/self/status') if l.startswith('VmHWM')][0])")  # not ru_maxrss:
+    # after fork and exec Linux carries the parent's peak into it
     out = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=120)
     message, rss_kb = out.stdout.strip().splitlines()[-2:]  # after Taichi's banner
     assert "study needs about" in message and "split it" in message, out.stdout + out.stderr

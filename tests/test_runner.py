@@ -31,8 +31,9 @@ BAD = {
     "nan amplitude": ("[study]\nname = 'x'\n[initial]\namplitudes = [nan, 1.0, 1.0]\n", "[initial] amplitudes"),
     "collision energy": ("[study]\nname = 'x'\n[initial]\nenergy = [0.5, 2.5]\n", "pair-collision"),
     "wrong type": ("[study]\nname = 'x'\n[initial]\nreplicas = 'ten'\n", "[initial] replicas"),
-    "series too large": ("[study]\nname = 'x'\n[integrate]\nduration = 1e9\n[observe.series]\nstride = 0.01\n"
+    "series too large": ("[study]\nname = 'x'\n[integrate]\nduration = 2e8\n[observe.series]\nstride = 0.1\n"
                          "groups = 1\n", "kept series"),
+    "too many samples": ("[study]\nname = 'x'\n[integrate]\nduration = 1e9\n", "32-bit counters"),
     "bad grid parameter": ("[study]\nname = 'x'\n[[initial.grid]]\nparameter = 'mass'\nvalues = [1]\n", "parameter"),
     "infinite segment": ("[study]\nname = 'x'\n[observe.msd]\nsegment = inf\n", "msd.segment"),
     "infinite series": ("[study]\nname = 'x'\n[observe.series]\nuntil = inf\n", "series.until"),

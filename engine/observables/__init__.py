@@ -78,7 +78,7 @@ class ObserveConfig:
     def check_run(self, duration: float, sample_dt: float) -> None:
         """Every observable's :meth:`Observable.check_run`: ValueError before anything is integrated."""
         for cfg in self:
-            cfg.check_run(duration, sample_dt)
+            cfg.check_run(duration, sample_dt, self)
 
     def build(self, sample_dt: float, params) -> "Observers":
         """The kernel parts for sample interval ``sample_dt`` (= dt * sample_stride), columns assigned."""

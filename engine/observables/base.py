@@ -56,11 +56,12 @@ class Observable(Strict):
         and the model ``params`` (engine.model.Parameters)."""
         raise NotImplementedError
 
-    def check_run(self, duration: float, sample_dt: float) -> None:
+    def check_run(self, duration: float, sample_dt: float, observe) -> None:
         """Raise ValueError (one line, naming the key) if this config cannot give its statistics on a run
-        of ``duration`` sampled every ``sample_dt``: checked before anything is integrated, so that no
-        finished integration is lost to a fit (a segment longer than the run, a fit window without two
-        lags).  The default checks nothing."""
+        of ``duration`` sampled every ``sample_dt`` beside the other observables of ``observe`` (the
+        run's ObserveConfig): checked before anything is integrated, so that no finished integration is
+        lost to a fit (a segment longer than the run, a fit window without two lags).  The default
+        checks nothing."""
 
     def readout(self, kernel, acc: np.ndarray, result, sample_dt: float) -> "Readout":
         """Per-trajectory read-back of the kernel part's columns of ``acc`` (N, columns) at the end of

@@ -73,7 +73,7 @@ class BoutsConfig(Observable):
     scan_from: float = Field(default=2.0, ge=1, description="shortest candidate cutoff (smoothing windows)")
     gof_samples: int = Field(default=100, ge=0, le=10_000)
 
-    def check_run(self, duration, sample_dt):
+    def check_run(self, duration, sample_dt, observe):
         self.window_samples(sample_dt)
         if 3 * self.window > duration:
             raise ValueError(f"bouts.window = {self.window:g} leaves fewer than three smoothing blocks in the run "

@@ -25,7 +25,7 @@ class LyapunovConfig(Observable):
 
         return Lyapunov(self.d0, whole_samples("lyapunov.renorm", self.renorm, sample_dt))
 
-    def check_run(self, duration, sample_dt):
+    def check_run(self, duration, sample_dt, observe):
         whole_samples("lyapunov.renorm", self.renorm, sample_dt)
         if self.renorm > duration:
             raise ValueError(f"lyapunov.renorm = {self.renorm:g} is longer than the run (integrate.duration = "

@@ -57,7 +57,7 @@ class MSDConfig(Observable):
         longest = seg - 1 if self.max_lag is None else round(self.max_lag / sample_dt)
         return seg, log_lags(max(1, min(seg - 1, longest)), self.n_lags)
 
-    def check_run(self, duration, sample_dt):
+    def check_run(self, duration, sample_dt, observe):
         if self.segment > duration * (1 + 1e-12):
             raise ValueError(f"msd.segment = {self.segment:g} is longer than the run (integrate.duration = {duration:g}): "
                              "no segment would complete; use a segment of at most the duration (the paper: 1 << d << T)")

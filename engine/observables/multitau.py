@@ -42,7 +42,9 @@ class MultiTauConfig(Observable):
             out += [(i << h, h) for i in range(self.p // 2 + 1, self.p + 1)]
         return out
 
-    def check_run(self, duration, sample_dt):
+    def check_run(self, duration, sample_dt, observe):
+        if observe.msd is not None:  # the segment estimator fits the summary; these lags only make rows
+            return
         lags = np.array([lag for lag, _ in self.lag_table()]) * sample_dt
         lags_in_window("multitau.window", lags[lags <= duration * (1 + 1e-12)], self.window)
 

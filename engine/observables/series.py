@@ -35,7 +35,7 @@ class SeriesConfig(Observable):
 
         return Series(whole_samples("series.stride", self.stride, sample_dt), self.capacity)
 
-    def check_run(self, duration, sample_dt):
+    def check_run(self, duration, sample_dt, observe):
         whole_samples("series.stride", self.stride, sample_dt)
         if self.stride > duration:
             raise ValueError(f"series.stride = {self.stride:g} is longer than the run (integrate.duration = {duration:g}): "
