@@ -9,13 +9,9 @@ from __future__ import annotations
 from functools import lru_cache
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 
 from engine.store import RUN_ID, NAME, Store, StoreError, read_parquet, read_schema_names
-
-MAX_POINTS = 20_000
-"""Most points any figure ships to the browser; larger tables are aggregated or decimated on the server."""
 
 KEY_COLUMNS = {"summary": ("group", "energy"), "trajectories": ("group", "replica"), "msd": ("group", "lag"),
                "bouts": ("group", "t_lo"), "poincare": ("trajectory", "energy"), "series": ("trajectory", "time")}
@@ -71,12 +67,8 @@ class Data:
         return read_parquet(path, filters=[("group", "==", int(group))])
 
     def fit_window(self, ref: str) -> tuple[float, float] | None:
-        """The MSD fit window (time) the run used: the study's ``observe.msd`` window or its default
-        [d/20, d/2]; None when the segment estimator was off."""
-        from engine.study import Study
-
-        msd = Study.model_validate(self.manifest(ref).study).observe.msd
-        return msd.fit_window if msd is not None else None
+        """The fit window (time) the run's alpha was fitted on, as the run stored it (Manifest.fit_window)."""
+        return self.manifest(ref).fit_window
 
     def params(self, ref: str):
         """The run's model parameters from its manifest (the paper's if the manifest has none)."""
@@ -112,10 +104,3 @@ class Data:
 @lru_cache(maxsize=64)
 def _read(path: str, mtime_ns: int, columns: tuple | None = None) -> pd.DataFrame:
     return read_parquet(Path(path), columns)
-
-
-def decimate(df: pd.DataFrame, max_points: int = MAX_POINTS) -> pd.DataFrame:
-    """Every k-th row so that at most max_points remain."""
-    if len(df) <= max_points:
-        return df
-    return df.iloc[:: int(np.ceil(len(df) / max_points))]

@@ -15,11 +15,10 @@ import pandas as pd
 import plotly.graph_objects as go
 import plotly.io as pio
 
-from engine.analysis import line_splitting, spectra
+from engine.analysis import spectra
 from engine.observables.bouts import turning_points
-from reproduction.claims import D_SLOPE, REGIME_HIGH, REGIME_LOW
+from engine.paper import D_SLOPE, OMEGA_DEGENERATE, OMEGA_STRETCH, REGIME_HIGH, REGIME_LOW
 
-from .data import decimate
 
 TEMPLATE = "plotly_white+threebody"
 """Every figure's template: plotly_white, powers of ten (10^-4, not "100µ") on every axis, the legend in a
@@ -66,7 +65,6 @@ def _axis(column: str) -> dict:
     return dict(title=label(column), **(pi_ticks() if column in ANGLES else {}))
 
 
-
 def empty_figure(message: str) -> go.Figure:
     fig = go.Figure()
     fig.add_annotation(text=message, showarrow=False, x=0.5, y=0.5, xref="paper", yref="paper", font=dict(size=16))
@@ -95,7 +93,7 @@ def _family_text(df: pd.DataFrame, col: str) -> pd.Series:
     return df[col].map(lambda v: f"{symbol(col)} = {v:.4g}")
 
 
-def _series_key(df: pd.DataFrame, by: str = "run and family") -> pd.Series:
+def series_key(df: pd.DataFrame, by: str = "run and family") -> pd.Series:
     """The series each row belongs to.  ``by``: "run and family" (one series per run and, where a family
     column takes 2..MAX_FAMILIES values within a run, per family value), "run", or a column (one series
     per value of it, pooling the runs)."""
@@ -137,6 +135,13 @@ MAX_POINTS = 20_000
 """Points of one trace at most; a run with more groups is drawn as its median per energy."""
 
 
+def decimate(df: pd.DataFrame, max_points: int = MAX_POINTS) -> pd.DataFrame:
+    """Every k-th row so that at most max_points remain."""
+    if len(df) <= max_points:
+        return df
+    return df.iloc[:: int(np.ceil(len(df) / max_points))]
+
+
 def _per_energy(df: pd.DataFrame, col: str) -> pd.DataFrame:
     """Median of ``col`` and its 16-84% quantiles over the groups of each energy (the energy_target of a
     grid, or 500 bins of energy), for runs with more groups than MAX_POINTS."""
@@ -154,10 +159,10 @@ HOVER = ("group %{customdata[0]} of %{customdata[1]}<br>%{fullData.name}<br>E = 
 
 
 def _energy_traces(fig: go.Figure, summary: pd.DataFrame, col: str, by: str = "run and family") -> None:
-    """One trace per series (:func:`_series_key`) of ``col`` against energy with its interval; large runs
+    """One trace per series (:func:`series_key`) of ``col`` against energy with its interval; large runs
     as medians per energy."""
     ordered = summary.sort_values("energy")
-    for key, df in ordered.groupby(_series_key(ordered, by).to_numpy(), sort=False):
+    for key, df in ordered.groupby(series_key(ordered, by).to_numpy(), sort=False):
         df = df.dropna(subset=[col])
         if len(df) > MAX_POINTS:
             df = _per_energy(df, col)
@@ -176,7 +181,7 @@ def _energy_traces(fig: go.Figure, summary: pd.DataFrame, col: str, by: str = "r
 
 def alpha_energy_figure(summary: pd.DataFrame, log_x: bool = False, by: str = "run and family") -> go.Figure:
     """alpha(E) with bootstrap intervals widened by alpha_sys, one series per run and family (or per
-    value of ``by``: :func:`_series_key`), the paper's regimes shaded."""
+    value of ``by``: :func:`series_key`), the paper's regimes shaded."""
     if summary.empty or "alpha" not in summary:
         return empty_figure("no alpha in the selected runs")
     fig = go.Figure()
@@ -373,9 +378,9 @@ def spectrum_figure(series: pd.DataFrame) -> go.Figure:
         fig.add_trace(go.Scatter(x=omega[1:], y=p_theta[1:], mode="lines", name=f"theta, traj {key}"))
         fig.add_trace(go.Scatter(x=omega[1:], y=p_vel[1:], mode="lines", name=f"d theta/dt, traj {key}",
                                  line=dict(dash="dot")))
-    fig.add_vline(x=np.sqrt(1.5), line_dash="dash", line_color="red", annotation_text="√(3/2)")
+    fig.add_vline(x=OMEGA_DEGENERATE, line_dash="dash", line_color="red", annotation_text="√(3/2)")
     title = None
-    if nyquist < np.sqrt(3.0):
+    if nyquist < OMEGA_STRETCH:
         title = (f"warning: the strobe's Nyquist frequency π/Δt = {nyquist:.3g} is below the linear modes √(3/2) and √3; "
                  "they alias (store the series with a finer observe.series.stride)")
     fig.update_layout(xaxis_type="log", yaxis_type="log", xaxis_title=label("omega"), yaxis_title="power",
@@ -389,7 +394,7 @@ def nyquist_warning(series: pd.DataFrame) -> str | None:
         return None
     dt = float(series.groupby("trajectory").time.apply(lambda t: np.median(np.diff(t.to_numpy()))).max())
     return (f"The series is strobed every {dt:.3g}: its Nyquist frequency π/Δt = {np.pi / dt:.3g} is below the linear "
-            "modes √(3/2) and √3, which alias in the spectrum." if np.pi / dt < np.sqrt(3.0) else None)
+            "modes √(3/2) and √3, which alias in the spectrum." if np.pi / dt < OMEGA_STRETCH else None)
 
 
 def _shape_unit_vectors(one: pd.DataFrame, params=None) -> np.ndarray:
@@ -427,41 +432,6 @@ def long_exposure_figure(series: pd.DataFrame) -> go.Figure:
         fig.add_trace(go.Scattergl(x=series[f"x{m}"], y=series[f"y{m}"], mode="markers", name=f"mass {m}",
                                    marker=dict(size=2, color=colour, opacity=0.25)))
     fig.update_layout(xaxis_title="x", yaxis_title="y", yaxis_scaleanchor="x", template=TEMPLATE, height=520)
-    return fig
-
-
-def moments_figure(msd: pd.DataFrame, estimator: str = "segments") -> go.Figure:
-    """The fractional moments S_q(t) = <|theta(t0 + t) - theta(t0)|^q> against the lag (log-log), each
-    divided by its value at the first lag so that the slopes zeta(q) compare on one plot (SI Fig. MSD)."""
-    cols = [c for c in msd.columns if c.startswith("S_")] if not msd.empty else []
-    if not cols:
-        return empty_figure("no moments stored")
-    df = msd[msd.estimator == estimator] if "estimator" in msd else msd
-    df = df[df.group == df.group.iloc[0]].sort_values("lag")
-    fig = go.Figure()
-    for c in sorted(cols, key=lambda c: float(c[2:])):
-        y = df[c].to_numpy()
-        fig.add_trace(go.Scatter(x=df.lag, y=y / y[0], mode="lines+markers", name=f"q = {c[2:]}"))
-    fig.update_layout(xaxis_type="log", yaxis_type="log", xaxis_title=label("lag"), yaxis_title="S_q(t) / S_q(t₁)",
-                      template=TEMPLATE)
-    return fig
-
-
-def constvel_figure(table: pd.DataFrame) -> go.Figure:
-    """Measured mean rotation rate against eq. constVel, one point per initial condition, the identity line."""
-    if table.empty or not {"measured", "predicted"} <= set(table.columns):
-        return empty_figure("no low-energy run")
-    ratio = table.amplitude_2 / table.amplitude_1
-    fig = go.Figure(go.Scatter(
-        x=table.predicted, y=table.measured, mode="markers", marker=dict(color=ratio, showscale=True, size=9,
-                                                                           colorbar=dict(title="A2/A1")),
-        text=[f"A2/A1 = {r:.3g}, phi1 - phi2 = {np.mod(a - b, 2 * np.pi):.3g}"
-              for r, a, b in zip(ratio, table.phase_1, table.phase_2)], name="initial conditions"))
-    lim = float(np.nanmax(np.abs(table[["measured", "predicted"]].to_numpy()))) * 1.1
-    fig.add_trace(go.Scatter(x=[-lim, lim], y=[-lim, lim], mode="lines", name="eq. constVel",
-                             line=dict(dash="dash", color="black")))
-    fig.update_layout(xaxis_title="predicted rate (1/16) sqrt(3/2) A1 A2 sin(phi1 - phi2)",
-                      yaxis_title="measured theta1(T) / T", template=TEMPLATE)
     return fig
 
 
@@ -673,98 +643,4 @@ def comparison_figure(pairs: pd.DataFrame, names: tuple[str, str] = ("a", "b"), 
     fig.add_hline(y=0, line_color="gray")
     fig.update_layout(xaxis_title=label("energy"), yaxis_title=f"Δ{statistic} = {statistic}({names[1]}) − {statistic}({names[0]})",
                       template=TEMPLATE)
-    return fig
-
-
-def line_splitting_figure(series: pd.DataFrame, centre: float = np.sqrt(1.5), half_width: float = 0.25) -> go.Figure:
-    """The d theta/dt spectrum of each kept trajectory around ``centre`` (Welch, 4 segments; log power),
-    with its two strongest lines marked (engine.analysis.line_splitting; paper Fig. 2 b/f)."""
-    if series.empty:
-        return empty_figure("no series kept")
-    fig = go.Figure()
-    for key, one in series.groupby("trajectory"):
-        one = one.sort_values("time")
-        r = line_splitting(one.theta.to_numpy(), float(np.median(np.diff(one.time.to_numpy()))), centre, half_width)
-        name = f"E = {one.energy.iloc[0]:.3g}" if "energy" in one else f"trajectory {key}"
-        fig.add_trace(go.Scatter(x=r.omega, y=r.power, mode="lines", name=f"{name}: lines {r.omega_1:.4f}, {r.omega_2:.4f}"))
-    fig.add_vline(x=centre, line_dash="dash", line_color="red", annotation_text="√(3/2)")
-    fig.update_layout(yaxis_type="log", xaxis_title=label("omega"), yaxis_title="power of dθ₁/dt", template=TEMPLATE)
-    return fig
-
-
-def zeta_groups_figure(summary: pd.DataFrame) -> go.Figure:
-    """zeta(q) of each group in ``summary`` (one line each, named by E), with the uncorrelated walk's
-    zeta = q/2 and the ballistic zeta = q (SI fractional moments)."""
-    cols = sorted((c for c in summary.columns if c.startswith("zeta_") and c[5:6].isdigit()), key=lambda c: float(c[5:]))
-    if summary.empty or not cols:
-        return empty_figure("no fractional moments")
-    q = np.array([float(c[5:]) for c in cols])
-    fig = go.Figure()
-    for _, row in summary.iterrows():
-        fig.add_trace(go.Scatter(x=q, y=row[cols].to_numpy(float), mode="lines+markers",
-                                 name=f"E = {row.energy:.3g}, group {int(row.group)}, α = {row.alpha:.2f}"))
-    for slope, name, dash_ in ((0.5, "ζ = q/2 (uncorrelated walk)", "dash"), (1.0, "ζ = q (ballistic)", "dot")):
-        fig.add_trace(go.Scatter(x=[0, q.max()], y=[0, slope * q.max()], mode="lines", name=name,
-                                 line=dict(color="gray", dash=dash_)))
-    fig.update_layout(xaxis_title="moment order q", yaxis_title="ζ(q)", template=TEMPLATE)
-    return fig
-
-
-def rotation_rate_figure(rates: pd.DataFrame) -> go.Figure:
-    """Mean rotation rate theta1(T)/T per group against phi2 - phi1, one series per mass set (``masses``)."""
-    if rates.empty:
-        return empty_figure("no runs")
-    fig = go.Figure()
-    for masses, df in rates.groupby("masses", sort=False):
-        x = np.mod(df.phase_2 - df.phase_1, 2 * np.pi) if {"phase_1", "phase_2"} <= set(df.columns) else df.group
-        fig.add_trace(go.Scatter(x=x, y=df.rate, mode="markers+lines", name=f"masses {masses}"))
-    fig.add_hline(y=0, line_color="gray")
-    fig.update_layout(xaxis=dict(title="φ₂ − φ₁ [rad]", **pi_ticks()), yaxis_title=f"θ₁(T)/T [rad / {TIME}]",
-                      template=TEMPLATE)
-    return fig
-
-
-def reflection_rate_figure(rates: pd.DataFrame, threshold: float | None = None) -> go.Figure:
-    """Reflections per unit time against E (log scale; energies with none are left out), the collinear
-    threshold as a vertical line."""
-    df = rates[rates.rate > 0] if len(rates) else rates
-    if df.empty:
-        return empty_figure("no reflections")
-    fig = go.Figure(go.Scatter(x=df.energy, y=df.rate, mode="markers+lines", name="reflections per unit time",
-                               customdata=df.share_reflecting,
-                               hovertemplate="E = %{x:.4g}<br>%{y:.3g} per unit time<br>%{customdata:.0%} of the "
-                                             "trajectories reflect<extra></extra>"))
-    if threshold is not None:
-        fig.add_vline(x=threshold, line_dash="dash", line_color="black", annotation_text="collinear from E = 2/3")
-    fig.update_layout(xaxis_title=label("energy"), yaxis_title=f"reflections per {TIME}", yaxis_type="log",
-                      template=TEMPLATE)
-    return fig
-
-
-def lyapunov_energy_figure(summary: pd.DataFrame) -> go.Figure:
-    """The Lyapunov exponent of each row (a group or a trajectory) against E (log-log), one series per
-    run; rows with lambda <= 0 (regular, at round-off) are drawn at the axis floor."""
-    if summary.empty or "lyapunov" not in summary:
-        return empty_figure("no Lyapunov exponents")
-    fig = go.Figure()
-    floor = 1e-6
-    for key, df in summary.groupby(_series_key(summary, "run").to_numpy(), sort=False):
-        fig.add_trace(go.Scatter(x=df.energy, y=df.lyapunov.clip(lower=floor), mode="markers", name=str(key),
-                                 marker=dict(size=6, opacity=0.7)))
-    fig.update_layout(xaxis_title=label("energy"), yaxis_title=label("lyapunov"), xaxis_type="log", yaxis_type="log",
-                      template=TEMPLATE)
-    return fig
-
-
-def strobe_figure(table: pd.DataFrame) -> go.Figure:
-    """alpha of theta1 strobed in the unreflected orientation against alpha of the whole series, one point
-    per trajectory coloured by E, with the identity line."""
-    if table.empty:
-        return empty_figure("no series")
-    fig = go.Figure(go.Scatter(x=table.alpha, y=table.alpha_strobed, mode="markers", name="trajectories",
-                               marker=dict(size=9, color=table.energy, colorscale="Viridis", colorbar=dict(title="E"))))
-    lo, hi = float(min(table.alpha.min(), table.alpha_strobed.min())) - 0.05, float(max(table.alpha.max(),
-                                                                                         table.alpha_strobed.max())) + 0.05
-    fig.add_trace(go.Scatter(x=[lo, hi], y=[lo, hi], mode="lines", name="equal", line=dict(dash="dash", color="gray")))
-    fig.update_layout(xaxis_title="α, whole series", yaxis_title="α, strobed where w₃ > 0", template=TEMPLATE)
     return fig

@@ -43,14 +43,29 @@ class Status(enum.IntFlag):
         return cls(int(status)).message
 
 
+ENERGY_LIMIT = 0.1
+"""An energy error above this fraction of E0 flags a trajectory (engine.results.Status.INACCURATE_ENERGY).
+Why 10%: symplectic Euler conserves a modified energy, so its energy error oscillates, bounded, with a
+relative amplitude of about omega dt / 2 for the fastest mode (omega = sqrt 3): 0.9% at the paper's
+dt = 0.01 (0.5-2% measured), 8.7% at dt = 0.1 (7.65% measured: bounded, not flagged).  Above 10% the
+step resolves the stretch mode worse than ten samples per period (omega dt > 0.2), on the way to the
+instability at omega dt = 2, or the orbit passed a near-collision (dt = 1 at E = 0.3 gives 41%).  The flag
+marks such failures; it is not an accuracy criterion: accuracy is chosen with dt, and energy_error_max
+in the trajectories table (and the robustness studies) says what a dt gives."""
+MOMENTUM_LIMIT = 1e-4
+"""A drift of L or P above this flags a trajectory (engine.results.Status.MOMENTUM_DRIFT): a rigid rotation
+L / I ~ 3e-5 rad per unit time, 0.15 rad over the paper's segment of 5000 (f64 drifts ~1e-12, f32 with
+the projection ~5e-6)."""
+
+
 _MESSAGES = {Status.NON_FINITE: "the state became NaN or infinite; excluded from statistics",
              Status.UNDERSAMPLED: "r12 turned by more than pi/2 between two sample points, so near r12 = 0 that "
                                   "the turn cannot be certified (theta1 may be off by 2 pi); use a smaller "
                                   "integrate.sample_stride (1 follows near-collisions)",
-             Status.MOMENTUM_DRIFT: "L or P drifted by more than 1e-4 from its initial value (round-off; "
-                                    "engine.kernels.diagnostics); excluded from statistics",
-             Status.INACCURATE_ENERGY: "the energy error exceeded 10% of E: the time step is too large for this "
-                                       "energy (use a smaller integrate.dt); excluded from statistics"}
+             Status.MOMENTUM_DRIFT: f"L or P drifted by more than {MOMENTUM_LIMIT:.0e}".replace("e-0", "e-") + " from its initial value "
+                                    "(round-off; engine.kernels.diagnostics); excluded from statistics",
+             Status.INACCURATE_ENERGY: f"the energy error exceeded {ENERGY_LIMIT:.0%} of E: the time step is too large "
+                                       "for this energy (use a smaller integrate.dt); excluded from statistics"}
 
 DIAG_COLUMNS = ("energy0", "energy_error_max", "angular_momentum_max", "linear_momentum_max", "angular_momentum0",
                 "momentum0_x", "momentum0_y")

@@ -42,7 +42,7 @@ from .observables.poincare import crossings_table
 from .plan import ChunkSpec, Plan, plan
 from .model import Parameters
 from .results import CROSSING_COLUMNS, DIAG_EVERY, Checkpoint, DamagedCheckpoint, RunArrays, checkpoint_owner
-from .store import Manifest, RunLock, Store, atomic_write, atomic_write_bytes
+from .store import SCHEMA_VERSION, Manifest, RunLock, Store, atomic_write, atomic_write_bytes
 from .errors import RunError
 from .study import Study, StudyError
 from .tables import GroupStatistics
@@ -406,6 +406,7 @@ def _create_run(store: Store, study: Study, prep: Plan, label, overrides, study_
 
     def prepare(where: Path, run_id: str) -> None:
         made["manifest"] = Manifest(
+            schema_version=SCHEMA_VERSION, fits=study.fit_settings(),
             study_name=study.study.name, run_id=run_id, fingerprint=study.fingerprint(),
             study=study.model_dump(mode="json"), versions=_versions(), arch=it.arch, precision=it.precision,
             integrator=it.integrator, dt=it.dt, duration=it.duration, n_groups=int(len(prep.groups)),

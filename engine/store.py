@@ -19,6 +19,7 @@ import time
 from contextlib import contextmanager
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -129,14 +130,26 @@ def remove_temporary_files(run_dir: Path) -> list[Path]:
     return found
 
 
+SCHEMA_VERSION = 2
+"""The manifest's layout: 2 added ``schema_version`` and ``fits`` (the resolved settings the fits used);
+1 is every run written before, read through the same accessors (docs/store.md, "Runs outlive the code")."""
+
+EARLIER_WINDOW_FRACTION = (1 / 20, 1 / 2)
+"""The fit window of a schema-1 run that stored none: [d/20, d/2] of its segment, the default of every release
+that wrote schema 1 (frozen here: today's default may differ)."""
+
+
 class Manifest(BaseModel):
     """``manifest.json`` of a run: the study as run, versions, settings, status, progress and timings.
 
     Unknown keys (from a newer version) are kept; every reader (cli, dashboard, report) reads these
-    fields, never the JSON."""
+    fields and accessors, never the JSON, and nothing re-validates the stored study against today's
+    schema: a run written by an earlier release reads as it was written."""
 
     model_config = ConfigDict(extra="allow", validate_assignment=True)
 
+    schema_version: int = 1
+    """The manifest layout (SCHEMA_VERSION when written now; 1 for runs that predate the field)."""
     study_name: str
     run_id: str
     label: str | None = None
@@ -175,6 +188,10 @@ class Manifest(BaseModel):
     warnings: list[str] = []
     dask_traffic: dict | None = None
     """Pickled bytes the client sent to and received from Dask workers, and the slices run there."""
+    fits: dict | None = None
+    """The resolved settings the fits used (engine.study.Study.fit_settings): per observable (the MSD's
+    segment, lags, fit window and systematic windows; the bouts' smoothing window and cutoff rule), the
+    bootstrap, the motion classes' thresholds; None for runs of schema 1."""
 
     @property
     def ref(self) -> str:
@@ -186,6 +203,68 @@ class Manifest(BaseModel):
         """One line: arch, precision, integrator, dt, duration."""
         return (f"{self.arch}, {self.precision}, {self.integrator}, dt {self.dt}, "
                 f"T {self.duration if self.duration is None else format(self.duration, 'g')}")
+
+    @property
+    def integration(self) -> tuple[str | None, float, str | None]:
+        """(integrator, dt, precision): what the robustness comparisons vary."""
+        return self.integrator, float(self.dt if self.dt is not None else "nan"), self.precision
+
+    @property
+    def variant(self) -> str:
+        """``integrator dt=DT precision``: the run's integration in a legend or a sentence."""
+        integrator, dt, precision = self.integration
+        return f"{integrator} dt={dt:g} {precision}"
+
+    def observable(self, name: str) -> dict | None:
+        """The settings the run used for observable ``name``, None if it was off: the resolved ones it
+        stored (schema 2), else its study section as stored, raw (schema 1)."""
+        if self.fits is not None:
+            return (self.fits.get("observe") or {}).get(name)
+        section = (self.study.get("observe") or {}).get(name)
+        return dict(section) if isinstance(section, dict) else None
+
+    @property
+    def segment(self) -> float:
+        """The MSD segment d (time), NaN without the segment estimator."""
+        msd = self.observable("msd")
+        return float(msd.get("segment", "nan")) if msd else float("nan")
+
+    @property
+    def fit_window(self) -> tuple[float, float] | None:
+        """The window (time) alpha was fitted on: the segment estimator's, else the multi-tau one's; None if
+        neither ran.  A schema-1 run without a window of its own used [d/20, d/2] (EARLIER_WINDOW_FRACTION)."""
+        for name in ("msd", "multitau"):
+            cfg = self.observable(name)
+            if cfg is None:
+                continue
+            window = cfg.get("fit_window") or cfg.get("window")
+            if window:
+                return float(window[0]), float(window[1])
+            if name == "msd" and np.isfinite(self.segment):
+                return self.segment * EARLIER_WINDOW_FRACTION[0], self.segment * EARLIER_WINDOW_FRACTION[1]
+        return None
+
+    @property
+    def bout_window(self) -> float | None:
+        """The bouts' smoothing window (time) as the run used it, None without bouts."""
+        bouts = self.observable("bouts")
+        if bouts is None:
+            return None
+        value = bouts.get("smoothing_window", bouts.get("window"))
+        return float(value) if value is not None else None
+
+    @property
+    def family(self) -> str:
+        """The initial-condition family of the study as run."""
+        return (self.study.get("initial") or {}).get("family", "normal_modes")
+
+    @property
+    def replicas(self) -> int | None:
+        return (self.study.get("initial") or {}).get("replicas")
+
+    @property
+    def description(self) -> str | None:
+        return (self.study.get("study") or {}).get("description") or None
 
     @property
     def model(self) -> dict:
@@ -270,8 +349,7 @@ run directory)."""
 def _study_columns(m: "Manifest") -> dict:
     """The catalogue columns read from the study as run: its description, the replicas per group and
     the ``--set`` overrides it was run with (joined by "; ")."""
-    return {"description": m.study.get("study", {}).get("description") or None,
-            "replicas": m.study.get("initial", {}).get("replicas"),
+    return {"description": m.description, "replicas": m.replicas,
             "overrides": "; ".join(m.overrides) if m.overrides else None}
 
 

@@ -211,6 +211,21 @@ class Study(_Strict):
     def observe_config(self) -> ObserveConfig:
         return self.observe.to_config()
 
+    def fit_settings(self) -> dict:
+        """What the run's fits use, resolved (a run's manifest keeps it as ``fits``, so that the run reads
+        the same after the code changes): each observable's settings on the sample grid (the MSD's lags,
+        fit window and the windows of its systematic; the bouts' smoothing window and cutoff rule), the
+        bootstrap, the motion classes and the flags' thresholds."""
+        from . import analysis, regimes
+        from .results import ENERGY_LIMIT, MOMENTUM_LIMIT
+
+        return {"observe": self.observe_config().resolved(self.integrate.sample_dt),
+                "bootstrap": {"n_boot": self.run.n_boot, "seed": self.initial.seed, "interval": 0.95,
+                              "over": "trajectories of a group"},
+                "classes": {"ballistic_from": regimes.BALLISTIC_FROM, "diffusive_within": regimes.DIFFUSIVE_WITHIN,
+                            "systematic_scales": list(analysis.SYSTEMATIC_SCALES)},
+                "flags": {"energy_error": ENERGY_LIMIT, "momentum_drift": MOMENTUM_LIMIT}}
+
     def params(self):
         from .model import Parameters
 

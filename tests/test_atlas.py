@@ -7,7 +7,7 @@ from scipy import stats
 
 from dashboard import figures
 from engine import atlas, regimes
-from reproduction import claims as C
+from claims.synthetic import atlas_summary as synthetic
 
 DURATION = 1e5
 
@@ -21,18 +21,6 @@ def test_classes_at_their_thresholds():
     assert bound == pytest.approx(10 * np.log(1e5) / 1e5)
     lam = pd.DataFrame({"lyapunov": [bound / 2, bound * 2, np.nan]})
     assert list(regimes.regular(lam, DURATION)) == [True, False, False]
-
-
-def synthetic(counts: dict[float, dict[str, int]], lam_regular=1e-4, lam_chaotic=0.05) -> pd.DataFrame:
-    """A summary with the given number of samples per (energy, alpha value); ballistic ones regular."""
-    alpha_of = {"ballistic": 2.0, "Levy-like": 1.5, "diffusive": 1.0, "non-rotating": 0.1}
-    rows = []
-    for e, per in counts.items():
-        for regime, n in per.items():
-            rows += [dict(energy_target=e, energy=e, alpha=alpha_of[regime], rms_turn=0.5 if regime == "non-rotating" else 20,
-                          lyapunov=lam_regular if regime in ("ballistic", "non-rotating") else lam_chaotic)] * n
-    df = pd.DataFrame(rows)
-    return df.assign(group=np.arange(len(df)))
 
 
 def test_regime_fractions_count_every_class_with_exact_intervals():
@@ -62,20 +50,10 @@ def test_energy_explains_all_or_nothing():
     assert 0.4 < atlas.energy_explains(half)[0] < 0.6  # equal variance from E and from noise
 
 
-def test_outliers_and_the_island_claim():
+def test_outliers_are_the_minority_class_of_their_energy():
     counts = {0.5: {"Levy-like": 40, "ballistic": 8}, 1.0: {"diffusive": 40, "ballistic": 6}, 0.2: {"ballistic": 30}}
-    table = atlas.classified(synthetic(counts), DURATION)
-    odd = atlas.outliers(table)
+    odd = atlas.outliers(atlas.classified(synthetic(counts), DURATION))
     assert len(odd) == 14 and set(odd.regime.astype(str)) == {"ballistic"}
-    energy, islands = C.atlas_claims(table, "test")
-    assert islands.verdict == C.AGREES and "14 of 14" in islands.ours
-    assert energy.verdict == C.AGREES  # the classes are set by the energy but for 14 of 134
-    chaotic = atlas.classified(synthetic(counts, lam_regular=0.05), DURATION)
-    assert C.atlas_claims(chaotic)[1].verdict == C.DISAGREES
-    few = atlas.classified(synthetic({0.5: {"Levy-like": 40, "ballistic": 2}, 1.0: {"diffusive": 40}}), DURATION)
-    assert C.atlas_claims(few)[1].verdict == C.NO_DATA
-    mixed = atlas.classified(synthetic({e: {"Levy-like": 20, "ballistic": 20} for e in (0.4, 0.5, 0.6)}), DURATION)
-    assert C.atlas_claims(mixed)[0].verdict == C.DISAGREES  # alpha varies as much within energies as across
 
 
 def test_crossings_take_their_trajectorys_value():

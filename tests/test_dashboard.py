@@ -89,22 +89,6 @@ def test_shape_sphere_path_is_on_the_unit_sphere_and_exposure_has_three_masses()
     assert len(figures.long_exposure_figure(df).data) == 3
 
 
-def test_moments_figure_normalises_each_moment_at_the_first_lag():
-    lags = np.array([10.0, 100.0, 1000.0])
-    msd = pd.DataFrame({"group": 0, "estimator": "segments", "lag": lags, "S_1": lags ** 0.9, "S_2": 3 * lags ** 1.8})
-    fig = figures.moments_figure(pd.concat([msd, msd.assign(estimator="multitau", S_2=0.0)]))
-    assert [t.name for t in fig.data] == ["q = 1", "q = 2"]  # sorted by q, the segment estimator only
-    np.testing.assert_allclose(fig.data[1].y, (lags / 10) ** 1.8)
-
-
-def test_constvel_figure_puts_measured_against_predicted():
-    table = pd.DataFrame({"predicted": [-1e-3, 0.0, 1e-3], "measured": [-1.1e-3, 1e-5, 0.9e-3], "amplitude_1": 0.1,
-                          "amplitude_2": [0.1, 0.2, 0.1], "phase_1": [4.7, 0.0, 1.57], "phase_2": 0.0})
-    fig = figures.constvel_figure(table)
-    assert list(fig.data[0].x) == [-1e-3, 0.0, 1e-3] and list(fig.data[0].y) == [-1.1e-3, 1e-5, 0.9e-3]
-    assert fig.data[1].x[0] == -fig.data[1].x[1] == -fig.data[1].y[1]  # the identity line, symmetric
-
-
 def test_conventions_colour_by_log_colours_and_a_slope_line_that_stays_positive():
     """Axis titles carry symbols and units; psi1 is ticked in multiples of pi; D on a map is log10; a
     colour-by column pools the runs; the D slope line never goes below half the smallest D (log axes)."""
@@ -154,8 +138,7 @@ def test_sections_turning_points_spectra_and_comparison_figures(rng):
 def test_empty_inputs_give_a_message_not_an_error():
     for fig in (figures.alpha_energy_figure(pd.DataFrame()), figures.nu_alpha_figure(pd.DataFrame()),
                 figures.poincare_figure(pd.DataFrame()), figures.theta_figure(pd.DataFrame()),
-                figures.spectrum_figure(pd.DataFrame()), figures.moments_figure(pd.DataFrame()),
-                figures.constvel_figure(pd.DataFrame()), figures.msd_fit_figure(pd.DataFrame(), None, None),
+                figures.spectrum_figure(pd.DataFrame()), figures.msd_fit_figure(pd.DataFrame(), None, None),
                 figures.zeta_figure(None), figures.bouts_figure(pd.DataFrame(), None),
                 figures.nu_scan_figure(pd.DataFrame(), None), figures.poincare_panels_figure(pd.DataFrame()),
                 figures.turning_points_figure(pd.DataFrame(), 10.0), figures.comparison_figure(pd.DataFrame())):

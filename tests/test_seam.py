@@ -188,40 +188,73 @@ def test_unknown_or_mistyped_observables_are_refused():
 
 # ----------------------------------------------------------------------------- layering
 
-ANALYSIS_LAYER = ["engine.study", "engine.observables", "engine.tables", "engine.analysis", "engine.results",
-                  "engine.plan", "engine.store", "engine.model", "engine.initial", "reproduction.claims",
-                  "reproduction.report", "dashboard.data", "dashboard.figures"]
+DEVICE_SIDE = {"kernels", "ensemble", "backend", "runner", "executors", "api", "replay", "cli"}
+"""engine's modules that drive Taichi (or import those that do); every other file of engine/, and every
+file of reproduction/ and dashboard/, is the analysis layer."""
+
+
+def _analysis_files() -> list[Path]:
+    engine = [p for p in sorted((ROOT / "engine").rglob("*.py"))
+              if p.relative_to(ROOT / "engine").parts[0].removesuffix(".py") not in DEVICE_SIDE]
+    return engine + sorted((ROOT / "reproduction").rglob("*.py")) + sorted((ROOT / "dashboard").rglob("*.py"))
+
+
+def _module(path: Path) -> str:
+    parts = path.relative_to(ROOT).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
 def test_the_analysis_layer_does_not_load_taichi():
-    code = ("import sys\n" + "".join(f"import {m}\n" for m in ANALYSIS_LAYER) +
+    """Importing every module of the analysis layer (the files of the tree, dashboard pages aside: Dash
+    registers those itself) and reading a study loads no Taichi."""
+    modules = [_module(p) for p in _analysis_files() if "pages" not in p.parts]
+    code = ("import sys\n" + "".join(f"import {m}\n" for m in modules) +
             "from engine import study\nstudy.load('tests/studies/tiny.toml').observe_config()\n"
             "print('taichi' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "False"
+    assert len(modules) > 40 and "engine.tails" in modules and "reproduction.claims.levy" in modules
 
 
-def _module_level_imports(path: Path):
+def _imports(path: Path, module_level_only: bool = False):
+    """(importing module, imported name) of a file, absolute names (relative imports resolved)."""
     tree = ast.parse(path.read_text())
-    for node in tree.body:
+    package = _module(path).split(".") if path.name == "__init__.py" else _module(path).split(".")[:-1]
+    nodes = tree.body if module_level_only else ast.walk(tree)
+    for node in nodes:
         if isinstance(node, ast.Import):
             yield from (a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom):
-            yield ("." * node.level) + (node.module or "")
+            base = package[: len(package) - node.level + 1] if node.level else []
+            yield ".".join(base + ([node.module] if node.module else []))
 
 
 def test_analysis_never_imports_kernels_at_module_level():
     """The rule of docs/architecture.md: fits, tables, claims, store and dashboard import neither
-    Taichi nor the kernels nor the device-side ensemble (an observable's build() imports its kernel part
-    lazily, when a run needs it)."""
-    files = [ROOT / "engine" / f for f in ("study.py", "tables.py", "analysis.py", "results.py", "plan.py",
-                                            "store.py", "model.py", "initial.py", "microcanonical.py", "regimes.py", "atlas.py")]
-    files += sorted((ROOT / "engine" / "observables").glob("*.py"))
-    files += sorted((ROOT / "reproduction").glob("*.py")) + sorted((ROOT / "dashboard").rglob("*.py"))
-    for path in files:
-        for name in _module_level_imports(path):
-            assert not any(bad in name for bad in ("taichi", "kernels", "ensemble", "runner", "api")), (path, name)
+    Taichi nor the kernels nor the device-side modules at module level (an observable's build() imports
+    its kernel part lazily, when a run needs it)."""
+    for path in _analysis_files():
+        for name in _imports(path, module_level_only=True):
+            parts = name.split(".")
+            assert parts[0] != "taichi" and not (parts[0] == "engine" and len(parts) > 1 and parts[1] in DEVICE_SIDE), \
+                (path, name)
+
+
+def test_the_dashboard_never_imports_the_report_and_the_report_only_the_dashboards_figures():
+    """The dashboard and the report read runs; the dashboard never imports reproduction (anywhere in a
+    file), and the report draws with the dashboard's pure figure functions only (never its app, pages,
+    state or data layer)."""
+    for path in sorted((ROOT / "dashboard").rglob("*.py")):
+        assert not [n for n in _imports(path) if n.split(".")[0] == "reproduction"], path
+    for path in sorted((ROOT / "reproduction").rglob("*.py")):
+        used = {n for n in _imports(path) if n.split(".")[0] == "dashboard"}
+        assert used <= {"dashboard", "dashboard.figures"}, (path, used)
+        if "dashboard" in used:  # `from dashboard import figures`
+            tree = ast.parse(path.read_text())
+            names = {a.name for node in ast.walk(tree) if isinstance(node, ast.ImportFrom) and node.module == "dashboard"
+                     for a in node.names}
+            assert names <= {"figures"}, (path, names)
 
 
 # ----------------------------------------------------------------------------- results and store types

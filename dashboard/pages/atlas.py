@@ -53,7 +53,7 @@ def _runs(families) -> list[str]:
     for study, run_id in zip(cat.study, cat.run_id):
         ref = f"{study}/{run_id}"
         try:
-            family = (data.manifest(ref).study or {}).get("initial", {}).get("family", "normal_modes")
+            family = data.manifest(ref).family
         except StoreError:
             continue
         if family in families:

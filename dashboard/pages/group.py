@@ -73,14 +73,16 @@ def _flag(row, name) -> bool:
     return isinstance(value, (bool, np.bool_)) and bool(value)
 
 
-def fit_text(row) -> str:
-    """The group's fits in words: alpha with both errors, the coefficients, and the tail."""
+def fit_text(row, window=None) -> str:
+    """The group's fits in words: alpha with both errors and the ``window`` it was fitted on (as the run
+    stored it), the coefficients, and the tail."""
     def f(x):
         return f"{x:.4g}" if x is not None and np.isfinite(x) else "n/a"
 
     lines = [f"E = {f(row.energy)}, {int(row.n_trajectories)} trajectories ({int(row.n_excluded)} excluded)"]
     if "alpha" in row:
-        lines.append(f"alpha = {f(row.alpha)} [{f(row.alpha_lo)}, {f(row.alpha_hi)}] (95% bootstrap) "
+        fitted = f" on [{f(window[0])}, {f(window[1])}]" if window else ""
+        lines.append(f"alpha = {f(row.alpha)}{fitted} [{f(row.alpha_lo)}, {f(row.alpha_hi)}] (95% bootstrap) "
                      f"+- {f(row.get('alpha_sys'))} (window: {f(row.get('alpha_shorter'))} shorter, "
                      f"{f(row.get('alpha_longer'))} longer)"
                      + ("; the bootstrap interval has collapsed (replicas never separated)"
@@ -93,14 +95,6 @@ def fit_text(row) -> str:
                      f"fit p = {f(row.get('nu_gof_p'))}; against a log-normal R = {f(row.get('nu_lr_lognormal'))} "
                      f"(p = {f(row.get('nu_lr_p'))}); Levy walk: 3 - nu = {f(3 - row.nu)}")
     return "\n".join(lines)
-
-
-def bout_window(manifest) -> float | None:
-    """The bouts' smoothing window (time) of the run, None when it had no bouts observer."""
-    from engine.study import Study
-
-    bouts = Study.model_validate(manifest.study).observe.bouts
-    return bouts.window if bouts is not None else None
 
 
 @callback(Output("gr-fit", "children"), Output("gr-links", "children"), Output("gr-msd", "figure"),
@@ -117,7 +111,7 @@ def update(group, url, refs):
         row = summary[summary.group == group].iloc[0]
         msd, bouts = data.group_rows(ref, "msd", group), data.group_rows(ref, "bouts", group)
         series = data.group_rows(ref, "series", group)
-        window, smoothing = data.fit_window(ref), bout_window(data.manifest(ref))
+        window, smoothing = data.fit_window(ref), data.manifest(ref).bout_window
     except (StoreError, ValueError) as e:
         msg = figures.empty_figure(f"refused: {e}" if not isinstance(e, StoreError) else str(e))
         return "", "", msg, msg, msg, msg, msg
@@ -127,7 +121,7 @@ def update(group, url, refs):
             figures.turning_points_figure(series, smoothing))
     link = dcc.Link("θ₁(t), spectra and shape of this group's trajectory", href=f"/trajectory?run={ref}&group={group}",
                     id="gr-trajectory-link") if len(series) else ""
-    return (fit_text(row), link, *(state.hold(f, [ref], group) for f in figs))
+    return (fit_text(row, window), link, *(state.hold(f, [ref], group) for f in figs))
 
 
 def _rows(name):

@@ -4,7 +4,8 @@ import dash
 from dash import Input, Output, State, callback, dcc, html
 
 from dashboard import components, figures, state
-from dashboard.data import StoreError, decimate
+from dashboard.data import StoreError
+from dashboard.figures import decimate
 
 dash.register_page(__name__, path="/trajectory", name="Trajectory", order=6)
 

@@ -16,6 +16,7 @@ surface between projections (the same correction a RATTLE-type step applies to a
 """
 import taichi as ti
 
+from ..results import ENERGY_LIMIT, MOMENTUM_LIMIT
 from .layout import column, stored
 
 NON_FINITE = 1
@@ -24,19 +25,6 @@ MOMENTUM_DRIFT = 4
 """Status bit (engine.results.Status.MOMENTUM_DRIFT): |L - L0| or |P - P0| exceeded MOMENTUM_LIMIT."""
 INACCURATE_ENERGY = 8
 """Status bit (engine.results.Status.INACCURATE_ENERGY): |E - E0| exceeded ENERGY_LIMIT |E0|."""
-ENERGY_LIMIT = 0.1
-"""An energy error above this fraction of E0 flags a trajectory (engine.results.Status.INACCURATE_ENERGY).
-Why 10%: symplectic Euler conserves a modified energy, so its energy error oscillates, bounded, with a
-relative amplitude of about omega dt / 2 for the fastest mode (omega = sqrt 3): 0.9% at the paper's
-dt = 0.01 (0.5-2% measured), 8.7% at dt = 0.1 (7.65% measured: bounded, not flagged).  Above 10% the
-step resolves the stretch mode worse than ten samples per period (omega dt > 0.2), on the way to the
-instability at omega dt = 2, or the orbit passed a near-collision (dt = 1 at E = 0.3 gives 41%).  The flag
-marks such failures; it is not an accuracy criterion: accuracy is chosen with dt, and energy_error_max
-in the trajectories table (and the robustness studies) says what a dt gives."""
-MOMENTUM_LIMIT = 1e-4
-"""A drift of L or P above this flags a trajectory (engine.results.Status.MOMENTUM_DRIFT): a rigid rotation
-L / I ~ 3e-5 rad per unit time, 0.15 rad over the paper's segment of 5000 (f64 drifts ~1e-12, f32 with
-the projection ~5e-6)."""
 
 
 def make_diagnostics(real, potential, lanes: int):

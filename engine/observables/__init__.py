@@ -80,6 +80,10 @@ class ObserveConfig:
         for cfg in self:
             cfg.check_run(duration, sample_dt, self)
 
+    def resolved(self, sample_dt: float) -> dict:
+        """Every observable's settings as a run uses them (:meth:`Observable.resolved`), by name."""
+        return {cfg.name: cfg.resolved(sample_dt) for cfg in self}
+
     def build(self, sample_dt: float, params) -> "Observers":
         """The kernel parts for sample interval ``sample_dt`` (= dt * sample_stride), columns assigned."""
         kernels = {c.name: c.build(sample_dt, params) for c in self}

@@ -63,6 +63,13 @@ class Observable(Strict):
         lost to a fit (a segment longer than the run, a fit window without two lags).  The default
         checks nothing."""
 
+    def resolved(self, sample_dt: float) -> dict:
+        """The settings as a run uses them, for its manifest (engine.store.Manifest.fits): every key of
+        the config with its defaults filled in, and what they resolve to on the sample grid.  A stored run
+        then reads the same after the code changes (its fit window is not recomputed from today's
+        defaults).  Subclasses add what they resolve."""
+        return self.model_dump(mode="json")
+
     def readout(self, kernel, acc: np.ndarray, result, sample_dt: float) -> "Readout":
         """Per-trajectory read-back of the kernel part's columns of ``acc`` (N, columns) at the end of
         ``result`` (an engine.results.EnsembleResult)."""

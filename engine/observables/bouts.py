@@ -73,6 +73,14 @@ class BoutsConfig(Observable):
     scan_from: float = Field(default=2.0, ge=1, description="shortest candidate cutoff (smoothing windows)")
     gof_samples: int = Field(default=100, ge=0, le=10_000)
 
+    def resolved(self, sample_dt):
+        block = self.window_samples(sample_dt) * sample_dt
+        cutoff = (f"fixed at t_min = {self.t_min:g}" if self.t_min is not None else
+                  f"chosen per group by least KS distance among bin edges from {self.scan_from * block:g} "
+                  f"({self.scan_from:g} smoothing windows) on")
+        return super().resolved(sample_dt) | {"smoothing_window": block, "cutoff_rule": cutoff,
+                                              "min_tail": tails.MIN_TAIL}
+
     def check_run(self, duration, sample_dt, observe):
         self.window_samples(sample_dt)
         if 3 * self.window > duration:

@@ -64,6 +64,14 @@ class MSDConfig(Observable):
         lags_in_window("msd.window" if self.window is not None else f"msd.window (default [d/20, d/2] of segment "
                        f"{self.segment:g})", np.array(self.segment_and_lags(sample_dt)[1]) * sample_dt, self.fit_window)
 
+    def resolved(self, sample_dt):
+        from ..analysis import systematic_windows
+
+        seg, lags = self.segment_and_lags(sample_dt)
+        return super().resolved(sample_dt) | {"segment": seg * sample_dt, "lags": [lag * sample_dt for lag in lags],
+                                              "fit_window": list(self.fit_window),
+                                              "systematic_windows": [list(w) for w in systematic_windows(self.fit_window)]}
+
     def build(self, sample_dt, params):
         from ..kernels.observers import SegmentMoments
 

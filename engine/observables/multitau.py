@@ -42,6 +42,13 @@ class MultiTauConfig(Observable):
             out += [(i << h, h) for i in range(self.p // 2 + 1, self.p + 1)]
         return out
 
+    def resolved(self, sample_dt):
+        from ..analysis import systematic_windows
+
+        return super().resolved(sample_dt) | {"lags": sorted(lag * sample_dt for lag, _ in self.lag_table()),
+                                              "fit_window": list(self.window),
+                                              "systematic_windows": [list(w) for w in systematic_windows(self.window)]}
+
     def check_run(self, duration, sample_dt, observe):
         if observe.msd is not None:  # the segment estimator fits the summary; these lags only make rows
             return

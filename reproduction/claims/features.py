@@ -1,0 +1,70 @@
+"""Features of kept series that more than one claim reads: the spectrum's peak and slope, the bouts'
+speeds, their means over the replicas of a group, and a run's series joined to its summary."""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from engine import comparison
+from engine.analysis import lowest_decade, spectra, spectral_slope
+
+MIN_SPEED_BOUTS = 5
+"""Completed bouts a kept series needs for its median bout speed to count."""
+MIN_REPLICAS = 3
+"""Kept replicas a group needs in both runs for its features to be compared."""
+
+
+def series_with(run, *columns: str) -> pd.DataFrame:
+    """The run's kept series with the named summary columns of each trajectory's group (NaN if absent)."""
+    series, summary = run.table("series"), run.table("summary")
+    summary = summary.set_index("group") if "group" in summary else summary
+    for c in columns if len(series) else ():
+        series[c] = series.group.map(summary[c]) if c in summary else np.nan
+    return series
+
+
+def spectrum_features(one: pd.DataFrame) -> tuple[float, float, float, float]:
+    """Of one trajectory's series: the peak of the d theta/dt spectrum over 0.5 < omega < 3, the theta
+    spectrum's slope over the lowest decade resolved, and that decade (lo, hi)."""
+    one = one.sort_values("time")
+    omega, p_theta, p_vel = spectra(one.theta.to_numpy(), float(np.median(np.diff(one.time.to_numpy()))))
+    band = (omega > 0.5) & (omega < 3)
+    lo, hi = lowest_decade(omega)
+    return float(omega[band][np.argmax(p_vel[band])]), spectral_slope(omega, p_theta, lo, hi), lo, hi
+
+
+def bout_speeds(one: pd.DataFrame, window: float) -> np.ndarray:
+    """The angular speed of each completed bout of one kept series: |theta change| / duration between
+    successive turning points (engine.observables.bouts.turning_points, smoothing ``window`` in time).
+    The turning points are resolved at the window, so a bout of length T reads slow by up to window / T:
+    a bias common to the runs compared."""
+    from engine.observables.bouts import turning_points
+
+    one = one.sort_values("time")
+    t, theta = one.time.to_numpy(), one.theta.to_numpy()
+    turns = turning_points(theta, max(1, round(window / float(np.median(np.diff(t))))))
+    return np.abs(np.diff(theta[turns])) / np.diff(t[turns]) if turns.size > 1 else np.zeros(0)
+
+
+def replica_features(series: pd.DataFrame, window: float) -> pd.DataFrame:
+    """Per group of kept series (observe.series.replicas of them): the replicas' mean velocity peak,
+    lowest-decade slope and median bout speed (``peak``, ``slope``, ``speed``), each with a 95% interval
+    mean +- Z95 s / sqrt(n) over its n replicas (``_lo``, ``_hi``; NaN below MIN_REPLICAS), ``n`` and
+    ``energy`` where the series has it.  A bout speed counts only from a series with MIN_SPEED_BOUTS
+    completed bouts.  One chaotic trajectory's features scatter from replica to replica, so a change of
+    integrator (a different trajectory) is judged against that scatter."""
+    rows = []
+    for (g, trajectory), one in series.groupby(["group", "trajectory"]):
+        peak, slope, _, _ = spectrum_features(one)
+        speeds = bout_speeds(one, window)
+        rows.append({"group": g, "peak": peak, "slope": slope,
+                     "speed": float(np.median(speeds)) if speeds.size >= MIN_SPEED_BOUTS else np.nan,
+                     "energy": one.energy.iloc[0] if "energy" in one else np.nan})
+    per = pd.DataFrame(rows, columns=["group", "peak", "slope", "speed", "energy"])
+    out = per.groupby("group").agg(energy=("energy", "first"), n=("peak", "size"))
+    for c in ("peak", "slope", "speed"):
+        grouped = per.groupby("group")[c]
+        mean, sem, n = grouped.mean(), grouped.sem(), grouped.count()
+        half = np.where(n >= MIN_REPLICAS, comparison.Z95 * sem, np.nan)
+        out[c], out[f"{c}_lo"], out[f"{c}_hi"] = mean, mean - half, mean + half
+    return out.reset_index()

@@ -1,0 +1,147 @@
+"""Paper Fig. 2 (studies/paper_fig2_trajectories): theta(t), its spectra and the long exposures at five
+energies; the degenerate line sqrt(3/2), the omega^-2 slope at E = 0.62 and the beat at E = 0.28."""
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from dashboard import figures as plots
+from dashboard.figures import decimate
+from engine.analysis import line_splitting, spectra, spectral_slope
+from engine.paper import OMEGA_DEGENERATE
+
+from .base import NO_DATA, Claim, register, verdict
+from .features import series_with, spectrum_features
+
+STUDIES = ("paper_fig2_trajectories",)
+FIGURE_POINTS = 20_000
+"""Points of a theta(t) or long-exposure figure at most (every k-th sample)."""
+
+
+def spectrum_claims(series: pd.DataFrame, source: str = "") -> list[Claim]:
+    """Fig. 2 e-h: at E = 0.02 the spectrum peaks at the degenerate frequency sqrt(3/2); at E = 0.62 it
+    has an omega^-2 slope (Brownian motion) and still a peak near sqrt(3/2).
+
+    Ours: Welch spectra (engine.analysis.spectra, the longest segments that give 8, so the lowest
+    frequencies the run resolves) of the kept series of the E = 0.02 and the E = 0.62 trajectory
+    (``series`` needs an ``energy`` column; an ``alpha`` column, the group's MSD exponent on the long
+    window, adds the Levy-walk expectation S(omega) ~ omega^-(1 + alpha)).  The peak is the maximum of
+    the angular-velocity spectrum over 0.5 < omega < 3; the slope is a least-squares line of log P_theta
+    against log omega over the lowest decade resolved (engine.analysis.lowest_decade), shown beside the
+    slopes over the next decade and over 0.01 < omega < 0.3 (the band dependence).  Criteria: peak
+    within 5% of sqrt(3/2) at E = 0.02 and 10% at 0.62 (the paper's "around"); slope within 0.3 of -2."""
+    if series.empty or "energy" not in series:
+        return [Claim("spectra", "peak at sqrt(3/2); omega^-2 slope", "no series kept", "", NO_DATA, source)]
+    out = []
+    by_energy = {e: g.sort_values("time") for e, g in series.groupby(series.energy.round(4))}
+    for e_paper, tol in ((0.02, 0.05), (0.62, 0.10)):
+        e = min(by_energy, key=lambda x: abs(x - e_paper))
+        if abs(e - e_paper) > 0.01:
+            out.append(Claim("spectra", f"peak near sqrt(3/2) at E = {e_paper}", f"no series at E = {e_paper}",
+                             f"within {tol:.0%}", NO_DATA, source))
+            continue
+        one = by_energy[e][by_energy[e].trajectory == by_energy[e].trajectory.iloc[0]]
+        peak, slope, lo, hi = spectrum_features(one)
+        out.append(Claim("spectra", f"E = {e_paper}: spectrum peaks at the degenerate frequency sqrt(3/2) = 1.225",
+                         f"peak of the d theta/dt spectrum at omega = {peak:.4g}", f"within {tol:.0%} of sqrt(3/2)",
+                         verdict(abs(peak / OMEGA_DEGENERATE - 1) <= tol), source))
+        if e_paper == 0.62:
+            omega, p_theta, _ = spectra(one.theta.to_numpy(), float(np.median(np.diff(one.time.to_numpy()))))
+            bands = f"; next decade {spectral_slope(omega, p_theta, hi, 10 * hi):.3g}, 0.01-0.3: " \
+                    f"{spectral_slope(omega, p_theta, 0.01, 0.3):.3g}"
+            levy = (f"; a Levy walk with this run's alpha = {one.alpha.iloc[0]:.3g} has -(1 + alpha) = "
+                    f"{-1 - one.alpha.iloc[0]:.3g}" if "alpha" in one and np.isfinite(one.alpha.iloc[0]) else "")
+            out.append(Claim("spectra", "E = 0.62: the theta spectrum has an omega^-2 slope (Brownian motion)",
+                             f"slope {slope:.3g} over the lowest decade resolved, {lo:.2g} < omega < {hi:.2g}{bands}{levy}",
+                             "within 0.3 of -2", verdict(abs(slope + 2) <= 0.3), source))
+    return out
+
+
+BEAT_ENERGY = 0.28
+LINE_RATIO = 0.1
+"""The weaker of two lines counts as a line when its power is at least this share of the stronger's."""
+BEAT_TOLERANCE = 0.2
+
+
+def beat_claim(series: pd.DataFrame, source: str = "") -> Claim:
+    """Fig. 2 b/f: at E = 0.28 "the degenerate frequency sqrt(3/2) splits and a beating phenomenon is
+    observed" (the periodic energy transfer between the two degenerate modes).
+
+    Ours (engine.analysis.line_splitting): the two strongest local maxima of the d theta/dt spectrum
+    within 25% of sqrt(3/2) (Welch, 4 segments of the kept series), and the period of the slow
+    modulation of that band's amplitude (its Hilbert envelope).  Criterion, written before the run: two
+    lines, at least 3 resolution bins apart, the weaker with at least LINE_RATIO of the stronger's power,
+    and the envelope's period within BEAT_TOLERANCE of 2 pi / (omega_2 - omega_1), the beat the two lines
+    imply.  The E = 0.02 trajectory is measured the same way and reported beside it."""
+    paper = "E = 0.28: the degenerate line sqrt(3/2) splits in two and theta beats (Fig. 2 b/f)"
+    crit = (f"two lines >= 3 bins apart, the weaker >= {LINE_RATIO:g} of the stronger's power; envelope period "
+            f"within {BEAT_TOLERANCE:.0%} of 2 pi / splitting")
+    if series.empty or "energy" not in series:
+        return Claim("beat", paper, "no series kept", crit, NO_DATA, source)
+    by_energy = dict(tuple(series.groupby(series.energy.round(4))))
+
+    def lines(e):  # of the first kept trajectory at E
+        one = by_energy[e][by_energy[e].trajectory == by_energy[e].trajectory.iloc[0]].sort_values("time")
+        return line_splitting(one.theta.to_numpy(), float(np.median(np.diff(one.time.to_numpy()))), OMEGA_DEGENERATE)
+
+    e = min(by_energy, key=lambda x: abs(x - BEAT_ENERGY))
+    if abs(e - BEAT_ENERGY) > 0.01:
+        return Claim("beat", paper, f"no series at E = {BEAT_ENERGY}", crit, NO_DATA, source)
+    r = lines(e)
+    two = r.ratio >= LINE_RATIO and r.splitting >= 3 * r.resolution
+    beats = two and abs(r.beat_period / r.predicted_beat - 1) <= BEAT_TOLERANCE
+    low = min(by_energy, key=lambda x: abs(x - 0.02))
+    lo = r if low == e else lines(low)
+    ours = (f"lines at omega = {r.omega_1:.4f} and {r.omega_2:.4f} (splitting {r.splitting:.3g} = "
+            f"{r.splitting / r.resolution:.0f} bins, power ratio {r.ratio:.2f}); envelope period {r.beat_period:.4g} "
+            f"against 2 pi / splitting = {r.predicted_beat:.4g}; at E = {low:g}: splitting {lo.splitting:.3g} "
+            f"({lo.splitting / lo.resolution:.0f} bins), ratio {lo.ratio:.2f}")
+    return Claim("beat", paper, ours, crit, verdict(beats), source)
+
+
+def _series(runs):
+    run = runs.latest("paper_fig2_trajectories")
+    return run, (runs.memo("fig2 series", lambda: series_with(run, "energy", "alpha")) if run else pd.DataFrame())
+
+
+def claims(runs) -> list[Claim]:
+    run, series = _series(runs)
+    if run is None:
+        return [Claim("spectra", "Fig. 2 spectra", "no paper_fig2_trajectories run", "", NO_DATA)]
+    return [*spectrum_claims(series, run.ref), beat_claim(series, run.ref)]
+
+
+def line_splitting_figure(series: pd.DataFrame, centre: float = OMEGA_DEGENERATE, half_width: float = 0.25):
+    """The d theta/dt spectrum of each kept trajectory around ``centre`` (Welch, 4 segments; log power),
+    with its two strongest lines marked (engine.analysis.line_splitting; paper Fig. 2 b/f)."""
+    import plotly.graph_objects as go
+
+    if series.empty:
+        return plots.empty_figure("no series kept")
+    out = go.Figure()
+    for key, one in series.groupby("trajectory"):
+        one = one.sort_values("time")
+        r = line_splitting(one.theta.to_numpy(), float(np.median(np.diff(one.time.to_numpy()))), centre, half_width)
+        name = f"E = {one.energy.iloc[0]:.3g}" if "energy" in one else f"trajectory {key}"
+        out.add_trace(go.Scatter(x=r.omega, y=r.power, mode="lines", name=f"{name}: lines {r.omega_1:.4f}, {r.omega_2:.4f}"))
+    out.add_vline(x=centre, line_dash="dash", line_color="red", annotation_text="√(3/2)")
+    out.update_layout(yaxis_type="log", xaxis_title=plots.label("omega"), yaxis_title="power of dθ₁/dt",
+                      template=plots.TEMPLATE)
+    return out
+
+
+def figures(runs) -> list:
+    run, series = _series(runs)
+    if run is None or series.empty:
+        return []
+    low = series[series.energy.round(4).isin([0.02, 0.28])]
+    out = [("Fig. 2 b/f: the d theta/dt spectrum near sqrt(3/2) at E = 0.02 (one line) and 0.28 (split)",
+            line_splitting_figure(low))]
+    for e, one in series.groupby(series.energy.round(4)):
+        out += [(f"Fig. 2, E = {e:g}: theta(t)", plots.theta_figure(decimate(one, FIGURE_POINTS))),
+                (f"Fig. 2, E = {e:g}: power spectra", plots.spectrum_figure(one)),
+                (f"Fig. 2, E = {e:g}: long exposure", plots.long_exposure_figure(decimate(one, FIGURE_POINTS)))]
+    return out
+
+
+register(__name__, STUDIES, claims, figures)

@@ -1,0 +1,41 @@
+"""reproduction.claims.atlas: the energy controls alpha, outliers in islands, a ballistic random state
+near E = 0.7 and how tightly E predicts alpha."""
+import numpy as np
+import pandas as pd
+
+from engine import atlas
+from reproduction.claims import AGREES, DISAGREES, NO_DATA
+from reproduction.claims import atlas as claims
+
+from .synthetic import atlas_summary
+
+DURATION = 1e5
+
+
+def test_atlas_claims_find_the_islands_and_the_energy_dependence():
+    counts = {0.5: {"Levy-like": 40, "ballistic": 8}, 1.0: {"diffusive": 40, "ballistic": 6}, 0.2: {"ballistic": 30}}
+    table = atlas.classified(atlas_summary(counts), DURATION)
+    energy, islands = claims.atlas_claims(table, "test")
+    assert islands.verdict == AGREES and "14 of 14" in islands.ours
+    assert energy.verdict == AGREES  # the classes are set by the energy but for 14 of 134
+    chaotic = atlas.classified(atlas_summary(counts, lam_regular=0.05), DURATION)
+    assert claims.atlas_claims(chaotic)[1].verdict == DISAGREES
+    few = atlas.classified(atlas_summary({0.5: {"Levy-like": 40, "ballistic": 2}, 1.0: {"diffusive": 40}}), DURATION)
+    assert claims.atlas_claims(few)[1].verdict == NO_DATA
+    mixed = atlas.classified(atlas_summary({e: {"Levy-like": 20, "ballistic": 20} for e in (0.4, 0.5, 0.6)}), DURATION)
+    assert claims.atlas_claims(mixed)[0].verdict == DISAGREES  # alpha varies as much within energies as across
+
+
+def test_random_island_claims_find_an_island_and_measure_the_spread(rng):
+    n = 200
+    table = pd.DataFrame({"shell_energy": np.repeat([0.5, 0.7], n), "alpha": np.r_[1.6 + 0.05 * rng.standard_normal(n),
+                                                                                    1.1 + 0.05 * rng.standard_normal(n)],
+                          "regime": "Levy-like", "resolved": False, "regular": False})
+    island = table.index[-1]
+    table.loc[island, ["alpha", "regime", "resolved", "regular"]] = [1.99, "ballistic", True, True]
+    found, spread = claims.random_island_claims(table)
+    assert found.verdict == AGREES and "1 of 200" in found.ours and spread.verdict == AGREES
+    wide = table.assign(alpha=np.r_[1.6 + 0.3 * rng.standard_normal(n), table.alpha[n:]])  # E = 0.5 spread out
+    assert claims.random_island_claims(wide)[1].verdict == DISAGREES
+    assert claims.random_island_claims(table.assign(resolved=False))[0].verdict == DISAGREES
+    assert [c.verdict for c in claims.random_island_claims(pd.DataFrame())] == [NO_DATA, NO_DATA]

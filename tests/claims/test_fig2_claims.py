@@ -1,0 +1,38 @@
+"""reproduction.claims.fig2: the spectrum's peak and slope, and the line splitting with its beat."""
+import re
+
+import numpy as np
+import pandas as pd
+
+from reproduction.claims import AGREES, DISAGREES, NO_DATA
+from reproduction.claims import fig2
+
+from .synthetic import beating_series
+
+
+def test_spectrum_claims_find_the_peak_and_the_brownian_slope():
+    """A quasi-periodic theta at sqrt(3/2) (E = 0.02) and a random walk plus that oscillation (E = 0.62):
+    the peak and the omega^-2 slope are found; shifting the frequency 20% is caught."""
+    rng = np.random.default_rng(1)
+    t = np.arange(1, 200_001) * 0.5
+    periodic = 0.002 * t + 0.3 * np.sin(np.sqrt(1.5) * t)
+    walk = np.cumsum(0.05 * rng.standard_normal(t.size)) + 0.3 * np.sin(np.sqrt(1.5) * t)
+    series = pd.concat([pd.DataFrame({"trajectory": 0, "energy": 0.02, "time": t, "theta": periodic}),
+                        pd.DataFrame({"trajectory": 1, "energy": 0.62, "time": t, "theta": walk})])
+    assert [c.verdict for c in fig2.spectrum_claims(series)] == [AGREES] * 3
+    shifted = series.assign(theta=np.where(series.energy == 0.02, 0.3 * np.sin(1.2 * np.sqrt(1.5) * series.time),
+                                           series.theta))
+    assert fig2.spectrum_claims(shifted)[0].verdict == DISAGREES
+
+
+def test_beat_claim_needs_two_lines_and_their_beat():
+    """Two lines 0.08 apart beat with period 2 pi / 0.08: agrees; one line at E = 0.28: disagrees."""
+    low = beating_series(0.02, 0.0, trajectory=1)
+    two = pd.concat([low, beating_series(0.28, 0.08)])
+    claim = fig2.beat_claim(two)
+    assert claim.verdict == AGREES and re.search(r"envelope period 78\.\d+ against 2 pi / splitting = 78\.\d", claim.ours)
+    assert fig2.beat_claim(pd.concat([low, beating_series(0.28, 0.0)])).verdict == DISAGREES
+    assert fig2.beat_claim(pd.concat([low, beating_series(0.28, 0.08, weaker=0.05)])).verdict == DISAGREES  # too weak
+    assert fig2.beat_claim(low).verdict == NO_DATA
+    fig = fig2.line_splitting_figure(two)
+    assert len(fig.data) == 2 and "0.08" not in fig.data[0].name  # one trace per trajectory, its lines named
