@@ -353,7 +353,6 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
     t_start = time.time()
     prep = plan(study, source)
     it = study.integrate
-    n_traj = prep.n_trajectories
     if not (workers or scheduler):  # an unavailable arch or precision fails before anything is stored
         from . import backend
 

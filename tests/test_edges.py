@@ -14,7 +14,7 @@ import pytest
 
 from engine import Parameters, initial, measure, observables as ob, runner, study as study_mod
 from engine.errors import StoreError, StudyError
-from engine.store import Manifest, RunLock, Store
+from engine.store import RunLock, Store
 
 HERE = Path(__file__).parent
 TINY = HERE / "studies" / "tiny.toml"
@@ -84,8 +84,6 @@ def test_a_short_run_is_refused_before_it_integrates(tmp_path, change, expect):
     with pytest.raises(StudyError, match=expect.replace("(", r"\(").replace(")", r"\)")):
         study_mod.parse(raw, "short.toml")
     path = tmp_path / "short.toml"
-    import tomllib  # noqa: F401 (the file is written as TOML below)
-
     path.write_text(_toml(raw))
     one_line("run", str(path), "--store", str(tmp_path / "s"), expect=expect)
     assert not (tmp_path / "s").exists()  # nothing stored

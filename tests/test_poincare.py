@@ -5,7 +5,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from engine import Ensemble, Parameters, initial, model, observables as ob, runner, study as study_mod
+from engine import Ensemble, Parameters, initial, observables as ob, runner, study as study_mod
 from engine.observables.poincare import birkhoff, crossings_table
 from engine.store import Store
 

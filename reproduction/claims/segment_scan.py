@@ -2,7 +2,6 @@
 alpha is robust to d for 1 << d << T."""
 from __future__ import annotations
 
-import numpy as np
 import pandas as pd
 
 from dashboard import figures as plots

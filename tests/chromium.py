@@ -1,0 +1,118 @@
+"""Headless Chromium on a dashboard served from a store, for the browser tests, and what they read off
+the live Plotly figures.  Every wait is for the state it asserts, never for a fixed time."""
+import os
+import shutil
+import socket
+import threading
+import time
+from contextlib import contextmanager
+
+import pytest
+
+CHROMIUM, CHROMEDRIVER = shutil.which("chromium"), shutil.which("chromedriver")
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@contextmanager
+def dashboard_in_chromium(store_root):
+    """Serve the dashboard on ``store_root`` and drive a headless Chromium at it (``driver.base`` is the
+    address); skipped without Chromium, failed in CI."""
+    if not (CHROMIUM and CHROMEDRIVER):
+        if os.environ.get("CI"):
+            pytest.fail("chromium and chromedriver are required in CI (Debian packages chromium chromium-driver)")
+        pytest.skip("no chromium/chromedriver")
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+    from werkzeug.serving import make_server
+
+    from dashboard.app import create_app
+
+    app = create_app(store_root)
+    port = free_port()
+    server = make_server("127.0.0.1", port, app.server, threaded=True)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    opts = webdriver.ChromeOptions()
+    opts.binary_location = CHROMIUM
+    for flag in ("--no-sandbox", "--headless", "--disable-gpu", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--disable-dev-shm-usage", "--window-size=1300,1000",
+                 "--no-first-run"):
+        opts.add_argument(flag)
+    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    os.environ.setdefault("SE_OFFLINE", "true")
+    driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=opts)
+    driver.base = f"http://127.0.0.1:{port}"
+    try:
+        yield driver
+    finally:
+        driver.quit()
+        server.shutdown()
+
+
+def wait_for(driver, script, timeout=30):
+    end = time.time() + timeout
+    while time.time() < end:
+        try:
+            value = driver.execute_script(script)
+            if value:
+                return value
+        except Exception:
+            pass
+        time.sleep(0.25)
+    try:
+        page = driver.execute_script("return window.location.href.slice(0, 300) + ' | ' + document.body.innerText")[:1500]
+    except Exception:
+        page = "?"
+    raise AssertionError(f"timed out waiting for: {script}\npage: {page}")
+
+
+def trace_points(driver, graph_id):
+    """Number of x values of each plotted trace of a dcc.Graph, read from the live Plotly figure."""
+    return wait_for(driver, f"""
+        const el = document.querySelector('#{graph_id} .js-plotly-plot');
+        if (!el || !el.data || !el.data.length) return null;
+        const len = a => a ? (a._inputArray || a).length : 0;  // plotly keeps typed arrays in _inputArray
+        return el.data.map(t => t.x ? len(t.x) : len(t.z));""")
+
+
+def click_point(driver, graph_id, i):
+    """Emit Plotly's click on point i of the graph's first trace, as a mouse click would (with its
+    customdata), so the page's clickData callback runs."""
+    driver.execute_script(f"""
+        const el = document.querySelector('#{graph_id} .js-plotly-plot');
+        const t = el.data[0], cd = t.customdata._inputArray || t.customdata;
+        el.emit('plotly_click', {{points: [{{curveNumber: 0, pointNumber: {i}, pointIndex: {i}, x: t.x[{i}],
+                                             y: t.y[{i}], customdata: cd[{i}], data: t, fullData: el._fullData[0]}}]}});""")
+
+
+def click_cell(driver, graph_id):
+    """Emit Plotly's click on the first cell of a heatmap (its customdata: the cell's group)."""
+    driver.execute_script(f"""
+        const el = document.querySelector('#{graph_id} .js-plotly-plot');
+        const first = x => typeof x === 'number' ? x : first(x._inputArray || x[0]);
+        const t = el.data[0];
+        el.emit('plotly_click', {{points: [{{curveNumber: 0, pointNumber: [0, 0], customdata: first(t.customdata), data: t,
+                                             fullData: el._fullData[0]}}]}});""")
+
+
+def click_until(driver, click, condition, tries=5):
+    """Click (a function) until ``condition`` holds, waiting 3 s after each click: a click that lands while
+    the graph is replotted (its export name arrives just after the figure) can be lost."""
+    for _ in range(tries):
+        click()
+        try:
+            return wait_for(driver, condition, 3)
+        except AssertionError:
+            continue
+    raise AssertionError(f"{tries} clicks did not give: {condition}")
+
+
+def severe_console_errors(driver):
+    return [e for e in driver.get_log("browser") if e["level"] == "SEVERE" and "favicon" not in e["message"]]
+
+
