@@ -26,6 +26,7 @@ import numpy as np
 from . import model
 from .analysis import FitConfig
 from .ensemble import Ensemble
+from .integration import Integration
 from .model import Parameters
 from .observables import ObserveConfig
 from .observables.base import check_sample_count
@@ -34,16 +35,15 @@ from .results import EnsembleResult
 from .tables import Tables, group_tables
 
 
-def steps_for(duration: float, dt: float, sample_stride: int) -> int:
+def steps_for(duration: float, integration: Integration) -> int:
     """Number of steps for a duration, which must be a whole number of sample strides."""
-    for name, value in (("duration", duration), ("dt", dt)):
-        if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-            raise ValueError(f"{name} must be a finite number > 0; got {value!r}")
+    if not isinstance(duration, (int, float)) or not math.isfinite(duration) or duration <= 0:
+        raise ValueError(f"duration must be a finite number > 0; got {duration!r}")
+    dt, stride = integration.dt, integration.sample_stride
     n = round(duration / dt)
-    if abs(n * dt - duration) > 1e-9 * duration or n % sample_stride:
-        raise ValueError(f"duration / dt = {duration / dt:g} must be a whole multiple of sample_stride "
-                         f"({sample_stride})")
-    check_sample_count(duration, dt * sample_stride)
+    if abs(n * dt - duration) > 1e-9 * duration or n % stride:
+        raise ValueError(f"duration / dt = {duration / dt:g} must be a whole multiple of sample_stride ({stride})")
+    check_sample_count(duration, integration.sample_dt)
     return n
 
 
@@ -68,9 +68,9 @@ def simulate(q, v, *, dt: float, duration: float, integrator: str = "euler", pre
     every other parameter.
     """
     params = params or Parameters()
-    n_steps = steps_for(duration, dt, sample_stride)
-    ens = Ensemble(params, q, v, dt=dt, integrator=integrator, precision=precision, arch=arch,
-                   sample_stride=sample_stride, lanes=lanes, observe=observe)
+    integration = Integration(dt, integrator, precision, arch, sample_stride)
+    n_steps = steps_for(duration, integration)
+    ens = Ensemble(params, q, v, integration=integration, lanes=lanes, observe=observe)
     _integrate(ens, n_steps, slice_steps, progress)
     return ens.result()
 
@@ -88,23 +88,23 @@ def measure(q, v, *, group=None, replica=None, dt: float, duration: float,
     """
     params = params or Parameters()
     observe = observe if observe is not None else ObserveConfig()
-    n_steps = steps_for(duration, dt, sample_stride)
-    observe.check_run(duration, dt * sample_stride)  # before integrating: no run is lost to its fits
+    integration = Integration(dt, integrator, precision, arch, sample_stride)
+    n_steps = steps_for(duration, integration)
+    observe.check_run(duration, integration.sample_dt)  # before integrating: no run is lost to its fits
     q, v = np.asarray(q, float), np.asarray(v, float)
     n = q.shape[0]
     group = np.arange(n) if group is None else np.asarray(group)
     replica = np.zeros(n, int) if replica is None else np.asarray(replica)
-    ens = Ensemble(params, q, v, dt=dt, integrator=integrator, precision=precision, arch=arch,
-                   sample_stride=sample_stride, lanes=lanes, observe=observe, seed=seed)
+    ens = Ensemble(params, q, v, integration=integration, lanes=lanes, observe=observe, seed=seed)
     _integrate(ens, n_steps, slice_steps, progress)
     energy = model.energy(params, q, v)
     tables = group_tables(ens.result(), ens.accumulators(), ens.observers, group, replica, energy, fit=fit)
     if observe.series is not None:
-        tables.series = observe.series.table(ens.series_points(), ens.sample_dt, group, replica)
+        tables.series = observe.series.table(ens.points("series"), ens.sample_dt, group, replica)
     if observe.poincare is not None:
-        tables.poincare = crossings_table(ens.crossing_points(), params)
+        tables.poincare = crossings_table(ens.points("poincare"), params)
         idx = tables.poincare.trajectory.to_numpy()
         tables.poincare.insert(1, "group", group[idx])
         tables.poincare.insert(2, "energy", energy[idx])
-        tables.poincare_dropped = ens.crossings_dropped
+        tables.poincare_dropped = ens.dropped("poincare")
     return tables

@@ -14,9 +14,7 @@ import sys
 from dataclasses import dataclass
 
 from .errors import BackendError  # noqa: F401 (raised here, re-exported)
-
-ARCHES = ("cpu", "cuda", "vulkan", "auto")
-PRECISIONS = ("f64", "f32")
+from .integration import ARCHES, PRECISIONS, check_choice
 
 
 @dataclass(frozen=True)
@@ -43,10 +41,8 @@ def program_key() -> tuple[int, int]:
 
 
 def validate(arch: str, precision: str) -> None:
-    if arch not in ARCHES:
-        raise ValueError(f"arch must be one of {', '.join(ARCHES)}; got {arch!r}")
-    if precision not in PRECISIONS:
-        raise ValueError(f"precision must be one of {', '.join(PRECISIONS)}; got {precision!r}")
+    check_choice("arch", arch, ARCHES)
+    check_choice("precision", precision, PRECISIONS)
 
 
 def ensure(arch: str = "cpu", precision: str = "f64", threads: int | None = None) -> str:

@@ -21,10 +21,10 @@ from types import SimpleNamespace
 import numpy as np
 
 from . import backend
-from .kernels.advance import build_kernels
-from .kernels.integrators import INTEGRATORS
+from .kernels.advance import bind, build_kernels
 from .kernels.layout import build_set_column
 from .kernels.schedule import resolve_schedule
+from .integration import Integration
 from .model import Parameters
 from .observables import ObserveConfig, Observers, assign_offsets
 from .results import CROSSING_COLUMNS, DIAG_COLUMNS, DIAG_EVERY, STATE_COLUMNS, Checkpoint, EnsembleResult, LaneLayout
@@ -66,10 +66,11 @@ class Ensemble:
     ----------
     params: masses, springs, rest lengths.
     q, v: initial positions and velocities, shape (N, 3, 2).
-    dt: time step.  integrator: ``euler`` (the paper's), ``verlet`` or ``yoshida4``.
-    precision: ``f64`` or ``f32`` (state and arithmetic; accumulators are always f64).
-    arch: ``cpu``, ``cuda``, ``vulkan`` or ``auto``.
-    sample_stride: steps between sample points (theta unwrap, observers).
+    integration: dt, integrator, precision, arch and sample stride in one (engine.integration.Integration),
+        or else given one by one: dt (time step); integrator ``euler`` (the paper's), ``verlet`` or
+        ``yoshida4``; precision ``f64`` or ``f32`` (state and arithmetic; accumulators are always f64);
+        arch ``cpu``, ``cuda``, ``vulkan`` or ``auto``; sample_stride, the steps between sample points
+        (theta unwrap, observers).
     observe: what to record (engine.observables.ObserveConfig, or kernel parts already built from one:
         Observers); None records nothing but theta1 and the diagnostics.
     diag_every: sample points between evaluations of |E - E0|, |L|, |P| and finiteness (and at the end
@@ -84,26 +85,25 @@ class Ensemble:
     seed: of the Lyapunov shadow's random direction.
     """
 
-    def __init__(self, params: Parameters, q, v, *, dt: float, integrator: str = "euler", precision: str = "f64",
-                 arch: str = "cpu", sample_stride: int = 10, observe: ObserveConfig | Observers | None = None,
-                 lanes: int | None = None, threads: int | None = None, block_dim: int = 128, seed: int = 0,
-                 diag_every: int = DIAG_EVERY, schedule: str | None = None):
-        _positive("dt", dt)
-        _positive("sample_stride", sample_stride, integer=True)
-        if integrator not in INTEGRATORS:
-            raise ValueError(f"integrator must be one of {', '.join(INTEGRATORS)}; got {integrator!r}")
-        backend.validate(arch, precision)
+    def __init__(self, params: Parameters, q, v, *, integration: Integration | None = None, dt: float | None = None,
+                 integrator: str = "euler", precision: str = "f64", arch: str = "cpu", sample_stride: int = 10,
+                 observe: ObserveConfig | Observers | None = None, lanes: int | None = None, threads: int | None = None,
+                 block_dim: int = 128, seed: int = 0, diag_every: int = DIAG_EVERY, schedule: str | None = None):
+        if integration is None:
+            integration = Integration(dt, integrator, precision, arch, sample_stride)
         q = np.asarray(q, dtype=float)
         v = np.asarray(v, dtype=float)
         if q.ndim != 3 or q.shape[1:] != (3, 2) or v.shape != q.shape:
             raise ValueError(f"q and v must both have shape (N, 3, 2); got {q.shape} and {v.shape}")
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
             raise ValueError("initial positions and velocities must be finite")
-        self.arch = backend.ensure(arch, precision, threads)
+        self.integration = integration
+        self.arch = backend.ensure(integration.arch, integration.precision, threads)
         import taichi as ti
 
-        self.params, self.dt, self.integrator, self.precision = params, float(dt), integrator, precision
-        self.sample_stride = int(sample_stride)
+        self.params, self.dt, self.integrator = params, integration.dt, integration.integrator
+        self.precision, self.sample_stride = integration.precision, integration.sample_stride
+        integrator, precision = self.integrator, self.precision
         _positive("diag_every", diag_every, integer=True)
         self.diag_every = int(diag_every)
         lanes = int(lanes) if lanes is not None else default_lanes(self.arch)
@@ -138,19 +138,18 @@ class Ensemble:
             for c, values in k.initial_columns(start).items():
                 column.from_numpy(self.layout.to_lanes(np.asarray(values, float)[:, None])[:, 0, :].copy())
                 build_set_column()(self._acc, k.offset + c, column)
-        self._crossings = self.observers["poincare"]
-        self._points = ti.ndarray(ti.f64, shape=(self._crossings.capacity if self._crossings else 1,
-                                                 len(CROSSING_COLUMNS)))
+        crossings = self.observers["poincare"]  # the kernel always takes a crossing buffer and its counter
+        self._points = ti.ndarray(ti.f64, shape=(crossings.capacity if crossings else 1, len(CROSSING_COLUMNS)))
         self._counter = ti.ndarray(ti.i32, shape=(2,))
         self._counter.fill(0)
-        self._staging = None  # host read-back of the filled part of the crossing buffer
-        self.crossings: list[np.ndarray] = []
-        self.crossings_dropped = 0
-        self.series: list[np.ndarray] = []  # drained parts of the strobed series, (N, points, 7) each
-        self._initialise, self._advance = build_kernels(lanes, integrator, precision, kernels, block_dim,
-                                                        self.schedule)
-        self._initialise(self._state, self._diag, self._prm)
+        self.drains = {name: k.drain(self) for name, k in self.observers.kernels.items() if k.needs_drain}
+        """The host sides of the observers that drain (engine.kernels.observers.Drain), by name."""
+        initialise, advance = build_kernels(lanes, integrator, precision, kernels, block_dim, self.schedule)
+        initialise(self._state, self._diag, self._prm)
         self.spread = spread_factor(self.n_iter, ti.lang.impl.current_cfg().cpu_max_num_threads, self.arch)
+        device = SimpleNamespace(state=self._state, theta=self._theta, diag=self._diag, status=self._status, acc=self._acc,
+                                 prm=self._prm, points=self._points, counter=self._counter)
+        self._launch = bind(advance, device, self.sample_stride, self.dt, self.diag_every, self.spread, self.n)
         self.samples = 0
 
     # ------------------------------------------------------------------ time stepping
@@ -175,81 +174,27 @@ class Ensemble:
         blocks = n_steps // self.sample_stride
         if self.samples + blocks >= 2**31:
             raise ValueError("more than 2^31 sample points in one ensemble; use a larger sample_stride")
-        series = self.observers["series"]
-        limits = [series.stride * series.capacity] if series is not None else []  # the series buffer
-        sec = self._crossings
-        if sec is not None:  # launches short enough for the crossing buffer
-            limits.append(max(1, sec.min_interval * sec.capacity // self.layout.padded))
-        per_launch = min(limits, default=None)
+        per_launch = min((d.launch_limit() for d in self.drains.values() if d.launch_limit() is not None), default=None)
         while blocks > 0:
             # launches end at whole multiples of per_launch samples, wherever the call starts: the end of a
             # launch checks the diagnostics, so this keeps them independent of how a run is sliced
             todo = blocks if per_launch is None else min(blocks, per_launch - self.samples % per_launch)
-            self._advance(self._state, self._theta, self._diag, self._status, self._acc, self._prm,
-                          todo, self.sample_stride, self.dt, self.samples, self.diag_every, self._points, self._counter,
-                          self.spread, self.n)
+            self._launch(todo, self.samples)
             self.samples += todo
             blocks -= todo
-            if series is not None:
-                self._drain_series(series)
-            if sec is not None:
-                self._drain_crossings()
+            for drain in self.drains.values():
+                drain.drain()
 
-    def _drain_crossings(self) -> None:
-        """Move the launch's crossings to the host; count those that did not fit the buffer or the
-        ensemble's max_points (never silently truncated)."""
-        count = int(self._counter.to_numpy()[0])
-        if count == 0:
-            return
-        cap = self._crossings.capacity
-        pts = self._filled_points(min(count, cap))
-        if self._crossings.until is not None:  # later crossings are not wanted: neither kept nor dropped
-            pts = pts[pts[:, 1] <= self._crossings.until]
-        kept = sum(len(c) for c in self.crossings)
-        room = max(0, self._crossings.max_points - kept)
-        self.crossings_dropped += max(0, count - cap) + max(0, len(pts) - room)
-        if room:
-            self.crossings.append(pts[:room])
-        self._counter.fill(0)
+    def points(self, name: str) -> np.ndarray:
+        """What the draining observable ``name`` (one that is on) recorded so far, its Drain's points:
+        for ``series`` (N, points, 7), theta1 then x1, y1, x2, y2, x3, y3; for ``poincare`` rows
+        (trajectory, time, w1, w2, w3, p1, p2, p3) ordered by trajectory and time."""
+        return self.drains[name].points()
 
-    def _filled_points(self, n: int) -> np.ndarray:
-        """The first n rows of the crossing buffer, through a staging array of at most 2n rows (reused)."""
-        import taichi as ti
-
-        from .kernels.poincare import build_copy_rows
-
-        if n == self._points.shape[0]:
-            return self._points.to_numpy()
-        rows = max(1024, 1 << (n - 1).bit_length())
-        if self._staging is None or self._staging.shape[0] < n or self._staging.shape[0] > 2 * rows:
-            self._staging = ti.ndarray(ti.f64, shape=(min(rows, self._points.shape[0]), self._points.shape[1]))
-        build_copy_rows()(self._points, self._staging, n)
-        return self._staging.to_numpy()[:n]
-
-    def crossing_points(self) -> np.ndarray:
-        """All crossings so far, rows (trajectory, time, w1, w2, w3, p1, p2, p3), ordered by trajectory
-        and time."""
-        pts = np.concatenate(self.crossings) if self.crossings else np.zeros((0, len(CROSSING_COLUMNS)))
-        return pts[np.lexsort((pts[:, 1], pts[:, 0]))]
-
-    def _drain_series(self, obs) -> None:
-        """Move the filled part of the series buffer to the host and reset its count."""
-        acc = self._acc.to_numpy()
-        n = int(acc[:, obs.offset, :].max())
-        if n:
-            values = acc[:, obs.offset + 1: obs.offset + 1 + obs.width * n, :]
-            self.series.append(self.layout.from_lanes(values).reshape(self.n, n, obs.width))
-        acc[:, obs.offset, :] = 0.0
-        self._acc.from_numpy(acc)
-
-    def series_points(self) -> np.ndarray:
-        """The strobed series so far, shape (N, points, 7): theta1, then x1, y1, x2, y2, x3, y3.  The
-        drained parts are joined once, in place, so repeated calls do not copy."""
-        if not self.series:
-            return np.zeros((self.n, 0, 7))
-        if len(self.series) > 1:
-            self.series = [np.concatenate(self.series, axis=1)]
-        return self.series[0]
+    def dropped(self, name: str) -> int:
+        """Records the draining observable ``name`` did not keep (0 if it is off or drops none)."""
+        drain = self.drains.get(name)
+        return int(drain.dropped or 0) if drain is not None else 0
 
     # ------------------------------------------------------------------ read-out
     def accumulators(self) -> np.ndarray:
@@ -288,19 +233,18 @@ class Ensemble:
 
     def checkpoint(self) -> Checkpoint:
         """Everything needed to continue bit-for-bit: device arrays, the sample counter, and what the
-        host drained (series, crossings)."""
+        host drained."""
         return Checkpoint(state=self._state.to_numpy(), theta=self._theta.to_numpy(), diag=self._diag.to_numpy(),
                           status=self._status.to_numpy(), acc=self._acc.to_numpy(), samples=self.samples,
-                          series=self.series_points(), crossings=self.crossing_points(),
-                          crossings_dropped=self.crossings_dropped)
+                          drained={n: d.points() for n, d in self.drains.items()},
+                          dropped={n: d.dropped for n, d in self.drains.items() if d.dropped is not None})
 
     def restore(self, ckpt: Checkpoint) -> None:
         for name in Checkpoint.DEVICE:
             getattr(self, "_" + name).from_numpy(np.ascontiguousarray(getattr(ckpt, name)))
         self.samples = int(ckpt.samples)
-        self.series = [ckpt.series] if ckpt.series.size else []
-        self.crossings = [ckpt.crossings] if ckpt.crossings.size else []
-        self.crossings_dropped = int(ckpt.crossings_dropped)
+        for name, drain in self.drains.items():
+            drain.restore(ckpt.drained.get(name), ckpt.dropped.get(name, 0))
 
 
 __all__ = ["Ensemble", "EnsembleResult", "default_lanes", "spread_factor"]

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from . import initial, microcanonical, model
+from .integration import Integration
 from .observables import ObserveConfig
 from .observables.poincare import BYTES_PER_CROSSING
 from .study import Study, StudyError
@@ -28,11 +29,7 @@ class ChunkSpec:
     q: np.ndarray
     v: np.ndarray
     params: tuple
-    dt: float
-    integrator: str
-    precision: str
-    arch: str
-    sample_stride: int
+    integration: Integration
     observe: ObserveConfig
     seed: int
 
@@ -84,8 +81,8 @@ def plan(study: Study, source: str = "<study>") -> Plan:
                                               for i in range(0, rest.size, study.run.chunk_size)]
     it = study.integrate
     prm = (tuple(params.masses), tuple(params.stiffness), tuple(params.rest_lengths))
-    chunks = [ChunkSpec(idx, members, qq[members], vv[members], prm, it.dt, it.integrator, it.precision, it.arch,
-                        it.sample_stride, cfg if keep.size and idx == 0 else cfg.replace(series=None), ini.seed)
+    chunks = [ChunkSpec(idx, members, qq[members], vv[members], prm, it.integration,
+                        cfg if keep.size and idx == 0 else cfg.replace(series=None), ini.seed)
               for idx, members in enumerate(spans)]
     return Plan(study, groups, qq, vv, group, replica, energy, chunks, keep)
 
@@ -194,7 +191,7 @@ def memory_needed(study: Study, cfg: ObserveConfig, n_groups: int) -> tuple[int,
     the section crossings."""
     n = n_groups * study.initial.replicas
     try:
-        per_traj = cfg.replace(series=None).build(study.integrate.sample_dt, study.params()).bytes_per_trajectory()
+        per_traj = cfg.standard().build(study.integrate.sample_dt, study.params()).bytes_per_trajectory()
     except ValueError as e:
         raise StudyError(f"[observe]: {e}") from None
     need = (n * per_traj * 3 + min(n, study.run.chunk_size) * per_traj * 2 + n * INITIAL_STATE_BYTES

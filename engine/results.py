@@ -156,9 +156,10 @@ class Checkpoint:
     """The complete state of one ensemble after ``samples`` sample points, bit for bit.
 
     Device arrays in the lane layout (``state`` (n_iter, 12, lanes) in the run's precision, ``theta``,
-    ``diag``, ``status``, ``acc`` in f64), then what the host drained so far: the kept ``series``
-    (N, points, 7) and the Poincare ``crossings`` (rows of :data:`CROSSING_COLUMNS`, trajectory indices
-    local to the ensemble) with the count of ``crossings_dropped``.
+    ``diag``, ``status``, ``acc`` in f64), then what the host drained so far, by observable: ``drained``
+    (a kept series (N, points, 7); the Poincare crossings, rows of :data:`CROSSING_COLUMNS` with
+    trajectory indices local to the ensemble) and ``dropped`` (the records not kept, where an observable
+    counts them).
     """
 
     state: np.ndarray
@@ -167,43 +168,45 @@ class Checkpoint:
     status: np.ndarray
     acc: np.ndarray
     samples: int
-    series: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 7)))
-    crossings: np.ndarray = field(default_factory=lambda: np.zeros((0, len(CROSSING_COLUMNS))))
-    crossings_dropped: int = 0
+    drained: dict = field(default_factory=dict)
+    dropped: dict = field(default_factory=dict)
 
     DEVICE = ("state", "theta", "diag", "status", "acc")
-
-    ARRAYS = DEVICE + ("series", "crossings")
 
     def checksum(self, owner: str = "") -> bytes:
         """SHA-256 over every array (dtype, shape and bytes, in a fixed order), the two counters and
         ``owner`` (the run's fingerprint and the chunk index), so a checkpoint copied onto another
         chunk's or another study's file fails its check."""
         h = hashlib.sha256()
-        for name in self.ARRAYS:
-            a = np.ascontiguousarray(getattr(self, name))
+        arrays = [(name, getattr(self, name)) for name in self.DEVICE] + [(f"drained:{k}", self.drained[k])
+                                                                        for k in sorted(self.drained)]
+        for name, a in arrays:
+            a = np.ascontiguousarray(a)
             h.update(f"{name}:{a.dtype.str}:{a.shape};".encode())
             h.update(a.data)
-        h.update(f"samples:{self.samples};dropped:{self.crossings_dropped};owner:{owner}".encode())
+        dropped = ",".join(f"{k}={self.dropped[k]}" for k in sorted(self.dropped))
+        h.update(f"samples:{self.samples};dropped:{dropped};owner:{owner}".encode())
         return h.digest()
 
     def write(self, f, owner: str = "") -> None:
         """Write as .npz to the binary file object ``f`` (streamed: no copy of the whole in memory), with
         its ``owner`` (:func:`checkpoint_owner`) and :meth:`checksum`."""
         np.savez(f, **{k: getattr(self, k) for k in self.DEVICE}, samples=np.array(self.samples),
-                 series=self.series, crossings=self.crossings, crossings_dropped=np.array(self.crossings_dropped),
+                 **{f"drained_{k}": v for k, v in self.drained.items()},
+                 **{f"dropped_{k}": np.array(v) for k, v in self.dropped.items()},
                  owner=np.array(owner), checksum=np.frombuffer(self.checksum(owner), np.uint8))
 
     @classmethod
     def load(cls, path, owner: str = "") -> "Checkpoint":
         """Read a checkpoint written for ``owner``.  DamagedCheckpoint if it cannot be read whole
-        (truncated, not an .npz, a missing array), belongs to another chunk or study, or its checksum
-        does not match its contents; ValueError if it holds another number of diagnostics columns than
+        (truncated, not an .npz, a missing array), belongs to another chunk or study (or was written by a
+        version that kept no owner, before 2026-12-18), or its checksum does not match its contents; ValueError if it holds another number of diagnostics columns than
         DIAG_COLUMNS (written by an earlier version: L0 and P0 were added on 2026-12-14)."""
         try:
             with np.load(path) as z:
-                ckpt = cls(**{k: z[k] for k in cls.DEVICE}, samples=int(z["samples"]), series=z["series"],
-                           crossings=z["crossings"], crossings_dropped=int(z["crossings_dropped"]))
+                ckpt = cls(**{k: z[k] for k in cls.DEVICE}, samples=int(z["samples"]),
+                           drained={k[8:]: z[k] for k in z.files if k.startswith("drained_")},
+                           dropped={k[8:]: int(z[k]) for k in z.files if k.startswith("dropped_")})
                 stored = bytes(z["checksum"]) if "checksum" in z.files else None
                 written_for = str(z["owner"]) if "owner" in z.files else None
         except (zipfile.BadZipFile, EOFError, KeyError, OSError, ValueError) as e:

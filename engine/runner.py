@@ -11,26 +11,22 @@ that.  A run killed at any moment resumes from the last checkpoint of every chun
 exactly the numbers of an uninterrupted run: the kernel is deterministic and the checkpoint is the
 full state, bit for bit.
 
-Executors: in-process (default: the ensembles stay live between slices, and a checkpoint is a copy
-taken only when one is due), a ``dask.distributed.LocalCluster`` of N single-threaded worker processes
-(``workers=N``), or an existing cluster (``scheduler="tcp://host:port"``); on a cluster every slice
-returns its chunk's checkpoint, since the next slice may run on another worker.  Chunks are the tasks,
-results come back as NumPy, and only this process writes the store.
+Executors (engine.executors): in-process (default: the ensembles stay live between slices, and a
+checkpoint is a copy taken only when one is due), a ``dask.distributed.LocalCluster`` of N
+single-threaded worker processes (``workers=N``), or an existing cluster (``scheduler="tcp://host:port"``),
+where a chunk's ensemble stays on its worker.  Chunks are the tasks, results come back as NumPy, and
+only this process writes the store.
 
 The manifest records the wall time of each phase (``phases``: plan, integrate, checkpoint, fit, store)
 and the checkpoint bytes written; ``wall_s`` is the whole run (summed over resumed sessions).
 """
 from __future__ import annotations
 
-import contextlib
-import logging
 import os
-import pickle
 import shutil
 import signal
 import socket
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -38,10 +34,10 @@ import numpy as np
 
 from . import __version__
 from .analysis import FitConfig
-from .observables.poincare import crossings_table
+from .executors import HANDLED_SIGNALS, ChunkLost, make_executor
 from .plan import ChunkSpec, Plan, plan
 from .model import Parameters
-from .results import CROSSING_COLUMNS, DIAG_EVERY, Checkpoint, DamagedCheckpoint, RunArrays, checkpoint_owner
+from .results import DIAG_EVERY, Checkpoint, DamagedCheckpoint, RunArrays, checkpoint_owner
 from .store import SCHEMA_VERSION, Manifest, RunLock, Store, atomic_write, atomic_write_bytes
 from .errors import RunError
 from .study import Study, StudyError
@@ -51,9 +47,6 @@ SLICE_TARGET = 2e8
 """Triangle-steps of the first slice at most when the study does not set slice_steps (~1.5 s on a 2-core
 CPU); later slices are resized towards SLICE_SECONDS of wall time (a GPU gets long launches)."""
 
-LIVENESS_POLL = 5.0
-"""Seconds between checks that the workers holding chunks are still there, while slices run."""
-
 MAX_LOSSES = 3
 """Times a chunk may lose the Dask worker that held its progress before the run gives up."""
 
@@ -61,249 +54,12 @@ MAX_STALLS = 10
 """Times a chunk may fail before finishing a slice (resubmitted while a cluster settles after a loss, or a
 task that fails every time) before the run gives up."""
 
-SCHEDULER_TIMEOUT = 20.0
-"""Seconds to wait for a Dask scheduler (``--scheduler``) before the run fails with one line."""
-
 SLICE_SECONDS = 1.0
 """Wall time of one automatic slice on the local executor: progress stays live, launches amortise."""
 
 
 class Interrupted(RuntimeError):
     """Ctrl-C, SIGTERM or SIGHUP: the run stopped cleanly after checkpointing its last slice."""
-
-
-_live: dict = {}
-"""Per process: chunk key -> live Ensemble, so consecutive slices skip the host round trip."""
-
-
-def advance_chunk(spec: ChunkSpec, ckpt: Checkpoint | None, samples: int, n_steps: int, threads: int | None = None,
-                  run_key: str = "", checkpoint: bool = True):
-    """Advance one chunk, now at ``samples`` sample points, by n_steps: its live ensemble in this process
-    if there is one at that point, else one rebuilt from ``ckpt`` (None: from the initial states).  A
-    kept series is trimmed to ``observe.series.until``.  Returns (samples reached, the new Checkpoint
-    or None if ``checkpoint`` is False)."""
-    from .ensemble import Ensemble
-    from .model import Parameters
-
-    key = (run_key, spec.index)
-    ens = _live.get(key)
-    if ens is None or ens.samples != samples:
-        from . import backend
-
-        if (ckpt.samples if ckpt is not None else 0) != samples:
-            raise RuntimeError(f"chunk {spec.index}: no state at sample {samples} in this process")
-        backend.ensure(spec.arch, spec.precision, threads)
-        ens = Ensemble(Parameters(*spec.params), spec.q, spec.v, dt=spec.dt, integrator=spec.integrator,
-                       precision=spec.precision, arch=spec.arch, sample_stride=spec.sample_stride,
-                       observe=spec.observe, seed=spec.seed + spec.index, threads=threads)
-        if ckpt is not None:
-            ens.restore(ckpt)
-    ens.advance(n_steps)
-    series = spec.observe.series
-    if series is not None:  # points after `until` are dropped
-        kept = ens.series_points()
-        ens.series = [kept[:, : series.points_until(kept.shape[1])]]
-    _live[key] = ens
-    return ens.samples, (ens.checkpoint() if checkpoint else None)
-
-
-# ----------------------------------------------------------------------------- executors
-
-
-class LocalExecutor:
-    """Runs slices one after another in this process (all CPU threads to Taichi); the ensembles stay
-    live, so a checkpoint is taken only when asked for."""
-
-    threads = None
-
-    def run_slices(self, tasks):
-        for spec, ckpt, samples, n, key in tasks:
-            yield spec.index, *advance_chunk(spec, ckpt, samples, n, self.threads, key, checkpoint=False)
-
-    def checkpoint(self, spec: ChunkSpec, run_key: str) -> Checkpoint:
-        """The checkpoint of a chunk's live ensemble in this process."""
-        return _live[(run_key, spec.index)].checkpoint()
-
-    def close(self):
-        pass
-
-
-class ChunkLost(RuntimeError):
-    """A worker holding a chunk's live state went away; the chunk restarts from its last checkpoint."""
-
-
-def _advance_on_worker(spec: ChunkSpec, ckpt: Checkpoint | None, samples: int, n_steps: int, run_key: str):
-    """A Dask task: advance the chunk's ensemble that lives on this worker (or rebuild it from ``ckpt``);
-    returns the samples reached and this worker's address -- a few bytes, not the state."""
-    from dask.distributed import get_worker
-
-    reached, _ = advance_chunk(spec, ckpt, samples, n_steps, 1, run_key, checkpoint=False)
-    return reached, get_worker().address
-
-
-def _checkpoint_on_worker(run_key: str, index: int) -> Checkpoint:
-    """A Dask task: the checkpoint of the chunk's live ensemble on this worker."""
-    ens = _live.get((run_key, index))
-    if ens is None:
-        raise ChunkLost(f"chunk {index}: no live state on this worker")
-    return ens.checkpoint()
-
-
-def _release_on_worker(run_key: str) -> None:
-    _release(Path(run_key))
-
-
-@contextlib.contextmanager
-def _signals_held():
-    """Ctrl-C goes to the terminal's whole process group, and ``kill -TERM -PGID`` (SLURM's scancel,
-    systemd) to every process of it.  While the local cluster starts, Ctrl-C, SIGTERM and SIGHUP are
-    blocked in this thread: the threads and worker processes started in here inherit the blocked mask
-    (it survives exec), so they never see these signals and only this process answers them, by stopping
-    the run cleanly; a signal that arrives meanwhile stays pending and is handled when this returns."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    from multiprocessing import resource_tracker
-
-    resource_tracker.ensure_running()  # started later, it would unblock SIGINT and SIGTERM in the thread starting it
-    signal.pthread_sigmask(signal.SIG_BLOCK, HANDLED_SIGNALS)
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, HANDLED_SIGNALS)
-
-
-class DaskExecutor:
-    """Runs slices as Dask tasks, one per chunk at a time, as they complete.  A chunk's ensemble lives on
-    the worker that ran its first slice (its *home*) and stays there: a slice sends the scattered spec's
-    key and returns the samples reached, and the state travels only when a checkpoint is due.  If a home
-    worker goes away, its chunk is restarted from its last checkpoint (:class:`ChunkLost`); the kernel is
-    deterministic, so the numbers do not change.  ``traffic`` counts the pickled bytes of what the
-    client sent and received (the spec once per chunk, checkpoints when due)."""
-
-    def __init__(self, workers: int | None = None, scheduler: str | None = None):
-        from concurrent.futures import CancelledError
-
-        from dask.distributed import Client, LocalCluster
-        from distributed import KilledWorker
-
-        self.lost = (OSError, RuntimeError, KeyError, CancelledError, KilledWorker)
-        """What waiting on the task of a vanished worker raises here (CommClosedError is an OSError; a
-        cancelled future, whose inputs were on that worker, a CancelledError; ChunkLost a RuntimeError)."""
-
-        self.cluster = self.client = None
-        try:
-            with _signals_held():  # the client's threads, the workers and their nannies
-                if scheduler:
-                    self.client = Client(scheduler, timeout=SCHEDULER_TIMEOUT)
-                else:
-                    self.cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                                dashboard_address=None, silence_logs=logging.ERROR)
-                    self.client = Client(self.cluster)
-        except BaseException:
-            self.close()
-            raise
-        self.home: dict[int, str] = {}
-        self.specs: dict[int, object] = {}
-        self.traffic = {"sent": 0, "received": 0, "slices": 0}
-        self.run_keys: set[str] = set()
-
-    def _spec(self, spec: ChunkSpec):
-        if spec.index not in self.specs:
-            self.specs[spec.index] = self.client.scatter(spec)
-            self.traffic["sent"] += len(pickle.dumps(spec))
-        return self.specs[spec.index]
-
-    def run_slices(self, tasks):
-        """Yields (chunk, samples reached, None) per finished slice, or (chunk, None, None) for a chunk
-        whose home worker was lost (the caller restarts it from its last checkpoint)."""
-        from dask.distributed import wait
-
-        futures = {}
-        for spec, ckpt, samples, n, key in tasks:
-            self.run_keys.add(key)
-            home = self.home.get(spec.index)
-            if ckpt is not None:
-                self.traffic["sent"] += len(pickle.dumps(ckpt))
-            # pinned to the home worker (strictly: a stolen slice would find no state there)
-            fut = self.client.submit(_advance_on_worker, self._spec(spec), ckpt, samples, n, key, pure=False,
-                                     workers=[home] if home else None, allow_other_workers=False)
-            futures[fut] = spec.index
-        pending = set(futures)
-        while pending:
-            try:
-                done, pending = wait(pending, timeout=LIVENESS_POLL, return_when="FIRST_COMPLETED")
-            except (TimeoutError,) + self.lost:  # none finished in time, or one was cancelled (its inputs
-                done = {f for f in pending if f.done()}  # were on a lost worker): wait() raises for both
-                pending = pending - done
-            for fut in done:
-                index = futures[fut]
-                try:
-                    reached, address = self._result(fut, self.home.get(index), index)
-                except self.lost:
-                    self.home.pop(index, None)
-                    self.specs.clear()  # scattered again: the lost worker may have held any of them
-                    yield index, None, None
-                    continue
-                self.home[index] = address
-                self.traffic["received"] += len(pickle.dumps((reached, address)))
-                self.traffic["slices"] += 1
-                yield index, reached, None
-            if not done:  # a slice pinned to a worker that left would wait for it forever
-                alive = self._alive()
-                for fut in [f for f in pending if self.home.get(futures[f]) not in alive | {None}]:
-                    fut.cancel()
-                    pending.discard(fut)
-                    self.home.pop(futures[fut], None)
-                    yield futures[fut], None, None
-
-    def checkpoint(self, spec: ChunkSpec, run_key: str) -> Checkpoint:
-        """The chunk's state, fetched from its home worker; ChunkLost if that worker is gone."""
-        home = self.home.get(spec.index)
-        if home is None or home not in self._alive():
-            self.home.pop(spec.index, None)
-            raise ChunkLost(f"chunk {spec.index}: no worker holds its state")
-        fut = self.client.submit(_checkpoint_on_worker, run_key, spec.index, workers=[home], allow_other_workers=False,
-                                 pure=False)
-        try:
-            ckpt = self._result(fut, home, spec.index)
-        except self.lost as e:
-            self.home.pop(spec.index, None)
-            raise ChunkLost(f"chunk {spec.index}: its worker {home} is gone ({type(e).__name__})") from None
-        self.traffic["received"] += len(pickle.dumps(ckpt))
-        return ckpt
-
-    def _result(self, fut, home: str | None, index: int):
-        """The future's result, waited for LIVENESS_POLL seconds at a time while ``home``, the worker
-        it is pinned to, is alive; ChunkLost once that worker is gone.  A finished task's result lives on
-        its worker: fetching it from one that died meanwhile would wait forever for a recomputation that
-        the pin forbids elsewhere."""
-        while True:
-            try:
-                return fut.result(timeout=LIVENESS_POLL)
-            except TimeoutError:
-                if home is not None and home not in self._alive():
-                    fut.cancel()
-                    raise ChunkLost(f"chunk {index}: its worker {home} is gone") from None
-
-    def connected(self) -> bool:
-        """Whether the client still talks to a scheduler."""
-        return self.client.status == "running"
-
-    def _alive(self) -> set[str]:
-        """Addresses of the workers the scheduler knows now."""
-        return set(self.client.scheduler_info().get("workers", {}))
-
-    def close(self):
-        if self.client is not None:
-            try:
-                for key in self.run_keys:  # an external cluster keeps running: free the ensembles it holds
-                    self.client.run(_release_on_worker, key)
-            except self.lost:
-                pass
-            self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
 
 
 # ----------------------------------------------------------------------------- the run loop
@@ -386,14 +142,14 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
     except BaseException as e:
         manifest.status, manifest.error = "failed", f"{type(e).__name__}: {e}"
         store.write_manifest(path, manifest)
-        if isinstance(executor, DaskExecutor) and isinstance(e, executor.lost) and not executor.connected():
+        if not executor.connected():
             raise RunError(f"the Dask scheduler went away ({type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}); "
                            f"run {manifest.ref} is saved at its last checkpoints: resume it with --resume once the "
                            "cluster is back") from None
         raise
     finally:
         executor.close()
-        _release(path)
+        executor.release(str(path))
         lock.release()
         _restore_signals(previous)
 
@@ -427,25 +183,6 @@ def _create_run(store: Store, study: Study, prep: Plan, label, overrides, study_
     return path, made["manifest"], made["lock"]
 
 
-def make_executor(workers: int | None, scheduler: str | None):
-    """The local executor, or a Dask one; StudyError (one line) when Dask is not installed or the
-    scheduler cannot be reached within SCHEDULER_TIMEOUT seconds."""
-    if not (workers or scheduler):
-        return LocalExecutor()
-    import importlib.util
-
-    if importlib.util.find_spec("distributed") is None:
-        raise StudyError("--workers and --scheduler need Dask: pip install -e '.[cluster]' (in this checkout) or "
-                         "pip install 'dask[distributed]'")
-    try:
-        return DaskExecutor(workers, scheduler)
-    except (OSError, TimeoutError) as e:
-        raise StudyError(f"--scheduler {scheduler}: no Dask scheduler answered within {SCHEDULER_TIMEOUT:g} s "
-                         f"({type(e).__name__}: {e})") from None
-    except ValueError as e:  # a malformed address
-        raise StudyError(f"--scheduler {scheduler!r}: {e}") from None
-
-
 def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest, executor, t_start: float,
           progress: bool, stop_after_slices: int | None, stop: dict) -> Path:
     """The slices of a run whose directory and lock are in hand, to the tables; the caller marks a
@@ -460,7 +197,7 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
     saved = dict(samples)  # sample reached by each chunk's checkpoint on disk
     first = it.slice_steps or _auto_slice(n_steps, max(len(s.trajectories) for s in prep.chunks), it.sample_stride)
     slice_of = {s.index: first for s in prep.chunks}  # steps of each chunk's next slice
-    adapt = it.slice_steps is None and isinstance(executor, LocalExecutor)
+    adapt = it.slice_steps is None and executor.resizes_slices
     done_steps = sum(len(s.trajectories) * samples[s.index] for s in prep.chunks) * it.sample_stride
     bar = _progress_bar(progress, n_traj * n_steps, done_steps, n_traj)
     clock = _Clock(manifest.phases)
@@ -524,8 +261,8 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
                 raise Interrupted
             tasks = [(s, ckpts[s.index], samples[s.index], min(slice_of[s.index], n_steps - samples[s.index] * it.sample_stride),
                       key) for s in prep.chunks if samples[s.index] < target]
-            if isinstance(executor, LocalExecutor):
-                tasks = tasks[:1]  # one slice at a time, so Ctrl-C is answered within a slice
+            if executor.one_slice_at_a_time:
+                tasks = tasks[:1]
             t = time.time()
             for index, reached, ckpt in executor.run_slices(tasks):
                 took = time.time() - t
@@ -549,7 +286,7 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
                 save_checkpoints()
         if clock.spent["integrate"] >= study.run.checkpoint_every:  # a long integration is saved before the fits
             save_checkpoints()
-        if isinstance(executor, DaskExecutor):
+        if executor.traffic is not None:
             manifest.dask_traffic = dict(executor.traffic)
         _finish(prep, executor, ckpts, path, store, manifest, clock, lambda: wall0 + time.time() - t_start)
         return path
@@ -573,17 +310,13 @@ def _load_checkpoint(path: Path, spec: ChunkSpec, fingerprint: str | None, targe
         return None
     try:
         ckpt = Checkpoint.load(f, checkpoint_owner(fingerprint, spec.index))
-        ckpt.check_shape(len(spec.trajectories), spec.observe.build(spec.dt * spec.sample_stride,
+        ckpt.check_shape(len(spec.trajectories), spec.observe.build(spec.integration.sample_dt,
                                                                     Parameters(*spec.params)).n_columns, target, f)
         return ckpt
     except DamagedCheckpoint as e:
         f.replace(f.with_suffix(".damaged"))
         print(f"threebody: warning: {e}; its chunk is recomputed from the start", file=sys.stderr)
         return None
-
-
-HANDLED_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-"""Ctrl-C, what SLURM, systemd and docker send, and a closed terminal."""
 
 
 def _catch_signals(stop: dict) -> dict:
@@ -604,12 +337,6 @@ def _restore_signals(previous: dict) -> None:
 
 def _checkpoint_path(path: Path, index: int) -> Path:
     return path / "chunks" / f"chunk_{index:05d}.npz"
-
-
-def _release(path: Path) -> None:
-    """Drop this run's live ensembles (engine.runner._live)."""
-    for key in [k for k in _live if k[0] == str(path)]:
-        del _live[key]
 
 
 def _slice_unit(stride: int) -> int:
@@ -674,35 +401,28 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
     t = time.time()
     cfg = study.observe_config()
     params = study.params()
-    run_observers = cfg.replace(series=None).build(it.sample_dt, params)  # the standard accumulator layout
-    arrays = series = crossings = None
-    dropped = 0
+    run_observers = cfg.standard().build(it.sample_dt, params)  # the accumulator layout of the statistics
+    arrays, drained, dropped = None, {}, {}
     for spec in prep.chunks:
         columns = spec.observe.build(it.sample_dt, params).standard_columns()
         if arrays is None:  # the device state and this one copy: no checkpoint-sized copy in between
             arrays = RunArrays(prep.n_trajectories, run_observers.n_columns)
-        c = ckpts[spec.index]
+        state = ckpts[spec.index]  # read at resume and not advanced since, or else the executor's
         ckpts[spec.index] = None
-        ens = _live.pop((str(path), spec.index), None)
-        if c is None and ens is None:  # the state lives on a Dask worker
-            try:
-                c = executor.checkpoint(spec, str(path))
-            except ChunkLost as e:
-                raise RuntimeError(f"{e}: its last slices are lost; resume the run (threebody run ... --resume)") from None
-        if c is not None:  # read at resume, or returned by a Dask slice
-            arrays.add(spec.trajectories, c, columns)
-            kept, points, n_dropped = c.series, c.crossings, c.crossings_dropped
-        else:  # the live ensemble, read back block by block
-            ens.copy_into(arrays, spec.trajectories, columns)
-            kept, points, n_dropped = ens.series_points(), ens.crossing_points(), ens.crossings_dropped
-        del c, ens
-        if kept.size:  # chunk 0 keeps the series
-            series = np.full((prep.n_trajectories,) + kept.shape[1:], np.nan)
-            series[spec.trajectories] = kept
-        if points.size:  # chunk-local trajectory ids -> run ids
-            rows = np.column_stack([spec.trajectories[points[:, 0].astype(int)], points[:, 1:]])
-            crossings = rows if crossings is None else np.concatenate([crossings, rows])
-        dropped += n_dropped
+        if state is None:
+            state = executor.final(spec, str(path))
+        if isinstance(state, Checkpoint):
+            arrays.add(spec.trajectories, state, columns)
+            points, lost = state.drained, state.dropped
+        else:  # a live ensemble, read back block by block
+            state.copy_into(arrays, spec.trajectories, columns)
+            points = {name: d.points() for name, d in state.drains.items()}
+            lost = {name: d.dropped for name, d in state.drains.items() if d.dropped is not None}
+        del state
+        for name, pts in points.items():  # what the observables that drain kept, chunk by chunk
+            drained.setdefault(name, []).append((spec.trajectories, pts))
+        for name, n in lost.items():
+            dropped[name] = dropped.get(name, 0) + int(n)
     res = arrays.result(it.n_steps // it.sample_stride, it.sample_stride, it.dt)
     stats = GroupStatistics(res, arrays.acc, run_observers, prep.group, prep.replica, prep.energy,
                             params=prep.groups.drop(columns=["energy"]),
@@ -717,14 +437,12 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
     store.write_table(path, "trajectories", stats.trajectories)
     for name in stats.tables_with_rows():  # rows are computed slice by slice of groups as they are written
         store.write_table(path, name, _timed(stats.rows(name), clock), allow_empty=True)
-    if cfg.series is not None and series is not None:
-        store.write_table(path, "series", cfg.series.table(series, it.sample_dt, prep.group, prep.replica))
-    if cfg.poincare is not None:
-        pts = crossings if crossings is not None else np.zeros((0, len(CROSSING_COLUMNS)))
-        del crossings
-        pts = pts[np.lexsort((pts[:, 1], pts[:, 0]))]
-        store.write_table(path, "poincare", _poincare_parts(pts, prep, params))
-        manifest.poincare_dropped = dropped
+    for c in (c for c in cfg if c.drains):
+        table = c.drained_table(drained.get(c.name, []), prep, params, it.sample_dt)
+        if table is not None:
+            store.write_table(path, c.name, table)
+    for name, n in dropped.items():
+        setattr(manifest, f"{name}_dropped", n)
     clock.add("store", t)
     clock.spent["store"] -= clock.spent["fit"] - fit_before  # row computation is fitting, not storing
     manifest.status, manifest.progress, manifest.finished = "complete", 1.0, time.strftime("%Y-%m-%dT%H:%M:%S")
@@ -759,19 +477,3 @@ def _timed(parts, clock: _Clock):
         if part is None:
             return
         yield part
-
-
-POINCARE_ROWS_PER_PART = 1 << 21
-"""Crossings converted to Birkhoff coordinates and written per Parquet row group (bounds the memory)."""
-
-
-def _poincare_parts(pts: np.ndarray, prep: Plan, params):
-    """The poincare table in parts: crossing rows (sorted by trajectory and time) with Birkhoff
-    coordinates and the trajectory's group, replica and energy."""
-    for start in range(0, max(1, len(pts)), POINCARE_ROWS_PER_PART):
-        table = crossings_table(pts[start: start + POINCARE_ROWS_PER_PART], params)
-        idx = table.trajectory.to_numpy()
-        table.insert(1, "group", prep.group[idx])
-        table.insert(2, "replica", prep.replica[idx])
-        table.insert(3, "energy", prep.energy[idx])
-        yield table

@@ -22,6 +22,7 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 from .errors import StudyError  # noqa: F401 (raised here, re-exported)
+from .integration import ARCHES, INTEGRATORS, PRECISIONS, Integration
 from .observables import REGISTRY, ObserveConfig
 from .observables.base import Strict as _Strict
 from .observables.base import check_sample_count
@@ -140,9 +141,9 @@ class InitialSection(_Strict):
 class IntegrateSection(_Strict):
     dt: float = Field(default=0.01, gt=0)
     duration: float = Field(default=1e4, gt=0)
-    integrator: Literal["euler", "verlet", "yoshida4"] = "euler"
-    precision: Literal["f64", "f32"] = "f64"
-    arch: Literal["cpu", "cuda", "vulkan", "auto"] = "cpu"
+    integrator: Literal[INTEGRATORS] = "euler"
+    precision: Literal[PRECISIONS] = "f64"
+    arch: Literal[ARCHES] = "cpu"
     sample_stride: int = Field(default=10, ge=1, le=10**6)
     slice_steps: int | None = Field(default=None, ge=1, le=2**40, description="steps per time slice (checkpoint); auto")
 
@@ -169,7 +170,11 @@ class IntegrateSection(_Strict):
     @property
     def sample_dt(self) -> float:
         """Time between two sample points (observers, theta1 unwrapping): dt * sample_stride."""
-        return self.dt * self.sample_stride
+        return self.integration.sample_dt
+
+    @property
+    def integration(self) -> Integration:
+        return Integration(self.dt, self.integrator, self.precision, self.arch, self.sample_stride)
 
 
 def _observe_field(name: str, cls):

@@ -1,7 +1,7 @@
 """Write the stored runs of tests/stored_runs: a small store as a release wrote it, which every later
 release must still read (docs/store.md, "Runs outlive the code that made them").
 
-    python scripts/stored_runs.py write   # once per release whose manifest or tables change layout
+    python scripts/stored_runs.py write   # once, by the release that made them (refuses to overwrite)
 
 It holds three runs written by the release that made it (a normal-mode run with bouts, Lyapunov exponents
 and a kept series; a 2-D map with Poincare sections; microcanonical atlas samples) and one hand-edited the
@@ -55,7 +55,8 @@ def write() -> None:
     from engine.store import Store
 
     if STORE.exists():
-        shutil.rmtree(STORE)
+        raise SystemExit(f"{STORE} exists: its runs are an earlier release's, kept for the tests; a release that changes "
+                         "the layout adds its own runs beside them (copy them in by hand) instead of rewriting these")
     with tempfile.TemporaryDirectory() as tmp:
         store = Store(Path(tmp) / "store")
         paths = {name: runner.run(study.parse(raw), store, progress=False) for name, raw in STUDIES.items()}

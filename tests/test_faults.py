@@ -13,7 +13,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from engine import runner, study as study_mod
+from engine import executors, runner, study as study_mod
 from engine.store import Store
 
 HERE = Path(__file__).parent
@@ -50,7 +50,7 @@ def test_a_result_left_on_a_dead_worker_is_not_waited_for_forever():
     result would have to be recomputed on a worker that no longer exists (the pin forbids any other),
     so fetching it waited forever (a SIGTERM to a run's process group hung once in 12 tries); now the
     wait notices the worker is gone and gives the chunk up to a restart from its checkpoint."""
-    ex = runner.DaskExecutor(workers=1)
+    ex = executors.DaskExecutor(workers=1)
     try:
         (home,) = ex._alive()
         fut = ex.client.submit(os.getpid, workers=[home], allow_other_workers=False, pure=False)
@@ -59,7 +59,7 @@ def test_a_result_left_on_a_dead_worker_is_not_waited_for_forever():
             time.sleep(0.05)
         os.kill(pid, signal.SIGKILL)
         t = time.time()
-        with pytest.raises(runner.ChunkLost, match="is gone"):
+        with pytest.raises(executors.ChunkLost, match="is gone"):
             ex._result(fut, home, 0)
         assert time.time() - t < 60
     finally:

@@ -224,7 +224,7 @@ def test_in_kernel_accumulators_equal_numpy_on_the_stored_series():
     for _ in range(3):
         ens.advance(10_000)  # three slices; the series buffer is drained in between
     r12 = q[:, 0] - q[:, 1]
-    stored = ens.series_points()
+    stored = ens.points("series")
     theta = np.concatenate([np.arctan2(r12[:, 1], r12[:, 0])[:, None], stored[:, :, 0]], axis=1)
     assert theta.shape == (5, 3001)
     np.testing.assert_allclose(theta[:, -1], ens.result().theta, rtol=0, atol=0)
@@ -326,7 +326,7 @@ def test_angular_velocity_spectrum_peaks_at_the_degenerate_frequency():
     cfg = ob.ObserveConfig(msd=None, series=ob.SeriesConfig(stride=0.1, capacity=5000))
     ens = Ensemble(prm, q, v, dt=0.01, observe=cfg)
     ens.advance(200_000)
-    omega, p_theta, p_vel = analysis.spectra(ens.series_points()[0, :, 0], 0.1)
+    omega, p_theta, p_vel = analysis.spectra(ens.points("series")[0, :, 0], 0.1)
     assert omega[np.argmax(p_vel[1:]) + 1] == pytest.approx(math.sqrt(1.5), abs=0.03)
 
 

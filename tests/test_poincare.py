@@ -15,7 +15,7 @@ def crossings(q, v, duration, dt=0.01, stride=10, integrator="verlet", **sec):
     ens = Ensemble(prm, q, v, dt=dt, integrator=integrator, sample_stride=stride,
                    observe=ob.ObserveConfig(msd=None, poincare=ob.PoincareConfig(**sec)))
     ens.advance(int(round(duration / dt)))
-    return crossings_table(ens.crossing_points(), prm), ens
+    return crossings_table(ens.points("poincare"), prm), ens
 
 
 def test_birkhoff_of_a_pure_linear_mode():
@@ -53,7 +53,7 @@ def test_low_energy_crossings_stay_on_one_invariant_curve(paper):
     phases = [[d, 0.0, 0.0] for _ in range(3) for d in (np.pi / 2, np.pi / 4)]
     q, v, _ = initial.rescale_to_energy(paper, "shape_modes", amps, phases, [0.0075] * 6)
     df, ens = crossings(q, v, 40_000.0)
-    assert ens.crossings_dropped == 0 and not df.reflected.any()
+    assert ens.dropped("poincare") == 0 and not df.reflected.any()
     for _, g in df.groupby("trajectory"):
         assert len(g) > 10_000 and one_sense(g) and on_one_curve(g)
     q, v, _, _ = initial.energy_shell(paper, 1.0, 6, seed=3)
@@ -89,15 +89,15 @@ def test_buffer_overflow_is_counted_and_kept_points_are_valid(paper):
     q, v, _, _ = initial.energy_shell(paper, 0.3, 8, seed=1)
     full, ens_full = crossings(q, v, 100.0)
     small, ens_small = crossings(q, v, 100.0, capacity=16, min_interval=100_000)  # launches far too long
-    assert ens_full.crossings_dropped == 0 and len(full) > 100
-    assert ens_small.crossings_dropped > 0
-    assert len(small) + ens_small.crossings_dropped == len(full)
+    assert ens_full.dropped("poincare") == 0 and len(full) > 100
+    assert ens_small.dropped("poincare") > 0
+    assert len(small) + ens_small.dropped("poincare") == len(full)
     key = ["trajectory", "time"]
     merged = small.merge(full, on=key, suffixes=("", "_full"))
     assert len(merged) == len(small)  # every stored point is a true crossing
     np.testing.assert_allclose(merged.J1_over_J2, merged.J1_over_J2_full)
     capped, ens_capped = crossings(q, v, 100.0, max_points=50)
-    assert len(capped) == 50 and ens_capped.crossings_dropped == len(full) - 50
+    assert len(capped) == 50 and ens_capped.dropped("poincare") == len(full) - 50
 
 
 def test_small_phase_map(tmp_path):

@@ -296,7 +296,9 @@ def test_dask_options_fail_in_one_line_before_any_run_directory(tmp_path, monkey
     with pytest.raises(study_mod.StudyError, match=r"pip install"):
         runner.run(study_mod.load(TINY), Store(tmp_path / "a"), workers=2, progress=False)
     monkeypatch.setattr(importlib.util, "find_spec", real)
-    monkeypatch.setattr(runner, "SCHEDULER_TIMEOUT", 2.0)
+    from engine import executors
+
+    monkeypatch.setattr(executors, "SCHEDULER_TIMEOUT", 2.0)
     t = time.time()
     with pytest.raises(study_mod.StudyError, match="no Dask scheduler answered"):
         runner.run(study_mod.load(TINY), Store(tmp_path / "b"), scheduler="tcp://127.0.0.1:9", progress=False)

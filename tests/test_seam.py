@@ -273,15 +273,18 @@ def test_checkpoint_round_trip(tmp_path):
     ck = Checkpoint(state=rng.random((2, 12, 16)).astype(np.float32), theta=rng.random((2, 16)),
                     diag=rng.random((2, len(DIAG_COLUMNS), 16)), status=np.zeros((2, 16), np.int32),
                     acc=rng.random((2, 5, 16)),
-                    samples=123, series=rng.random((20, 7, 7)), crossings=rng.random((4, 8)), crossings_dropped=2)
+                    samples=123, drained={"series": rng.random((20, 7, 7)), "poincare": rng.random((4, 8))},
+                    dropped={"poincare": 2})
     path = tmp_path / "c.npz"
     with open(path, "wb") as f:
         ck.write(f)
     back = Checkpoint.load(path)
-    for name in Checkpoint.DEVICE + ("series", "crossings"):
+    for name in Checkpoint.DEVICE:
         np.testing.assert_array_equal(getattr(back, name), getattr(ck, name))
         assert getattr(back, name).dtype == getattr(ck, name).dtype
-    assert (back.samples, back.crossings_dropped) == (123, 2)
+    for name in ("series", "poincare"):
+        np.testing.assert_array_equal(back.drained[name], ck.drained[name])
+    assert (back.samples, back.dropped) == (123, {"poincare": 2})
     run = RunArrays(40, 3)
     members = np.arange(20) * 2  # the chunk holds the run's even trajectories
     run.add(members, back, columns=np.array([4, 0, 1]))

@@ -5,7 +5,8 @@ iterations of ``lanes`` trajectories each (lanes innermost, so one iteration tou
 
 * ``state``  (n_iter, 12, lanes), working precision: x1, y1, x2, y2, x3, y3, then the velocities;
 * ``theta``  (n_iter, lanes) f64: the unwrapped orientation theta1 of r12 = r1 - r2;
-* ``diag``   (n_iter, 4, lanes) f64: E0, max |E - E0|, max |L|, max |P| over sample points;
+* ``diag``   (n_iter, 7, lanes) f64: E0, max |E - E0|, max |L - L0|, max |P - P0| over the checks, then
+  L0 and P0 (engine.results.DIAG_COLUMNS);
 * ``status`` (n_iter, lanes) i32: bit flags NON_FINITE, UNDERSAMPLED (engine.results.Status);
 * ``acc``    (n_iter, n_columns, lanes) f64: the observers' accumulators (see engine.kernels.observers);
 * ``prm``    (9,) f64: inverse masses, stiffness, rest lengths;
@@ -217,3 +218,14 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
 
     _cache[key] = (initialise, advance)
     return initialise, advance
+
+
+def bind(advance, device, stride: int, dt: float, diag_every: int, spread: int, n_traj: int):
+    """``advance`` bound to one ensemble: ``device`` holds its arrays (``state``, ``theta``, ``diag``,
+    ``status``, ``acc``, ``prm``, ``points``, ``counter``, as above) and the other arguments its fixed
+    settings.  Returns ``launch(n_blocks, sample0)``, which integrates ``n_blocks`` sample intervals from
+    sample point ``sample0``: the kernel's arguments, in its order, written once here beside it."""
+    def launch(n_blocks: int, sample0: int) -> None:
+        advance(device.state, device.theta, device.diag, device.status, device.acc, device.prm, n_blocks, stride, dt,
+                sample0, diag_every, device.points, device.counter, spread, n_traj)
+    return launch

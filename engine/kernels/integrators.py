@@ -19,17 +19,15 @@ halves of its lanes (engine.kernels.schedule).
 import numpy as np
 import taichi as ti
 
+from ..integration import INTEGRATORS, check_choice
 from .layout import column, set_column
-
-INTEGRATORS = ("euler", "verlet", "yoshida4")
 
 YOSHIDA_C1 = 1.0 / (2.0 - 2.0 ** (1.0 / 3.0))
 YOSHIDA_C0 = 1.0 - 2.0 * YOSHIDA_C1
 
 
 def _check(integrator: str) -> None:
-    if integrator not in INTEGRATORS:
-        raise ValueError(f"integrator must be one of {', '.join(INTEGRATORS)}; got {integrator!r}")
+    check_choice("integrator", integrator, INTEGRATORS)
 
 
 def substeps(integrator: str) -> tuple:

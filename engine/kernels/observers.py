@@ -20,6 +20,30 @@ import numpy as np
 import taichi as ti
 
 
+class Drain:
+    """The host side of an observer that records more than fits the device between launches (a kept
+    series, section crossings): the one protocol the ensemble and the runner speak to all of them.
+
+    ``launch_limit()``: sample points a launch may run before the device buffer could overflow (None:
+    no limit); ``drain()``: after every launch, move the launch's records to the host; ``points()``: the
+    records so far; ``dropped``: how many were not kept (None where nothing is ever dropped);
+    ``restore(points, dropped)``: from a checkpoint."""
+
+    dropped: int | None = None
+
+    def launch_limit(self) -> int | None:
+        return None
+
+    def drain(self) -> None:
+        raise NotImplementedError
+
+    def points(self):
+        raise NotImplementedError
+
+    def restore(self, points, dropped) -> None:
+        raise NotImplementedError
+
+
 @ti.data_oriented
 class Observer:
     """Base: column bookkeeping.  Subclasses define ``key``, ``n_columns``, ``sample`` and
@@ -30,6 +54,8 @@ class Observer:
     offset = 0
     lanes = 1
     needs_drain = False
+    """Whether the host moves what it recorded out of the device after every launch: such an observer's
+    ``drain(ensemble)`` gives its host side, a :class:`Drain`."""
     has_shadow = False
     records_crossings = False
 
@@ -301,17 +327,21 @@ class Lyapunov(Observer):
 class Series(Observer):
     """A strobed series: every ``stride`` samples theta1 and the six position components
     (x1, y1, x2, y2, x3, y3) are appended to a per-trajectory buffer of ``capacity`` points; the host
-    drains it after each launch (engine.ensemble limits launches so it never overflows).
-    Columns: fill count, then capacity x 7 values."""
+    drains it after each launch (:class:`SeriesDrain`; launches are limited so it never overflows) and
+    keeps at most ``max_points`` of them (None: all).  Columns: fill count, then capacity x 7 values."""
 
     needs_drain = True
     width = 7
 
-    def __init__(self, stride: int, capacity: int):
+    def __init__(self, stride: int, capacity: int, max_points: int | None = None):
         if stride < 1 or capacity < 1:
             raise ValueError(f"series stride and capacity must be >= 1; got {stride}, {capacity}")
         self.stride, self.capacity = int(stride), int(capacity)
+        self.max_points = None if max_points is None else int(max_points)
         self.n_columns = 1 + self.width * self.capacity
+
+    def drain(self, ensemble) -> "SeriesDrain":
+        return SeriesDrain(self, ensemble)
 
     @property
     def key(self):
@@ -331,3 +361,40 @@ class Series(Observer):
                     for r in ti.static(range(6)):
                         acc[it, col + 1 + r, l] = ti.cast(q[r, l], ti.f64)
                     acc[it, self.offset, l] = n + 1.0
+
+
+class SeriesDrain(Drain):
+    """The kept series on the host: after each launch the filled part of every trajectory's buffer is
+    read back and its count reset; points past ``max_points`` are not kept.  ``points()``: (N, points, 7),
+    theta1 then x1, y1, x2, y2, x3, y3; the drained parts are joined once, in place."""
+
+    def __init__(self, kernel: Series, ensemble):
+        self.kernel, self.ensemble, self.parts = kernel, ensemble, []
+
+    def launch_limit(self):
+        return self.kernel.stride * self.kernel.capacity
+
+    def drain(self):
+        ens, k = self.ensemble, self.kernel
+        acc = ens._acc.to_numpy()
+        n = int(acc[:, k.offset, :].max())
+        if n:
+            values = acc[:, k.offset + 1: k.offset + 1 + k.width * n, :]
+            self.parts.append(ens.layout.from_lanes(values).reshape(ens.n, n, k.width))
+        acc[:, k.offset, :] = 0.0
+        ens._acc.from_numpy(acc)
+        if k.max_points is not None:
+            kept = self.points()
+            self.parts = [kept[:, : k.max_points]]
+
+    def points(self):
+        import numpy as np
+
+        if not self.parts:
+            return np.zeros((self.ensemble.n, 0, self.kernel.width))
+        if len(self.parts) > 1:
+            self.parts = [np.concatenate(self.parts, axis=1)]
+        return self.parts[0]
+
+    def restore(self, points, dropped):
+        self.parts = [points] if points is not None and points.size else []

@@ -22,7 +22,7 @@ import taichi as ti
 from .. import backend
 
 from .layout import column, set_column, stored
-from .observers import Observer
+from .observers import Drain, Observer
 
 ROOT_ITERATIONS = 16
 
@@ -60,6 +60,7 @@ class Crossings(Observer):
     ``max_points``, ``until`` and ``min_interval`` are read by the host (engine.ensemble)."""
 
     records_crossings = True
+    needs_drain = True
     n_columns = 0
 
     def __init__(self, axis: int, value: float, capacity: int, max_points: int, min_interval: int,
@@ -75,6 +76,9 @@ class Crossings(Observer):
     @property
     def key(self):
         return ("poincare", self.axis, self.value, self.capacity)
+
+    def drain(self, ensemble) -> "CrossingsDrain":
+        return CrossingsDrain(self, ensemble)
 
     def compile_for(self, real, acceleration) -> None:
         """Specialise the hooks to the kernel's precision and force."""
@@ -192,3 +196,55 @@ def make_crossing_funcs(real, axis: int, value: float, capacity: int, accelerati
                     points[idx, 5 + c] = ti.cast(wd[c] / (2 * wn), ti.f64)
 
     return jacobi_constants, g, check
+
+
+class CrossingsDrain(Drain):
+    """The crossings on the host: after each launch the filled rows of the device buffer are read back
+    (through a staging array of at most twice their number, reused) and the counter reset; crossings
+    past ``until`` are not wanted (neither kept nor dropped), and those that did not fit the buffer or
+    the ensemble's ``max_points`` are counted in ``dropped`` (never silently truncated).  Launches are
+    limited to ``min_interval * capacity / trajectories`` samples, one crossing per ``min_interval``
+    samples per trajectory at most.  ``points()``: rows (trajectory, time, w1, w2, w3, p1, p2, p3),
+    ordered by trajectory and time."""
+
+    def __init__(self, kernel: Crossings, ensemble):
+        self.kernel, self.ensemble, self.parts, self.dropped, self._staging = kernel, ensemble, [], 0, None
+
+    def launch_limit(self):
+        return max(1, self.kernel.min_interval * self.kernel.capacity // self.ensemble.layout.padded)
+
+    def drain(self):
+        counter = self.ensemble._counter
+        count = int(counter.to_numpy()[0])
+        if count == 0:
+            return
+        cap = self.kernel.capacity
+        pts = self._filled(min(count, cap))
+        if self.kernel.until is not None:
+            pts = pts[pts[:, 1] <= self.kernel.until]
+        kept = sum(len(c) for c in self.parts)
+        room = max(0, self.kernel.max_points - kept)
+        self.dropped += max(0, count - cap) + max(0, len(pts) - room)
+        if room:
+            self.parts.append(pts[:room])
+        counter.fill(0)
+
+    def _filled(self, n: int):
+        points = self.ensemble._points
+        if n == points.shape[0]:
+            return points.to_numpy()
+        rows = max(1024, 1 << (n - 1).bit_length())
+        if self._staging is None or self._staging.shape[0] < n or self._staging.shape[0] > 2 * rows:
+            self._staging = ti.ndarray(ti.f64, shape=(min(rows, points.shape[0]), points.shape[1]))
+        build_copy_rows()(points, self._staging, n)
+        return self._staging.to_numpy()[:n]
+
+    def points(self):
+        import numpy as np
+
+        pts = np.concatenate(self.parts) if self.parts else np.zeros((0, len(COLUMNS)))
+        return pts[np.lexsort((pts[:, 1], pts[:, 0]))]
+
+    def restore(self, points, dropped):
+        self.parts = [points] if points is not None and points.size else []
+        self.dropped = int(dropped)

@@ -75,6 +75,11 @@ class ObserveConfig:
         """A copy with some observables set (a config) or switched off (None)."""
         return ObserveConfig(**({name: self._on.get(name) for name in REGISTRY} | changes))
 
+    def standard(self) -> "ObserveConfig":
+        """The same observables without those that drain (their columns are buffers, not statistics): the
+        accumulator layout every chunk of a run shares."""
+        return self.replace(**{c.name: None for c in self if c.drains})
+
     def check_run(self, duration: float, sample_dt: float) -> None:
         """Every observable's :meth:`Observable.check_run`: ValueError before anything is integrated."""
         for cfg in self:

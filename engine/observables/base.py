@@ -42,6 +42,11 @@ class Observable(Strict):
     """Base of every observable's config.  Subclasses set ``name`` and override what they record."""
 
     name: ClassVar[str]
+    drains: ClassVar[bool] = False
+    """Whether its kernel part records more than fits between launches (a kept series, crossings): the
+    host drains it after every launch (engine.kernels.observers.Drain), its columns are a buffer, not
+    statistics, and ``drained_table(parts, run, params, sample_dt)`` makes its table from what each
+    chunk of a run drained."""
 
     @classmethod
     def __pydantic_init_subclass__(cls, **kwargs):

@@ -39,6 +39,7 @@ crossings), used by the memory check."""
 
 class PoincareConfig(Observable):
     name: ClassVar[str] = "poincare"
+    drains: ClassVar[bool] = True
     surface: Literal["w1", "w2", "w3"] = "w3"
     value: float | None = Field(default=None, description="crossing value; default the equilibrium's (dw = 0)")
     capacity: int = Field(default=1 << 20, ge=16, le=1 << 27, description="device buffer (crossings per launch)")
@@ -52,6 +53,10 @@ class PoincareConfig(Observable):
     @property
     def axis(self) -> int:
         return int(self.surface[1]) - 1
+
+    def drained_table(self, parts, run, params, sample_dt: float):
+        """The poincare table of a run from what each chunk drained (:func:`run_crossings`)."""
+        return run_crossings(parts, run, params)
 
     def build(self, sample_dt, params):
         from ..kernels.poincare import Crossings
@@ -81,9 +86,31 @@ def birkhoff(w: np.ndarray, p: np.ndarray, params: Parameters | None = None) -> 
                          "psi3": angle[:, 2], "reflected": reflected})
 
 
+ROWS_PER_PART = 1 << 21
+"""Crossings converted to Birkhoff coordinates and written per Parquet row group (bounds the memory)."""
+
+
 def crossings_table(points: np.ndarray, params: Parameters | None = None) -> pd.DataFrame:
     """Kernel crossing rows (trajectory, time, w1..w3, p1..p3) -> a table with Birkhoff coordinates."""
     df = pd.DataFrame(points, columns=list(CROSSING_COLUMNS))
     df["trajectory"] = df["trajectory"].astype(np.int64)
     b = birkhoff(points[:, 2:5], points[:, 5:8], params)
     return pd.concat([df, b], axis=1)
+
+
+def run_crossings(parts, run, params):
+    """The poincare table of a run in parts of ROWS_PER_PART crossings: ``parts`` [(the chunk's run
+    trajectory indices, its crossing rows with chunk-local trajectory indices)] become rows with run
+    trajectory ids, sorted by trajectory and time, with Birkhoff coordinates and each trajectory's group,
+    replica and energy (``run``: the run's engine.plan.Plan)."""
+    rows = [np.column_stack([trajectories[pts[:, 0].astype(int)], pts[:, 1:]]) for trajectories, pts in parts if pts.size]
+    pts = np.concatenate(rows) if rows else np.zeros((0, len(CROSSING_COLUMNS)))
+    del rows
+    pts = pts[np.lexsort((pts[:, 1], pts[:, 0]))]
+    for start in range(0, max(1, len(pts)), ROWS_PER_PART):
+        table = crossings_table(pts[start: start + ROWS_PER_PART], params)
+        idx = table.trajectory.to_numpy()
+        table.insert(1, "group", run.group[idx])
+        table.insert(2, "replica", run.replica[idx])
+        table.insert(3, "energy", run.energy[idx])
+        yield table

@@ -24,6 +24,7 @@ WIDTH = 1 + len(POSITIONS)
 
 class SeriesConfig(Observable):
     name: ClassVar[str] = "series"
+    drains: ClassVar[bool] = True
     stride: float = Field(default=1.0, gt=0)
     groups: int = Field(default=4, ge=1, le=1000, description="a study keeps the series of the first N groups")
     replicas: int = Field(default=1, ge=1, le=10_000, description="... of their first R replicas (1: replica 0)")
@@ -33,7 +34,8 @@ class SeriesConfig(Observable):
     def build(self, sample_dt, params):
         from ..kernels.observers import Series
 
-        return Series(whole_samples("series.stride", self.stride, sample_dt), self.capacity)
+        return Series(whole_samples("series.stride", self.stride, sample_dt), self.capacity,
+                      None if self.until is None else int(round(self.until / self.stride)))
 
     def check_run(self, duration, sample_dt, observe):
         whole_samples("series.stride", self.stride, sample_dt)
@@ -44,13 +46,20 @@ class SeriesConfig(Observable):
     def readout(self, kernel, acc, result, sample_dt):
         return Readout()  # the points are drained to the host, not accumulated: see table()
 
-    def points_until(self, n_points: int) -> int:
-        """How many of the first points a run keeps (all, or those up to ``until``)."""
-        return n_points if self.until is None else min(n_points, int(round(self.until / self.stride)))
-
     def point_bytes(self, duration: float) -> int:
         """Host bytes per kept trajectory over a run of ``duration``: host copy, checkpoint and table."""
         return int(min(duration, self.until or np.inf) / self.stride) * WIDTH * 8 * 3
+
+    def drained_table(self, parts, run, params, sample_dt: float) -> pd.DataFrame | None:
+        """The series table of a run from what each chunk drained: ``parts`` [(the chunk's run trajectory
+        indices, its points (n, points, 7))], ``run`` the run's engine.plan.Plan; None if nothing was kept."""
+        series = None
+        for trajectories, kept in parts:
+            if kept.size:
+                if series is None:
+                    series = np.full((run.n_trajectories,) + kept.shape[1:], np.nan)
+                series[trajectories] = kept
+        return None if series is None else self.table(series, sample_dt, run.group, run.replica)
 
     def table(self, series: np.ndarray, sample_dt: float, group: np.ndarray, replica: np.ndarray) -> pd.DataFrame:
         """The long-format table of ``series`` (N, points, 7): trajectory, group, replica, time, theta and
