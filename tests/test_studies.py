@@ -25,7 +25,8 @@ def test_paper_studies_come_in_two_sizes(name):
     """The *_full twin runs the same initial conditions and observers at the paper's size."""
     cpu, full = study_mod.load(STUDIES / f"{name}.toml"), study_mod.load(STUDIES / f"{name}_full.toml")
     assert full.integrate.duration > cpu.integrate.duration
-    assert full.integrate.dt == cpu.integrate.dt == 0.01
+    assert full.integrate.dt == cpu.integrate.dt
+    assert cpu.integrate.dt == 0.01 or cpu.initial.allow_collisions  # the paper's dt, unless masses can collide
     assert full.initial.family == cpu.initial.family and full.initial.grid == cpu.initial.grid
     if cpu.initial.family != "energy_shell":
         assert full.groups().equals(cpu.groups())
