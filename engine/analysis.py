@@ -280,6 +280,32 @@ def spectral_slope(omega: np.ndarray, power: np.ndarray, lo: float, hi: float) -
     return float(np.polyfit(np.log(omega[band]), np.log(power[band]), 1)[0])
 
 
+def local_slopes(omega: np.ndarray, power: np.ndarray, lo: float, hi: float, width: float = 0.5,
+                 points_per_decade: int = 10) -> tuple[np.ndarray, np.ndarray]:
+    """The spectrum's local log-log slope as a curve: at centres log-spaced ``points_per_decade`` per decade
+    over [lo, hi], the least-squares slope of log P against log omega over the ``width`` decades around
+    each centre (NaN where fewer than 3 bins).  Returns (centres, slopes)."""
+    n = max(2, int(np.ceil(np.log10(hi / lo) * points_per_decade)) + 1)
+    centres = np.geomspace(lo, hi, n)
+    half = 10 ** (width / 2)
+    return centres, np.array([spectral_slope(omega, power, c / half, c * half) for c in centres])
+
+
+def widest_band(centres: np.ndarray, slopes: np.ndarray, target: float, tolerance: float) -> tuple[float, float]:
+    """The widest run of consecutive centres whose local slope is within ``tolerance`` of ``target``:
+    (lowest, highest centre) of that run, (nan, nan) if none."""
+    ok = np.isfinite(slopes) & (np.abs(slopes - target) <= tolerance)
+    best, start = (np.nan, np.nan), None
+    for i, good in enumerate(np.append(ok, False)):
+        if good and start is None:
+            start = i
+        elif not good and start is not None:
+            if not np.isfinite(best[0]) or centres[i - 1] / centres[start] > best[1] / best[0]:
+                best = (float(centres[start]), float(centres[i - 1]))
+            start = None
+    return best
+
+
 def lowest_decade(omega: np.ndarray) -> tuple[float, float]:
     """The lowest decade of frequency a Welch spectrum resolves: from twice its frequency spacing (the
     first bin is distorted by the window and the mean removal) to ten times that."""
