@@ -129,6 +129,8 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--out", default="report.html", metavar="FILE", help="HTML file to write (default report.html)")
     rp.add_argument("--markdown", metavar="FILE", help="also write the claims table as Markdown (replaces the "
                     "block between <!-- report:begin --> and <!-- report:end --> if FILE has one)")
+    rp.add_argument("--paper-size", metavar="STORE", help="a store of paper-size (*_full) runs whose claims go beside "
+                    "the CPU-size ones (made with SIZE=full bash scripts/reproduce.sh STORE)")
 
     b = sub.add_parser("bench", help="throughput benchmark against NumPy and Numba peers",
                        description="Time the engine and its peers on the same initial conditions and steps.")

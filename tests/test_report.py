@@ -116,3 +116,30 @@ def test_a_damaged_table_is_no_data_and_named(report_store, tmp_path):
     out = subprocess.run([sys.executable, "-m", "engine.cli", "report", "--store", str(root), "--out",
                           str(tmp_path / "r.html")], capture_output=True, text=True, timeout=300)
     assert out.returncode == 0 and "summary.parquet is damaged" in out.stderr and "no data" in out.stderr
+
+
+def test_paper_size_store_goes_beside_the_cpu_size_one(report_store, tmp_path):
+    """--paper-size: the claims of a second store's *_full runs in their own column, matched row by row
+    with the CPU-size claims, both verdicts shown; claims the paper-size store has no data for stay empty."""
+    from reproduction import report
+
+    big = Store(tmp_path / "big")
+    runner.run(study_mod.parse({**LOW_ENERGY, "study": {"name": "paper_low_energy_full"},
+                                "integrate": {"dt": 0.01, "duration": 4000.0}}), big, progress=False)
+    cpu, paper = report.build(report.select_runs(report_store)), report.build(report.select_runs(big, full=True))
+    rows = report.paired(cpu, paper)
+    low = [(c, p) for c, p in rows if c is not None and c.topic == "low energy"]
+    assert low and low[0][1] is not None and low[0][1].verdict == AGREES
+    assert all(p is None for c, p in rows if c is not None and c.topic == "robustness")  # no paper-size run
+    text = report.to_markdown(cpu, paper)
+    assert "| ours, CPU size | ours, paper size |" in text and "**agrees** / **agrees**" in text
+    assert "Runs, paper size: `paper_low_energy_full/" in text
+    assert "paper size" in report.to_html(cpu, paper)
+    out = tmp_path / "r.html"
+    cmd = [sys.executable, "-m", "engine.cli", "report", "--store", str(report_store.root), "--paper-size",
+           str(big.root), "--out", str(out)]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0 and "**agrees** / **agrees**" in done.stdout, done.stderr
+    missing = subprocess.run(cmd[:-4] + ["--paper-size", str(tmp_path / "none"), "--out", str(out)],
+                             capture_output=True, text=True, timeout=300)
+    assert missing.returncode == 2 and "no such store" in missing.stderr

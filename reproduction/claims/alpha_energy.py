@@ -1,5 +1,6 @@
 """alpha(E) and D(E) (paper Fig. alpha&D; studies paper_alpha_energy and paper_alpha_energy_random): the
-three regimes and where they begin, the slope of D(E), and the fractional moments where alpha = 1."""
+three regimes and where they begin, the slope of D(E), and the fractional moments where alpha = 1; and
+past the paper's E = 1.5 (paper_alpha_energy_high and _high_random, to E = 10), whether alpha stays 1."""
 from __future__ import annotations
 
 import numpy as np
@@ -11,7 +12,9 @@ from engine.regimes import BALLISTIC_FROM, DIFFUSIVE_WITHIN, non_rotating
 
 from .base import NO_DATA, Claim, combined, fmt, median_ci, register, verdict
 
-STUDIES = ("paper_alpha_energy", "paper_alpha_energy_random")
+STUDIES = ("paper_alpha_energy", "paper_alpha_energy_random", "paper_alpha_energy_high", "paper_alpha_energy_high_random")
+HIGH = STUDIES[2:]
+"""alpha(E) past the paper's E = 1.5, to 10."""
 
 
 def regime_claims(summary: pd.DataFrame, source: str = "") -> list[Claim]:
@@ -49,32 +52,44 @@ def regime_claims(summary: pd.DataFrame, source: str = "") -> list[Claim]:
     return out
 
 
+ONSET_QUANTILE = 0.16
+"""The low quantile of alpha per energy whose onset is judged beside the earliest family's: the lower end
+of the 16-84% range the regime rows quote (a sixth of the initial conditions have left)."""
+
+
 def boundary_claims(summary: pd.DataFrame, source: str = "") -> list[Claim]:
     """Where the regimes begin (paper: "at around E = 0.35 trajectories begin to change from ballistic
     angular motion to anomalous diffusion ... at around E = 0.7 trajectories begin to change to regular
     diffusion").
 
-    Ours: the onset from the median alpha over the rotating initial conditions of each energy: the
-    lowest energy from which, at every higher energy of the grid, the median is below 1.9 (no longer
-    ballistic), respectively below 1.1 (diffusive); each family's onset beside it when the summary has a
-    ``run`` column (one label per initial-condition family).  Criterion: the pooled onset within 0.1 of
-    the paper's value (the paper reads its boundaries off a plot)."""
+    "Begin" is the first departure, not the point where half have left (revised, docs/REPRODUCTION.md;
+    the first criterion judged the pooled median).  Ours, over the rotating initial conditions: the onset
+    of a statistic of alpha per energy is the lowest energy from which, at every higher energy of the grid,
+    it is below 1.9 (no longer ballistic), respectively below 1.1 (diffusive).  Judged: the onset of the
+    earliest family (each family's median per energy; one family per value of the summary's ``run``
+    column) and the onset of the pooled ONSET_QUANTILE quantile per energy; shown beside them: the pooled
+    median's onset and every family's.  Criterion: both judged onsets within 0.1 of the paper's value
+    (the paper reads its boundaries off a plot)."""
     if summary.empty or "alpha" not in summary:
         return []
     rot = summary[~non_rotating(summary)]
-    median = rot.groupby(rot.energy.round(6)).alpha.median().sort_index()
+    by_energy = rot.groupby(rot.energy.round(6)).alpha
+    median, low = by_energy.median().sort_index(), by_energy.quantile(ONSET_QUANTILE).sort_index()
     spacing = float(np.median(np.diff(median.index))) if len(median) > 1 else np.nan
+    families = rot.run if "run" in rot else pd.Series("all", index=rot.index)
     out = []
     for level, paper, e_paper in ((BALLISTIC_FROM, "ballistic motion begins to end around E = 0.35", REGIME_LOW),
                                   (1 + DIFFUSIVE_WITHIN, "regular diffusion (alpha = 1) begins around E = 0.7", REGIME_HIGH)):
-        onset = _onset(median, level)
-        ours = (f"median alpha below {level:g} from E = {onset:.3g} on; grid spacing {spacing:.2g}"
-                if np.isfinite(onset) else f"the median never stays below {level:g}")
-        if "run" in rot and rot.run.nunique() > 1:  # one series per initial-condition family
-            per = {k: _onset(g.groupby(g.energy.round(6)).alpha.median().sort_index(), level) for k, g in rot.groupby("run")}
-            ours += "; by family: " + ", ".join(f"{k}: {v:.3g}" for k, v in per.items())
-        out.append(Claim("regimes", paper, ours, "onset within 0.1 of the paper's value",
-                         verdict(np.isfinite(onset) and abs(onset - e_paper) <= 0.1), source))
+        per = {k: _onset(g.groupby(g.energy.round(6)).alpha.median().sort_index(), level) for k, g in rot.groupby(families)}
+        earliest_name = min(per, key=lambda k: per[k] if np.isfinite(per[k]) else np.inf)
+        earliest, quantile, pooled = per[earliest_name], _onset(low, level), _onset(median, level)
+        ours = (f"earliest family ({earliest_name}): median below {level:g} from E = {earliest:.3g}; {ONSET_QUANTILE:.0%} "
+                f"quantile below {level:g} from E = {quantile:.3g}; pooled median from E = {pooled:.3g}; grid spacing "
+                f"{spacing:.2g}; by family: " + ", ".join(f"{k}: {v:.3g}" for k, v in per.items()))
+        ok = all(np.isfinite(x) and abs(x - e_paper) <= 0.1 for x in (earliest, quantile))
+        out.append(Claim("regimes", paper, ours,
+                         f"onset of the earliest family's median and of the {ONSET_QUANTILE:.0%} quantile both within 0.1 of "
+                         "the paper's value", verdict(ok), source))
     return out
 
 
@@ -111,7 +126,9 @@ def d_slope_claim(summary: pd.DataFrame, source: str = "") -> Claim:
     coefficient only there); an unweighted least-squares line D = a + b E through those initial
     conditions with 0.7 <= E <= 1.5, b with a 95% bootstrap interval over initial conditions; the same
     slope over the other D_RANGES, half their spread the range systematic.  Criterion: 0.32 inside the
-    interval widened by the range systematic and by 0.005 (the paper's rounding)."""
+    interval widened by the range systematic and by 0.005 (the paper's rounding).  The verdict follows the
+    printed definition sigma^2 = 2 D t^alpha (SI); the text adds the slope a reading without the factor 2
+    would give (twice ours)."""
     paper = "D linear in E with slope 0.32 in the alpha = 1 regime"
     crit = "0.32 inside our 95% interval +- range systematic (+- 0.005 rounding)"
     if summary.empty or "D" not in summary:
@@ -130,8 +147,9 @@ def d_slope_claim(summary: pd.DataFrame, source: str = "") -> Claim:
     by_range = ", ".join(f"{a:g}-{b:g}: {v[0][0]:.3g} ({v[1]})" for (a, b), v in slopes.items())
     return Claim("D(E)", paper, f"slope {fmt(slope, lo, hi)} from {n} diffusive initial conditions, range "
                  f"systematic {sys:.2g}; by energy range (initial conditions): {by_range}; "
-                 f"{len(summary[summary.energy >= 0.7]) - len(ok[ok.energy >= 0.7])} with E >= 0.7 not diffusive",
-                 crit, verdict(clo - 0.005 <= D_SLOPE <= chi + 0.005), source)
+                 f"{len(summary[summary.energy >= 0.7]) - len(ok[ok.energy >= 0.7])} with E >= 0.7 not diffusive; "
+                 f"read without the factor 2 (sigma^2 = D t) the slope would be {fmt(2 * slope, 2 * lo, 2 * hi)}, range "
+                 f"systematic {2 * sys:.2g}", crit, verdict(clo - 0.005 <= D_SLOPE <= chi + 0.005), source)
 
 
 ZETA_ENERGIES = (0.9, 1.3)
@@ -157,6 +175,7 @@ def diffusive_moments_claim(summary: pd.DataFrame, source: str = "") -> Claim:
     if summary.empty or not need <= set(summary.columns):
         return Claim("moments at alpha = 1", paper, "no fractional moments", crit, NO_DATA, source)
     key = summary["energy_target"] if "energy_target" in summary else summary["energy"]
+    q_max = max(float(c[5:]) for c in summary.columns if c.startswith("zeta_") and c[5:6].isdigit())
     parts, ok = [], True
     for e in ZETA_ENERGIES:
         at = summary[np.isclose(key, e, atol=0.026) & ((summary.alpha - 1).abs() <= DIFFUSIVE_WITHIN)]
@@ -168,8 +187,28 @@ def diffusive_moments_claim(summary: pd.DataFrame, source: str = "") -> Claim:
         ok &= bool(np.all(high > 0.5 + ZETA_DEPARTS) and abs(np.median(low) - 0.5) <= ZETA_DEPARTS)
         parts.append(f"E = {e}: {len(at)} diffusive groups, high-q slopes {', '.join(f'{x:.2f}' for x in np.sort(high))} "
                      f"(zeta(6) = {', '.join(f'{x:.2f}' for x in np.sort(at['zeta_6']))} against 3), median low-q slope "
-                     f"{np.median(low):.2f}, median q_c {np.median(at.zeta_q_c):.2f}")
+                     f"{np.median(low):.2f}, median q_c {np.median(at.zeta_q_c):.2f}" + _kink_note(at, q_max))
     return Claim("moments at alpha = 1", paper, "; ".join(parts), crit, verdict(ok), source)
+
+
+def levy_kink(nu):
+    """The order q_c above which a Levy walk's zeta(q) leaves its low-q scaling: nu for 1 < nu < 2 (zeta =
+    q / nu below, q + 1 - nu above), 2 (nu - 1) for nu > 2 (zeta = q / 2 below, the same q + 1 - nu above:
+    the two lines cross at q = 2 (nu - 1); Rebenshtok et al. 2014); NaN for nu <= 1."""
+    nu = np.asarray(nu, float)
+    return np.where(nu > 2, 2 * (nu - 1), np.where(nu > 1, nu, np.nan))
+
+
+def _kink_note(groups: pd.DataFrame, q_max: float) -> str:
+    """The tail nu of the groups and the q_c a Levy walk with it would bend zeta(q) at, against the
+    largest order measured."""
+    if "nu" not in groups or groups.nu.isna().all():
+        return "; no bout exponents (run with [observe.bouts])"
+    nu = float(np.nanmedian(groups.nu))
+    q_c = float(levy_kink(nu))
+    where = (f"inside the measured range (q <= {q_max:g})" if q_c <= q_max
+             else f"beyond the measured range (q <= {q_max:g}): the kink cannot show")
+    return f", median tail nu {nu:.2f} (cutoff {np.nanmedian(groups.nu_t_min):.3g}): a Levy walk's kink at q_c = {q_c:.2f}, {where}"
 
 
 def family_label(summary: pd.DataFrame) -> pd.Series:
@@ -181,7 +220,7 @@ def family_label(summary: pd.DataFrame) -> pd.Series:
 
 def _tables(runs):
     """The runs of both studies and their summaries, one initial-condition family per series."""
-    chosen = [r for r in (runs.latest(s) for s in STUDIES) if r is not None]
+    chosen = [r for r in (runs.latest(s) for s in STUDIES[:2]) if r is not None]
     tables = [(run, run.table("summary")) for run in chosen]
     parts = [s.assign(run=family_label(s)) for _, s in tables if len(s)]
     summary = pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
@@ -190,12 +229,51 @@ def _tables(runs):
     return chosen, summary, grid
 
 
+def high_energy_regime_claim(summary: pd.DataFrame, source: str = "") -> Claim:
+    """The paper's "linear MSD at sufficiently high energy", past its E = 1.5: alpha ~ 1 from E = 0.7 to
+    10 (paper_alpha_energy_high: the four phase-difference families and microcanonical states).
+
+    Ours, per energy: the median alpha over the rotating initial conditions with its 95% bootstrap
+    interval widened by the median alpha_sys (as the regime rows).  Criterion, written before the runs:
+    at every energy that interval meets [0.9, 1.1]; the text names the energies where it does not, and
+    the median D per energy."""
+    paper = "alpha ~ 1 (diffusion) at sufficiently high energy: E from 0.7 to 10 (beyond Fig. alpha&D's 1.5)"
+    crit = f"every energy: median's interval (+- alpha_sys) meets [{1 - DIFFUSIVE_WITHIN:g}, {1 + DIFFUSIVE_WITHIN:g}]"
+    if summary.empty or "alpha" not in summary:
+        return Claim("regimes", paper, "no paper_alpha_energy_high run", crit, NO_DATA, source)
+    rot = summary[~non_rotating(summary)].dropna(subset=["alpha"])
+    rows, leaves = [], []
+    for e, g in rot.groupby(rot.energy_target if "energy_target" in rot and rot.energy_target.notna().all()
+                            else rot.energy.round(3)):
+        med, lo, hi = median_ci(g.alpha)
+        sys = float(np.nanmedian(g.alpha_sys)) if g.alpha_sys.notna().any() else 0.0
+        clo, chi = combined(lo, hi, sys)
+        d = float(np.nanmedian(g.D)) if "D" in g and g.D.notna().any() else np.nan
+        rows.append(f"{e:g}: {med:.3f} [{clo:.3f}, {chi:.3f}] (n {len(g)}, D {d:.3g})")
+        if not (clo <= 1 + DIFFUSIVE_WITHIN and chi >= 1 - DIFFUSIVE_WITHIN):
+            leaves.append(f"{e:g}")
+    excluded = int(summary.alpha.isna().sum())
+    ours = ("median alpha (interval +- alpha_sys) by E: " + "; ".join(rows)
+            + f"; leaves [0.9, 1.1] at E = {', '.join(leaves)}" * bool(leaves) + f"; {excluded} groups without alpha")
+    return Claim("regimes", paper, ours, crit, verdict(not leaves) if rows else NO_DATA, source)
+
+
+def _high_tables(runs):
+    chosen = [r for r in (runs.latest(s) for s in HIGH) if r is not None]
+    parts = [r.table("summary") for r in chosen]
+    parts = [p.assign(run=family_label(p)) for p in parts if len(p)]
+    return chosen, pd.concat(parts, ignore_index=True) if parts else pd.DataFrame()
+
+
 def claims(runs) -> list[Claim]:
     chosen, summary, grid = _tables(runs)
+    high_runs, high = _high_tables(runs)
+    high_claim = high_energy_regime_claim(high, ", ".join(r.ref for r in high_runs))
     if not chosen:
-        return [Claim("regimes", "alpha(E) regimes and D(E) slope", "no paper_alpha_energy run", "", NO_DATA)]
+        return [Claim("regimes", "alpha(E) regimes and D(E) slope", "no paper_alpha_energy run", "", NO_DATA), high_claim]
     source = ", ".join(r.ref for r in chosen)
-    return [*regime_claims(summary, source), d_slope_claim(summary, source), diffusive_moments_claim(grid, chosen[0].ref)]
+    return [*regime_claims(summary, source), high_claim, d_slope_claim(summary, source),
+            diffusive_moments_claim(grid, chosen[0].ref)]
 
 
 def zeta_groups_figure(summary: pd.DataFrame):
@@ -224,6 +302,10 @@ def figures(runs) -> list:
         return []
     out = [("alpha(E) by initial-condition type (paper Fig. alpha&D, top)", plots.alpha_energy_figure(summary)),
            ("D(E), the paper's slope 0.32 dashed (paper Fig. alpha&D, bottom)", plots.d_energy_figure(summary))]
+    _, high = _high_tables(runs)
+    if len(high):
+        out += [("alpha(E) from 0.7 to 10, beyond the paper's E = 1.5", plots.alpha_energy_figure(high)),
+                ("D(E) from 0.7 to 10, beyond the paper's E = 1.5", plots.d_energy_figure(high))]
     if len(grid):
         at = grid[np.isclose(grid.energy_target.to_numpy()[:, None], ZETA_ENERGIES, atol=0.026).any(axis=1)
                   & ((grid.alpha - 1).abs() <= DIFFUSIVE_WITHIN)]

@@ -26,10 +26,13 @@ def atlas_claims(table: pd.DataFrame, source: str = "") -> list[Claim]:
     * "the energy is the main parameter controlling the value of alpha": the correlation ratio eta^2 of
       alpha on the energy over the rotating samples (engine.atlas.energy_explains); criterion: its 95%
       bootstrap interval lies above ETA2_MAIN = 0.5.
-    * "outliers ... within periodic islands": the outliers are ballistic samples at energies where most
-      samples are Levy-like or diffusive; criterion: the share of them that is regular (lambda below
-      engine.regimes.regular_bound) has a 95% Clopper-Pearson interval above 0.5 (at least MIN_OUTLIERS
-      outliers, else no data).
+    * "outliers ... within periodic islands": the outliers are the samples whose ballistic class is
+      *resolved* (engine.atlas.classified ``resolved``: alpha's interval widened by alpha_sys stays above
+      1.9) at energies where most samples are Levy-like or diffusive; criterion: the share of them that is
+      regular (lambda below engine.regimes.regular_bound) has a 95% Clopper-Pearson interval above 0.5 (at
+      least MIN_OUTLIERS outliers, else no data).  Revised (docs/REPRODUCTION.md): the first criterion
+      counted every ballistic sample there, and a Levy walk whose interval reaches into the ballistic band
+      at this T is not an outlier.
     """
     if table.empty or "alpha" not in table:
         return [Claim("atlas", "the energy is the main parameter controlling alpha", "no atlas run", "", NO_DATA, source),
@@ -41,27 +44,35 @@ def atlas_claims(table: pd.DataFrame, source: str = "") -> list[Claim]:
                  f"eta^2's 95% interval above {ETA2_MAIN:g}", verdict(lo > ETA2_MAIN) if np.isfinite(lo) else NO_DATA,
                  source)]
     odd = outliers(table)
-    fast = odd[(odd.regime.astype(str) == "ballistic") & odd.modal.isin(["Levy-like", "diffusive"])]
-    criterion = "the regular share's 95% interval above 0.5"
+    ballistic = odd[(odd.regime.astype(str) == "ballistic") & odd.modal.isin(["Levy-like", "diffusive"])]
+    fast = ballistic[ballistic.resolved] if "resolved" in ballistic else ballistic.iloc[:0]
+    criterion = "among the resolved ballistic outliers, the regular share's 95% interval above 0.5"
     if len(fast) < MIN_OUTLIERS or "lyapunov" not in table:
         out.append(Claim("atlas", "outliers lie within periodic islands (SI, Mapping the phase space)",
-                         f"{len(fast)} ballistic outliers (fewer than {MIN_OUTLIERS}) or no Lyapunov exponents",
+                         f"{len(fast)} resolved ballistic outliers (fewer than {MIN_OUTLIERS}) or no Lyapunov exponents",
                          criterion, NO_DATA, source))
         return out
     k = int(fast.regular.sum())
     plo, phi = clopper_pearson(k, len(fast))
-    rest = table[table.shell_energy.isin(fast.shell_energy) & ~table.index.isin(fast.index)]
-    sure = fast[fast.resolved] if "resolved" in fast else fast.iloc[:0]
+    rest = table[table.shell_energy.isin(fast.shell_energy) & ~table.index.isin(ballistic.index)]
+    loose = ballistic[~ballistic.index.isin(fast.index)]
     out.append(Claim("atlas", "outliers lie within periodic islands (SI, Mapping the phase space)",
-                     f"{k} of {len(fast)} ballistic outliers (at energies where most samples are Levy-like or diffusive) "
-                     f"are regular: {fmt(k / len(fast), float(plo), float(phi))}; of the {len(sure)} whose ballistic "
-                     f"class is resolved (interval with alpha_sys above 1.9), {int(sure.regular.sum())}; {int(rest.regular.sum())} "
-                     f"of {len(rest)} other samples at those energies; {len(odd) - len(fast)} other outliers",
-                     criterion, verdict(plo > 0.5), source))
+                     f"{k} of {len(fast)} resolved ballistic outliers (interval with alpha_sys above 1.9, at energies where "
+                     f"most samples are Levy-like or diffusive) are regular: {fmt(k / len(fast), float(plo), float(phi))}; "
+                     f"{int(loose.regular.sum())} of the {len(loose)} unresolved ballistic samples there (Levy walks whose "
+                     f"interval reaches the band); {int(rest.regular.sum())} of {len(rest)} other samples at those energies; "
+                     f"{len(odd) - len(ballistic)} other outliers", criterion, verdict(plo > 0.5), source))
     return out
 
 
 ISLAND_ENERGY, ISLAND_WITHIN = 0.7, 0.05
+PAPER_RANDOM_NEAR = 3
+"""Random initial conditions of the paper's Fig. alpha&D within ISLAND_WITHIN of E = 0.7: the paper does
+not give its sample; its random series is one plot over the figure's energy grid (spacing 0.05, like the
+phase-difference series), so 0.65, 0.7 and 0.75."""
+PLAUSIBLE = 0.05
+"""One island state in the paper's sample is plausible when, at the upper bound of the islands' share,
+the chance of at least one among PAPER_RANDOM_NEAR draws is at least this."""
 SPREAD, SPREAD_SHARE = 0.15, 0.5
 """Energy predicts alpha "for most initial conditions" when more than SPREAD_SHARE of the rotating samples
 at an energy lie within SPREAD of that energy's median alpha (SPREAD: the tolerance of the Levy-walk
@@ -72,13 +83,18 @@ def random_island_claims(table: pd.DataFrame, source: str = "") -> list[Claim]:
     """Main text (Fig. alpha&D): "a random initial condition at E = 0.7 ... alpha = 2", the outliers of the
     figure sit in regular islands, yet "for most initial conditions the energy suffices" to predict alpha.
 
-    Ours, on the atlas (engine.atlas.classified microcanonical samples; criteria written before the
-    report evaluated them): (a) at least one sample within ISLAND_WITHIN of E = 0.7 whose ballistic class
-    is resolved (its interval widened by alpha_sys stays above 1.9); (b) at every atlas energy more than
-    SPREAD_SHARE of the rotating samples lie within SPREAD of the energy's median alpha."""
+    Ours, on the atlas (engine.atlas.classified microcanonical samples): (a) the share p of the shell
+    within ISLAND_WITHIN of E = 0.7 whose ballistic class is resolved (its interval widened by alpha_sys
+    stays above 1.9): k of n samples, with its 95% Clopper-Pearson upper bound p_u; criterion (revised,
+    docs/REPRODUCTION.md; the first asked for one such sample among ours): one island state among the
+    paper's PAPER_RANDOM_NEAR random states near 0.7 is plausible, 1 - (1 - p_u)^3 >= PLAUSIBLE; the text
+    adds how many random states near 0.7 the paper would need for that.  (b) at every atlas energy more
+    than SPREAD_SHARE of the rotating samples lie within SPREAD of the energy's median alpha (written
+    before the report evaluated it)."""
     out = []
     paper = "a random initial condition near E = 0.7 has alpha = 2 (a regular island)"
-    crit = f"a sample with |E - {ISLAND_ENERGY}| <= {ISLAND_WITHIN} resolved ballistic (alpha - alpha_sys interval above 1.9)"
+    crit = (f"at the 95% upper bound p_u of the resolved-ballistic share within {ISLAND_WITHIN} of E = {ISLAND_ENERGY}: "
+            f"P(>= 1 in the paper's {PAPER_RANDOM_NEAR} random states there) = 1 - (1 - p_u)^{PAPER_RANDOM_NEAR} >= {PLAUSIBLE:g}")
     if table.empty or "regime" not in table:
         return [Claim("islands", paper, "no atlas run", crit, NO_DATA, source),
                 Claim("islands", "for most initial conditions the energy suffices to predict alpha", "no atlas run", "",
@@ -86,10 +102,19 @@ def random_island_claims(table: pd.DataFrame, source: str = "") -> list[Claim]:
     near = table[(table.shell_energy - ISLAND_ENERGY).abs() <= ISLAND_WITHIN + 1e-9]  # 0.75 - 0.7 is 0.05 + 1e-17
     hits = near[(near.regime == "ballistic") & near.resolved]
     regular = int(hits.regular.sum()) if "regular" in hits else 0
-    out.append(Claim("islands", paper, f"{len(hits)} of {len(near)} samples at E = {', '.join(f'{e:g}' for e in sorted(near.shell_energy.unique()))} "
-                     f"are resolved ballistic ({regular} of them regular by lambda)"
-                     + (f"; their alpha: {', '.join(f'{a:.3f}' for a in np.sort(hits.alpha.to_numpy())[:6])}" if len(hits) else
-                        f"; the largest alpha there: {near.alpha.max():.3f}"), crit, verdict(len(hits) > 0), source))
+    if len(near):
+        p_lo, p_hi = (float(x) for x in clopper_pearson(len(hits), len(near)))
+        chance = 1 - (1 - p_hi) ** PAPER_RANDOM_NEAR
+        needed = np.log(1 - PLAUSIBLE) / np.log1p(-p_hi) if 0 < p_hi < 1 else np.nan
+        out.append(Claim("islands", paper, f"{len(hits)} of {len(near)} samples at E = "
+                         f"{', '.join(f'{e:g}' for e in sorted(near.shell_energy.unique()))} are resolved ballistic ({regular} "
+                         f"of them regular by lambda): share {fmt(len(hits) / len(near), p_lo, p_hi)} (95% upper bound "
+                         f"{p_hi:.3g}); P(>= 1 in {PAPER_RANDOM_NEAR}) <= {chance:.3g}; {PLAUSIBLE:.0%} needs >= {needed:.0f} "
+                         "random states near 0.7"
+                         + (f"; their alpha: {', '.join(f'{a:.3f}' for a in np.sort(hits.alpha.to_numpy())[:6])}" if len(hits) else
+                            f"; the largest alpha there: {near.alpha.max():.3f}"), crit, verdict(chance >= PLAUSIBLE), source))
+    else:
+        out.append(Claim("islands", paper, f"no atlas energy within {ISLAND_WITHIN} of {ISLAND_ENERGY}", crit, NO_DATA, source))
     rotating = table[(table.regime != "non-rotating") & table.alpha.notna()]
     share = rotating.groupby("shell_energy").alpha.apply(lambda a: float(((a - a.median()).abs() <= SPREAD).mean()))
     worst = share.idxmin() if len(share) else np.nan

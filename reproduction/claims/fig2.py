@@ -7,7 +7,7 @@ import pandas as pd
 
 from dashboard import figures as plots
 from dashboard.figures import decimate
-from engine.analysis import line_splitting, spectra, spectral_slope
+from engine.analysis import line_splitting, local_slopes, spectra, widest_band
 from engine.paper import OMEGA_DEGENERATE
 
 from .base import NO_DATA, Claim, register, verdict
@@ -46,14 +46,66 @@ def spectrum_claims(series: pd.DataFrame, source: str = "") -> list[Claim]:
                          f"peak of the d theta/dt spectrum at omega = {peak:.4g}", f"within {tol:.0%} of sqrt(3/2)",
                          verdict(abs(peak / OMEGA_DEGENERATE - 1) <= tol), source))
         if e_paper == 0.62:
-            omega, p_theta, _ = spectra(one.theta.to_numpy(), float(np.median(np.diff(one.time.to_numpy()))))
-            bands = f"; next decade {spectral_slope(omega, p_theta, hi, 10 * hi):.3g}, 0.01-0.3: " \
-                    f"{spectral_slope(omega, p_theta, 0.01, 0.3):.3g}"
-            levy = (f"; a Levy walk with this run's alpha = {one.alpha.iloc[0]:.3g} has -(1 + alpha) = "
-                    f"{-1 - one.alpha.iloc[0]:.3g}" if "alpha" in one and np.isfinite(one.alpha.iloc[0]) else "")
-            out.append(Claim("spectra", "E = 0.62: the theta spectrum has an omega^-2 slope (Brownian motion)",
-                             f"slope {slope:.3g} over the lowest decade resolved, {lo:.2g} < omega < {hi:.2g}{bands}{levy}",
-                             "within 0.3 of -2", verdict(abs(slope + 2) <= 0.3), source))
+            out.append(brownian_slope_claim(one, slope, lo, hi, source))
+    return out
+
+
+SLOPE_TOLERANCE = 0.3
+BROWNIAN_BAND = 1.0
+"""Decades a band of local slope -2 +- SLOPE_TOLERANCE must span, below SLOPE_TOP, to count as "a
+constant omega^-2 slope"."""
+SLOPE_TOP = 0.5
+"""The local-slope curve stops below this frequency: above it lies the peak near sqrt(3/2)."""
+
+
+def slope_curve(one: pd.DataFrame) -> tuple[np.ndarray, np.ndarray]:
+    """The local slope of one trajectory's theta spectrum (half-decade windows) from twice the spacing of
+    its Welch spectrum to SLOPE_TOP."""
+    omega, p_theta, _ = spectra(one.theta.to_numpy(), float(np.median(np.diff(one.time.to_numpy()))))
+    return local_slopes(omega, p_theta, 2 * (omega[1] - omega[0]) * 10 ** 0.25, SLOPE_TOP / 10 ** 0.25)
+
+
+def brownian_slope_claim(one: pd.DataFrame, lowest: float, lo: float, hi: float, source: str = "") -> Claim:
+    """Fig. 2g: at E = 0.62 "the power spectrum fills up, adopting a constant omega^-2 slope fitting Brownian
+    motion yet continues to display a significant peak around the linear frequency sqrt(3/2)".
+
+    The paper's figure is not in the source we have and its caption gives no frequency range, so which band
+    it shows is not determined; the sentence says the slope is *constant* at -2 somewhere below the peak.
+    Ours (revised, docs/REPRODUCTION.md; the first criterion judged one number, the slope over the lowest
+    decade resolved): the local slope as a curve (half-decade windows, engine.analysis.local_slopes) from
+    the lowest resolved frequency to SLOPE_TOP, and the widest band over which it stays within
+    SLOPE_TOLERANCE of -2.  Criterion: that band spans at least BROWNIAN_BAND decade."""
+    paper = "E = 0.62: the theta spectrum has a constant omega^-2 slope (Brownian motion) below the peak"
+    crit = (f"the local slope within {SLOPE_TOLERANCE:g} of -2 over a band of >= {BROWNIAN_BAND:g} decade below "
+            f"omega = {SLOPE_TOP:g}")
+    centres, slopes = slope_curve(one)
+    a, b = widest_band(centres, slopes, -2.0, SLOPE_TOLERANCE)
+    decades = np.log10(b / a) + 0.5 if np.isfinite(a) else 0.0  # + the window's own half decade
+    curve = ", ".join(f"{c:.2g}: {x:.2f}" for c, x in list(zip(centres, slopes))[::3])
+    levy = (f"; a Levy walk with this run's alpha = {one.alpha.iloc[0]:.3g} has -(1 + alpha) = {-1 - one.alpha.iloc[0]:.3g}"
+            if "alpha" in one and np.isfinite(one.alpha.iloc[0]) else "")
+    band = (f"within {SLOPE_TOLERANCE:g} of -2 over {a / 10 ** 0.25:.2g} < omega < {b * 10 ** 0.25:.2g} ({decades:.2g} decades)"
+            if np.isfinite(a) else f"never within {SLOPE_TOLERANCE:g} of -2")
+    return Claim("spectra", paper, f"local slope {band}; the curve (omega: slope) {curve}; over the lowest decade "
+                 f"resolved ({lo:.2g}-{hi:.2g}) {lowest:.3g}{levy}", crit, verdict(decades >= BROWNIAN_BAND), source)
+
+
+def slope_curve_figure(series: pd.DataFrame):
+    """The local slope of each kept trajectory's theta spectrum against omega, with -2 (Brownian motion)
+    and its tolerance band."""
+    import plotly.graph_objects as go
+
+    if series.empty:
+        return plots.empty_figure("no series kept")
+    out = go.Figure()
+    for key, one in series.groupby("trajectory"):
+        centres, slopes = slope_curve(one.sort_values("time"))
+        out.add_trace(go.Scatter(x=centres, y=slopes, mode="lines+markers", name=f"E = {one.energy.iloc[0]:.3g}"
+                                 if "energy" in one else f"trajectory {key}"))
+    out.add_hrect(y0=-2 - SLOPE_TOLERANCE, y1=-2 + SLOPE_TOLERANCE, fillcolor="gray", opacity=0.15, line_width=0)
+    out.add_hline(y=-2, line_dash="dash", annotation_text="ω⁻² (Brownian)")
+    out.update_layout(xaxis_type="log", xaxis_title=plots.label("omega"), yaxis_title="local slope of log P_θ",
+                      template=plots.TEMPLATE)
     return out
 
 
@@ -136,7 +188,9 @@ def figures(runs) -> list:
         return []
     low = series[series.energy.round(4).isin([0.02, 0.28])]
     out = [("Fig. 2 b/f: the d theta/dt spectrum near sqrt(3/2) at E = 0.02 (one line) and 0.28 (split)",
-            line_splitting_figure(low))]
+            line_splitting_figure(low)),
+           ("Fig. 2 e-h: the local slope of the theta spectrum against omega (half-decade windows), -2 dashed",
+            slope_curve_figure(series))]
     for e, one in series.groupby(series.energy.round(4)):
         out += [(f"Fig. 2, E = {e:g}: theta(t)", plots.theta_figure(decimate(one, FIGURE_POINTS))),
                 (f"Fig. 2, E = {e:g}: power spectra", plots.spectrum_figure(one)),

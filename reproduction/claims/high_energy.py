@@ -6,7 +6,8 @@ import numpy as np
 import pandas as pd
 
 from dashboard import figures as plots
-from engine.regimes import BALLISTIC_FROM
+from engine.observables.bouts import MEAN_PERIOD
+from engine.regimes import BALLISTIC_FROM, regular_bound
 
 from .base import NO_DATA, Claim, register, verdict
 
@@ -66,11 +67,88 @@ def high_energy_claims(summary: pd.DataFrame, trajectories: pd.DataFrame, source
                   verdict(med.get(top, np.nan) >= BALLISTIC_FROM) if judged else NO_DATA, source)]
 
 
+BELOW_SCALE = (1 / 30, 1 / 3)
+"""The lags "well below" the secular time scale tau: [tau / 30, tau / 3], from at least SHORTEST_LAG."""
+SHORTEST_LAG = 5 * MEAN_PERIOD
+"""Shorter lags see the shape oscillation of theta1, not its drift."""
+MIN_SPAN = 10 ** 0.5
+"""A below-scale window must span half a decade to be fitted."""
+
+
+def orbit_kinds(summary: pd.DataFrame, trajectories: pd.DataFrame, duration: float) -> pd.DataFrame:
+    """Per trajectory (one per group here): its energy, lambda, reversals (completed bouts plus censored
+    ones that ended), the secular time scale tau = T / (reversals + 1) (the mean time theta1 keeps one
+    sense) and its kind: ``regular`` (lambda below engine.regimes.regular_bound, no reversal: one sense
+    throughout), ``reversing`` (regular, but theta1 reverses: a periodically reversing orbit) or
+    ``chaotic``."""
+    per = summary.set_index("group")
+    t = trajectories.assign(reversals=trajectories.group.map(per.n_bouts).fillna(0).to_numpy())
+    t["tau"] = duration / (t.reversals + 1)
+    regular = t.lyapunov < regular_bound(duration)
+    t["kind"] = np.where(~regular, "chaotic", np.where(t.reversals > 0, "reversing", "regular"))
+    return t
+
+
+def alpha_below(msd: pd.DataFrame, scale: pd.Series) -> pd.Series:
+    """Per group: the log-log slope of S_2 (segment estimator) over [tau / 30, tau / 3] (BELOW_SCALE, from at
+    least SHORTEST_LAG), tau the group's energy's time scale (``scale``, by group); NaN where that window
+    spans less than MIN_SPAN or holds fewer than 3 lags."""
+    if msd.empty:
+        return pd.Series(dtype=float)
+    seg = msd[msd.estimator == "segments"] if "estimator" in msd else msd
+    out = {}
+    for g, df in seg.groupby("group"):
+        tau = scale.get(g, np.nan)
+        lo, hi = max(SHORTEST_LAG, tau * BELOW_SCALE[0]), tau * BELOW_SCALE[1]
+        sel = df[(df.lag >= lo) & (df.lag <= hi) & (df.S_2 > 0)]
+        out[g] = (float(np.polyfit(np.log(sel.lag), np.log(sel.S_2), 1)[0])
+                  if hi / lo >= MIN_SPAN and len(sel) >= 3 else np.nan)
+    return pd.Series(out)
+
+
+def secular_claim(summary: pd.DataFrame, trajectories: pd.DataFrame, msd: pd.DataFrame, duration: float,
+                  source: str = "") -> Claim:
+    """Towards the integrable limit, measured on its own time scale: near the zero-rest-length limit theta1
+    keeps one sense for a secular time tau that grows with E (the perturbation L / r ~ E^-1/2), so a
+    fixed MSD window mixes orbits of different kinds and scales.  Ours, per energy of high_energy: the
+    median tau (:func:`orbit_kinds`), its power law in E above 10, the share of regular, periodically
+    reversing and chaotic orbits, and the median alpha on lags well below tau (:func:`alpha_below`).
+    Criterion, written before this reading of the run: at the highest energy the median alpha below the
+    time scale is at least 1.9 (ballistic on its own scale), over at least MIN_FITTED fitted windows."""
+    paper = ("at extremely high energy the system approaches the zero-rest-length behaviour: alpha on lags well below "
+             "the secular time scale (ours, beyond the paper)")
+    crit = f"highest E: median alpha on [tau/30, tau/3] >= {BALLISTIC_FROM:g} over >= {MIN_FITTED} trajectories"
+    if summary.empty or trajectories.empty or "lyapunov" not in trajectories or "n_bouts" not in summary:
+        return Claim("high energy", paper, "no high_energy run with bouts and Lyapunov exponents", crit, NO_DATA, source)
+    kinds = orbit_kinds(summary, trajectories, duration)
+    energy = kinds.energy.round(6)
+    tau = kinds.groupby(energy).tau.median()
+    below = alpha_below(msd, kinds.set_index("group").energy.round(6).map(tau))
+    kinds["alpha_below"] = kinds.group.map(below)
+    big = tau.index.to_numpy() >= 10
+    slope = float(np.polyfit(np.log(tau.index[big]), np.log(tau.to_numpy()[big]), 1)[0]) if big.sum() >= 2 else np.nan
+    rows = []
+    for e, g in kinds.groupby(energy):
+        share = g.kind.value_counts(normalize=True)
+        fitted = g.alpha_below.dropna()
+        rows.append(f"E = {e:g}: tau {tau[e]:.3g}, kinds regular {share.get('regular', 0):.0%} / reversing "
+                    f"{share.get('reversing', 0):.0%} / chaotic {share.get('chaotic', 0):.0%}, alpha below tau "
+                    + (f"{fitted.median():.3f} ({len(fitted)})" if len(fitted) else "n/a (no window of half a decade above "
+                       f"{SHORTEST_LAG:.3g})"))
+    top = kinds[energy == energy.max()].alpha_below.dropna()
+    judged = len(top) >= MIN_FITTED
+    return Claim("high energy", paper, "; ".join(rows) + f"; tau ~ E^{slope:.2f} for E >= 10", crit,
+                 verdict(top.median() >= BALLISTIC_FROM) if judged else NO_DATA, source)
+
+
 def claims(runs) -> list[Claim]:
     run = runs.latest("high_energy")
     if run is None:
         return high_energy_claims(pd.DataFrame(), pd.DataFrame())
-    return high_energy_claims(run.table("summary"), run.table("trajectories"), run.ref, run.manifest.duration)
+    summary, trajectories = run.table("summary"), run.table("trajectories")
+    duration = run.manifest.duration
+    return [*high_energy_claims(summary, trajectories, run.ref, duration),
+            secular_claim(summary, trajectories, run.table("msd"), float(duration), run.ref)]
 
 
 def lyapunov_energy_figure(summary: pd.DataFrame):

@@ -63,12 +63,17 @@ def kept_series(w: float, speed: float, replicas: int = 4) -> pd.DataFrame:
 
 
 def atlas_summary(counts: dict[float, dict[str, int]], lam_regular=1e-4, lam_chaotic=0.05) -> pd.DataFrame:
-    """A summary with the given number of samples per (energy, alpha value); ballistic ones regular."""
-    alpha_of = {"ballistic": 2.0, "Levy-like": 1.5, "diffusive": 1.0, "non-rotating": 0.1}
+    """A summary with the given number of samples per (energy, kind); ballistic ones regular, with an
+    interval of +-0.01 (resolved); "unresolved" ones are chaotic Levy walks at alpha 1.93 whose interval
+    reaches into the Levy band (ballistic by alpha, not resolved)."""
+    alpha_of = {"ballistic": 2.0, "unresolved": 1.93, "Levy-like": 1.5, "diffusive": 1.0, "non-rotating": 0.1}
+    half = {"unresolved": 0.1}
     rows = []
     for e, per in counts.items():
         for regime, n in per.items():
-            rows += [dict(energy_target=e, energy=e, alpha=alpha_of[regime], rms_turn=0.5 if regime == "non-rotating" else 20,
+            a, h = alpha_of[regime], half.get(regime, 0.01)
+            rows += [dict(energy_target=e, energy=e, alpha=a, alpha_lo=a - h, alpha_hi=a + h, alpha_sys=0.0,
+                          rms_turn=0.5 if regime == "non-rotating" else 20,
                           lyapunov=lam_regular if regime in ("ballistic", "non-rotating") else lam_chaotic)] * n
     df = pd.DataFrame(rows)
     return df.assign(group=np.arange(len(df)))

@@ -75,3 +75,48 @@ def test_zeta_figure_draws_each_group_beside_the_walk_and_ballistic_lines():
     fig = ae.zeta_groups_figure(summary)
     assert len(fig.data) == 4 and list(fig.data[0].x) == [1.0, 2.0, 4.0]
     assert ae.zeta_groups_figure(pd.DataFrame()).layout.annotations[0].text
+
+
+def test_onsets_are_judged_on_the_earliest_family_and_a_low_quantile():
+    """"Begins" is the first departure: one family leaving ballistic motion at 0.35 is the onset, though
+    the pooled median (half the initial conditions) leaves only at 0.6."""
+    early = synthetic_summary(paper_profile).assign(run="early")
+    late = synthetic_summary(lambda e: 1.95 if e < 0.6 else (1.5 if e < 0.7 else 1.0), seed=1).assign(run="late")
+    later = late.assign(run="later")
+    low, high = ae.boundary_claims(pd.concat([early, late, later], ignore_index=True))
+    assert low.verdict == AGREES and "earliest family (early)" in low.ours
+    assert re.search(r"pooled median from E = 0\.6", low.ours)  # shown beside, not judged
+    assert high.verdict == AGREES
+    # a single family: the 16% quantile must leave too; an energy-wide late exit disagrees
+    assert ae.boundary_claims(late)[0].verdict == DISAGREES
+
+
+def test_d_slope_states_the_reading_without_the_factor_two():
+    claim = ae.d_slope_claim(synthetic_summary(paper_profile))
+    slope = float(re.search(r"slope ([\d.]+)", claim.ours).group(1))
+    doubled = float(re.search(r"without the factor 2 \(sigma\^2 = D t\) the slope would be ([\d.]+)", claim.ours).group(1))
+    assert doubled == pytest.approx(2 * slope, rel=1e-2)
+
+
+def test_levy_kink_and_the_moments_note_name_where_zeta_should_bend():
+    assert ae.levy_kink(1.5) == pytest.approx(1.5) and ae.levy_kink(3.0) == pytest.approx(4.0)
+    assert np.isnan(ae.levy_kink(0.9))
+    rows = pd.DataFrame({"energy_target": [0.9] * 2 + [1.3] * 2, "alpha": 1.0, "zeta_slope_low": 0.5,
+                         "zeta_slope_high": 0.8, "zeta_q_c": 3.0, "zeta_6": 3.5, "zeta_10": 6.0, "nu_t_min": 300.0})
+    rows["energy"] = rows.energy_target
+    inside = ae.diffusive_moments_claim(rows.assign(nu=3.0)).ours
+    assert "kink at q_c = 4.00, inside the measured range (q <= 10)" in inside
+    beyond = ae.diffusive_moments_claim(rows.assign(nu=7.0)).ours
+    assert "q_c = 12.00, beyond the measured range" in beyond
+    assert "no bout exponents" in ae.diffusive_moments_claim(rows).ours
+
+
+def test_high_energy_regime_claim_names_the_energies_that_leave_diffusion():
+    e = np.repeat([0.7, 1.0, 2.0, 4.0, 10.0], 6)
+    alpha = np.where(e == 4.0, 1.45, 1.0) + 0.01 * np.sin(np.arange(e.size))
+    summary = pd.DataFrame({"energy": e, "energy_target": e, "alpha": alpha, "alpha_lo": alpha - 0.03,
+                            "alpha_hi": alpha + 0.03, "alpha_sys": 0.02, "rms_turn": 10.0, "D": 0.1 * e})
+    claim = ae.high_energy_regime_claim(summary)
+    assert claim.verdict == DISAGREES and "leaves [0.9, 1.1] at E = 4;" in claim.ours
+    assert ae.high_energy_regime_claim(summary.assign(alpha=1.0, alpha_lo=0.97, alpha_hi=1.03)).verdict == AGREES
+    assert ae.high_energy_regime_claim(pd.DataFrame()).verdict == NO_DATA

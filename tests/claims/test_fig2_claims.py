@@ -36,3 +36,35 @@ def test_beat_claim_needs_two_lines_and_their_beat():
     assert fig2.beat_claim(low).verdict == NO_DATA
     fig = fig2.line_splitting_figure(two)
     assert len(fig.data) == 2 and "0.08" not in fig.data[0].name  # one trace per trajectory, its lines named
+
+
+def test_brownian_slope_needs_a_decade_of_local_slope_minus_two():
+    """A random walk's theta spectrum has local slope -2 over every decade; theta driven by a velocity
+    correlated over 2000 time units (an Ornstein-Uhlenbeck velocity) is -2 only below 1/2000 and -4 above
+    it: no decade of -2 below the peak."""
+    rng = np.random.default_rng(2)
+    dt, n = 0.5, 200_000
+    t = np.arange(1, n + 1) * dt
+    walk = np.cumsum(0.05 * rng.standard_normal(n))
+    v, a = np.zeros(n), np.exp(-dt / 2000.0)
+    kicks = rng.standard_normal(n) * np.sqrt(1 - a * a)
+    for i in range(1, n):
+        v[i] = a * v[i - 1] + kicks[i]
+    persistent = np.cumsum(0.05 * v) * dt
+    one = lambda theta: pd.DataFrame({"trajectory": 0, "energy": 0.62, "time": t, "theta": theta})  # noqa: E731
+    brownian = fig2.brownian_slope_claim(one(walk), -2.0, 1e-3, 1e-2)
+    assert brownian.verdict == AGREES and "decades" in brownian.ours
+    centres, slopes = fig2.slope_curve(one(persistent))
+    assert np.nanmedian(slopes[centres > 0.01]) < -3.3  # omega^-4 above the velocity's correlation rate
+    assert fig2.brownian_slope_claim(one(persistent), -3.5, 1e-3, 1e-2).verdict == DISAGREES
+
+
+def test_widest_band_finds_the_longest_run_within_tolerance():
+    from engine.analysis import widest_band
+
+    centres = np.geomspace(1e-3, 1.0, 31)
+    slopes = np.where((centres > 2e-3) & (centres < 2e-2), -2.1, -3.0)
+    slopes[25] = -2.0  # a single point is a narrower band
+    lo, hi = widest_band(centres, slopes, -2.0, 0.3)
+    assert lo > 2e-3 and hi < 2e-2 and hi / lo > 5
+    assert np.isnan(widest_band(centres, np.full(31, -3.0), -2.0, 0.3)[0])

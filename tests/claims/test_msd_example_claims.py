@@ -17,8 +17,11 @@ def test_msd_example_uses_the_window_systematic_and_the_levy_zeta_shape():
     assert alpha.verdict == DISAGREES
     _, straight = msd_example.msd_example_claims(pd.DataFrame([{**row, "zeta_slope_low": 0.95}]))
     assert straight.verdict == DISAGREES  # no kink
-    _, wrong_nu = msd_example.msd_example_claims(pd.DataFrame([{**row, "nu": 1.9}]))
-    assert wrong_nu.verdict == DISAGREES  # low-q slope 0.8 is not 1/1.9
+    # the shape is judged with the nu alpha implies (3 - 1.80 = 1.2: slope 1/1.2 below q = 1.2), not the tail's
+    _, other_tail = msd_example.msd_example_claims(pd.DataFrame([{**row, "nu": 1.9}]))
+    assert other_tail.verdict == AGREES and "tail's own nu = 1.9" in other_tail.ours
+    _, wrong_low = msd_example.msd_example_claims(pd.DataFrame([{**row, "zeta_slope_low": 0.6}]))
+    assert wrong_low.verdict == DISAGREES  # 0.6 is not 1/1.2
 
 
 def test_moments_figure_normalises_each_moment_at_the_first_lag():

@@ -30,3 +30,26 @@ def test_rotation_rate_figure_draws_one_series_per_mass_set():
                        for _, m, s, t in (run([1.0, 1.0, 1.0], [3.8e-4, -7.6e-4]), run([1.0, 1.0, 1.5], [0, 0]))])
     fig = unequal_masses.rotation_rate_figure(rates)
     assert len(fig.data) == 2 and len(fig.data[0].y) == 2
+
+
+def scan(masses, rates, duration=4e5):
+    """A paper_unequal_masses_lock-like run: one group per energy (grid energies in energy_target)."""
+    energies = [2.5e-4, 1e-3, 4e-3, 1.6e-2][: len(rates)]
+    m = manifest(duration=duration, study={"model": {"masses": masses}})
+    summary = pd.DataFrame({"group": range(len(rates)), "energy": np.array(energies) * (1 + 1e-9),
+                            "energy_target": energies, "phase_1": 0.0, "phase_2": np.pi / 2})
+    traj = pd.DataFrame({"group": range(len(rates)), "theta_final": np.array(rates) * duration})
+    return (f"lock/{masses[2]}", m, summary, traj)
+
+
+def test_lock_claim_finds_the_threshold_and_judges_below_it():
+    control = scan([1.0, 1.0, 1.0], [1.4e-5, 5e-5, 2e-4, 8e-4])  # the lowest makes less than a turn
+    lock = unequal_masses.lock_claim
+    # m3 = 1.1 stops below E = 4e-3 (3e-6: a bounded theta1) and turns, faster, against the control above
+    claim = lock([control, scan([1.0, 1.0, 1.1], [3e-6, 3e-6, -3e-4, -1.3e-3])], amplitude_at=4e-3)
+    assert claim.verdict == AGREES
+    assert "from E = 0.004 (amplitude 0.1) on" in claim.ours and "against equal masses' sense: 2 of 2" in claim.ours
+    assert "equal masses make a full turn from E = 0.001" in claim.ours
+    # turning at an energy below the threshold's run of locked energies: the linear regime turns too
+    assert lock([control, scan([1.0, 1.0, 1.1], [3e-6, 4e-5, 1e-6, -1.3e-3])]).verdict == DISAGREES
+    assert lock([control]).verdict == NO_DATA
