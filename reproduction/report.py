@@ -13,8 +13,8 @@ every completed run of every CPU-size study a claim module reads (``--full``: th
 Claims that need one run use the latest; the robustness claim compares all runs of its study.
 
 ``--paper-size STORE`` evaluates the same claims on the paper-size (``*_full``) runs of a second store
-(the repository ships one: data/paper-size) and sets them beside the CPU-size ones: a second "ours"
-column and both verdicts.
+(the repository ships one, data/paper-size: see its README) and sets them beside the CPU-size ones: a
+second "ours" column and both verdicts.
 """
 from __future__ import annotations
 

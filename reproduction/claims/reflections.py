@@ -28,13 +28,27 @@ def reflection_rates(points: pd.DataFrame, summary: pd.DataFrame, duration: floa
     return out
 
 
+def threshold_law(rates: pd.DataFrame, top: float = 1.0) -> tuple[float, float]:
+    """The rate's power law just above the threshold, rate ~ (E - 2/3)^p, fitted by least squares in
+    log-log over the energies in (2/3, ``top``] with any reflection; and the distance E - 2/3 at which the
+    law reaches RARE_RATE (how far above 2/3 "a few times in 1e7" holds).  (nan, nan) with < 2 energies."""
+    near = rates[(rates.energy > COLLINEAR_ENERGY) & (rates.energy <= top) & (rates.rate > 0)]
+    if len(near) < 2:
+        return np.nan, np.nan
+    x, y = np.log(near.energy.to_numpy() - COLLINEAR_ENERGY), np.log(near.rate.to_numpy())
+    p, c = np.polyfit(x, y, 1)
+    return float(p), float(np.exp((np.log(RARE_RATE) - c) / p)) if p > 0 else np.nan
+
+
 def reflection_claims(points: pd.DataFrame, summary: pd.DataFrame, duration: float, source: str = "") -> list[Claim]:
     """Main text: the triangle reflects (passes through a collinear shape) only above E_t = 2/3; "just
     above" it does so rarely, "a few times during a run of 1e7", and ever more often as E grows.
 
     Ours: reflection_rates on the w3 = 0 crossings of paper_reflections.  Criteria, written before the
     run: (a) no reflection at the energies below 2/3, and the rate increases with E above it (Spearman
-    correlation of rate and E above 0.9); (b) at the lowest energy above 2/3 the rate is below RARE_RATE."""
+    correlation of rate and E above 0.9); (b) at the lowest energy above 2/3 the rate is below RARE_RATE.
+    Beside (b), threshold_law: how the rate vanishes at 2/3 and how close to 2/3 it is rare (the paper
+    gives no energy for "just above")."""
     from scipy.stats import spearmanr
 
     grows = "no reflection below E = 2/3; reflections more frequent as E grows (main text)"
@@ -49,10 +63,13 @@ def reflection_claims(points: pd.DataFrame, summary: pd.DataFrame, duration: flo
                      for e, r, s in zip(rates.energy, rates.rate, rates.share_reflecting))
     ok = bool((below.rate == 0).all()) and np.isfinite(rho) and rho > 0.9
     lowest = above.iloc[0] if len(above) else None
+    p, width = threshold_law(rates)
+    law = (f"; near 2/3 the rate goes as (E - 2/3)^{p:.2f} (E <= 1), below {RARE_RATE:g} up to E - 2/3 = {width:.2g}"
+           if np.isfinite(width) else "")
     return [Claim("reflections", grows, f"{text}; Spearman(E, rate) above 2/3 = {rho:.2f}",
                   "none below 2/3; Spearman(E, rate) > 0.9 above", verdict(ok), source),
             Claim("reflections", rare, (f"E = {lowest.energy:g}: {lowest.rate:.3g} per unit time, {lowest.rate * 1e7:.3g} in "
-                                        f"1e7; {lowest.share_reflecting:.0%} of the trajectories reflect") if lowest is not None
+                                        f"1e7; {lowest.share_reflecting:.0%} of the trajectories reflect{law}") if lowest is not None
                   else "no energy above 2/3", f"rate below {RARE_RATE:g} (100 in 1e7) at the lowest energy above 2/3",
                   verdict(lowest is not None and lowest.rate < RARE_RATE), source)]
 
