@@ -125,7 +125,8 @@ def test_paper_size_store_goes_beside_the_cpu_size_one(report_store, tmp_path):
 
     big = Store(tmp_path / "big")
     runner.run(study_mod.parse({**LOW_ENERGY, "study": {"name": "paper_low_energy_full"},
-                                "integrate": {"dt": 0.01, "duration": 4000.0}}), big, progress=False)
+                                "integrate": {"dt": 0.01, "duration": 4000.0}}), big, progress=False,
+               overrides=["integrate.duration=4000.0"])  # as `threebody run --set` records them
     cpu, paper = report.build(report.select_runs(report_store)), report.build(report.select_runs(big, full=True))
     rows = report.paired(cpu, paper)
     low = [(c, p) for c, p in rows if c is not None and c.topic == "low energy"]
@@ -134,6 +135,7 @@ def test_paper_size_store_goes_beside_the_cpu_size_one(report_store, tmp_path):
     text = report.to_markdown(cpu, paper)
     assert "| ours, CPU size | ours, paper size |" in text and "**agrees** / **agrees**" in text
     assert "Runs, paper size: `paper_low_energy_full/" in text
+    assert "run with --set integrate.duration=4000.0" in text  # a run changed from its study file says so
     assert "paper size" in report.to_html(cpu, paper)
     out = tmp_path / "r.html"
     cmd = [sys.executable, "-m", "engine.cli", "report", "--store", str(report_store.root), "--paper-size",
