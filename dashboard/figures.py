@@ -72,6 +72,22 @@ def empty_figure(message: str) -> go.Figure:
     return fig
 
 
+def marked_vline(fig: go.Figure, x: float, text: str, log_x: bool = False, xanchor: str = "left", **line) -> go.Figure:
+    """A vertical line at data value ``x`` with its label at the top.  Shapes take data values on a log
+    axis but annotations take log10 of them (plotly's rule), so ``add_vline(annotation_text=...)`` on a
+    log axis puts the label at 10^x and stretches the axis to it; here the label is placed in the
+    axis's own coordinate."""
+    fig.add_vline(x=x, **line)
+    return top_label(fig, x, text, log_x, xanchor)
+
+
+def top_label(fig: go.Figure, x: float, text: str, log_x: bool = False, xanchor: str = "left") -> go.Figure:
+    """A label at the top of the plot at data value ``x`` (log10 of it on a log axis: marked_vline)."""
+    fig.add_annotation(x=float(np.log10(x)) if log_x else float(x), xref="x", y=1, yref="paper", text=text,
+                       showarrow=False, xanchor=xanchor, yanchor="bottom")
+    return fig
+
+
 def _shade_regimes(fig: go.Figure) -> None:
     """The paper's Levy-walk window between its regime boundaries (reproduction.claims)."""
     fig.add_vrect(x0=REGIME_LOW, x1=REGIME_HIGH, fillcolor="lightgray", opacity=0.35, line_width=0, layer="below")
@@ -378,7 +394,7 @@ def spectrum_figure(series: pd.DataFrame) -> go.Figure:
         fig.add_trace(go.Scatter(x=omega[1:], y=p_theta[1:], mode="lines", name=f"theta, traj {key}"))
         fig.add_trace(go.Scatter(x=omega[1:], y=p_vel[1:], mode="lines", name=f"d theta/dt, traj {key}",
                                  line=dict(dash="dot")))
-    fig.add_vline(x=OMEGA_DEGENERATE, line_dash="dash", line_color="red", annotation_text="√(3/2)")
+    marked_vline(fig, OMEGA_DEGENERATE, "√(3/2)", log_x=True, line_dash="dash", line_color="red")
     title = None
     if nyquist < OMEGA_STRETCH:
         title = (f"warning: the strobe's Nyquist frequency π/Δt = {nyquist:.3g} is below the linear modes √(3/2) and √3; "
@@ -448,8 +464,8 @@ def msd_fit_figure(msd: pd.DataFrame, row: pd.Series | None, window: tuple[float
         fig.add_trace(go.Scatter(x=df.lag, y=df.msd, mode="markers+lines", name=f"MSD ({est})",
                                  hovertemplate="t = %{x:.4g}<br>⟨Δθ²⟩ = %{y:.4g}<extra>%{fullData.name}</extra>"))
     if window is not None:
-        fig.add_vrect(x0=window[0], x1=window[1], fillcolor="lightblue", opacity=0.25, line_width=0,
-                      annotation_text="fit window", annotation_position="top left")
+        fig.add_vrect(x0=window[0], x1=window[1], fillcolor="lightblue", opacity=0.25, line_width=0)
+        top_label(fig, window[0], "fit window", log_x=True)
         if row is not None and np.isfinite(row.get("alpha", np.nan)) and "K_alpha" in row:
             t = np.geomspace(window[0], window[1], 20)
             fig.add_trace(go.Scatter(x=t, y=2 * row.K_alpha * t ** row.alpha, mode="lines",
@@ -520,8 +536,8 @@ def nu_scan_figure(bouts: pd.DataFrame, row: pd.Series | None) -> go.Figure:
                                error_y=dict(type="data", array=1.96 * df.nu_above_err, visible=True),
                                text=[f"{int(n)} bouts above, KS {k:.3g}" for n, k in zip(df.n_above, df.ks_above)]))
     if row is not None and np.isfinite(row.get("nu_t_min", np.nan)):
-        fig.add_vline(x=row.nu_t_min, line_dash="dot", line_color="black",
-                      annotation_text=f"KS choice (p = {row.get('nu_gof_p', np.nan):.2g})")
+        marked_vline(fig, row.nu_t_min, f"KS choice (p = {row.get('nu_gof_p', np.nan):.2g})", log_x=True,
+                     line_dash="dot", line_color="black")
     fig.update_layout(xaxis_type="log", xaxis_title=label("t_min"), yaxis_title=label("nu"), template=TEMPLATE)
     return fig
 
@@ -586,8 +602,7 @@ def alpha_lyapunov_figure(table: pd.DataFrame, bound: float | None = None) -> go
                                  hovertemplate="group %{customdata[0]}<br>λ = %{x:.3g}<br>α = %{y:.3f}<br>"
                                                "E = %{marker.color:.4g}<extra></extra>"))
     if bound is not None:
-        fig.add_vline(x=bound, line_dash="dash", line_color="black",
-                      annotation_text="regular below", annotation_position="top left")
+        marked_vline(fig, bound, "regular below", log_x=True, xanchor="right", line_dash="dash", line_color="black")
     fig.update_layout(xaxis_title=label("lyapunov"), yaxis_title=label("alpha"), xaxis_type="log", template=TEMPLATE)
     return fig
 

@@ -658,3 +658,23 @@ def test_poincare_panels_compare_the_runs_and_show_the_turning_points(browser, s
     wait_for(browser, "return window.location.pathname === '/trajectory'")
     assert trace_points(browser, "tr-theta")[0] > 100
     assert severe_console_errors(browser) == []
+
+
+def test_labels_on_log_axes_sit_at_their_line():
+    """Plotly reads an annotation's x on a log axis as log10 of the value (a shape's as the value), so a
+    line's label must be given log10(x): otherwise it sits at 10^x and the axis stretches to 10^200 (the
+    nu(t_min) scan with t_min ~ 300)."""
+    import math
+
+    bouts = pd.DataFrame({"t_lo": [50.0, 100.0, 300.0], "nu_above": [1.2, 1.4, 1.5], "nu_above_err": 0.05,
+                          "n_above": [900, 500, 100], "ks_above": [0.05, 0.04, 0.06]})
+    scan = figures.nu_scan_figure(bouts, pd.Series({"nu_t_min": 300.0, "nu_gof_p": 0.4}))
+    assert [a.x for a in scan.layout.annotations] == [math.log10(300.0)] and scan.layout.shapes[0].x0 == 300.0
+    t = np.arange(0, 4000.0, 0.5)
+    spectrum = figures.spectrum_figure(pd.DataFrame({"trajectory": 0, "time": t, "theta": np.sin(1.2 * t)}))
+    assert spectrum.layout.annotations[0].x == math.log10(figures.OMEGA_DEGENERATE)
+    table = pd.DataFrame({"lyapunov": [1e-4, 0.1], "alpha": [2.0, 1.0], "shell_energy": 0.5, "group": [0, 1]})
+    assert figures.alpha_lyapunov_figure(table, bound=1e-3).layout.annotations[0].x == -3.0
+    msd = pd.DataFrame({"estimator": "segments", "lag": [10.0, 100.0, 1000.0], "msd": [1.0, 10.0, 100.0]})
+    fit = figures.msd_fit_figure(msd, pd.Series({"alpha": 1.0, "K_alpha": 0.05}), (20.0, 500.0))
+    assert [a.x for a in fit.layout.annotations] == [math.log10(20.0)]
