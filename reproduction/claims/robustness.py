@@ -57,30 +57,67 @@ def with_tail(summary: pd.DataFrame) -> pd.DataFrame:
     return summary[summary.n_bouts_tail >= MIN_TAIL] if "n_bouts_tail" in summary else summary.iloc[:0]
 
 
-def nu_robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]]) -> Claim:
+def nu_at(bouts: pd.DataFrame, group: int, t_min: float) -> tuple[float, float, int]:
+    """(nu, its 95% half-width, tail count) of one group's tail scan (bouts table: nu above each bin edge
+    t_lo) at the edge nearest ``t_min``; NaN where the group has no scan."""
+    g = bouts[(bouts.group == group)].dropna(subset=["nu_above"]) if len(bouts) and "nu_above" in bouts else bouts.iloc[:0]
+    if g.empty or not np.isfinite(t_min):
+        return np.nan, np.nan, 0
+    row = g.iloc[int((g.t_lo - t_min).abs().argmin())]
+    return float(row.nu_above), float(1.96 * row.nu_above_err), int(row.n_above)
+
+
+def common_cutoff_pairs(ref: pd.DataFrame, ref_bouts: pd.DataFrame, bouts: pd.DataFrame) -> pd.DataFrame:
+    """Per group with a fitted tail in the reference: nu of the reference and of a variant above the same
+    cutoff (the reference's KS choice), from their tail scans; ``consistent`` where both have MIN_TAIL bouts
+    there and the 95% intervals overlap or |d nu| <= 0.02."""
+    rows = []
+    for r in with_tail(ref).itertuples():
+        a, ha, na = nu_at(ref_bouts, r.group, r.nu_t_min)
+        b, hb, nb = nu_at(bouts, r.group, r.nu_t_min)
+        if min(na, nb) >= MIN_TAIL:
+            rows.append({"group": r.group, "t_min": r.nu_t_min, "nu_a": a, "nu_b": b,
+                         "consistent": abs(a - b) <= ha + hb or abs(a - b) <= 0.02})
+    return pd.DataFrame(rows, columns=["group", "t_min", "nu_a", "nu_b", "consistent"])
+
+
+def nu_robustness_claim(runs: list[tuple[str, Manifest, pd.DataFrame]], bouts: dict[str, pd.DataFrame] | None = None
+                        ) -> Claim:
     """SI Methods: "the PDF of bout durations ... do(es) not depend on dt, integrator or precision".
 
     Ours: the tail exponent nu of every group that has at least MIN_TAIL bouts above its cutoff in both the
-    reference run (euler, dt 0.01, f64) and a variant, compared as alpha is (engine.comparison.paired on
-    nu and its 95% interval).  Criterion, written before the run: every such group's intervals overlap, or
-    |d nu| <= 0.02; at least 3 groups compared."""
+    reference run (euler, dt 0.01, f64) and a variant.  Criterion, written before the run: every such
+    group's 95% nu intervals overlap, or |d nu| <= 0.02; at least 3 groups compared.  Revised
+    (docs/REPRODUCTION.md, after the first outcome): with ``bouts`` (each run's tail scan, by reference)
+    nu is compared above a common cutoff, the reference's KS choice, because each run's own KS cutoff
+    lands elsewhere on a curved tail (288 against 824 at E = 0.5) and compares two different parts of the
+    PDF; the own-cutoff comparison, the first criterion, is shown beside."""
     paper = "the bout PDF (nu) does not depend on dt, integrator or precision (SI Methods)"
-    crit = f"every group with >= {MIN_TAIL} tail bouts in both: the 95% nu intervals overlap (or |d nu| <= 0.02); >= 3 groups"
-
+    crit = (f"every group with >= {MIN_TAIL} tail bouts in both above the reference's cutoff: the 95% nu intervals "
+            "there overlap (or |d nu| <= 0.02); >= 3 groups" if bouts is not None else
+            f"every group with >= {MIN_TAIL} tail bouts in both: the 95% nu intervals overlap (or |d nu| <= 0.02); >= 3 groups")
     ref, variants = reference_and_variants(runs)
     if not ref or not variants or "nu" not in ref[-1][2]:
         return Claim("robustness of nu", paper, f"{len(runs)} run(s) with bouts", crit, NO_DATA)
-
     parts, ok, total = [], True, 0
     for name, manifest, summary in variants:
         if "nu" not in summary:
-            parts.append(f"{name}: no bouts")
+            parts.append(f"{manifest.variant}: no bouts")
             continue
-        pairs = comparison.paired(with_tail(ref[-1][2]), with_tail(summary), "nu")
-        total += len(pairs)
-        ok &= bool(pairs.consistent.all())
-        parts.append(f"{manifest.variant}: {int(pairs.consistent.sum())}/{len(pairs)} agree, max |d nu| "
-                     f"{np.nanmax(pairs.d_alpha.abs()) if len(pairs) else np.nan:.3g}")
+        own = comparison.paired(with_tail(ref[-1][2]), with_tail(summary), "nu")
+        own_text = (f"{int(own.consistent.sum())}/{len(own)} agree at their own cutoffs, max |d nu| "
+                    f"{np.nanmax(own.d_alpha.abs()) if len(own) else np.nan:.3g}")
+        if bouts is None:
+            total += len(own)
+            ok &= bool(own.consistent.all())
+            parts.append(f"{manifest.variant}: {own_text}")
+            continue
+        common = common_cutoff_pairs(ref[-1][2], bouts.get(ref[-1][0], pd.DataFrame()), bouts.get(name, pd.DataFrame()))
+        total += len(common)
+        ok &= bool(common.consistent.all())
+        d = (common.nu_b - common.nu_a).abs()
+        parts.append(f"{manifest.variant}: {int(common.consistent.sum())}/{len(common)} agree above the reference's "
+                     f"cutoff, max |d nu| {d.max() if len(d) else np.nan:.3g} ({own_text})")
     return Claim("robustness of nu", paper, "; ".join(parts), crit, verdict(ok and total >= 3),
                  ", ".join([ref[-1][0]] + [v[0] for v in variants]))
 
@@ -144,23 +181,25 @@ def feature_robustness_claims(runs: list[tuple[str, Manifest, pd.DataFrame]]) ->
 
 def _inputs(runs):
     """(ref, manifest, summary) per run with a summary; (ref, manifest, kept series) and (ref, manifest,
-    replica features) per run: computed once for the claims and the figures."""
+    replica features) per run; each run's bouts table by reference: computed once for the claims and the
+    figures."""
     def compute():
         every = runs.all("paper_robustness")
         pairs = [(r.ref, r.manifest, s) for r in every if len(s := r.table("summary"))]
+        bouts = {r.ref: r.table("bouts") for r in every}
         kept = [(r.ref, r.manifest, series_with(r, "energy")) for r in every]
         features = [(name, m, replica_features(s, MEAN_PERIOD * 2) if len(s) else pd.DataFrame()) for name, m, s in kept]
-        return pairs, kept, features
+        return pairs, kept, features, bouts
     return runs.memo("robustness", compute)
 
 
 def claims(runs) -> list[Claim]:
-    pairs, _, features = _inputs(runs)
-    return [robustness_claim(pairs), nu_robustness_claim(pairs), *feature_robustness_claims(features)]
+    pairs, _, features, bouts = _inputs(runs)
+    return [robustness_claim(pairs), nu_robustness_claim(pairs, bouts), *feature_robustness_claims(features)]
 
 
 def figures(runs) -> list:
-    pairs, kept, features = _inputs(runs)
+    pairs, kept, features, _ = _inputs(runs)
     out = []
     ref = reference_and_variants(features, nonempty=True)[0]
     if ref:

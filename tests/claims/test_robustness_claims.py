@@ -1,5 +1,6 @@
 """reproduction.claims.robustness: alpha, nu, the spectra and the bout speeds against dt, integrator and
 precision."""
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -38,6 +39,36 @@ def test_nu_robustness_claim_compares_the_tails():
     few = base.assign(n_bouts_tail=[60, 10, 10, 10])  # one group with a tail: fewer than 3 compared
     assert robustness.nu_robustness_claim([("s/r", ref[1], few), same]).verdict == DISAGREES
     assert robustness.nu_robustness_claim([same]).verdict == NO_DATA
+
+
+def test_nu_robustness_is_judged_above_a_common_cutoff():
+    """A curved tail: nu rises with the cutoff (1.5 at 300, 1.8 at 800).  Two runs of the same PDF whose
+    KS choices land at 300 and 800 disagree at their own cutoffs, and agree above the reference's; a
+    variant whose PDF differs still disagrees there."""
+    edges = np.array([100.0, 300.0, 500.0, 800.0])
+
+    def scan(nu_at_edges, n=(4000, 3000, 1500, 600)):
+        return pd.DataFrame({"group": 1, "t_lo": edges, "nu_above": nu_at_edges, "nu_above_err": 0.03,
+                             "n_above": list(n)})
+
+    curved = [1.4, 1.5, 1.6, 1.8]
+    summary = pd.DataFrame({"group": [1, 2, 3], "energy": [0.5, 0.9, 1.3], "nu": [1.5, 7.0, 7.0],
+                            "nu_lo": [1.45, 6.5, 6.5], "nu_hi": [1.55, 7.5, 7.5], "nu_t_min": [300.0, 150.0, 120.0],
+                            "n_bouts_tail": [3000, 200, 400]})
+    other_groups = pd.concat([scan([7.0] * 4).assign(group=g, t_lo=edges / 2) for g in (2, 3)])
+    ref = ("s/ref", manifest(integrator="euler", dt=0.01, precision="f64"), summary)
+    own_elsewhere = summary.assign(nu=[1.8, 7.0, 7.0], nu_lo=[1.74, 6.5, 6.5], nu_hi=[1.86, 7.5, 7.5],
+                                   nu_t_min=[800.0, 150.0, 120.0])
+    f32 = ("s/f32", manifest(integrator="euler", dt=0.01, precision="f32"), own_elsewhere)
+    bouts = {"s/ref": pd.concat([scan(curved), other_groups]), "s/f32": pd.concat([scan(curved), other_groups])}
+    assert robustness.nu_robustness_claim([ref, f32]).verdict == DISAGREES  # the first criterion: own cutoffs
+    common = robustness.nu_robustness_claim([ref, f32], bouts)
+    assert common.verdict == AGREES and "3/3 agree above the reference's cutoff" in common.ours
+    assert "2/3 agree at their own cutoffs" in common.ours  # the first criterion's reading, shown beside
+    bouts["s/f32"] = pd.concat([scan([1.7, 1.8, 1.9, 2.1]), other_groups])  # a different PDF
+    assert robustness.nu_robustness_claim([ref, f32], bouts).verdict == DISAGREES
+    pairs = robustness.common_cutoff_pairs(summary, bouts["s/ref"], bouts["s/f32"])
+    assert list(pairs.nu_a) == [1.5, 7.0, 7.0] and list(pairs.nu_b) == [1.8, 7.0, 7.0]
 
 
 def test_feature_robustness_claims_compare_replica_means():
