@@ -32,7 +32,7 @@ LABELS = {
     "energy": "energy E [k L²]", "energy_target": "target energy E [k L²]", "shell_energy": "energy E [k L²]",
     "alpha": "MSD exponent α", "alpha_sys": "window systematic α_sys", "K_alpha": "K_α [rad² / t^α]",
     "D": f"D [rad² / {TIME}]", "nu": "bout exponent ν", "lyapunov": f"Lyapunov exponent λ [1 / {TIME}]",
-    "J1_over_J2": "J₁/J₂", "psi1": "ψ₁ [rad]", "psi2": "ψ₂ [rad]", "phase_difference": "φ₁ − φ₂ [rad]",
+    "J1_over_J2": "J₁/J₂", "psi1": "ψ₁ [rad]", "psi2": "ψ₂ [rad]", "phase_difference": "phase difference Δφ [rad]",
     "amplitude_ratio": "A₂/A₁", "time": f"t [{TIME}]", "lag": f"lag t [{TIME}]", "theta": "θ₁ [rad]",
     "omega": f"ω [1 / {TIME}]", "bout": f"bout length T [{TIME}]", "t_min": f"cutoff t_min [{TIME}]",
 }
@@ -105,8 +105,53 @@ COLOUR_BY = ("run and family", "run")
 """The fixed choices of how to split a summary into series (besides any family or grid column)."""
 
 
+PI_DENOMINATORS = (1, 2, 3, 4, 6, 8, 12, 16)
+
+
+def pi_text(value: float) -> str:
+    """An angle as a multiple of π where it is one (within 1e-9: "π/8", "3π/2", "0"), else its number."""
+    if not np.isfinite(value):
+        return "not set"
+    for d in PI_DENOMINATORS:
+        k = value * d / np.pi
+        if abs(k - round(k)) < 1e-9:
+            k = int(round(k))
+            if k == 0:
+                return "0"
+            top = {1: "π", -1: "−π"}.get(k, f"{k}π".replace("-", "−"))
+            return top if d == 1 else f"{top}/{d}"
+    return f"{value:.4g}"
+
+
+def phase_pair(df: pd.DataFrame) -> pd.Series:
+    """Which phases a row's ``phase_difference`` sets, by the study's own definition (engine.study): the
+    degenerate Cartesian pair phases[1] - phases[2] of the ``normal_modes`` family ("φ₂ − φ₃", the
+    paper's numbering from 1), the shape modes' phi1 - phi2 ("φ₁ − φ₂"); "Δφ" where the row does not say."""
+    out = pd.Series("Δφ", index=df.index)
+    if {"phase_1", "phase_2", "phase_3"} <= set(df.columns):
+        def sets(a, b):
+            return np.isclose(np.mod(df[a] - df[b] - df.phase_difference + np.pi, 2 * np.pi), np.pi, atol=1e-9)
+        out[sets("phase_2", "phase_3")] = "φ₂ − φ₃"
+        out[sets("phase_1", "phase_2")] = "φ₁ − φ₂"
+    return out
+
+
 def _family_text(df: pd.DataFrame, col: str) -> pd.Series:
-    return df[col].map(lambda v: f"{symbol(col)} = {v:.4g}")
+    """A family's legend entry: the parameter by its own definition and its value (multiples of π exact)."""
+    if col == "phase_difference":
+        return phase_pair(df) + " = " + df[col].map(pi_text)
+    if col in ANGLES:
+        return df[col].map(lambda v: f"{symbol(col)} = {pi_text(v)}")
+    return df[col].map(lambda v: f"{symbol(col)} = {v:.4g}" if np.isfinite(v) else f"{symbol(col)} not set")
+
+
+def series_order(df: pd.DataFrame, keys: pd.Series) -> list[str]:
+    """The series of ``keys`` in legend order: by run, then by the family values (numerically)."""
+    cols = [c for c in ("label", "run", *FAMILY_COLUMNS) if c in df]
+    if not cols:
+        return sorted(keys.unique())
+    first = df[cols].assign(_key=keys.to_numpy()).groupby("_key", sort=False).first()
+    return list(first.sort_values(cols, na_position="last").index)
 
 
 def series_key(df: pd.DataFrame, by: str = "run and family") -> pd.Series:
@@ -121,9 +166,11 @@ def series_key(df: pd.DataFrame, by: str = "run and family") -> pd.Series:
     key = df[name].astype(str) if name in df else pd.Series(["run"] * len(df), index=df.index)
     if by == "run":
         return key
+    one_run = key.nunique() == 1
     for col in FAMILY_COLUMNS:
         if col in df and 1 < df[col].nunique() <= MAX_FAMILIES and df.groupby(key.to_numpy())[col].nunique().max() > 1:
-            key = key + ", " + _family_text(df, col)
+            key = _family_text(df, col) if one_run else key + ", " + _family_text(df, col)  # one run: no id to repeat
+            one_run = False
     return key
 
 
@@ -178,8 +225,9 @@ def _energy_traces(fig: go.Figure, summary: pd.DataFrame, col: str, by: str = "r
     """One trace per series (:func:`series_key`) of ``col`` against energy with its interval; large runs
     as medians per energy."""
     ordered = summary.sort_values("energy")
-    for key, df in ordered.groupby(series_key(ordered, by).to_numpy(), sort=False):
-        df = df.dropna(subset=[col])
+    keys = series_key(ordered, by)
+    for key in series_order(ordered, keys):
+        df = ordered[keys.to_numpy() == key].dropna(subset=[col])
         if len(df) > MAX_POINTS:
             df = _per_energy(df, col)
             fig.add_trace(go.Scattergl(x=df.energy, y=df[col], error_y=_error(df, col), mode="markers+lines",

@@ -34,9 +34,21 @@ def test_alpha_and_d_figures_plot_every_group():
     np.testing.assert_allclose(slope, 0.32)
     assert not any("0.32" in (t.name or "") for t in figures.d_energy_figure(summary, reference=False).data)
     # families of one run (a phase-difference grid) are drawn apart, not zig-zagging through one line
-    families = pd.concat([summary.assign(phase_difference=0.39), summary.assign(phase_difference=1.0)])
+    families = pd.concat([summary.assign(phase_difference=1.0), summary.assign(phase_difference=0.39)])
     names = [t.name for t in figures.alpha_energy_figure(families).data]
-    assert names == ["a/x, φ₁ − φ₂ = 0.39", "a/x, φ₁ − φ₂ = 1"]
+    assert names == ["Δφ = 0.39", "Δφ = 1"]  # one run: its id not repeated; sorted by value
+    # labelled by the study's own definition: normal_modes sets phases[1] - phases[2], the paper's phi2 - phi3
+    cartesian = families.assign(phase_1=0.0, phase_3=0.0, phase_2=families.phase_difference)
+    assert [t.name for t in figures.alpha_energy_figure(cartesian).data] == ["φ₂ − φ₃ = 0.39", "φ₂ − φ₃ = 1"]
+    shape = pd.concat([summary.assign(phase_difference=p, phase_1=p + 0.5, phase_2=0.5, phase_3=0.0)
+                       for p in (np.pi / 2, np.pi / 8, 3 * np.pi / 2)])
+    assert [t.name for t in figures.alpha_energy_figure(shape).data] == ["φ₁ − φ₂ = π/8", "φ₁ − φ₂ = π/2",
+                                                                         "φ₁ − φ₂ = 3π/2"]
+    two = pd.concat([families, families.assign(run="b/y")])
+    assert [t.name for t in figures.alpha_energy_figure(two).data] == ["a/x, Δφ = 0.39", "a/x, Δφ = 1",
+                                                                       "b/y, Δφ = 0.39", "b/y, Δφ = 1"]
+    assert [figures.pi_text(v) for v in (0.0, np.pi, -np.pi / 2, 2 * np.pi / 3, 1.0, np.nan)] == \
+        ["0", "π", "−π/2", "2π/3", "1", "not set"]
     # error bars: the bootstrap interval widened by the window systematic
     bars = figures.alpha_energy_figure(summary.assign(alpha_sys=0.05)).data[0].error_y
     np.testing.assert_allclose(bars.array, summary.alpha_hi - summary.alpha + 0.05)
@@ -100,7 +112,7 @@ def test_conventions_colour_by_log_colours_and_a_slope_line_that_stays_positive(
     assert fig.layout.xaxis.title.text == "energy E [k L²]" and fig.layout.yaxis.title.text == "MSD exponent α"
     assert "group %{customdata[0]}" in fig.data[0].hovertemplate and "n = " in fig.data[0].hovertemplate
     by = figures.alpha_energy_figure(summary, by="phase_difference")
-    assert [t.name for t in by.data] == ["φ₁ − φ₂ = 0.4", "φ₁ − φ₂ = 1.2"] and all(len(t.x) == 2 for t in by.data)
+    assert [t.name for t in by.data] == ["Δφ = 0.4", "Δφ = 1.2"] and all(len(t.x) == 2 for t in by.data)
     assert figures.colour_choices(summary) == ["run and family", "run", "J1_over_J2", "psi1", "phase_difference"]
     with pytest.raises(ValueError, match="cannot colour by"):
         figures.alpha_energy_figure(summary, by="nothing")
