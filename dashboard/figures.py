@@ -49,7 +49,7 @@ def label(column: str) -> str:
 
 
 def symbol(column: str) -> str:
-    """The label of a column without its unit ("φ₁ − φ₂", "MSD exponent α"), for legends and hovers."""
+    """The label of a column without its unit ("phase difference Δφ", "MSD exponent α"), for legends and hovers."""
     return label(column).split(" [")[0]
 
 
