@@ -86,7 +86,7 @@ def boundary_claims(summary: pd.DataFrame, source: str = "") -> list[Claim]:
         ours = (f"earliest family ({earliest_name}): median below {level:g} from E = {earliest:.3g}; {ONSET_QUANTILE:.0%} "
                 f"quantile below {level:g} from E = {quantile:.3g}; pooled median from E = {pooled:.3g}; grid spacing "
                 f"{spacing:.2g}; by family: " + ", ".join(f"{k}: {v:.3g}" for k, v in per.items()))
-        ok = all(np.isfinite(x) and abs(x - e_paper) <= 0.1 for x in (earliest, quantile))
+        ok = all(np.isfinite(x) and abs(x - e_paper) <= 0.1 + 1e-9 for x in (earliest, quantile))  # 0.45 - 0.35 > 0.1 in floats
         out.append(Claim("regimes", paper, ours,
                          f"onset of the earliest family's median and of the {ONSET_QUANTILE:.0%} quantile both within 0.1 of "
                          "the paper's value", verdict(ok), source))
@@ -167,7 +167,8 @@ def diffusive_moments_claim(summary: pd.DataFrame, source: str = "") -> Claim:
     (|alpha - 1| <= 0.1) at E = 0.9 and E = 1.3.  Criterion, written before the run: at both energies at
     least 2 diffusive groups, every one with its high-q slope above 1/2 + ZETA_DEPARTS (strong anomalous
     diffusion: the large displacements grow faster than the walk's), and their median low-q slope within
-    ZETA_DEPARTS of 1/2 (the walk's scaling for the typical displacement)."""
+    ZETA_DEPARTS of 1/2 (the walk's scaling for the typical displacement).  An energy with fewer than 2
+    groups at all (a run of one family) cannot be judged: no data, its slopes shown."""
     paper = "alpha = 1 yet zeta(q) departs from q/2 at high q (SI fractional moments)"
     crit = (f"at E = {ZETA_ENERGIES[0]} and {ZETA_ENERGIES[1]}: >= 2 diffusive groups, each with high-q slope > "
             f"{0.5 + ZETA_DEPARTS:g}, median low-q slope within {ZETA_DEPARTS:g} of 0.5")
@@ -176,9 +177,16 @@ def diffusive_moments_claim(summary: pd.DataFrame, source: str = "") -> Claim:
         return Claim("moments at alpha = 1", paper, "no fractional moments", crit, NO_DATA, source)
     key = summary["energy_target"] if "energy_target" in summary else summary["energy"]
     q_max = max(float(c[5:]) for c in summary.columns if c.startswith("zeta_") and c[5:6].isdigit())
-    parts, ok = [], True
+    parts, ok, judged = [], True, True
     for e in ZETA_ENERGIES:
-        at = summary[np.isclose(key, e, atol=0.026) & ((summary.alpha - 1).abs() <= DIFFUSIVE_WITHIN)]
+        there = summary[np.isclose(key, e, atol=0.026)]
+        at = there[(there.alpha - 1).abs() <= DIFFUSIVE_WITHIN]
+        if len(there) < 2:  # one initial condition (a one-family run): too few to judge, not a departure
+            judged = False
+            parts.append(f"E = {e}: {len(there)} group(s), too few to judge" + "".join(
+                f" (high-q slope {r.zeta_slope_high:.2f}, low-q {r.zeta_slope_low:.2f}, alpha {r.alpha:.3f})"
+                for r in there.itertuples()))
+            continue
         if len(at) < 2:
             parts.append(f"E = {e}: {len(at)} diffusive group(s)")
             ok = False
@@ -188,7 +196,7 @@ def diffusive_moments_claim(summary: pd.DataFrame, source: str = "") -> Claim:
         parts.append(f"E = {e}: {len(at)} diffusive groups, high-q slopes {', '.join(f'{x:.2f}' for x in np.sort(high))} "
                      f"(zeta(6) = {', '.join(f'{x:.2f}' for x in np.sort(at['zeta_6']))} against 3), median low-q slope "
                      f"{np.median(low):.2f}, median q_c {np.median(at.zeta_q_c):.2f}" + _kink_note(at, q_max))
-    return Claim("moments at alpha = 1", paper, "; ".join(parts), crit, verdict(ok), source)
+    return Claim("moments at alpha = 1", paper, "; ".join(parts), crit, verdict(ok) if judged else NO_DATA, source)
 
 
 def levy_kink(nu):

@@ -67,6 +67,9 @@ def test_diffusive_moments_claim_reads_the_bilinear_slopes():
     ballistic = anomalous.assign(alpha=1.5)  # no diffusive group
     assert ae.diffusive_moments_claim(ballistic).verdict == DISAGREES
     assert ae.diffusive_moments_claim(pd.DataFrame()).verdict == NO_DATA
+    one_family = anomalous.iloc[[0, 3]]  # one group per energy: too few to judge, its slopes shown
+    claim = ae.diffusive_moments_claim(one_family)
+    assert claim.verdict == NO_DATA and "too few to judge (high-q slope 0.80" in claim.ours
 
 
 def test_zeta_figure_draws_each_group_beside_the_walk_and_ballistic_lines():
@@ -89,6 +92,9 @@ def test_onsets_are_judged_on_the_earliest_family_and_a_low_quantile():
     assert high.verdict == AGREES
     # a single family: the 16% quantile must leave too; an energy-wide late exit disagrees
     assert ae.boundary_claims(late)[0].verdict == DISAGREES
+    # an onset exactly 0.1 from the paper's (0.45 - 0.35, a grid point) is within 0.1 despite the floats
+    edge = synthetic_summary(lambda e: 1.95 if e < 0.44 else (1.5 if e < 0.7 else 1.0)).assign(run="edge")
+    assert "from E = 0.45" in ae.boundary_claims(edge)[0].ours and ae.boundary_claims(edge)[0].verdict == AGREES
 
 
 def test_d_slope_states_the_reading_without_the_factor_two():
