@@ -31,4 +31,9 @@ for s in paper_levy_bouts paper_alpha_energy_high paper_alpha_energy_high_random
 atlas=atlas_cpu
 [ "${SIZE:-cpu}" = full ] && atlas=atlas_gpu
 $tb run "studies/$atlas.toml" --store "$store" --quiet ${RUN_ARGS:-} | tail -1   # the atlas claims
-$tb report --store "$store" ${suffix:+--full} --out "$store/report$suffix.html" --markdown docs/REPRODUCTION.md
+# the CPU-size claims beside the paper-size ones of the shipped dataset (data/paper-size/README.md);
+# PAPER_SIZE=STORE names another store of *_full runs, PAPER_SIZE= none
+paper=${PAPER_SIZE-data/paper-size}
+[ "${SIZE:-cpu}" = full ] && paper=""
+$tb report --store "$store" ${suffix:+--full} ${paper:+--paper-size "$paper"} --out "$store/report$suffix.html" \
+   --markdown docs/REPRODUCTION.md

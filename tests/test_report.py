@@ -145,3 +145,29 @@ def test_paper_size_store_goes_beside_the_cpu_size_one(report_store, tmp_path):
     missing = subprocess.run(cmd[:-4] + ["--paper-size", str(tmp_path / "none"), "--out", str(out)],
                              capture_output=True, text=True, timeout=300)
     assert missing.returncode == 2 and "no such store" in missing.stderr
+
+
+PAPER_SIZE = ROOT / "data" / "paper-size"
+"""The paper-size dataset the repository ships (data/paper-size/README.md)."""
+
+
+def test_the_shipped_paper_size_dataset_is_judged_beside_the_cpu_size_runs(report_store, tmp_path):
+    """A fresh clone shows paper-size results without rerunning: the alpha(E) claims are judged on the
+    shipped paper_alpha_energy_full run (T = 1e7), and the report names the override that cut it to one
+    family; the report command takes the dataset as --paper-size."""
+    from reproduction import report
+
+    paper = report.build(report.select_runs(Store(PAPER_SIZE), full=True))
+    assert "paper_alpha_energy_full" in [r.ref.split("/")[0] for r in paper.runs]
+    judged = {c.paper for c in paper.claims if c.verdict != NO_DATA}
+    for statement in ("alpha ~ 2 (ballistic) for E < 0.35", "alpha ~ 1 (diffusion) for E > 0.7",
+                      "D linear in E with slope 0.32 in the alpha = 1 regime"):
+        assert statement in judged, statement
+    ballistic = next(c for c in paper.claims if c.paper == "alpha ~ 2 (ballistic) for E < 0.35")
+    assert ballistic.verdict == AGREES  # regular orbits at low energy turn at a constant rate over 1e7
+    cmd = [sys.executable, "-m", "engine.cli", "report", "--store", str(report_store.root), "--paper-size",
+           str(PAPER_SIZE), "--out", str(tmp_path / "r.html")]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert "Runs, paper size: `paper_alpha_energy_full/" in done.stdout and "T 1e+07" in done.stdout
+    assert "run with --set initial.grid=" in done.stdout  # the one family it holds, said beside its claims
