@@ -286,7 +286,8 @@ def nu_alpha_figure(summary: pd.DataFrame) -> go.Figure:
     """nu against alpha, coloured by energy, with the Levy-walk line alpha = 3 - nu."""
     df = summary.dropna(subset=["nu", "alpha"]) if {"nu", "alpha"} <= set(summary.columns) else pd.DataFrame()
     if df.empty:
-        return empty_figure("no bouts (nu) in the selected runs: add [observe.bouts] to the study")
+        return empty_figure("no fitted nu in the selected runs: fewer than 50 bouts above every cutoff in every group"
+                            if "nu" in summary else "no bouts (nu) in the selected runs: add [observe.bouts] to the study")
     fig = go.Figure(go.Scatter(
         x=df.alpha, y=df.nu, mode="markers", error_x=_error(df, "alpha"), error_y=_error(df, "nu"),
         marker=dict(color=df.energy, colorscale="Viridis", showscale=True, colorbar=dict(title="E"), size=9),
@@ -329,8 +330,11 @@ def _grid(summary: pd.DataFrame, x: str, y: str, value: str):
 def phase_map_figure(summary: pd.DataFrame, x: str, y: str, value: str = "alpha") -> go.Figure:
     """Heatmap of value over two grid columns; hover shows the cell's initial condition and values.  A
     grid of more than MAX_CELLS cells is drawn as means over blocks of cells (said in the title)."""
-    if summary.empty or not {x, y, value} <= set(summary.columns):
+    if summary.empty or not {x, y} <= set(summary.columns):
         return empty_figure("no phase map: the run needs a 2-D grid ([[initial.grid]] twice, or energy and one axis)")
+    if value not in summary:
+        return empty_figure(f"no {symbol(value)} in this run" + (": add [observe.bouts] to the study"
+                                                              if value.startswith(("nu", "n_bouts")) else ""))
     name = label(value)
     if value in LOG_COLOURS:  # decades: log10 of the positive values
         summary = summary.assign(**{value: np.log10(summary[value].where(summary[value] > 0))})
@@ -554,8 +558,10 @@ def zeta_figure(row: pd.Series | None) -> go.Figure:
 def bouts_figure(bouts: pd.DataFrame, row: pd.Series | None) -> go.Figure:
     """The bout-length density Psi(T) of one group (completed bouts, count / (bin width x total)) on
     log-log axes, with the fitted tail T^-(nu+1) above the chosen cutoff t_min."""
-    if bouts is None or bouts.empty or bouts["count"].sum() == 0:
+    if bouts is None or bouts.empty:
         return empty_figure("no bouts for this group (add [observe.bouts] to the study)")
+    if bouts["count"].sum() == 0:
+        return empty_figure("no completed bout in this group: theta1 never reversed (a ballistic or librating orbit)")
     df = bouts[bouts["count"] > 0]
     total = bouts["count"].sum()
     width = np.where(np.isfinite(df.t_hi), df.t_hi - df.t_lo, df.t_lo)

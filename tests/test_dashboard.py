@@ -690,3 +690,20 @@ def test_labels_on_log_axes_sit_at_their_line():
     msd = pd.DataFrame({"estimator": "segments", "lag": [10.0, 100.0, 1000.0], "msd": [1.0, 10.0, 100.0]})
     fit = figures.msd_fit_figure(msd, pd.Series({"alpha": 1.0, "K_alpha": 0.05}), (20.0, 500.0))
     assert [a.x for a in fit.layout.annotations] == [math.log10(20.0)]
+
+
+def test_empty_figures_say_why():
+    """A figure without data names the reason that holds: a study without bouts, a group whose theta1
+    never reversed, a run with bouts but no fitted tail, a map value the run lacks (not "needs a 2-D grid")."""
+    def message(fig):
+        return fig.layout.annotations[0].text
+
+    assert "add [observe.bouts]" in message(figures.bouts_figure(pd.DataFrame(), None))
+    never = pd.DataFrame({"group": 0, "t_lo": [10.0, 20.0], "t_hi": [20.0, np.inf], "count": 0})
+    assert "never reversed" in message(figures.bouts_figure(never, None))
+    grid = pd.DataFrame({"group": [0, 1], "energy": [0.5, 0.6], "psi1": [1.0, 2.0], "alpha": [1.5, 1.4]})
+    assert "add [observe.bouts]" in message(figures.nu_alpha_figure(grid))
+    assert "fewer than 50 bouts" in message(figures.nu_alpha_figure(grid.assign(nu=np.nan)))
+    assert "2-D grid" not in message(figures.phase_map_figure(grid, "energy", "psi1", "nu"))
+    assert "add [observe.bouts]" in message(figures.phase_map_figure(grid, "energy", "psi1", "nu"))
+    assert "2-D grid" in message(figures.phase_map_figure(grid, "energy", "J1_over_J2", "alpha"))
