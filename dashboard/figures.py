@@ -18,6 +18,7 @@ import plotly.io as pio
 from engine.analysis import spectra
 from engine.observables.bouts import turning_points
 from engine.paper import D_SLOPE, OMEGA_DEGENERATE, OMEGA_STRETCH, REGIME_HIGH, REGIME_LOW
+from engine.tails import GOF_REJECT
 
 
 TEMPLATE = "plotly_white+threebody"
@@ -283,21 +284,38 @@ def d_energy_figure(summary: pd.DataFrame, log_axes: bool = False, reference: bo
 
 
 def nu_alpha_figure(summary: pd.DataFrame) -> go.Figure:
-    """nu against alpha, coloured by energy, with the Levy-walk line alpha = 3 - nu."""
+    """nu against alpha, one trace per run and family (:func:`series_key`), coloured by energy on one
+    scale; tails whose power law the goodness of fit rules out (p < engine.tails.GOF_REJECT) drawn
+    hollow, the tail's bout count and p in the hover; and the whole Levy-walk prediction: alpha = 2 for
+    nu < 1, 3 - nu for 1 < nu < 2, 1 for nu > 2."""
     df = summary.dropna(subset=["nu", "alpha"]) if {"nu", "alpha"} <= set(summary.columns) else pd.DataFrame()
     if df.empty:
         return empty_figure("no fitted nu in the selected runs: fewer than 50 bouts above every cutoff in every group"
                             if "nu" in summary else "no bouts (nu) in the selected runs: add [observe.bouts] to the study")
-    fig = go.Figure(go.Scatter(
-        x=df.alpha, y=df.nu, mode="markers", error_x=_error(df, "alpha"), error_y=_error(df, "nu"),
-        marker=dict(color=df.energy, colorscale="Viridis", showscale=True, colorbar=dict(title="E"), size=9),
-        name="groups", customdata=np.column_stack([df.group, df.run]) if {"group", "run"} <= set(df.columns) else None,
-        hovertemplate=("group %{customdata[0]} of %{customdata[1]}<br>" if {"group", "run"} <= set(df.columns) else "")
-        + "E = %{marker.color:.4g}<br>α = %{x:.3f}<br>ν = %{y:.3f}<extra></extra>"))
-    a = np.linspace(1, 2, 11)
-    fig.add_trace(go.Scatter(x=a, y=3 - a, mode="lines", name="Levy walk: α = 3 − ν",
+    fig = go.Figure()
+    keys = series_key(df)
+    linked = {"group", "run"} <= set(df.columns)
+    for i, key in enumerate(series_order(df, keys)):
+        part = df[keys.to_numpy() == key]
+        p = part.nu_gof_p if "nu_gof_p" in part else pd.Series(np.nan, index=part.index)
+        n_tail = part.n_bouts_tail if "n_bouts_tail" in part else pd.Series(np.nan, index=part.index)
+        fig.add_trace(go.Scatter(
+            x=part.alpha, y=part.nu, mode="markers", name=str(key), error_x=_error(part, "alpha"),
+            error_y=_error(part, "nu"),
+            marker=dict(color=part.energy, colorscale="Viridis", cmin=df.energy.min(), cmax=df.energy.max(), size=9,
+                        showscale=i == 0, colorbar=dict(title="E"), line=dict(width=2),
+                        symbol=np.where(p < GOF_REJECT, "circle-open", "circle")),
+            customdata=np.column_stack([part.group, part.run, n_tail, p]) if linked else np.column_stack([n_tail, p]),
+            hovertemplate=("group %{customdata[0]} of %{customdata[1]}<br>" if linked else "")
+            + "E = %{marker.color:.4g}<br>α = %{x:.3f}<br>ν = %{y:.3f}<br>"
+            + ("%{customdata[2]} tail bouts, fit p = %{customdata[3]:.2g}" if linked
+               else "%{customdata[0]} tail bouts, fit p = %{customdata[1]:.2g}") + "<extra>%{fullData.name}</extra>"))
+    fig.add_trace(go.Scatter(x=[2, 2, 1, 1], y=[0.5, 1, 2, max(4.0, float(df.nu.max()))], mode="lines",
+                             name="Levy walk: α = 2 (ν < 1), 3 − ν (1 < ν < 2), 1 (ν > 2)",
                              line=dict(dash="dash", color="red")))
-    fig.update_layout(xaxis_title=label("alpha"), yaxis_title=label("nu"), template=TEMPLATE)
+    fig.update_layout(xaxis_title=label("alpha"), yaxis_title=label("nu"), template=TEMPLATE,
+                      title=dict(text=f"hollow: the power law ruled out by its goodness of fit (p < {GOF_REJECT:g})",
+                                                                 font=dict(size=12)))
     return fig
 
 

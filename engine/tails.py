@@ -30,6 +30,9 @@ NU_ITERATIONS = 60
 MIN_TAIL = 50
 """Bouts a candidate cutoff must leave above it (Clauset et al. warn that the KS choice is unreliable
 for tails of a few tens of samples); with fewer, the cutoff is not a candidate."""
+GOF_REJECT = 0.1
+"""A tail whose goodness-of-fit p (:func:`gof_rows`) is below this is ruled out as a power law (Clauset et al.
+2009 use 0.1)."""
 GOF_ROWS = 20_000
 """Synthetic histograms refitted together in :func:`gof_rows` (bounds its memory: rows x bins x ~10 arrays)."""
 

@@ -707,3 +707,17 @@ def test_empty_figures_say_why():
     assert "2-D grid" not in message(figures.phase_map_figure(grid, "energy", "psi1", "nu"))
     assert "add [observe.bouts]" in message(figures.phase_map_figure(grid, "energy", "psi1", "nu"))
     assert "2-D grid" in message(figures.phase_map_figure(grid, "energy", "J1_over_J2", "alpha"))
+
+
+def test_nu_against_alpha_has_a_trace_per_run_and_family_and_the_whole_prediction():
+    rows = pd.DataFrame({"group": range(4), "energy": [0.4, 0.5, 0.6, 0.65], "alpha": [1.8, 1.6, 1.4, 1.3],
+                         "nu": [1.2, 1.4, 1.6, 2.5], "nu_gof_p": [0.5, 0.02, 0.3, 0.9], "n_bouts_tail": [90, 400, 60, 70],
+                         "phase_difference": [np.pi / 8, np.pi / 8, np.pi / 4, np.pi / 4], "run": "a/x"})
+    fig = figures.nu_alpha_figure(pd.concat([rows, rows.assign(run="b/y")]))
+    names = [t.name for t in fig.data]
+    assert names[:4] == ["a/x, Δφ = π/8", "a/x, Δφ = π/4", "b/y, Δφ = π/8", "b/y, Δφ = π/4"]
+    assert list(fig.data[0].marker.symbol) == ["circle", "circle-open"]  # p = 0.02: ruled out, hollow
+    assert "tail bouts, fit p" in fig.data[0].hovertemplate and list(fig.data[0].customdata[:, 2]) == [90, 400]
+    line = fig.data[-1]
+    assert list(line.x) == [2, 2, 1, 1] and list(line.y)[:3] == [0.5, 1, 2]  # 2 below nu = 1, 3 - nu, then 1
+    assert sum(bool(t.marker.showscale) for t in fig.data[:-1]) == 1  # one colour bar for the energy

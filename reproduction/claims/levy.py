@@ -8,6 +8,7 @@ from scipy import stats
 
 from dashboard import figures as plots
 from engine import levywalk
+from engine.tails import GOF_REJECT
 
 from .base import NO_DATA, Claim, fmt, median_ci, register, verdict
 
@@ -17,9 +18,6 @@ SIGNIFICANCE = 0.05
 """A trend counts only where its Spearman correlation is significant at this level (two-sided)."""
 CUTOFF_FACTORS = (0.5, 2.0)
 """nu's cutoff sensitivity: nu with the cutoff at these multiples of the KS-chosen one (bouts table scan)."""
-
-GOF_REJECT = 0.1
-"""Goodness-of-fit p below this: the power-law tail is ruled out (Clauset et al. 2009)."""
 
 
 def levy_claim(summary: pd.DataFrame, source: str = "", bouts: pd.DataFrame | None = None) -> list[Claim]:
