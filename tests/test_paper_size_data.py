@@ -1,7 +1,8 @@
-"""The paper-size dataset of data/paper-size (its README says how it was made): a complete
-paper_alpha_energy_full run at the paper's settings (T = 1e7, dt = 0.01, semi-implicit Euler, 10 replicas
-per initial condition, 30 energies from 0.05 to 1.5) for the phase-difference family pi/8, stored
-without its checkpoints, that keeps the conservation laws over 1e9 steps and shows the regimes."""
+"""The paper-size dataset of data/paper-size (its README says how it was made): complete runs at the
+paper's settings (T = 1e7, dt = 0.01, semi-implicit Euler, 10 replicas per initial condition) of
+paper_alpha_energy_full (30 energies from 0.05 to 1.5, the phase-difference family pi/8) and
+paper_levy_full (14 energies x 4 families), stored without their checkpoints, that keep the
+conservation laws over 1e9 steps and show the regimes."""
 import json
 import math
 from pathlib import Path
@@ -34,6 +35,16 @@ def test_the_run_is_complete_at_the_papers_settings():
             "trajectories.parquet"} <= shipped
     assert not shipped & {"chunks", ".lock"}  # a finished run's scaffolding is not shipped
     assert json.loads((DATA / study / run_id / "manifest.json").read_text())["n_trajectories"] == 300
+
+
+def test_the_levy_run_is_complete_at_the_papers_settings():
+    store, study, run_id = the_run("paper_levy_full")
+    m = store.manifest(study, run_id)
+    assert m.status == "complete" and (m.duration, m.dt, m.integrator, m.precision) == (1e7, 0.01, "euler", "f64")
+    assert not m.overrides  # the study file as it is
+    summary = store.read_table(study, run_id, "summary")
+    assert len(summary) == 56 and (summary.n_trajectories == 10).all() and summary.nu.notna().sum() >= 40
+    assert not {p.name for p in (DATA / study / run_id).iterdir()} & {"chunks", ".lock"}
 
 
 def test_the_conservation_laws_hold_over_a_billion_steps():

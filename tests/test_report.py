@@ -161,7 +161,8 @@ def test_the_shipped_paper_size_dataset_is_judged_beside_the_cpu_size_runs(repor
     assert "paper_alpha_energy_full" in [r.ref.split("/")[0] for r in paper.runs]
     judged = {c.paper for c in paper.claims if c.verdict != NO_DATA}
     for statement in ("alpha ~ 2 (ballistic) for E < 0.35", "alpha ~ 1 (diffusion) for E > 0.7",
-                      "D linear in E with slope 0.32 in the alpha = 1 regime"):
+                      "D linear in E with slope 0.32 in the alpha = 1 regime",
+                      "alpha = 3 - nu (1 < nu < 2) near the loss of integrability (0.4 < E < 0.5 here)"):
         assert statement in judged, statement
     ballistic = next(c for c in paper.claims if c.paper == "alpha ~ 2 (ballistic) for E < 0.35")
     assert ballistic.verdict == AGREES  # regular orbits at low energy turn at a constant rate over 1e7
