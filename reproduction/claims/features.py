@@ -68,3 +68,12 @@ def replica_features(series: pd.DataFrame, window: float) -> pd.DataFrame:
         half = np.where(n >= MIN_REPLICAS, comparison.Z95 * sem, np.nan)
         out[c], out[f"{c}_lo"], out[f"{c}_hi"] = mean, mean - half, mean + half
     return out.reset_index()
+
+
+def nu_at(scan: pd.DataFrame, t_min: float) -> tuple[float, float, int]:
+    """(nu, its 95% half-width, tail count) of one group's tail scan (its rows of a bouts table: nu above
+    each bin edge t_lo) at the edge nearest ``t_min`` in log; NaN and 0 where there is no scan."""
+    if scan is None or scan.empty or "nu_above" not in scan or not np.isfinite(t_min) or t_min <= 0:
+        return np.nan, np.nan, 0
+    row = scan.iloc[int(np.argmin(np.abs(np.log(scan.t_lo.to_numpy()) - np.log(t_min))))]
+    return float(row.nu_above), float(1.96 * row.get("nu_above_err", np.nan)), int(row.get("n_above", 0))

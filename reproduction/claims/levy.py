@@ -11,6 +11,7 @@ from engine import levywalk
 from engine.tails import GOF_REJECT
 
 from .base import NO_DATA, Claim, fmt, median_ci, register, verdict
+from .features import nu_at
 
 STUDIES = ("paper_levy", "paper_levy_bouts")
 
@@ -92,12 +93,7 @@ def cutoff_sensitivity(summary: pd.DataFrame, bouts: pd.DataFrame) -> pd.DataFra
     for factor in CUTOFF_FACTORS:
         values = []
         for g, t_min in zip(summary.group, summary.nu_t_min):
-            df = scan.get(g)
-            if df is None or not np.isfinite(t_min):
-                values.append(np.nan)
-                continue
-            i = int(np.argmin(np.abs(np.log(df.t_lo.to_numpy()) - np.log(factor * t_min))))
-            values.append(float(df.nu_above.iloc[i]))
+            values.append(nu_at(scan.get(g), factor * t_min)[0])
         out[f"nu_at_{factor:g}"] = values
     return out
 

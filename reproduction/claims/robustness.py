@@ -13,7 +13,7 @@ from engine.store import Manifest
 from engine.tails import MIN_TAIL
 
 from .base import NO_DATA, Claim, register, verdict
-from .features import MIN_REPLICAS, MIN_SPEED_BOUTS, replica_features, series_with
+from .features import MIN_REPLICAS, MIN_SPEED_BOUTS, nu_at, replica_features, series_with
 
 STUDIES = ("paper_robustness",)
 
@@ -57,24 +57,17 @@ def with_tail(summary: pd.DataFrame) -> pd.DataFrame:
     return summary[summary.n_bouts_tail >= MIN_TAIL] if "n_bouts_tail" in summary else summary.iloc[:0]
 
 
-def nu_at(bouts: pd.DataFrame, group: int, t_min: float) -> tuple[float, float, int]:
-    """(nu, its 95% half-width, tail count) of one group's tail scan (bouts table: nu above each bin edge
-    t_lo) at the edge nearest ``t_min``; NaN where the group has no scan."""
-    g = bouts[(bouts.group == group)].dropna(subset=["nu_above"]) if len(bouts) and "nu_above" in bouts else bouts.iloc[:0]
-    if g.empty or not np.isfinite(t_min):
-        return np.nan, np.nan, 0
-    row = g.iloc[int((g.t_lo - t_min).abs().argmin())]
-    return float(row.nu_above), float(1.96 * row.nu_above_err), int(row.n_above)
-
-
 def common_cutoff_pairs(ref: pd.DataFrame, ref_bouts: pd.DataFrame, bouts: pd.DataFrame) -> pd.DataFrame:
     """Per group with a fitted tail in the reference: nu of the reference and of a variant above the same
     cutoff (the reference's KS choice), from their tail scans; ``consistent`` where both have MIN_TAIL bouts
     there and the 95% intervals overlap or |d nu| <= 0.02."""
+    def scan(table, group):
+        return table[table.group == group] if len(table) and "group" in table else None
+
     rows = []
     for r in with_tail(ref).itertuples():
-        a, ha, na = nu_at(ref_bouts, r.group, r.nu_t_min)
-        b, hb, nb = nu_at(bouts, r.group, r.nu_t_min)
+        a, ha, na = nu_at(scan(ref_bouts, r.group), r.nu_t_min)
+        b, hb, nb = nu_at(scan(bouts, r.group), r.nu_t_min)
         if min(na, nb) >= MIN_TAIL:
             rows.append({"group": r.group, "t_min": r.nu_t_min, "nu_a": a, "nu_b": b,
                          "consistent": abs(a - b) <= ha + hb or abs(a - b) <= 0.02})

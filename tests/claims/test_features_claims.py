@@ -20,3 +20,12 @@ def test_spectrum_features_find_the_line_and_the_walks_slope(rng):
     one = pd.DataFrame({"time": t, "theta": np.cumsum(0.05 * rng.standard_normal(t.size)) + 0.3 * np.sin(1.3 * t)})
     peak, slope, lo, hi = spectrum_features(one)
     assert peak == pytest.approx(1.3, rel=0.02) and slope == pytest.approx(-2, abs=0.3) and hi == pytest.approx(10 * lo)
+
+
+def test_nu_at_reads_the_scan_at_the_nearest_edge_in_log():
+    from reproduction.claims.features import nu_at
+
+    scan = pd.DataFrame({"t_lo": [100.0, 200.0, 400.0], "nu_above": [1.4, 1.5, 1.7], "nu_above_err": 0.05,
+                         "n_above": [900, 400, 120]})
+    assert nu_at(scan, 290.0) == (1.7, 1.96 * 0.05, 120)  # 290 is nearer 400 than 200 in log (linearly: 200)
+    assert nu_at(scan, 200.0)[0] == 1.5 and np.isnan(nu_at(None, 200.0)[0]) and nu_at(scan, np.nan)[2] == 0
