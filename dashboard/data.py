@@ -6,6 +6,7 @@ a table rewritten by a running study is picked up.
 """
 from __future__ import annotations
 
+import time
 from functools import lru_cache
 from pathlib import Path
 
@@ -83,12 +84,15 @@ class Data:
         path = self._path(ref, name)
         return read_schema_names(path) if path is not None else []
 
-    def complete(self, refs) -> bool:
-        """Whether every run in refs has finished (its tables will not change)."""
+    def settled(self, refs, seconds: float) -> bool:
+        """Whether every run in refs completed more than ``seconds`` ago (its manifest's ``finished``, read
+        on this machine's clock): its tables will not change, and a page that drew it while it ran has
+        had its polls to draw the final tables.  A completed run without a readable time is settled."""
         try:
-            return bool(refs) and all(self.manifest(ref).status == "complete" for ref in refs)
+            manifests = [self.manifest(ref) for ref in refs]
         except StoreError:
             return False
+        return bool(refs) and all(m.status == "complete" and finished_ago(m.finished) > seconds for m in manifests)
 
     def tables(self, refs, name: str, columns: tuple | None = None) -> pd.DataFrame:
         """The named table of several runs, concatenated with a ``run`` column (the reference) and a
@@ -104,3 +108,11 @@ class Data:
 @lru_cache(maxsize=64)
 def _read(path: str, mtime_ns: int, columns: tuple | None = None) -> pd.DataFrame:
     return read_parquet(Path(path), columns)
+
+
+def finished_ago(finished: str | None) -> float:
+    """Seconds since a manifest's ``finished`` time (local, as the runner writes it); inf if unreadable."""
+    try:
+        return time.time() - time.mktime(time.strptime(finished, "%Y-%m-%dT%H:%M:%S"))
+    except (TypeError, ValueError):
+        return float("inf")

@@ -15,12 +15,19 @@ def data() -> Data:
     return _data
 
 
+FINAL_REDRAW_S = 30.0
+"""After a run completes, polls keep redrawing its views this long (ten polls), so a page that showed
+it running draws its final tables; the zoom survives (:func:`hold`)."""
+
+
 def unchanged_on_poll(refs) -> bool:
-    """True when the callback was fired by the poll alone and the runs it shows are complete: the
-    figure would be redrawn identically (and a user's zoom lost), so the callback should not update."""
+    """True when the callback was fired by the poll alone and the runs it shows completed more than
+    FINAL_REDRAW_S ago: the figure would be redrawn identically, so the callback should not update.
+    (Judged by completion alone, the poll that first saw a run complete stopped, and a page that had
+    shown it running stayed on "No summary table".)"""
     from dash import ctx
 
-    return ctx.triggered_id == "poll" and _data.complete(selected(refs))
+    return ctx.triggered_id == "poll" and _data.settled(selected(refs), FINAL_REDRAW_S)
 
 
 def hold(fig, refs, *keys):

@@ -584,12 +584,16 @@ def test_a_zoom_survives_two_polls_of_a_running_run(browser, store):
         wait_for(browser, "return document.getElementById('ae-message').innerText.includes('runs: tiny-live/')")
         assert browser.execute_script(f"return {plot % 'd-graph'}.data.length") > 0  # D has points to zoom
         before = browser.execute_script(ranges)[0]
-        drag = browser.find_element("css selector", "#alpha-graph .nsewdrag")
-        w = drag.size["width"]
-        ActionChains(browser).move_to_element_with_offset(drag, -w // 4, 0).click_and_hold() \
-            .move_by_offset(w // 5, 0).release().perform()  # a box zoom over a fifth of the energy axis
-        wait_for(browser, f"const r = {plot % 'alpha-graph'}.layout.xaxis.range; return r[1] - r[0] < "
-                          f"0.5 * ({before[1]} - {before[0]})")
+
+        def drag():  # a box zoom over a fifth of the energy axis
+            area = browser.find_element("css selector", "#alpha-graph .nsewdrag")
+            w = area.size["width"]
+            ActionChains(browser).move_to_element_with_offset(area, -w // 4, 0).click_and_hold() \
+                .move_by_offset(w // 5, 0).release().perform()
+
+        # a drag that lands while a poll replots the running run is lost: drag again until the axis zoomed
+        click_until(browser, drag, f"const r = {plot % 'alpha-graph'}.layout.xaxis.range; return r[1] - r[0] < "
+                                   f"0.5 * ({before[1]} - {before[0]})")
         zoom = wait_for(browser, f"const r = {ranges[7:]}; return Math.abs(r[0][0] - r[1][0]) < 1e-9 && r;")[0]
         total = f"{plot % 'alpha-graph'}.data.filter(t => t.customdata).flatMap(t => Array.from(t.y._inputArray || t.y)).reduce((a, b) => a + b, 0)"
         browser.execute_script(f"window.firstSum = {total};")
@@ -604,6 +608,53 @@ def test_a_zoom_survives_two_polls_of_a_running_run(browser, store):
     finally:
         shutil.rmtree(live.parent)
     assert severe_console_errors(browser) == []
+
+
+def test_a_page_that_showed_a_running_run_draws_it_once_it_completes(browser, store):
+    """alpha(E) opened while a run writes (no summary yet) draws the run's tables when it completes,
+    without a reload: the poll that sees the run complete still redraws (it used to stop, and the page
+    stayed on "No summary table").  Each step waits for the state it asserts."""
+    src = store.run_dir(*parse_run_ref(ref_of(store, "tiny-map")))
+    live = store.root / "tiny-done" / "20000101-000000-000001"  # sorts first: no page's default changes
+    shutil.copytree(src, live)
+    summary = store.read_table("tiny-map", src.name, "summary")
+    (live / "summary.parquet").unlink()
+    m = store.manifest("tiny-map", src.name).model_copy(update={"study_name": "tiny-done", "run_id": live.name})
+    store.write_manifest(live, m.model_copy(update={"status": "running", "finished": None}))
+    ref = f"tiny-done/{live.name}"
+    try:
+        browser.get(browser.base + f"/alpha-energy?runs={ref}")
+        wait_for(browser, "return document.getElementById('ae-message').innerText.includes('No summary table')")
+        store.write_table(live, "summary", summary)
+        store.write_manifest(live, m.model_copy(update={"status": "complete",
+                                                         "finished": time.strftime("%Y-%m-%dT%H:%M:%S")}))
+        wait_for(browser, f"return document.getElementById('ae-message').innerText.includes('runs: {ref}')")
+        assert sum(trace_points(browser, "alpha-graph")) == summary.alpha.notna().sum()  # every group, all families
+    finally:
+        shutil.rmtree(live.parent)
+    assert severe_console_errors(browser) == []
+
+
+def test_a_run_is_settled_some_polls_after_it_completes(store):
+    """The poll stops redrawing a run only FINAL_REDRAW_S after it completed (by its manifest's time)."""
+    from dashboard import state
+    from dashboard.data import finished_ago
+
+    data = Data(store.root)
+    ref = ref_of(store, "tiny")
+    path = store.run_dir(*parse_run_ref(ref))
+    m = store.manifest(*parse_run_ref(ref))
+    try:
+        store.write_manifest(path, m.model_copy(update={"finished": time.strftime("%Y-%m-%dT%H:%M:%S",
+                                                                                time.localtime(time.time() - 3600))}))
+        assert data.settled([ref], state.FINAL_REDRAW_S)  # an hour ago: the poll may stop
+        store.write_manifest(path, m.model_copy(update={"finished": time.strftime("%Y-%m-%dT%H:%M:%S")}))
+        assert not data.settled([ref], state.FINAL_REDRAW_S)  # just completed: keep drawing
+        store.write_manifest(path, m.model_copy(update={"status": "running"}))
+        assert not data.settled([ref], state.FINAL_REDRAW_S)
+    finally:
+        store.write_manifest(path, m)
+    assert finished_ago(None) == float("inf") and 0 <= finished_ago(time.strftime("%Y-%m-%dT%H:%M:%S")) < 5
 
 
 def test_a_csv_download_is_the_stored_table(browser, store, tmp_path):
