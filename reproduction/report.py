@@ -40,6 +40,8 @@ def paper_studies() -> tuple[str, ...]:
     """The CPU-size studies the registered claim modules read (the atlas apart), in registration order."""
     seen = dict.fromkeys(s for home in REGISTRY for s in home.studies if s != ATLAS_STUDY)
     return tuple(seen)
+
+
 BEGIN, END = "<!-- report:begin -->", "<!-- report:end -->"
 
 
@@ -107,13 +109,6 @@ def paired(rep: Report, paper: Report | None) -> list[tuple]:
     return rows + [(None, c) for c in paper.claims if key(c) in big]
 
 
-def run_settings(run: Run) -> str:
-    """The run's settings line, with the ``--set`` overrides it was run with: a run cut down (or changed)
-    from its study file says so wherever its claims are shown."""
-    extra = run.manifest.overrides
-    return run.settings + (f"; run with --set {' --set '.join(extra)}" if extra else "")
-
-
 def verdict_counts(claims) -> str:
     counts = pd.Series([c.verdict for c in claims], dtype=object).value_counts()
     return ", ".join(f"{n} {v}" for v, n in counts.items()) or "none"
@@ -129,7 +124,7 @@ def to_markdown(rep: Report, paper: Report | None = None) -> str:
         return html.escape(cell(x), quote=False)
 
     def runs(report):
-        return ", ".join(f"`{stored(r.ref)}` ({stored(run_settings(r))}, {r.manifest.wall_s:.0f} s)" for r in report.runs)
+        return ", ".join(f"`{stored(r.ref)}` ({stored(r.settings)}, {r.manifest.wall_s:.0f} s)" for r in report.runs)
 
     if paper is None:
         lines = ["| topic | the paper | ours | criterion | verdict |", "|---|---|---|---|---|"]
@@ -198,7 +193,7 @@ def to_html(rep: Report, paper: Report | None = None) -> str:
         figs.append(f"<h3>{html.escape(title)}</h3>" + fig.to_html(full_html=False, include_plotlyjs=(i == 0),
                                                                    config={"displaylogo": False}))
     every = rep.runs + (paper.runs if paper else [])
-    runs = "".join(f"<li><code>{html.escape(r.ref)}</code>: {html.escape(run_settings(r))}, {r.manifest.n_trajectories} "
+    runs = "".join(f"<li><code>{html.escape(r.ref)}</code>: {html.escape(r.settings)}, {r.manifest.n_trajectories} "
                    f"trajectories, {r.manifest.wall_s:.0f} s</li>" for r in every)
     problems = rep.problems + (paper.problems if paper else [])
     damaged = ("<p><b>Damaged tables</b> (their claims say no data): " + "; ".join(html.escape(p) for p in problems)

@@ -54,7 +54,10 @@ class Run:
 
     @property
     def settings(self) -> str:
-        return self.manifest.settings
+        """The manifest's settings line and the ``--set`` overrides the run was made with: a run cut down
+        (or changed) from its study file says so wherever its claims are shown."""
+        extra = self.manifest.overrides
+        return self.manifest.settings + (f"; run with --set {' --set '.join(extra)}" if extra else "")
 
     def table(self, name: str) -> pd.DataFrame:
         """A copy of the run's table ``name`` (empty if it has none, or it is damaged)."""
