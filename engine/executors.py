@@ -124,6 +124,13 @@ def _release_on_worker(run_key: str) -> None:
     release(run_key)
 
 
+def _quiet_worker_at_shutdown() -> None:
+    """While a local cluster closes, a worker's heartbeat can meet the scheduler already gone and log
+    "Failed to communicate with scheduler" with a traceback (at ERROR, which silence_logs lets through):
+    expected at that moment, noise on the user's terminal, so the worker's logger is raised past it."""
+    logging.getLogger("distributed.worker").setLevel(logging.CRITICAL)
+
+
 @contextlib.contextmanager
 def _signals_held():
     """Ctrl-C goes to the terminal's whole process group, and ``kill -TERM -PGID`` (SLURM's scancel,
@@ -286,6 +293,11 @@ class DaskExecutor:
                     self.client.run(_release_on_worker, key)
             except self.lost:
                 pass
+            if self.cluster is not None:  # our own workers: their shutdown is ours to keep quiet
+                try:
+                    self.client.run(_quiet_worker_at_shutdown)
+                except self.lost:
+                    pass
             self.client.close()
         if self.cluster is not None:
             self.cluster.close()
