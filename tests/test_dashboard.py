@@ -687,6 +687,48 @@ def test_a_csv_download_is_the_stored_table(browser, store, tmp_path):
                       "return el && el._context.toImageButtonOptions.format === 'png'")
 
 
+def exported_svg(driver, graph_id, folder, name, timeout=30):
+    """Click the camera button of a graph (in SVG, the default) and return the text of the saved file."""
+    import xml.dom.minidom
+
+    driver.execute_cdp_cmd("Page.setDownloadBehavior", {"behavior": "allow", "downloadPath": str(folder)})
+    wait_for(driver, f"return window.threebodyVectorExport && document.querySelector('#{graph_id} .js-plotly-plot')"
+                     f"._context.toImageButtonOptions.filename === {name!r}")
+    driver.execute_script(f"document.querySelector('#{graph_id} .modebar-btn[data-title=\"Download plot\"]').click()")
+    path = folder / f"{name}.svg"
+    end = time.time() + timeout
+    while not (path.exists() and path.stat().st_size) and time.time() < end:
+        time.sleep(0.2)
+    text = path.read_text()
+    xml.dom.minidom.parseString(text)  # a well-formed SVG document
+    return text
+
+
+def test_svg_exports_are_vector_where_the_page_draws_webgl(browser, store, tmp_path):
+    """alpha(E) draws its groups with WebGL (scattergl): the exported SVG has no raster <image>, and one
+    vector marker per group; on the Poincare page the density heatmap is the only image (a heatmap is a
+    raster in any format) and the WebGL trajectories are vector."""
+    ref = ref_of(store, "tiny")
+    browser.get(browser.base + f"/alpha-energy?runs={ref}")
+    n = trace_points(browser, "alpha-graph")[0]
+    assert browser.execute_script("return document.querySelector('#alpha-graph .js-plotly-plot').data[0].type") == \
+        "scattergl"  # the case the vector export exists for
+    svg = exported_svg(browser, "alpha-graph", tmp_path, f"threebody_alpha_energy_{ref.replace('/', '_')}")
+    assert "<image" not in svg and svg.count('class="point') >= n
+    browser.get(browser.base + f"/levy?runs={ref}")  # SVG traces with hovers and clicks export their points too
+    n = trace_points(browser, "levy-graph")[0]
+    svg = exported_svg(browser, "levy-graph", tmp_path, f"threebody_nu_alpha_{ref.replace('/', '_')}")
+    assert "<image" not in svg and svg.count('class="point') >= n
+    select_only(browser, "tiny-map")
+    browser.find_element("id", "nav-poincare").click()
+    crossings = sum(trace_points(browser, "pc-graph")[1:])
+    name = wait_for(browser, "return document.querySelector('#pc-graph .js-plotly-plot')._context"
+                             ".toImageButtonOptions.filename")
+    svg = exported_svg(browser, "pc-graph", tmp_path, name)
+    assert svg.count("<image") == 1 and svg.count('class="point') >= crossings
+    assert severe_console_errors(browser) == []
+
+
 def test_poincare_panels_compare_the_runs_and_show_the_turning_points(browser, store, tmp_path):
     """The SI's six-panel Poincare figure on the six-energy sections run; the comparison of a run with
     its half-dt rerun (same groups) and the refusal to compare different groups; the group page's
