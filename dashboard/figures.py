@@ -18,6 +18,7 @@ import plotly.io as pio
 from engine.analysis import spectra
 from engine.observables.bouts import turning_points
 from engine.paper import D_SLOPE, OMEGA_DEGENERATE, OMEGA_STRETCH, REGIME_HIGH, REGIME_LOW
+from engine.results import ENERGY_LIMIT, MOMENTUM_LIMIT
 from engine.tails import GOF_REJECT
 
 
@@ -86,6 +87,15 @@ def top_label(fig: go.Figure, x: float, text: str, log_x: bool = False, xanchor:
     """A label at the top of the plot at data value ``x`` (log10 of it on a log axis: marked_vline)."""
     fig.add_annotation(x=float(np.log10(x)) if log_x else float(x), xref="x", y=1, yref="paper", text=text,
                        showarrow=False, xanchor=xanchor, yanchor="bottom")
+    return fig
+
+
+def marked_hline(fig: go.Figure, y: float, text: str, log_y: bool = False, **line) -> go.Figure:
+    """A horizontal line at data value ``y`` labelled at its left end, above the line (in log10 of ``y``
+    on a log axis, as for :func:`marked_vline`)."""
+    fig.add_hline(y=y, **line)
+    fig.add_annotation(x=0, xref="paper", y=float(np.log10(y)) if log_y else float(y), yref="y", text=text,
+                       showarrow=False, xanchor="left", yanchor="bottom")
     return fig
 
 
@@ -730,4 +740,63 @@ def comparison_figure(pairs: pd.DataFrame, names: tuple[str, str] = ("a", "b"), 
     fig.add_hline(y=0, line_color="gray")
     fig.update_layout(xaxis_title=label("energy"), yaxis_title=f"Δ{statistic} = {statistic}({names[1]}) − {statistic}({names[0]})",
                       template=TEMPLATE)
+    return fig
+
+
+# ----------------------------------------------------------------------------- integration quality
+
+def _worst_per_energy(df: pd.DataFrame, col: str, bins: int = 500) -> pd.DataFrame:
+    """The group with the largest ``col`` in each of ``bins`` energy bins (a large run's worst case per energy)."""
+    key = pd.cut(df.energy, bins)
+    return df.loc[df.groupby(key, observed=True)[col].idxmax().dropna().astype(int)]
+
+
+def _quality_traces(fig: go.Figure, quality: pd.DataFrame, col: str, what: str, dash_: str = "solid") -> None:
+    """One marker trace of ``col`` per run (``scheme`` names its integrator, dt and precision); zeros,
+    which a log axis cannot draw, counted in the legend; a large run as its worst group per energy."""
+    for key, df in quality.groupby("scheme", sort=False):
+        df = df.dropna(subset=[col]).sort_values("energy")
+        zeros = int((df[col] <= 0).sum())
+        df = df[df[col] > 0]
+        name = f"{what}, {key}" + (f" ({zeros} groups at exactly 0 not drawn)" if zeros else "")
+        if len(df) > MAX_POINTS:
+            df, name = _worst_per_energy(df, col), name + " (the worst group per energy bin)"
+        fig.add_trace(go.Scattergl(
+            x=df.energy, y=df[col], mode="markers", name=name, marker=dict(size=6, symbol="circle" if dash_ == "solid"
+                                                                           else "x"),
+            customdata=np.column_stack([df.group, df.run, df.n, df.n_excluded, df.status_flags.replace("", "none")]),
+            hovertemplate="group %{customdata[0]} of %{customdata[1]}<br>E = %{x:.5g}<br>" + what + " = %{y:.3g}<br>"
+                          "%{customdata[2]} trajectories, %{customdata[3]} excluded (%{customdata[4]})<extra></extra>"))
+
+
+def energy_error_figure(quality: pd.DataFrame) -> go.Figure:
+    """The largest relative energy error max |E - E0| / E0 over each group's trajectories against E,
+    one trace per run (engine.quality.per_group plus ``run`` and ``scheme``), on a log axis, with the
+    threshold above which a trajectory is excluded (engine.results.ENERGY_LIMIT).  A symplectic
+    integrator's error is bounded and set by dt (about omega dt / 2 for symplectic Euler), so the
+    points compare time steps and integrators."""
+    if quality.empty or "energy_error_rel_max" not in quality:
+        return empty_figure("no trajectories table in the selected runs")
+    fig = go.Figure()
+    _quality_traces(fig, quality, "energy_error_rel_max", "max |E − E₀| / E₀")
+    marked_hline(fig, ENERGY_LIMIT, f"excluded above {ENERGY_LIMIT:.0%}", log_y=True, line_dash="dash",
+                 line_color="#b2182b")
+    fig.update_layout(xaxis_title=label("energy"), yaxis_title="largest relative energy error in the group",
+                      yaxis_type="log", template=TEMPLATE)
+    return fig
+
+
+def drift_figure(quality: pd.DataFrame) -> go.Figure:
+    """The largest drift of the angular momentum |L - L0| (circles) and of the linear momentum |P - P0|
+    (crosses) over each group's trajectories against E, log axis, with the exclusion threshold
+    engine.results.MOMENTUM_LIMIT: both are conserved by the scheme, so what is left is round-off."""
+    if quality.empty or "angular_momentum_max" not in quality:
+        return empty_figure("no trajectories table in the selected runs")
+    fig = go.Figure()
+    _quality_traces(fig, quality, "angular_momentum_max", "max |L − L₀|")
+    _quality_traces(fig, quality, "linear_momentum_max", "max |P − P₀|", dash_="x")
+    marked_hline(fig, MOMENTUM_LIMIT, f"excluded above {MOMENTUM_LIMIT:g}", log_y=True, line_dash="dash",
+                 line_color="#b2182b")
+    fig.update_layout(xaxis_title=label("energy"), yaxis_title="largest drift in the group [model units]",
+                      yaxis_type="log", template=TEMPLATE)
     return fig

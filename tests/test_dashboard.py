@@ -193,6 +193,13 @@ TINY_SECTION = {  # a 4 x 4 alpha map on the section's coordinates (J1/J2, psi1)
     "observe": {"msd": {"segment": 200.0}},
     "run": {"n_boot": 20},
 }
+TINY_COARSE = {  # a time step too large for the stretch mode: some trajectories are excluded (INACCURATE_ENERGY)
+    "study": {"name": "tiny-coarse"},
+    "initial": {"energy": [0.3, 1.2], "replicas": 3, "seed": 3},
+    "integrate": {"dt": 0.5, "duration": 500.0},
+    "observe": {"msd": {"segment": 50.0, "window": [5.0, 20.0]}},
+    "run": {"n_boot": 20},
+}
 
 
 @pytest.fixture(scope="module")
@@ -207,6 +214,7 @@ def store(tmp_path_factory):
     time.sleep(1.1)  # the next run ids sort after these
     runner.run(study_mod.parse(TINY_ATLAS), st, progress=False)  # before tiny-map: the latest sections stay tiny-map's
     runner.run(study_mod.parse(TINY_SECTION), st, progress=False)
+    runner.run(study_mod.parse(TINY_COARSE), st, progress=False)
     runner.run(study_mod.parse(TINY_MAP), st, progress=False)  # first: tiny-b stays the latest run
     runner.run(study_mod.load(HERE / "studies" / "tiny.toml"), st, progress=False)
     # the same groups with half the time step, for the comparison page
@@ -236,8 +244,8 @@ def test_default_run_is_the_latest_with_the_needed_table_and_views_hold_still(st
 def test_data_layer_reads_and_refuses(store):
     data = Data(store.root)
     cat = data.catalogue()
-    assert set(cat.study) == {"tiny", "tiny-dt", "tiny-b", "tiny-map", "tiny-atlas", "tiny-section", "broken",
-                              "dmg-table", "dmg-manifest"}
+    assert set(cat.study) == {"tiny", "tiny-dt", "tiny-b", "tiny-map", "tiny-atlas", "tiny-section", "tiny-coarse",
+                              "broken", "dmg-table", "dmg-manifest"}
     dt = cat[cat.study == "tiny-dt"].iloc[0]  # the catalogue says how the run differs and what it is
     assert (dt.overrides, dt.label, dt.description, dt.replicas, dt["dt"]) == ("integrate.dt=0.005", "half dt",
                                                                             "runner tests", 3, 0.005)
@@ -726,6 +734,44 @@ def test_svg_exports_are_vector_where_the_page_draws_webgl(browser, store, tmp_p
                              ".toImageButtonOptions.filename")
     svg = exported_svg(browser, "pc-graph", tmp_path, name)
     assert svg.count("<image") == 1 and svg.count('class="point') >= crossings
+    assert severe_console_errors(browser) == []
+
+
+def test_integration_page_shows_the_energy_error_the_drifts_and_the_excluded_trajectories(browser, store, tmp_path):
+    """The coarse run (dt = 0.5): one point per group on each plot with the exclusion thresholds, the
+    excluded trajectories listed with their reason and counted as the trajectories table counts them;
+    the run and its half-dt rerun side by side, labelled by their time steps, the half step's error
+    about half (symplectic Euler is first order); a point opens its group."""
+    from engine import quality
+
+    ref = ref_of(store, "tiny-coarse")
+    trajectories = store.read_table(*parse_run_ref(ref), "trajectories")
+    n_bad = int((trajectories.status != 0).sum())
+    assert n_bad > 0
+    browser.get(browser.base + f"/integration?runs={ref}")
+    said = wait_for(browser, "const el = document.getElementById('iq-excluded-count'); return el && el.innerText")
+    assert said.startswith(f"{n_bad} of {len(trajectories)} trajectories excluded") and "INACCURATE_ENERGY" in said
+    rows = wait_for(browser, "return document.querySelectorAll('#iq-excluded tbody tr').length - 1")
+    assert rows == min(n_bad, 12)  # the first page of the table
+    assert "time step is too large" in browser.find_element("id", "iq-excluded").text
+    n_groups = trajectories.group.nunique()
+    positive = (quality.per_group(trajectories).energy_error_rel_max > 0).sum()
+    assert sum(trace_points(browser, "iq-energy")) == positive == n_groups
+    assert browser.execute_script("return document.querySelector('#iq-energy .js-plotly-plot').layout.shapes"
+                                  ".map(s => s.y0)") == [0.1]
+    assert wait_for(browser, "return document.querySelectorAll('#iq-groups tbody tr').length - 1") == n_groups
+    shot(browser, "integration", tmp_path, full_page=True)
+    a, b = ref_of(store, "tiny"), ref_of(store, "tiny-dt")
+    browser.get(browser.base + f"/integration?runs={a},{b}")
+    names = wait_for(browser, "const el = document.querySelector('#iq-energy .js-plotly-plot');"
+                              "return el && el.data && el.data.length === 2 && el.data.map(t => t.name)")
+    assert "euler dt=0.01 f64" in names[0] and "half dt (euler dt=0.005 f64)" in names[1]
+    ys = browser.execute_script("return document.querySelector('#iq-energy .js-plotly-plot').data"
+                                ".map(t => Array.from(t.y._inputArray || t.y))")
+    ratio = np.array(ys[1]) / np.array(ys[0])
+    assert np.all((ratio > 0.35) & (ratio < 0.65)), ratio
+    click_until(browser, lambda: click_point(browser, "iq-energy", 0),
+                "return window.location.pathname === '/group' && window.location.search.includes('group=')")
     assert severe_console_errors(browser) == []
 
 
