@@ -723,22 +723,31 @@ def coloured_section_figure(crossings: pd.DataFrame, column: str = "alpha", bins
     return fig
 
 
-def comparison_figure(pairs: pd.DataFrame, names: tuple[str, str] = ("a", "b"), statistic: str = "α") -> go.Figure:
-    """alpha_b - alpha_a (or another statistic, named ``statistic``) per group against E with its 95%
-    half-width (engine.comparison.paired); groups whose widened intervals overlap (or |d| <= 0.02) in
-    blue, the others in red."""
+def comparison_figure(pairs: pd.DataFrame, names: tuple[str, str] = ("a", "b"), column: str = "alpha",
+                      run: str | None = None) -> go.Figure:
+    """``column`` of run b minus run a per group against E with its 95% half-width
+    (engine.comparison.paired); groups that agree (widened intervals overlap, or |d| within the tie of
+    an exponent: engine.comparison.tie_for) in blue, the others in red.  With ``run`` (b's reference)
+    each point carries (group, run) for a click to open the group."""
     if pairs.empty:
         return empty_figure("no groups in common")
+    from engine.comparison import tie_for
+
+    name = symbol(column).split()[-1] if column in LABELS else column
     fig = go.Figure()
+    tie = tie_for(column)
     for ok, df in pairs.groupby("consistent"):
         fig.add_trace(go.Scattergl(
             x=df.energy, y=df.d_alpha, mode="markers", error_y=dict(type="data", array=df.d_err),
-            marker=dict(color="#2166ac" if ok else "#b2182b", size=8), name="consistent" if ok else "differ",
-            customdata=np.column_stack([df.group, df.alpha_a, df.alpha_b]),
-            hovertemplate=f"group %{{customdata[0]}}<br>E = %{{x:.5g}}<br>{statistic}: %{{customdata[1]:.4f}} → "
-                          f"%{{customdata[2]:.4f}}<br>Δ{statistic} = %{{y:.3g}} ± %{{error_y.array:.3g}}<extra></extra>"))
+            marker=dict(color="#2166ac" if ok else "#b2182b", size=8),
+            name=("agree" + (f" (intervals overlap or |Δ{name}| ≤ {tie:g})" if tie else " (intervals overlap)")) if ok
+            else "differ",
+            customdata=np.column_stack([df.group, np.full(len(df), run or ""), df.alpha_a, df.alpha_b]),
+            hovertemplate=f"group %{{customdata[0]}}<br>E = %{{x:.5g}}<br>{name}: %{{customdata[2]:.4g}} → "
+                          f"%{{customdata[3]:.4g}}<br>Δ{name} = %{{y:.3g}} ± %{{error_y.array:.3g}}<extra></extra>"))
     fig.add_hline(y=0, line_color="gray")
-    fig.update_layout(xaxis_title=label("energy"), yaxis_title=f"Δ{statistic} = {statistic}({names[1]}) − {statistic}({names[0]})",
+    unit = label(column)[len(symbol(column)):] if column in LABELS else ""
+    fig.update_layout(xaxis_title=label("energy"), yaxis_title=f"Δ{name} = {name}({names[1]}) − {name}({names[0]}){unit}",
                       template=TEMPLATE)
     return fig
 

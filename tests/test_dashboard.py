@@ -143,8 +143,14 @@ def test_sections_turning_points_spectra_and_comparison_figures(rng):
     base = pd.DataFrame({"group": [0, 1], "energy": [0.3, 0.6], "alpha": [1.9, 1.5], "alpha_lo": [1.85, 1.45],
                          "alpha_hi": [1.95, 1.55]})
     moved = base.assign(alpha=[1.9, 1.8], alpha_lo=[1.85, 1.75], alpha_hi=[1.95, 1.85])
-    fig = figures.comparison_figure(comparison.paired(base, moved))
-    assert sorted(t.name for t in fig.data) == ["consistent", "differ"]
+    fig = figures.comparison_figure(comparison.paired(base, moved), run="x/y")
+    assert sorted(t.name for t in fig.data) == ["agree (intervals overlap or |Δα| ≤ 0.02)", "differ"]
+    agree = [t for t in fig.data if t.name.startswith("agree")][0]
+    assert [list(c[:2]) for c in agree.customdata] == [["0", "x/y"]]  # a click opens the group of run b
+    d = figures.comparison_figure(comparison.paired(base.assign(D=base.alpha, D_lo=base.alpha_lo, D_hi=base.alpha_hi),
+                                                    moved.assign(D=moved.alpha, D_lo=moved.alpha_lo, D_hi=moved.alpha_hi),
+                                                    "D"), column="D")
+    assert d.layout.yaxis.title.text.startswith("ΔD = D(b) − D(a) [rad²") and "agree (intervals overlap)" in d.data[-1].name
 
 
 def test_empty_inputs_give_a_message_not_an_error():
@@ -792,11 +798,21 @@ def test_poincare_panels_compare_the_runs_and_show_the_turning_points(browser, s
     assert titles == [f"E = {e:g}" for e in (0.2, 0.45, 0.7, 0.95, 1.2, 1.45)]
     shot(browser, "poincare_panels", tmp_path, full_page=True)
     a, b = ref_of(store, "tiny"), ref_of(store, "tiny-dt")
-    browser.get(browser.base + f"/compare?a={a}&b={b}")
+    browser.get(browser.base + "/compare")  # the default pair: a run and its variant of the same groups
     verdict = wait_for(browser, "const v = document.getElementById('cmp-verdict'); return v && v.innerText")
-    assert "of 3 groups agree" in verdict
+    assert verdict.startswith(f"a = {a}, b = {b}: ") and "of 3 groups agree" in verdict
     assert sum(trace_points(browser, "cmp-graph")) == 3
+    rows = wait_for(browser, "const t = document.getElementById('cmp-diff'); return t && "
+                             "Array.from(t.querySelectorAll('tbody tr')).map(r => r.innerText.split('\\t'))")
+    assert rows == [["integrate.dt", "0.01", "0.005"], ["study.name", "tiny", "tiny-dt"]]  # what the runs differ in
     shot(browser, "compare", tmp_path)
+    browser.get(browser.base + f"/compare?a={a}&b={b}&statistic=nu")  # nu instead
+    wait_for(browser, "const v = document.getElementById('cmp-verdict'); return v && v.innerText.includes('d nu')")
+    assert "Δν" in browser.execute_script("return document.querySelector('#cmp-graph .js-plotly-plot').layout.yaxis.title.text")
+    click_until(browser, lambda: click_point(browser, "cmp-graph", 0),
+                f"return window.location.pathname === '/group' && window.location.search.includes('{b}')")
+    browser.get(browser.base + f"/compare?a={a}&b={ref_of(store, 'tiny')}")  # a run against itself
+    wait_for(browser, "return document.body.innerText.includes('choose two different runs')")
     browser.get(browser.base + f"/compare?a={a}&b={ref_of(store, 'tiny-b')}")
     wait_for(browser, "return document.getElementById('cmp-message').innerText.includes('not of the same groups')")
     browser.get(browser.base + f"/group?run={a}&group=0")

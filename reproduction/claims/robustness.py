@@ -214,7 +214,7 @@ def figures(runs) -> list:
                             if m is not ref[-1][1] and "nu" in s],
                            ignore_index=True)
             out.append(("nu of each variant minus the reference's, per group (SI Methods)",
-                        plots.comparison_figure(nu, ("reference", "variant"), "ν")))
+                        plots.comparison_figure(nu, ("reference", "variant"), "nu")))
     return out
 
 
