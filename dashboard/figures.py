@@ -17,7 +17,8 @@ import plotly.io as pio
 
 from engine.analysis import spectra
 from engine.observables.bouts import turning_points
-from engine.paper import D_SLOPE, OMEGA_DEGENERATE, OMEGA_STRETCH, REGIME_HIGH, REGIME_LOW
+from engine.paper import (ALPHA_MSD_EXAMPLE, D_SLOPE, MSD_EXAMPLE_ENERGY, OMEGA_DEGENERATE, OMEGA_STRETCH, REGIME_HIGH,
+                          REGIME_LOW)
 from engine.results import ENERGY_LIMIT, MOMENTUM_LIMIT
 from engine.tails import GOF_REJECT
 
@@ -99,11 +100,17 @@ def marked_hline(fig: go.Figure, y: float, text: str, log_y: bool = False, **lin
     return fig
 
 
-def _shade_regimes(fig: go.Figure) -> None:
-    """The paper's Levy-walk window between its regime boundaries (reproduction.claims)."""
+def _shade_regimes(fig: go.Figure, labelled: bool = False, log_x: bool = False) -> None:
+    """The paper's Levy-walk window between its regime boundaries (engine.paper), ``labelled`` with the
+    paper's words for each onset."""
     fig.add_vrect(x0=REGIME_LOW, x1=REGIME_HIGH, fillcolor="lightgray", opacity=0.35, line_width=0, layer="below")
     fig.add_vline(x=REGIME_LOW, line_dash="dot", line_color="gray")
     fig.add_vline(x=REGIME_HIGH, line_dash="dot", line_color="gray")
+    if labelled:  # at the foot of the lines, inside the plot (the legend is above it)
+        for x, text, anchor in ((REGIME_LOW, f"paper: ballistic begins to end ({REGIME_LOW:g}) ", "right"),
+                                (REGIME_HIGH, f" paper: diffusion begins ({REGIME_HIGH:g})", "left")):
+            fig.add_annotation(x=float(np.log10(x)) if log_x else x, xref="x", y=0, yref="paper", text=text,
+                               showarrow=False, xanchor=anchor, yanchor="bottom", font=dict(size=11, color="gray"))
 
 
 FAMILY_COLUMNS = ("phase_difference", "amplitude_ratio")
@@ -232,9 +239,46 @@ HOVER = ("group %{customdata[0]} of %{customdata[1]}<br>%{fullData.name}<br>E = 
 """Hover of a group's point: its group, run, series (family), energy, value and number of trajectories."""
 
 
+PHYSICAL_ALPHA = (0.0, 2.0)
+"""The range of an MSD exponent of a bounded-velocity walk (0: no spreading, 2: ballistic)."""
+OUTSIDE_TOLERANCE = 0.01
+"""alpha beyond PHYSICAL_ALPHA by more than this (alpha is quoted to two decimals) is flagged on the
+plots: the fit window caught a transient, not the walk's exponent."""
+
+
+def outside_physical(values: pd.Series) -> np.ndarray:
+    """Where alpha lies outside [0, 2] by more than OUTSIDE_TOLERANCE."""
+    lo, hi = PHYSICAL_ALPHA
+    v = values.to_numpy(float)
+    return (v < lo - OUTSIDE_TOLERANCE) | (v > hi + OUTSIDE_TOLERANCE)
+
+
+def _energy_key(df: pd.DataFrame) -> pd.Series:
+    """The energy a group was asked for (energy_target of a grid), else its energy to 1e-6."""
+    if "energy_target" in df and df["energy_target"].notna().all():
+        return df["energy_target"]
+    return df["energy"].round(6)
+
+
+def _band_traces(fig: go.Figure, df: pd.DataFrame, col: str, key: str) -> None:
+    """An ensemble of states per energy (random initial conditions): the median over the states at
+    each energy as a line, the 16-84% quantiles as a band."""
+    g = df.groupby(_energy_key(df), sort=True)
+    e, med = g["energy"].median(), g[col].median()
+    lo, hi = g[col].quantile(0.16), g[col].quantile(0.84)
+    n = int(g.size().median())
+    fig.add_trace(go.Scatter(x=np.concatenate([e, e[::-1]]), y=np.concatenate([hi, lo[::-1]]), fill="toself",
+                             mode="lines", line=dict(width=0), opacity=0.25, hoverinfo="skip", showlegend=False,
+                             legendgroup=key, name=f"{key}: 16-84%"))
+    fig.add_trace(go.Scatter(x=e, y=med, mode="lines", name=f"{key}: median of the {n} states per energy, 16-84% band",
+                             legendgroup=key, line=dict(width=2)))
+
+
 def _energy_traces(fig: go.Figure, summary: pd.DataFrame, col: str, by: str = "run and family") -> None:
     """One trace per series (:func:`series_key`) of ``col`` against energy with its interval; large runs
-    as medians per energy."""
+    as medians per energy.  A series with several groups per energy (an ensemble of random states) is
+    drawn as markers, with its median per energy and a 16-84% band, never as a line through the samples;
+    alpha outside [0, 2] (:func:`outside_physical`) as open diamonds, said in the hover."""
     ordered = summary.sort_values("energy")
     keys = series_key(ordered, by)
     for key in series_order(ordered, keys):
@@ -244,14 +288,24 @@ def _energy_traces(fig: go.Figure, summary: pd.DataFrame, col: str, by: str = "r
             fig.add_trace(go.Scattergl(x=df.energy, y=df[col], error_y=_error(df, col), mode="markers+lines",
                                        name=f"{key} (median and 16-84% of the groups at each energy)",
                                        text=[f"{n} groups" for n in df.n]))
-        else:
-            custom, hover = None, None
-            if {"group", "run"} <= set(df.columns):
-                n = df["n_trajectories"] if "n_trajectories" in df else pd.Series("?", index=df.index)
-                custom, hover = np.column_stack([df.group, df.run, n]), HOVER
-            fig.add_trace(go.Scattergl(x=df.energy, y=df[col], error_y=_error(df, col), mode="markers+lines",
-                                       name=str(key), customdata=custom, hovertemplate=hover,
-                                       meta=symbol(col)))
+            continue
+        ensemble = len(df) > 1 and _energy_key(df).duplicated().any()
+        custom, hover = None, None
+        if {"group", "run"} <= set(df.columns):
+            n = df["n_trajectories"] if "n_trajectories" in df else pd.Series("?", index=df.index)
+            custom, hover = np.column_stack([df.group, df.run, n]), HOVER
+        outside = outside_physical(df[col]) if col == "alpha" else np.zeros(len(df), bool)
+        if hover and outside.any():
+            hover = hover.replace("<extra>", "%{text}<extra>")
+        fig.add_trace(go.Scattergl(
+            x=df.energy, y=df[col], error_y=_error(df, col), mode="markers" if ensemble else "markers+lines",
+            name=str(key) + (" (each state)" if ensemble else ""), customdata=custom, hovertemplate=hover,
+            meta=symbol(col), legendgroup=str(key),
+            text=np.where(outside, "<br>outside [0, 2]: not the walk's exponent (a transient in the fit window)", ""),
+            marker=dict(symbol=np.where(outside, "diamond-open", "circle"), size=np.where(outside, 10, 6),
+                        opacity=0.6 if ensemble else 1.0)))
+        if ensemble:
+            _band_traces(fig, df, col, str(key))
 
 
 def alpha_energy_figure(summary: pd.DataFrame, log_x: bool = False, by: str = "run and family") -> go.Figure:
@@ -261,9 +315,14 @@ def alpha_energy_figure(summary: pd.DataFrame, log_x: bool = False, by: str = "r
         return empty_figure("no alpha in the selected runs")
     fig = go.Figure()
     _energy_traces(fig, summary, "alpha", by)
-    _shade_regimes(fig)
+    _shade_regimes(fig, labelled=True, log_x=log_x)
     fig.add_hline(y=2, line_dash="dash", line_color="lightgray")
     fig.add_hline(y=1, line_dash="dash", line_color="lightgray")
+    fig.add_trace(go.Scatter(x=[MSD_EXAMPLE_ENERGY], y=[ALPHA_MSD_EXAMPLE], mode="markers",
+                             name=f"paper: SI MSD example, α = {ALPHA_MSD_EXAMPLE:g} (A = 1.3, φ₂ = π/8)",
+                             marker=dict(symbol="star", size=14, color="black", line=dict(color="white", width=1)),
+                             hovertemplate=f"paper (SI): α = {ALPHA_MSD_EXAMPLE:g} at E = {MSD_EXAMPLE_ENERGY:.4g}"
+                                           "<extra></extra>"))
     fig.update_layout(xaxis_title=label("energy"), yaxis_title=label("alpha"), template=TEMPLATE,
                       xaxis_type="log" if log_x else "linear")
     return fig
@@ -382,12 +441,14 @@ def phase_map_figure(summary: pd.DataFrame, x: str, y: str, value: str = "alpha"
 def poincare_figure(points: pd.DataFrame, highlight: pd.DataFrame | None = None, bins: int = 300,
                     x_range=(0.0, 1.0), y_range=(0.0, 2 * np.pi)) -> go.Figure:
     """Section points (J1/J2, psi1) as a density image computed on the server (2-D histogram over the
-    visible range), a few trajectories overlaid as WebGL scatter."""
+    visible range, ln(1 + crossings per bin) on its colour bar), a few trajectories overlaid as WebGL
+    scatter."""
     if points.empty or not {"J1_over_J2", "psi1"} <= set(points.columns):
         return empty_figure("no Poincare section in the selected runs")
     h, xe, ye = np.histogram2d(points.J1_over_J2, points.psi1, bins=bins, range=[x_range, y_range])
     fig = go.Figure(go.Heatmap(z=np.log1p(h.T), x=0.5 * (xe[1:] + xe[:-1]), y=0.5 * (ye[1:] + ye[:-1]),
-                               colorscale="Greys", showscale=False, hoverinfo="skip"))
+                               colorscale="Greys", colorbar=dict(title="ln(1 + crossings)", x=1.02),
+                               hovertemplate="J₁/J₂ = %{x:.3f}<br>ψ₁ = %{y:.3f}<br>ln(1 + n) = %{z:.2f}<extra></extra>"))
     if highlight is not None and len(highlight):
         for key, df in highlight.groupby("trajectory"):
             fig.add_trace(go.Scattergl(x=df.J1_over_J2, y=df.psi1, mode="markers", marker=dict(size=3),
@@ -419,12 +480,14 @@ def poincare_panels_figure(points: pd.DataFrame, bins: int = 150) -> go.Figure:
         pts = points[np.isclose(points.energy, e, rtol=0, atol=5e-7)]
         h, xe, ye = np.histogram2d(pts.J1_over_J2, pts.psi1, bins=bins, range=[[0, 1], [0, 2 * np.pi]])
         fig.add_trace(go.Heatmap(z=np.log1p(h.T), x=0.5 * (xe[1:] + xe[:-1]), y=0.5 * (ye[1:] + ye[:-1]),
-                                 colorscale="Greys", showscale=False, hoverinfo="skip", name=f"E = {e:g}"),
+                                 colorscale="Greys", coloraxis="coloraxis", name=f"E = {e:g}",
+                                 hovertemplate="J₁/J₂ = %{x:.3f}<br>ψ₁ = %{y:.3f}<br>ln(1 + n) = %{z:.2f}<extra></extra>"),
                       row=i // cols + 1, col=i % cols + 1)
     fig.update_xaxes(title=label("J1_over_J2"), row=rows, range=[0, 1])
     fig.update_yaxes(range=[0, 2 * np.pi], **pi_ticks())
     fig.update_yaxes(title=label("psi1"), col=1)
-    fig.update_layout(template=TEMPLATE, height=330 * rows, title="log density of crossings, one panel per energy")
+    fig.update_layout(template=TEMPLATE, height=330 * rows, title="log density of crossings, one panel per energy",
+                      coloraxis=dict(colorscale="Greys", colorbar=dict(title="ln(1 + crossings)")))
     return fig
 
 
@@ -462,7 +525,10 @@ def turning_points_figure(series: pd.DataFrame, window: float | None) -> go.Figu
 
 
 def spectrum_figure(series: pd.DataFrame) -> go.Figure:
-    """Welch spectra of theta and of the angular velocity (log-log), sqrt(3/2) marked (paper Fig. 2)."""
+    """Welch spectra of theta and of the angular velocity (log-log; scipy's one-sided power spectral
+    density per unit frequency f = omega / 2 pi, so that its integral over f is the variance: rad^2 t
+    for theta, rad^2 / t for its velocity), the linear modes sqrt(3/2) (degenerate pair) and sqrt(3)
+    (stretch) marked (paper Fig. 2)."""
     if series.empty or len(series) < 64:
         return empty_figure("series too short for a spectrum")
     fig = go.Figure()
@@ -474,12 +540,14 @@ def spectrum_figure(series: pd.DataFrame) -> go.Figure:
         fig.add_trace(go.Scatter(x=omega[1:], y=p_theta[1:], mode="lines", name=f"theta, traj {key}"))
         fig.add_trace(go.Scatter(x=omega[1:], y=p_vel[1:], mode="lines", name=f"d theta/dt, traj {key}",
                                  line=dict(dash="dot")))
-    marked_vline(fig, OMEGA_DEGENERATE, "√(3/2)", log_x=True, line_dash="dash", line_color="red")
+    marked_vline(fig, OMEGA_DEGENERATE, "√(3/2)", log_x=True, xanchor="right", line_dash="dash", line_color="red")
+    marked_vline(fig, OMEGA_STRETCH, "√3", log_x=True, line_dash="dot", line_color="red")
     title = None
     if nyquist < OMEGA_STRETCH:
         title = (f"warning: the strobe's Nyquist frequency π/Δt = {nyquist:.3g} is below the linear modes √(3/2) and √3; "
                  "they alias (store the series with a finer observe.series.stride)")
-    fig.update_layout(xaxis_type="log", yaxis_type="log", xaxis_title=label("omega"), yaxis_title="power",
+    fig.update_layout(xaxis_type="log", yaxis_type="log", xaxis_title=label("omega"),
+                      yaxis_title="one-sided PSD per unit f = ω/2π: θ₁ [rad² t], θ₁' [rad² / t]",
                       template=TEMPLATE, title=dict(text=title, font=dict(color="#b2182b", size=13)) if title else None)
     return fig
 
@@ -563,17 +631,25 @@ def msd_fit_figure(msd: pd.DataFrame, row: pd.Series | None, window: tuple[float
 
 
 def zeta_figure(row: pd.Series | None) -> go.Figure:
-    """zeta(q) of one group with its bilinear fit (slope_low below q_c, slope_high above) and the
-    ballistic line zeta = q."""
+    """zeta(q) of one group with its bilinear fit (slope_low below q_c, slope_high above) and the guides
+    zeta = q (ballistic), q/2 (diffusive) and q alpha/2 (a self-similar walk with the group's alpha: a
+    Levy walk bends away from it, the paper's bilinear zeta).  The moments carry no interval (the
+    summary stores none)."""
     cols = sorted((c for c in (row.index if row is not None else []) if c.startswith("zeta_") and c[5:6].isdigit()),
                   key=lambda c: float(c[5:]))
     if not cols:
         return empty_figure("no fractional moments for this group")
     q = np.array([float(c[5:]) for c in cols])
     z = row[cols].to_numpy(float)
-    fig = go.Figure(go.Scatter(x=q, y=z, mode="markers", name="zeta(q)", marker=dict(size=9)))
-    fig.add_trace(go.Scatter(x=[0, q.max()], y=[0, q.max()], mode="lines", name="zeta = q (ballistic)",
+    fig = go.Figure(go.Scatter(x=q, y=z, mode="markers", name="ζ(q)", marker=dict(size=9)))
+    fig.add_trace(go.Scatter(x=[0, q.max()], y=[0, q.max()], mode="lines", name="ζ = q (ballistic)",
                              line=dict(color="gray", dash="dash")))
+    fig.add_trace(go.Scatter(x=[0, q.max()], y=[0, q.max() / 2], mode="lines", name="ζ = q/2 (diffusive)",
+                             line=dict(color="gray", dash="dot")))
+    alpha = row.get("alpha", np.nan)
+    if np.isfinite(alpha):
+        fig.add_trace(go.Scatter(x=[0, q.max()], y=[0, q.max() * alpha / 2], mode="lines",
+                                 name=f"ζ = q α/2 (self-similar, α = {alpha:.3g})", line=dict(color="#2166ac", dash="dashdot")))
     if np.isfinite(row.get("zeta_q_c", np.nan)):
         s1, s2, qc = row.zeta_slope_low, row.zeta_slope_high, row.zeta_q_c
         x = np.array([0, qc, q.max()])
@@ -585,7 +661,8 @@ def zeta_figure(row: pd.Series | None) -> go.Figure:
 
 def bouts_figure(bouts: pd.DataFrame, row: pd.Series | None) -> go.Figure:
     """The bout-length density Psi(T) of one group (completed bouts, count / (bin width x total)) on
-    log-log axes, with the fitted tail T^-(nu+1) above the chosen cutoff t_min."""
+    log-log axes, each bin with its Poisson error (one sigma: density / sqrt(count)), with the fitted
+    tail T^-(nu+1) above the chosen cutoff t_min."""
     if bouts is None or bouts.empty:
         return empty_figure("no bouts for this group (add [observe.bouts] to the study)")
     if bouts["count"].sum() == 0:
@@ -595,7 +672,8 @@ def bouts_figure(bouts: pd.DataFrame, row: pd.Series | None) -> go.Figure:
     width = np.where(np.isfinite(df.t_hi), df.t_hi - df.t_lo, df.t_lo)
     mid = np.sqrt(df.t_lo * np.where(np.isfinite(df.t_hi), df.t_hi, 2 * df.t_lo))
     density = df["count"] / (width * total)
-    fig = go.Figure(go.Scatter(x=mid, y=density, mode="markers", name="completed bouts"))
+    fig = go.Figure(go.Scatter(x=mid, y=density, mode="markers", name="completed bouts (±1σ Poisson: density / √count)",
+                               error_y=dict(type="data", array=density / np.sqrt(df["count"]), visible=True)))
     if row is not None and np.isfinite(row.get("nu", np.nan)):
         t0, nu = row.nu_t_min, row.nu
         tail = bouts[bouts.t_lo >= t0 * (1 - 1e-9)]["count"].sum() / total

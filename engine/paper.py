@@ -14,6 +14,9 @@ D_SLOPE = 0.32
 """The slope of D(E) in the alpha = 1 regime (main text, Fig. alpha&D)."""
 ALPHA_MSD_EXAMPLE = 1.85
 """The SI's MSD example: alpha at A1 = A2 = A3 = 1.3, phi2 = pi/8 (SI "Calculating the MSD")."""
+MSD_EXAMPLE_ENERGY = 0.464488
+"""The energy of that initial condition with the paper's parameters (not printed in the paper; computed
+from the normal modes, engine.initial.normal_modes, and checked against it by the tests)."""
 OMEGA_DEGENERATE = math.sqrt(1.5)
 """The degenerate pair's linear frequency sqrt(3/2) (the main text prints sqrt(3)/2, a typo)."""
 OMEGA_STRETCH = math.sqrt(3.0)

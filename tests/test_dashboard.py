@@ -22,6 +22,11 @@ HERE = Path(__file__).parent
 
 # ----------------------------------------------------------------------------- pure figures
 
+def data_names(fig):
+    """The legend entries of a figure's data series (the paper's reference marks left out)."""
+    return [t.name for t in fig.data if not (t.name or "").startswith("paper:")]
+
+
 def test_alpha_and_d_figures_plot_every_group():
     summary = pd.DataFrame({"energy": [0.2, 0.5, 1.0, 1.3], "alpha": [1.9, 1.6, 1.0, 0.95], "alpha_lo": [1.8, 1.5, 0.9, 0.9],
                             "alpha_hi": [2.0, 1.7, 1.1, 1.0], "D": [0.01, 0.02, 0.2, 0.3], "D_lo": [0.0, 0.01, 0.1, 0.2],
@@ -35,17 +40,17 @@ def test_alpha_and_d_figures_plot_every_group():
     assert not any("0.32" in (t.name or "") for t in figures.d_energy_figure(summary, reference=False).data)
     # families of one run (a phase-difference grid) are drawn apart, not zig-zagging through one line
     families = pd.concat([summary.assign(phase_difference=1.0), summary.assign(phase_difference=0.39)])
-    names = [t.name for t in figures.alpha_energy_figure(families).data]
+    names = data_names(figures.alpha_energy_figure(families))
     assert names == ["Δφ = 0.39", "Δφ = 1"]  # one run: its id not repeated; sorted by value
     # labelled by the study's own definition: normal_modes sets phases[1] - phases[2], the paper's phi2 - phi3
     cartesian = families.assign(phase_1=0.0, phase_3=0.0, phase_2=families.phase_difference)
-    assert [t.name for t in figures.alpha_energy_figure(cartesian).data] == ["φ₂ − φ₃ = 0.39", "φ₂ − φ₃ = 1"]
+    assert data_names(figures.alpha_energy_figure(cartesian)) == ["φ₂ − φ₃ = 0.39", "φ₂ − φ₃ = 1"]
     shape = pd.concat([summary.assign(phase_difference=p, phase_1=p + 0.5, phase_2=0.5, phase_3=0.0)
                        for p in (np.pi / 2, np.pi / 8, 3 * np.pi / 2)])
-    assert [t.name for t in figures.alpha_energy_figure(shape).data] == ["φ₁ − φ₂ = π/8", "φ₁ − φ₂ = π/2",
+    assert data_names(figures.alpha_energy_figure(shape)) == ["φ₁ − φ₂ = π/8", "φ₁ − φ₂ = π/2",
                                                                          "φ₁ − φ₂ = 3π/2"]
     two = pd.concat([families, families.assign(run="b/y")])
-    assert [t.name for t in figures.alpha_energy_figure(two).data] == ["a/x, Δφ = 0.39", "a/x, Δφ = 1",
+    assert data_names(figures.alpha_energy_figure(two)) == ["a/x, Δφ = 0.39", "a/x, Δφ = 1",
                                                                        "b/y, Δφ = 0.39", "b/y, Δφ = 1"]
     assert [figures.pi_text(v) for v in (0.0, np.pi, -np.pi / 2, 2 * np.pi / 3, 1.0, np.nan)] == \
         ["0", "π", "−π/2", "2π/3", "1", "not set"]
@@ -64,8 +69,8 @@ def test_a_large_run_is_drawn_as_medians_per_energy_and_a_coarsened_map(rng):
     summary = pd.DataFrame({"group": np.arange(e.size), "energy": e.ravel(), "energy_target": e.ravel(),
                             "phase_difference": p.ravel(), "alpha": alpha.ravel()})
     fig = figures.alpha_energy_figure(summary)
-    (trace,) = fig.data
-    assert len(trace.x) == 100 and "median" in trace.name
+    trace, paper = fig.data
+    assert len(trace.x) == 100 and "median" in trace.name and paper.name.startswith("paper:")
     np.testing.assert_allclose(trace.y, np.median(alpha, axis=1))
     old = figures.MAX_CELLS
     try:
@@ -77,6 +82,33 @@ def test_a_large_run_is_drawn_as_medians_per_energy_and_a_coarsened_map(rng):
     assert z.size <= 20_000 and z.shape == (150, 100)  # the longer axis coarsened by 2 until it fits: 4
     np.testing.assert_allclose(z[:, 7], alpha[7].reshape(150, 4).mean(axis=1))
     np.testing.assert_allclose(heat.y, phases.reshape(150, 4).mean(axis=1))
+
+
+def test_alpha_energy_marks_the_papers_values_ensembles_as_bands_and_alpha_outside_0_2():
+    """The SI example (alpha = 1.85 at the energy of its initial condition, A = 1.3, phi2 = pi/8) as a
+    star, the regime onsets labelled; random states (two per energy) as markers with a median line and
+    a 16-84% band, not a line through the samples; alpha beyond [0, 2] drawn as open diamonds."""
+    from engine import Parameters, initial, model
+    from engine.paper import ALPHA_MSD_EXAMPLE, MSD_EXAMPLE_ENERGY
+
+    q, v = initial.normal_modes(Parameters(), [[1.3, 1.3, 1.3]], [[0.0, np.pi / 8, 0.0]])
+    np.testing.assert_allclose(model.energy(Parameters(), q, v), MSD_EXAMPLE_ENERGY, rtol=1e-6)
+    target = np.repeat([0.2, 0.5, 1.0], 2)
+    summary = pd.DataFrame({"group": range(6), "energy": target + [0, 1e-3] * 3, "energy_target": target,
+                            "alpha": [2.2, 1.9, 1.5, 1.3, 1.0, 0.9], "run": "a/x", "n_trajectories": 3})
+    fig = figures.alpha_energy_figure(summary)
+    states, band, median, star = fig.data
+    assert states.mode == "markers" and list(states.marker.symbol) == ["diamond-open"] + ["circle"] * 5
+    assert "outside [0, 2]" in states.text[0] and states.text[1] == ""
+    np.testing.assert_allclose(median.y, [2.05, 1.4, 0.95])
+    assert band.fill == "toself" and len(band.x) == 6
+    assert (star.x[0], star.y[0]) == (MSD_EXAMPLE_ENERGY, ALPHA_MSD_EXAMPLE) and star.marker.symbol == "star"
+    texts = [a.text.strip() for a in fig.layout.annotations]
+    assert texts == ["paper: ballistic begins to end (0.35)", "paper: diffusion begins (0.7)"]
+    logged = figures.alpha_energy_figure(summary, log_x=True)  # labels in log10 of E on a log axis
+    assert [a.x for a in logged.layout.annotations] == pytest.approx(list(np.log10([0.35, 0.7])))
+    one = summary.drop_duplicates("energy_target")  # one state per energy: a line through them
+    assert figures.alpha_energy_figure(one).data[0].mode == "markers+lines"
 
 
 def test_nu_alpha_and_phase_map_figures():
@@ -112,7 +144,7 @@ def test_conventions_colour_by_log_colours_and_a_slope_line_that_stays_positive(
     assert fig.layout.xaxis.title.text == "energy E [k L²]" and fig.layout.yaxis.title.text == "MSD exponent α"
     assert "group %{customdata[0]}" in fig.data[0].hovertemplate and "n = " in fig.data[0].hovertemplate
     by = figures.alpha_energy_figure(summary, by="phase_difference")
-    assert [t.name for t in by.data] == ["Δφ = 0.4", "Δφ = 1.2"] and all(len(t.x) == 2 for t in by.data)
+    assert data_names(by) == ["Δφ = 0.4", "Δφ = 1.2"] and all(len(t.x) == 2 for t in by.data[:2])
     assert figures.colour_choices(summary) == ["run and family", "run", "J1_over_J2", "psi1", "phase_difference"]
     with pytest.raises(ValueError, match="cannot colour by"):
         figures.alpha_energy_figure(summary, by="nothing")
@@ -509,7 +541,7 @@ def test_damaged_tables_and_bad_addresses_get_a_message(browser, store):
         t = time.time()
         browser.get(browser.base + "/alpha-energy?runs=" + ",".join([tiny] * 2000))  # 56 kB: within the server's URI limit
         wait_for(browser, f"{message.format('ae-message')}.includes('runs: {tiny};')")
-        assert time.time() - t < 10 and trace_points(browser, "alpha-graph") == [3]  # one run, drawn once
+        assert time.time() - t < 10 and trace_points(browser, "alpha-graph") == [3, 1]  # one run, drawn once (and the SI example)
         assert app_mod.runs_from_search("?runs=" + ",".join([tiny] * 5000)) == [tiny]
         state.set_store(store.root)
         old, state.unchanged_on_poll = state.unchanged_on_poll, lambda refs: False
@@ -566,7 +598,7 @@ def test_an_address_restores_a_selection_and_follows_it(browser, store):
     ref = ref_of(store, "tiny")
     browser.get(browser.base + f"/alpha-energy?runs={ref}")
     wait_for(browser, f"return document.getElementById('ae-message').innerText.includes('runs: {ref}')")
-    assert trace_points(browser, "alpha-graph") == [3]  # tiny's three energies, not tiny-b's two
+    assert trace_points(browser, "alpha-graph")[0] == 3  # tiny's three energies, not tiny-b's two
     assert any(n.startswith("tiny/") for n in trace_names(browser, "alpha-graph"))
     browser.find_element("id", "nav-runs").click()
     ticked = wait_for(browser, """
@@ -643,7 +675,7 @@ def test_a_page_that_showed_a_running_run_draws_it_once_it_completes(browser, st
         store.write_manifest(live, m.model_copy(update={"status": "complete",
                                                          "finished": time.strftime("%Y-%m-%dT%H:%M:%S")}))
         wait_for(browser, f"return document.getElementById('ae-message').innerText.includes('runs: {ref}')")
-        assert sum(trace_points(browser, "alpha-graph")) == summary.alpha.notna().sum()  # every group, all families
+        assert sum(trace_points(browser, "alpha-graph")[:-1]) == summary.alpha.notna().sum()  # every group (last: the SI example)
     finally:
         shutil.rmtree(live.parent)
     assert severe_console_errors(browser) == []
@@ -706,8 +738,9 @@ def exported_svg(driver, graph_id, folder, name, timeout=30):
     import xml.dom.minidom
 
     driver.execute_cdp_cmd("Page.setDownloadBehavior", {"behavior": "allow", "downloadPath": str(folder)})
-    wait_for(driver, f"return window.threebodyVectorExport && document.querySelector('#{graph_id} .js-plotly-plot')"
-                     f"._context.toImageButtonOptions.filename === {name!r}")
+    driver.find_element("css selector", "#image-format input[value=svg]").click()  # another test may have chosen PNG
+    wait_for(driver, f"const o = document.querySelector('#{graph_id} .js-plotly-plot')._context.toImageButtonOptions;"
+                     f"return window.threebodyVectorExport && o.format === 'svg' && o.filename === {name!r}")
     driver.execute_script(f"document.querySelector('#{graph_id} .modebar-btn[data-title=\"Download plot\"]').click()")
     path = folder / f"{name}.svg"
     end = time.time() + timeout
