@@ -537,8 +537,8 @@ def spectrum_figure(series: pd.DataFrame) -> go.Figure:
         dt = float(np.median(np.diff(df.time.to_numpy())))
         nyquist = min(nyquist, np.pi / dt)
         omega, p_theta, p_vel = spectra(df.theta.to_numpy(), dt)
-        fig.add_trace(go.Scatter(x=omega[1:], y=p_theta[1:], mode="lines", name=f"theta, traj {key}"))
-        fig.add_trace(go.Scatter(x=omega[1:], y=p_vel[1:], mode="lines", name=f"d theta/dt, traj {key}",
+        fig.add_trace(go.Scatter(x=omega[1:], y=p_theta[1:], mode="lines", name=f"θ₁, trajectory {key}"))
+        fig.add_trace(go.Scatter(x=omega[1:], y=p_vel[1:], mode="lines", name=f"dθ₁/dt, trajectory {key}",
                                  line=dict(dash="dot")))
     marked_vline(fig, OMEGA_DEGENERATE, "√(3/2)", log_x=True, xanchor="right", line_dash="dash", line_color="red")
     marked_vline(fig, OMEGA_STRETCH, "√3", log_x=True, line_dash="dot", line_color="red")
@@ -617,12 +617,12 @@ def msd_fit_figure(msd: pd.DataFrame, row: pd.Series | None, window: tuple[float
         if row is not None and np.isfinite(row.get("alpha", np.nan)) and "K_alpha" in row:
             t = np.geomspace(window[0], window[1], 20)
             fig.add_trace(go.Scatter(x=t, y=2 * row.K_alpha * t ** row.alpha, mode="lines",
-                                     name=f"fit: alpha = {row.alpha:.3g}", line=dict(color="black", width=3)))
+                                     name=f"fit: α = {row.alpha:.3g}", line=dict(color="black", width=3)))
             t0 = window[0]
             y0 = 2 * row.K_alpha * t0 ** row.alpha
             lags = np.geomspace(msd.lag.min(), msd.lag.max(), 20)
             for power, dash_ in ((1, "dot"), (2, "dash")):
-                fig.add_trace(go.Scatter(x=lags, y=y0 * (lags / t0) ** power, mode="lines", name=f"~ t^{power}",
+                fig.add_trace(go.Scatter(x=lags, y=y0 * (lags / t0) ** power, mode="lines", name={1: "∝ t", 2: "∝ t²"}[power],
                                          line=dict(color="gray", dash=dash_, width=1)))
     lo, hi = np.log10(msd.lag.min()), np.log10(msd.lag.max())
     fig.update_layout(xaxis_type="log", yaxis_type="log", xaxis_title=label("lag"), yaxis_title="⟨Δθ₁²⟩(t) [rad²]",
@@ -679,7 +679,7 @@ def bouts_figure(bouts: pd.DataFrame, row: pd.Series | None) -> go.Figure:
         tail = bouts[bouts.t_lo >= t0 * (1 - 1e-9)]["count"].sum() / total
         t = np.geomspace(t0, float(mid.max()) * 1.5, 20)
         fig.add_trace(go.Scatter(x=t, y=tail * nu / t0 * (t / t0) ** (-nu - 1), mode="lines",
-                                 name=f"fit: nu = {nu:.3g} above t_min = {t0:.3g}", line=dict(color="black")))
+                                 name=f"fit: ν = {nu:.3g} above t_min = {t0:.3g}", line=dict(color="black")))
         fig.add_vline(x=t0, line_dash="dot", line_color="gray")
     fig.update_layout(xaxis_type="log", yaxis_type="log", xaxis_title=label("bout"), yaxis_title="Ψ(T)",
                       template=TEMPLATE)
@@ -692,7 +692,7 @@ def nu_scan_figure(bouts: pd.DataFrame, row: pd.Series | None) -> go.Figure:
     if bouts is None or "nu_above" not in bouts or bouts.nu_above.isna().all():
         return empty_figure("no tail scan for this group (fewer than 50 bouts above every cutoff)")
     df = bouts.dropna(subset=["nu_above"])
-    fig = go.Figure(go.Scatter(x=df.t_lo, y=df.nu_above, mode="markers+lines", name="nu(t_min)",
+    fig = go.Figure(go.Scatter(x=df.t_lo, y=df.nu_above, mode="markers+lines", name="ν(t_min)",
                                error_y=dict(type="data", array=1.96 * df.nu_above_err, visible=True),
                                text=[f"{int(n)} bouts above, KS {k:.3g}" for n, k in zip(df.n_above, df.ks_above)]))
     if row is not None and np.isfinite(row.get("nu_t_min", np.nan)):

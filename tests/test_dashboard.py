@@ -430,13 +430,13 @@ def test_group_page_shows_the_msd_fit_the_moments_and_the_bout_tail(browser, sto
     names = wait_for(browser, """
         const el = document.querySelector('#gr-msd .js-plotly-plot');
         return el && el.data && el.data.length >= 4 && el.data.map(t => t.name);""")
-    assert names[0] == "MSD (segments)" and any(n.startswith("fit: alpha") for n in names) and "~ t^2" in names
+    assert names[0] == "MSD (segments)" and any(n.startswith("fit: α") for n in names) and "∝ t²" in names
     assert wait_for(browser, "return document.querySelector('#gr-fit').textContent.includes('95% bootstrap')")
     assert trace_points(browser, "gr-zeta")[0] == len([c for c in summary.columns if c.startswith("zeta_") and c[5].isdigit()])
     assert trace_points(browser, "gr-bouts")[0] > 3
     row = summary[summary.group == g].iloc[0]
     if np.isfinite(row.nu):
-        assert any(n.startswith("fit: nu") for n in trace_names(browser, "gr-bouts"))
+        assert any(n.startswith("fit: ν") for n in trace_names(browser, "gr-bouts"))
         assert trace_points(browser, "gr-scan")[0] >= 1
     shot(browser, "group", tmp_path)
     assert severe_console_errors(browser) == []
