@@ -145,7 +145,17 @@ def to_markdown(rep: Report, paper: Report | None = None) -> str:
     problems = rep.problems + (paper.problems if paper else [])
     if problems:
         lines += ["", "Damaged tables (their claims say no data): " + "; ".join(stored(p) for p in problems) + "."]
+    if cut := cut_down(rep, paper):
+        lines += ["", f"**Warning**: {CUT_DOWN} " + "; ".join(stored(c) for c in cut) + "."]
     return "\n".join(lines) + "\n"
+
+
+CUT_DOWN = "claims are judged on runs cut down by --set from their study files (a smaller ensemble or a shorter T):"
+
+
+def cut_down(rep: Report, paper: Report | None = None) -> list[str]:
+    """One sentence per run of the report made smaller than its study file (reproduction.claims.base.Run.cut_down)."""
+    return [c for r in rep.runs + (paper.runs if paper else []) if (c := r.cut_down)]
 
 
 def write_markdown(rep: Report, path: Path, paper: Report | None = None) -> None:
@@ -198,6 +208,9 @@ def to_html(rep: Report, paper: Report | None = None) -> str:
     problems = rep.problems + (paper.problems if paper else [])
     damaged = ("<p><b>Damaged tables</b> (their claims say no data): " + "; ".join(html.escape(p) for p in problems)
                + "</p>") if problems else ""
+    cut = cut_down(rep, paper)
+    damaged += (f"<p style='color:#b2182b'><b>Warning</b>: {html.escape(CUT_DOWN)} "
+                + "; ".join(html.escape(c) for c in cut) + ".</p>") if cut else ""
     return f"""<!DOCTYPE html><html><head><meta charset="utf-8"><title>threebody: reproduction report</title>
 <style>body{{font-family:sans-serif;max-width:1400px;margin:2em auto}} table{{border-collapse:collapse}}
 td,th{{border:1px solid #ccc;padding:4px 8px;vertical-align:top;font-size:14px}}</style></head><body>
@@ -231,6 +244,8 @@ def main(args) -> int:
     rep = build(runs)
     for problem in rep.problems + (paper.problems if paper else []):
         print(f"threebody: warning: {problem}: its claims say no data", file=sys.stderr)
+    for sentence in cut_down(rep, paper):
+        print(f"threebody: warning: {sentence}; its claims judge that smaller run", file=sys.stderr)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(to_html(rep, paper))

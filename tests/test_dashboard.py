@@ -327,6 +327,7 @@ def test_every_page_loads_with_data(browser, store, tmp_path):
     rows = wait_for(browser, "return document.querySelectorAll('#runs-table tbody tr').length > 3 && "
                              "document.querySelectorAll('#runs-table tbody tr').length")
     assert rows >= 4  # header + 3 runs
+    assert "runner tests [run with --set integrate.dt=0.005]" in browser.find_element("id", "runs-table").text  # as run
     shot(browser, "runs", tmp_path)
     browser.get(browser.base + "/alpha-energy")
     points = trace_points(browser, "alpha-graph")

@@ -136,12 +136,18 @@ def test_paper_size_store_goes_beside_the_cpu_size_one(report_store, tmp_path):
     assert "| ours, CPU size | ours, paper size |" in text and "**agrees** / **agrees**" in text
     assert "Runs, paper size: `paper_low_energy_full/" in text
     assert "run with --set integrate.duration=4000.0" in text  # a run changed from its study file says so
+    # and, cut down from studies/paper_low_energy_full.toml, is warned about (T = 4000 of the file's)
+    assert "**Warning**: claims are judged on runs cut down by --set" in text
+    assert f"T = 4000 of {study_mod.load(ROOT / 'studies' / 'paper_low_energy_full.toml').integrate.duration:g}" in text
+    assert "cut down by --set" in report.to_html(cpu, paper)
+    assert "cut down" not in report.to_markdown(cpu)  # the CPU-size runs are the study files as written
     assert "paper size" in report.to_html(cpu, paper)
     out = tmp_path / "r.html"
     cmd = [sys.executable, "-m", "engine.cli", "report", "--store", str(report_store.root), "--paper-size",
            str(big.root), "--out", str(out)]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0 and "**agrees** / **agrees**" in done.stdout, done.stderr
+    assert "warning: paper_low_energy_full/" in done.stderr and "is cut down from" in done.stderr
     missing = subprocess.run(cmd[:-4] + ["--paper-size", str(tmp_path / "none"), "--out", str(out)],
                              capture_output=True, text=True, timeout=300)
     assert missing.returncode == 2 and "no such store" in missing.stderr

@@ -25,6 +25,15 @@ layout = html.Div([
 ])
 
 
+def described(description, overrides) -> str | None:
+    """A run's description as it was run: the study file's text, then the ``--set`` overrides that changed
+    it (a study that says "60 x 60 cells" run with a 30 x 30 grid says so)."""
+    description = description if isinstance(description, str) else ""
+    if not isinstance(overrides, str) or not overrides:
+        return description or None
+    return f"{description} [run with --set {overrides.replace('; ', ' --set ')}]".strip()
+
+
 @callback(Output("runs-table", "data"), Output("runs-message", "children"), Output("runs-table", "selected_rows"),
           Output("runs-table", "tooltip_data"), Input("poll", "n_intervals"), Input("selected-runs", "data"),
           State("runs-table", "selected_rows"))
@@ -34,7 +43,8 @@ def refresh(_, refs, ticked):
         return [], html.P(f"The store {state.data().store.root} is empty: run a study first "
                           "(threebody run studies/smoke.toml).", id="empty-store"), [], []
     cat = cat.sort_values("run_id", ascending=False, kind="stable").reset_index(drop=True)  # the newest first
-    cat = cat.assign(progress=(100 * cat.progress.astype(float)).round(1).astype(str) + "%",
+    cat = cat.assign(description=[described(d, o) for d, o in zip(cat.description, cat.overrides)],
+                     progress=(100 * cat.progress.astype(float)).round(1).astype(str) + "%",
                      size_mb=(cat.size_bytes / 1e6).round(2), wall_s=cat.wall_s.astype(float).round(1))
     damaged = cat[cat.status == "damaged"]
     note = (html.P(f"{len(damaged)} damaged run(s): their manifest cannot be read (the error column says why); "

@@ -9,6 +9,7 @@ features it extracts, ``claims(runs)`` and ``figures(runs)``, and ends with ``re
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Callable
 
 import numpy as np
@@ -17,6 +18,11 @@ import pandas as pd
 from engine.store import Manifest, Store, StoreError
 
 AGREES, DISAGREES, NO_DATA = "agrees", "disagrees", "no data"
+
+STUDY_FILES = Path(__file__).resolve().parents[2] / "studies"
+"""The repository's study files, against which a run changed by ``--set`` is measured (:attr:`Run.cut_down`)."""
+SIZE_KEYS = ("initial.", "integrate.duration")
+"""Overrides of these keys change which initial conditions a run holds, or how long it runs."""
 
 
 @dataclass
@@ -58,6 +64,31 @@ class Run:
         (or changed) from its study file says so wherever its claims are shown."""
         extra = self.manifest.overrides
         return self.manifest.settings + (f"; run with --set {' --set '.join(extra)}" if extra else "")
+
+    @property
+    def cut_down(self) -> str | None:
+        """A sentence when ``--set`` overrides made the run smaller than its study file as written: fewer
+        trajectories or a shorter T (trajectory-time below the file's, measured against
+        ``studies/<study>.toml``; where that file cannot be read, any override of the initial conditions
+        or the duration counts), None otherwise.  Its claims then judge another ensemble than the one
+        the study was written to answer the paper with."""
+        keys = [o.split("=", 1)[0].strip() for o in self.manifest.overrides or []]
+        sized = [k for k in keys if k.startswith(SIZE_KEYS)]
+        if not sized:
+            return None
+        from engine import study as study_mod
+
+        m = self.manifest
+        try:
+            written = study_mod.load(STUDY_FILES / f"{self.study}.toml")
+            n, duration = written.n_groups() * written.initial.replicas, written.integrate.duration
+        except (OSError, ValueError):
+            return f"{self.ref} was run with --set {', '.join(sized)} (its study file could not be read to measure it)"
+        if not (m.n_trajectories and m.duration) or m.n_trajectories * m.duration >= n * duration:
+            return None
+        return (f"{self.ref} is cut down from studies/{self.study}.toml by --set {', '.join(sized)}: "
+                f"{m.n_trajectories} of {n} trajectories, T = {m.duration:g} of {duration:g} "
+                f"({m.n_trajectories * m.duration / (n * duration):.0%} of the study's trajectory-time)")
 
     def table(self, name: str) -> pd.DataFrame:
         """A copy of the run's table ``name`` (empty if it has none, or it is damaged)."""
