@@ -15,7 +15,8 @@ import pandas as pd
 from engine.store import RUN_ID, NAME, Store, StoreError, read_parquet, read_schema_names
 
 KEY_COLUMNS = {"summary": ("group", "energy"), "trajectories": ("group", "replica"), "msd": ("group", "lag"),
-               "bouts": ("group", "t_lo"), "poincare": ("trajectory", "energy"), "series": ("trajectory", "time")}
+               "bouts": ("group", "t_lo"), "poincare": ("trajectory", "energy"), "series": ("trajectory", "time"),
+               "lyapunov_time": ("group", "time")}
 """Columns every stored table of each kind has: a file without them is another table, not a damaged read."""
 
 

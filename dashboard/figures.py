@@ -702,6 +702,40 @@ def nu_scan_figure(bouts: pd.DataFrame, row: pd.Series | None) -> go.Figure:
     return fig
 
 
+def lyapunov_time_figure(rows: pd.DataFrame | None, final: pd.Series | None = None) -> go.Figure:
+    """The running Benettin estimate lambda(t) = sum(t) / t of one group (table lyapunov_time): the median
+    over its trajectories with the 16-84% band of the finite-time exponents, and the mean; each
+    trajectory's lambda at the end (``final``) as points; the regular-orbit guide ln(t) / t (a deviation
+    growing linearly) through the median at the earliest t >= 10.  A chaotic group settles on a plateau
+    with a narrowing band; a regular one follows the guide down."""
+    if rows is None or rows.empty or "lyapunov_median" not in rows:
+        return empty_figure("no running λ(t) for this group: set running = true in [observe.lyapunov]")
+    df = rows.sort_values("time")
+    t = df.time.to_numpy(float)
+    fig = go.Figure([
+        go.Scatter(x=np.concatenate([t, t[::-1]]), y=np.concatenate([df.lyapunov_hi, df.lyapunov_lo[::-1]]),
+                   fill="toself", mode="lines", line=dict(width=0), fillcolor="rgba(33,102,172,0.2)", hoverinfo="skip",
+                   name="16-84% of the trajectories"),
+        go.Scatter(x=t, y=df.lyapunov_median, mode="lines+markers", name="median λ(t)", line=dict(color="#2166ac"),
+                   customdata=df.n, hovertemplate="t = %{x:.4g}<br>median λ = %{y:.4g}<br>%{customdata} trajectories"
+                                                  "<extra></extra>"),
+        go.Scatter(x=t, y=df.lyapunov_mean, mode="lines", name="mean λ(t)", line=dict(color="#2166ac", dash="dot"))])
+    anchor = df[df.time >= 10]
+    if len(anchor) > 1:
+        t0, y0 = float(anchor.time.iloc[0]), float(anchor.lyapunov_median.iloc[0])
+        guide = t[t >= t0]
+        fig.add_trace(go.Scatter(x=guide, y=y0 * np.log(guide) / guide * t0 / np.log(t0), mode="lines",
+                                 name="∝ ln t / t (regular orbit)", line=dict(color="gray", dash="dash")))
+    if final is not None and len(final.dropna()):
+        fig.add_trace(go.Scatter(x=np.full(final.notna().sum(), t[-1]), y=final.dropna(), mode="markers",
+                                 name=f"each trajectory at t = {t[-1]:.4g}", marker=dict(color="black", size=6,
+                                                                                        symbol="line-ew-open")))
+    fig.add_hline(y=0, line_color="lightgray")
+    fig.update_layout(xaxis_type="log", xaxis_title=label("time"), yaxis_title="finite-time λ(t) [1 / √(m/k)]",
+                      template=TEMPLATE)
+    return fig
+
+
 REGIME_COLOURS = {"ballistic": "#b2182b", "Levy-like": "#ef8a62", "diffusive": "#67a9cf", "subdiffusive": "#2166ac",
                   "non-rotating": "#999999", "unfitted": "#dddddd"}
 """One colour per motion class of engine.regimes (warm: fast transport, cool: slow)."""

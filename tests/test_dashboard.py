@@ -262,6 +262,7 @@ def store(tmp_path_factory):
     other = raw.model_dump()
     other["study"]["name"] = "tiny-b"
     other["initial"]["energy"] = [0.4, 0.9]
+    other["observe"]["lyapunov"]["running"] = True  # the running lambda(t) on the group page
     runner.run(study_mod.parse(other), st, progress=False)
     run_id, path = st.new_run("broken")  # a failed run with no tables
     st.write_manifest(path, Manifest(study_name="broken", run_id=run_id, status="failed", progress=0.2))
@@ -441,6 +442,25 @@ def test_group_page_shows_the_msd_fit_the_moments_and_the_bout_tail(browser, sto
         assert trace_points(browser, "gr-scan")[0] >= 1
     shot(browser, "group", tmp_path)
     assert severe_console_errors(browser) == []
+
+
+def test_group_page_shows_the_running_lyapunov_estimate(browser, store):
+    """tiny-b kept lambda(t): the group page draws the median over its three replicas at every kept time,
+    the band, and each replica's lambda at the end, which is the stored trajectories' lyapunov."""
+    ref = ref_of(store, "tiny-b")
+    rows = store.read_table(*parse_run_ref(ref), "lyapunov_time")
+    final = store.read_table(*parse_run_ref(ref), "trajectories")
+    browser.get(browser.base + f"/group?run={ref}&group=1")
+    names = wait_for(browser, "const el = document.querySelector('#gr-lyapunov .js-plotly-plot');"
+                              "return el && el.data && el.data.length >= 4 && el.data.map(t => t.name)")
+    assert names[1] == "median λ(t)" and names[-1].startswith("each trajectory at t = ")
+    points = trace_points(browser, "gr-lyapunov")
+    assert points[1] == (rows.group == 1).sum() and points[-1] == (final.group == 1).sum() == 3
+    ys = browser.execute_script("const d = document.querySelector('#gr-lyapunov .js-plotly-plot').data;"
+                                "return Array.from(d[d.length - 1].y._inputArray || d[d.length - 1].y)")
+    np.testing.assert_allclose(sorted(ys), sorted(final[final.group == 1].lyapunov))
+    browser.get(browser.base + f"/group?run={ref_of(store, 'tiny')}&group=1")  # a run that did not keep it
+    wait_for(browser, "return document.querySelector('#gr-lyapunov').textContent.includes('set running = true')")
 
 
 def test_run_selector_changes_what_is_plotted(browser, store):

@@ -320,6 +320,41 @@ def test_lyapunov_regular_and_chaotic():
     assert lam[1] > 0.1
 
 
+def test_running_lyapunov_converges_for_chaos_and_falls_for_a_regular_orbit(tmp_path):
+    """lyapunov.running keeps lambda(t) = sum(t) / t at four times per decade.  E = 1.2 (chaotic): it
+    settles, lambda(1000) within 5% of lambda at the end (2000), and the spread of the finite-time
+    exponents over the replicas narrows from t = 100 to the end; E = 0.05 (regular): the deviation grows
+    linearly, so lambda(t) falls like ln(t)/t, by more than 3x over the decade 100 -> 1000 (ln t / t
+    gives 6.7; measured 4.7).  The last row is the run's end, whose mean is the summary's lyapunov; the
+    table is only written when asked for (the default keeps the columns and tables of every earlier run)."""
+    from engine import runner, study as study_mod
+    from engine.observables.lyapunov import RUNNING_COUNTS
+    from engine.store import Store
+
+    store = Store(tmp_path)
+    raw = {"study": {"name": "lyap"}, "initial": {"energy": [0.05, 1.2], "replicas": 4, "seed": 3},
+           "integrate": {"dt": 0.01, "duration": 2000.0},
+           "observe": {"msd": {"segment": 200.0}, "lyapunov": {"running": True}}, "run": {"n_boot": 20}}
+    runner.run(study_mod.parse(raw), store, progress=False)
+    run_id = store.catalogue().run_id.iloc[0]
+    table, summary = store.read_table("lyap", run_id, "lyapunov_time"), store.read_table("lyap", run_id, "summary")
+    expected = [float(n) for n in RUNNING_COUNTS if n < 2000] + [2000.0]  # renorm = 1: count n at t = n
+    for g, rows in table.groupby("group"):
+        assert rows.time.tolist() == expected and (rows.n == 4).all()
+        assert rows.lyapunov_mean.iloc[-1] == pytest.approx(summary.lyapunov[g], rel=1e-12)
+    at = lambda g, t: table[(table.group == g) & (table.time == t)].iloc[0]  # noqa: E731
+    assert at(1, 1000.0).lyapunov_median == pytest.approx(at(1, 2000.0).lyapunov_median, rel=0.05)
+    assert at(1, 2000.0).lyapunov_median > 0.1
+    spread = lambda g, t: at(g, t).lyapunov_hi - at(g, t).lyapunov_lo  # noqa: E731
+    assert spread(1, 2000.0) < spread(1, 100.0)
+    assert at(0, 100.0).lyapunov_median > 3 * at(0, 1000.0).lyapunov_median > 0
+    raw["observe"]["lyapunov"] = {}
+    raw["study"]["name"] = "plain"
+    runner.run(study_mod.parse(raw), store, progress=False)
+    cat = store.catalogue()
+    assert "lyapunov_time" not in cat[cat.study == "plain"].tables.iloc[0]
+
+
 def test_angular_velocity_spectrum_peaks_at_the_degenerate_frequency():
     prm = Parameters()
     q, v, _ = initial.rescale_to_energy(prm, "normal_modes", [[1.0, 1.0, 1.0]], [[0, np.pi / 8, 0]], [0.02])

@@ -1,6 +1,7 @@
 """One group (an initial condition and its replicas): the MSD with its fit and window, zeta(q) with its
-bilinear fit, the bout-length distribution with the nu fit, the scan nu(t_min), and the bouts' turning
-points over theta(t) where the group kept a series (the paper's Fig. 3 and the SI's MSD figure).  ``/group?run=STUDY/RUN_ID&group=G`` opens a given group."""
+bilinear fit, the bout-length distribution with the nu fit, the scan nu(t_min), the bouts' turning
+points over theta(t) where the group kept a series, and the running Lyapunov estimate lambda(t) where
+the run kept it (the paper's Fig. 3 and the SI's MSD figure).  ``/group?run=STUDY/RUN_ID&group=G`` opens a given group."""
 import dash
 import numpy as np
 import pandas as pd
@@ -29,7 +30,8 @@ def layout(run=None, group=None, **_):
                  style={"display": "flex"}),
         html.Div([components.graph("gr-bouts", "bouts", flex=1), components.graph("gr-scan", "nu_scan", flex=1)],
                  style={"display": "flex"}),
-        components.graph("gr-turns", "turning_points"),
+        html.Div([components.graph("gr-turns", "turning_points", flex=1),
+                  components.graph("gr-lyapunov", "lyapunov_time", flex=1)], style={"display": "flex"}),
     ])
 
 
@@ -99,26 +101,29 @@ def fit_text(row, window=None) -> str:
 
 @callback(Output("gr-fit", "children"), Output("gr-links", "children"), Output("gr-msd", "figure"),
           Output("gr-zeta", "figure"), Output("gr-bouts", "figure"), Output("gr-scan", "figure"),
-          Output("gr-turns", "figure"), Input("gr-pick", "value"), Input("gr-url", "data"), Input("selected-runs", "data"))
+          Output("gr-turns", "figure"), Output("gr-lyapunov", "figure"), Input("gr-pick", "value"), Input("gr-url", "data"),
+          Input("selected-runs", "data"))
 def update(group, url, refs):
     try:
         ref = state.url_run(url, refs)
         summary = state.data().table(ref, "summary") if ref is not None and group is not None else None
         if summary is None or group not in set(summary.group):
             msg = figures.empty_figure("choose a group")
-            return "", "", msg, msg, msg, msg, msg
+            return "", "", msg, msg, msg, msg, msg, msg
         data = state.data()
         row = summary[summary.group == group].iloc[0]
         msd, bouts = data.group_rows(ref, "msd", group), data.group_rows(ref, "bouts", group)
         series = data.group_rows(ref, "series", group)
+        running, trajectories = data.group_rows(ref, "lyapunov_time", group), data.group_rows(ref, "trajectories", group)
         window, smoothing = data.fit_window(ref), data.manifest(ref).bout_window
     except (StoreError, ValueError) as e:
         msg = figures.empty_figure(f"refused: {e}" if not isinstance(e, StoreError) else str(e))
-        return "", "", msg, msg, msg, msg, msg
+        return "", "", msg, msg, msg, msg, msg, msg
     series = series if series is not None else pd.DataFrame()
     figs = (figures.msd_fit_figure(msd, row, window), figures.zeta_figure(row),
             figures.bouts_figure(bouts, row), figures.nu_scan_figure(bouts, row),
-            figures.turning_points_figure(series, smoothing))
+            figures.turning_points_figure(series, smoothing),
+            figures.lyapunov_time_figure(running, trajectories.get("lyapunov") if trajectories is not None else None))
     link = dcc.Link("θ₁(t), spectra and shape of this group's trajectory", href=f"/trajectory?run={ref}&group={group}",
                     id="gr-trajectory-link") if len(series) else ""
     return (fit_text(row, window), link, *(state.hold(f, [ref], group) for f in figs))
@@ -136,5 +141,5 @@ for _name in ("msd", "bouts"):
     components.csv_download(f"gr-{_name}", _rows(_name), State("gr-pick", "value"), State("gr-url", "data"),
                             State("selected-runs", "data"))
 components.name_exports({"gr-msd": "msd", "gr-zeta": "zeta", "gr-bouts": "bouts", "gr-scan": "nu_scan",
-                         "gr-turns": "turning_points"}, lambda url, refs: [state.url_run(url, refs)],
+                         "gr-turns": "turning_points", "gr-lyapunov": "lyapunov_time"}, lambda url, refs: [state.url_run(url, refs)],
                         Input("gr-url", "data"), Input("selected-runs", "data"))

@@ -258,25 +258,36 @@ class Lyapunov(Observer):
     The log is taken in f32 (SPIR-V has no 64-bit log): ~1e-7 per renormalisation, far below the
     statistical error of lambda.
 
-    Columns: the shadow state (12), then the log sum.  Kernel hooks: :meth:`load_shadow` when a launch
-    starts, :meth:`renormalise` at its sample points, :meth:`store_shadow` when it ends; the kernel
-    keeps the shadow in local arrays beside the reference and steps both in one lane loop.
+    With ``snapshots`` (renormalisation counts n_1 < n_2 < ...), the log sum is also copied aside when
+    the n_j-th renormalisation is done, so that the running estimate lambda(t_j) = sum(t_j) / t_j of every
+    trajectory can be read at the end (a count not reached stays NaN).
+
+    Columns: the shadow state (12), the log sum, then with snapshots the renormalisation count and one
+    column per snapshot.  Kernel hooks: :meth:`load_shadow` when a launch starts, :meth:`renormalise` at
+    its sample points, :meth:`store_shadow` when it ends; the kernel keeps the shadow in local arrays
+    beside the reference and steps both in one lane loop.
     """
 
     has_shadow = True
     LOG_SUM = 12
     """Column (after the offset) of the sum of log(d / d0)."""
+    COUNT = 13
+    """Column of the number of renormalisations done (with snapshots)."""
+    SNAPSHOT = 14
+    """Column of the first snapshot of the log sum."""
 
-    def __init__(self, d0: float, renorm: int):
+    def __init__(self, d0: float, renorm: int, snapshots: tuple[int, ...] = ()):
         if not d0 > 0 or renorm < 1:
             raise ValueError(f"lyapunov d0 must be > 0 and renorm >= 1; got {d0}, {renorm}")
-        self.d0, self.renorm = float(d0), int(renorm)
-        self.n_columns = 13
+        if list(snapshots) != sorted(set(int(n) for n in snapshots)) or any(n < 1 for n in snapshots):
+            raise ValueError(f"lyapunov snapshots must be increasing counts >= 1; got {snapshots}")
+        self.d0, self.renorm, self.snapshots = float(d0), int(renorm), tuple(int(n) for n in snapshots)
+        self.n_columns = 13 + (1 + len(self.snapshots) if self.snapshots else 0)
         self.real = ti.f64
 
     @property
     def key(self):
-        return ("lyapunov", self.d0, self.renorm, self.offset)
+        return ("lyapunov", self.d0, self.renorm, self.snapshots, self.offset)
 
     def compile_for(self, real) -> None:
         """The precision of the kernel that inlines the hooks."""
@@ -287,7 +298,9 @@ class Lyapunov(Observer):
 
         qs, vs = shadow(start.params, start.q, start.v, self.d0, seed=start.seed)
         state = np.concatenate([qs.reshape(-1, 6), vs.reshape(-1, 6)], axis=1)
-        return {c: state[:, c] for c in range(12)}
+        columns = {c: state[:, c] for c in range(12)}
+        columns.update({self.SNAPSHOT + j: np.full(state.shape[0], np.nan) for j in range(len(self.snapshots))})
+        return columns
 
     @ti.func
     def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
@@ -317,6 +330,12 @@ class Lyapunov(Observer):
                 d2 += ti.cast((qs[r, l] - q[r, l]) ** 2 + (vs[r, l] - v[r, l]) ** 2, ti.f64)
             d = ti.sqrt(d2)
             acc[it, self.offset + self.LOG_SUM, l] += ti.cast(ti.log(ti.cast(d / self.d0, ti.f32)), ti.f64)
+            if ti.static(len(self.snapshots) > 0):
+                n = acc[it, self.offset + self.COUNT, l] + 1.0  # exact: whole numbers below 2^53
+                acc[it, self.offset + self.COUNT, l] = n
+                for j in ti.static(range(len(self.snapshots))):
+                    if n == ti.static(float(self.snapshots[j])):
+                        acc[it, self.offset + self.SNAPSHOT + j, l] = acc[it, self.offset + self.LOG_SUM, l]
             scale = ti.cast(self.d0 / d, self.real)
             for r in ti.static(range(6)):
                 qs[r, l] = q[r, l] + (qs[r, l] - q[r, l]) * scale
