@@ -86,6 +86,7 @@ def create_app(store: str | Path = "results") -> dash.Dash:
         nav,
         dcc.Location(id="address", refresh=False),
         dcc.Store(id="selected-runs", storage_type="session"),
+        dcc.Store(id="brushed-groups", storage_type="session"),  # [[run, group], ...] boxed on alpha(E) (state.brushed)
         dcc.Interval(id="poll", interval=POLL_MS),
         html.Div(id="view-error", className="view-error"),
         html.Main(dash.page_container),

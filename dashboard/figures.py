@@ -352,11 +352,12 @@ def d_energy_figure(summary: pd.DataFrame, log_axes: bool = False, reference: bo
     return fig
 
 
-def nu_alpha_figure(summary: pd.DataFrame) -> go.Figure:
+def nu_alpha_figure(summary: pd.DataFrame, brushed: pd.Series | None = None) -> go.Figure:
     """nu against alpha, one trace per run and family (:func:`series_key`), coloured by energy on one
     scale; tails whose power law the goodness of fit rules out (p < engine.tails.GOF_REJECT) drawn
     hollow, the tail's bout count and p in the hover; and the whole Levy-walk prediction: alpha = 2 for
-    nu < 1, 3 - nu for 1 < nu < 2, 1 for nu > 2."""
+    nu < 1, 3 - nu for 1 < nu < 2, 1 for nu > 2.  ``brushed`` (a boolean mask of the rows) rings the
+    groups boxed on alpha(E)."""
     df = summary.dropna(subset=["nu", "alpha"]) if {"nu", "alpha"} <= set(summary.columns) else pd.DataFrame()
     if df.empty:
         return empty_figure("no fitted nu in the selected runs: fewer than 50 bouts above every cutoff in every group"
@@ -382,10 +383,22 @@ def nu_alpha_figure(summary: pd.DataFrame) -> go.Figure:
     fig.add_trace(go.Scatter(x=[2, 2, 1, 1], y=[0.5, 1, 2, max(4.0, float(df.nu.max()))], mode="lines",
                              name="Levy walk: α = 2 (ν < 1), 3 − ν (1 < ν < 2), 1 (ν > 2)",
                              line=dict(dash="dash", color="red")))
+    if brushed is not None and brushed.any():
+        fig.add_trace(brushed_trace(summary[brushed].dropna(subset=["nu", "alpha"]), "alpha", "nu"))
     fig.update_layout(xaxis_title=label("alpha"), yaxis_title=label("nu"), template=TEMPLATE,
                       title=dict(text=f"hollow: the power law ruled out by its goodness of fit (p < {GOF_REJECT:g})",
                                                                  font=dict(size=12)))
     return fig
+
+
+BRUSH = dict(symbol="circle-open", size=16, color="black", line=dict(width=2.5))
+"""How groups brushed on alpha(E) are ringed on the other views."""
+
+
+def brushed_trace(df: pd.DataFrame, x: str, y: str) -> go.Scatter:
+    """Rings around the rows of ``df`` (the brushed groups) at (x, y), named with their count."""
+    return go.Scatter(x=df[x], y=df[y], mode="markers", marker=BRUSH, name=f"brushed on α(E) ({len(df)})",
+                      hoverinfo="skip")
 
 
 MAX_CELLS = 250_000
@@ -414,9 +427,11 @@ def _grid(summary: pd.DataFrame, x: str, y: str, value: str):
     return z, group.reshape(ny, nx), centre(xs, fx, nx), centre(ys, fy, ny), fx * fy
 
 
-def phase_map_figure(summary: pd.DataFrame, x: str, y: str, value: str = "alpha") -> go.Figure:
+def phase_map_figure(summary: pd.DataFrame, x: str, y: str, value: str = "alpha",
+                     brushed: pd.Series | None = None) -> go.Figure:
     """Heatmap of value over two grid columns; hover shows the cell's initial condition and values.  A
-    grid of more than MAX_CELLS cells is drawn as means over blocks of cells (said in the title)."""
+    grid of more than MAX_CELLS cells is drawn as means over blocks of cells (said in the title).
+    ``brushed`` (a boolean mask of the rows) rings the cells of the groups boxed on alpha(E)."""
     if summary.empty or not {x, y} <= set(summary.columns):
         return empty_figure("no phase map: the run needs a 2-D grid ([[initial.grid]] twice, or energy and one axis)")
     if value not in summary:
@@ -433,6 +448,8 @@ def phase_map_figure(summary: pd.DataFrame, x: str, y: str, value: str = "alpha"
                                hovertemplate=f"{symbol(x)} = %{{x:.4g}}<br>{symbol(y)} = %{{y:.4g}}<br>"
                                              f"{name.split(' [')[0]} = %{{z:.4g}}"
                                              "<br>group %{customdata}<extra></extra>"))
+    if brushed is not None and brushed.any():
+        fig.add_trace(brushed_trace(summary[brushed], x, y))
     title = f"means over blocks of {block} cells ({len(summary)} groups)" if block > 1 else None
     fig.update_layout(xaxis=_axis(x), yaxis=_axis(y), template=TEMPLATE, title=title)
     return fig

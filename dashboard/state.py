@@ -72,6 +72,37 @@ def url_run(url, refs, table: str = "summary") -> str | None:
     return refs[0] if refs else None
 
 
+MAX_BRUSHED = 5000
+"""Groups one brush carries at most (a box over a million-group alpha(E) keeps its first)."""
+
+
+def brushed(selection) -> list[list]:
+    """The groups of a box or lasso selection on alpha(E) or D(E) (a graph's ``selectedData``) as [run,
+    group] pairs, each once, for the ``brushed-groups`` store that nu vs alpha and the phase map
+    highlight; [] for no selection (a double click clears it) or points without a group."""
+    out, seen = [], set()
+    for point in (selection or {}).get("points", []):
+        custom = point.get("customdata")
+        if not isinstance(custom, (list, tuple)) or len(custom) < 2:
+            continue
+        try:
+            run, group = str(custom[1]), int(custom[0])
+            parse_run_ref(run)
+        except (TypeError, ValueError):
+            continue
+        if (run, group) not in seen:
+            seen.add((run, group))
+            out.append([run, group])
+        if len(out) == MAX_BRUSHED:
+            break
+    return out
+
+
+def brushed_in(brush, ref: str) -> set[int]:
+    """The groups of run ``ref`` in a ``brushed-groups`` value."""
+    return {int(g) for r, g in (brush or []) if r == ref}
+
+
 def group_page(click) -> str:
     """The address of the "MSD and bouts" page of the point in a graph's ``clickData`` (points carry
     customdata (group, run)); PreventUpdate for a point without a group (a median per energy)."""

@@ -90,6 +90,17 @@ def click_point(driver, graph_id, i):
                                              y: t.y[{i}], customdata: cd[{i}], data: t, fullData: el._fullData[0]}}]}});""")
 
 
+def select_points(driver, graph_id, indices, trace=0):
+    """Emit Plotly's selection event for points ``indices`` of a trace, as a box select would (with their
+    customdata), so the page's selectedData callback runs."""
+    driver.execute_script(f"""
+        const el = document.querySelector('#{graph_id} .js-plotly-plot');
+        const t = el.data[{trace}], cd = t.customdata._inputArray || t.customdata;
+        const xs = Array.from(t.x._inputArray || t.x), ys = Array.from(t.y._inputArray || t.y);
+        el.emit('plotly_selected', {{points: {list(indices)}.map(i => ({{curveNumber: {trace}, pointNumber: i,
+            pointIndex: i, x: xs[i], y: ys[i], customdata: cd[i], data: t, fullData: el._fullData[{trace}]}}))}});""")
+
+
 def click_cell(driver, graph_id):
     """Emit Plotly's click on the first cell of a heatmap (its customdata: the cell's group)."""
     driver.execute_script(f"""

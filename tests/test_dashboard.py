@@ -14,8 +14,8 @@ from dashboard.data import Data, parse_run_ref
 from engine import runner, study as study_mod
 from engine.store import Manifest, Store, StoreError
 
-from chromium import (click_cell, click_point, click_until, dashboard_in_chromium, severe_console_errors,  # noqa: F401
-                      trace_points, wait_for)
+from chromium import (click_cell, click_point, click_until, dashboard_in_chromium, select_points,  # noqa: F401
+                      severe_console_errors, trace_points, wait_for)
 
 HERE = Path(__file__).parent
 
@@ -461,6 +461,50 @@ def test_group_page_shows_the_running_lyapunov_estimate(browser, store):
     np.testing.assert_allclose(sorted(ys), sorted(final[final.group == 1].lyapunov))
     browser.get(browser.base + f"/group?run={ref_of(store, 'tiny')}&group=1")  # a run that did not keep it
     wait_for(browser, "return document.querySelector('#gr-lyapunov').textContent.includes('set running = true')")
+
+
+def test_groups_brushed_on_alpha_energy_are_ringed_on_nu_alpha_and_the_phase_map(browser, store):
+    """Linked brushing: a box selection of groups on alpha(E) rings the same groups on nu vs alpha (at
+    their (alpha, nu)) and on the phase map (at their cells); the button clears the brush."""
+    ref = ref_of(store, "tiny-b")
+    summary = store.read_table(*parse_run_ref(ref), "summary")
+    browser.get(browser.base + f"/alpha-energy?runs={ref}")
+    assert trace_points(browser, "alpha-graph")[0] == 2
+    select_points(browser, "alpha-graph", [0, 1])
+    wait_for(browser, f"const el = document.getElementById('ae-brushed'); return el && el.innerText.startsWith("
+                      f"'2 groups brushed in {ref}')")
+    browser.find_element("id", "nav-levy").click()
+    fitted = summary.dropna(subset=["nu", "alpha"])
+    ring = wait_for(browser, "const el = document.querySelector('#levy-graph .js-plotly-plot');"
+                             "const t = el && el.data && el.data.find(t => (t.name || '').startsWith('brushed'));"
+                             "return t && [Array.from(t.x._inputArray || t.x), Array.from(t.y._inputArray || t.y)]")
+    assert len(fitted) >= 1
+    np.testing.assert_allclose(sorted(ring[0]), sorted(fitted.alpha))
+    np.testing.assert_allclose(sorted(ring[1]), sorted(fitted.nu))
+    grid = ref_of(store, "tiny-map")  # a run with a 2-D grid: brush two of its groups, see their cells ringed
+    cells = store.read_table(*parse_run_ref(grid), "summary").set_index("group")
+    browser.get(browser.base + f"/alpha-energy?runs={grid}")
+    trace_points(browser, "alpha-graph")
+    groups = browser.execute_script("const t = document.querySelector('#alpha-graph .js-plotly-plot').data[0];"
+                                    "return (t.customdata._inputArray || t.customdata).slice(0, 2).map(c => c[0])")
+    select_points(browser, "alpha-graph", [0, 1])
+    wait_for(browser, "const el = document.getElementById('ae-brushed'); return el && el.innerText.startsWith('2 groups')")
+    browser.find_element("id", "nav-phase_map").click()
+    ring = wait_for(browser, "const el = document.querySelector('#pm-graph .js-plotly-plot');"
+                             "const t = el && el.data && el.data.find(t => (t.name || '').startsWith('brushed'));"
+                             "return t && [el.layout.xaxis.title.text, Array.from(t.x._inputArray || t.x),"
+                             "Array.from(t.y._inputArray || t.y)]")
+    assert ring[0] == figures.label("energy_target")  # the map's default axes: the grid's energy and phase
+    expected = cells.loc[[int(g) for g in groups]]
+    assert sorted(zip(ring[1], ring[2])) == sorted(zip(expected.energy_target, expected.phase_difference))
+    assert "2 groups brushed on α(E) are ringed" in browser.find_element("id", "pm-message").text
+    browser.find_element("id", "nav-alpha_energy").click()
+    browser.find_element("id", "ae-brush-clear").click()
+    wait_for(browser, "return document.getElementById('ae-brush-message').innerText.startsWith('Box or lasso')")
+    browser.find_element("id", "nav-phase_map").click()
+    wait_for(browser, "const el = document.querySelector('#pm-graph .js-plotly-plot');"
+                      "return el && el.data && el.data.length === 1")  # the rings are gone
+    assert severe_console_errors(browser) == []
 
 
 def test_run_selector_changes_what_is_plotted(browser, store):

@@ -23,6 +23,9 @@ layout = html.Div([
                                                      style={"width": "16em"})], className="inline-control"),
               components.csv_button("ae")], className="controls"),
     html.Div(id="ae-message"),
+    html.Div([html.Span(id="ae-brush-message"),
+              html.Button("clear the brush", id="ae-brush-clear", className="export", n_clicks=0)],
+             className="controls"),
     components.graph("alpha-graph", "alpha_energy"),
     components.graph("d-graph", "D_energy"),
     dcc.Location(id="ae-location", refresh=True),
@@ -91,3 +94,24 @@ def open_group(*clicks):
     from dash import ctx
 
     return state.group_page(ctx.triggered[0]["value"] if ctx.triggered else None)
+
+
+@callback(Output("brushed-groups", "data"), Input("alpha-graph", "selectedData"), Input("d-graph", "selectedData"),
+          Input("ae-brush-clear", "n_clicks"), prevent_initial_call=True)
+def brush(alpha, d, _):
+    """Linked brushing: groups boxed (or lassoed) on alpha(E) or D(E) are ringed on nu vs alpha and on
+    the phase map; a double click or the button clears the brush."""
+    from dash import ctx
+
+    if ctx.triggered_id == "ae-brush-clear":
+        return []
+    return state.brushed(ctx.triggered[0]["value"] if ctx.triggered else None)
+
+
+@callback(Output("ae-brush-message", "children"), Input("brushed-groups", "data"))
+def brush_message(brush):
+    if not brush:
+        return "Box or lasso groups (the toolbar's select tools) to ring them on ν vs α and the phase map."
+    runs = sorted({r for r, _ in brush})
+    return html.Span(f"{len(brush)} groups brushed in {', '.join(runs)}: ringed on ν vs α and the phase map",
+                     id="ae-brushed")

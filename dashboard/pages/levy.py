@@ -1,5 +1,6 @@
 """nu against alpha, with the Levy-walk line alpha = 3 - nu."""
 import dash
+import pandas as pd
 from dash import Input, Output, State, callback, dcc, html
 from dash.exceptions import PreventUpdate
 
@@ -22,16 +23,29 @@ def _summary(refs):
 
 
 @callback(Output("levy-graph", "figure"), Output("levy-message", "children"), Input("selected-runs", "data"),
-          Input("poll", "n_intervals"))
-def update(refs, _):
+          Input("brushed-groups", "data"), Input("poll", "n_intervals"))
+def update(refs, brush, _):
     if state.unchanged_on_poll(refs):
         raise PreventUpdate
     try:
         summary, refs = _summary(refs)
     except StoreError as e:
         return figures.empty_figure(str(e)), str(e)
-    return state.hold(figures.nu_alpha_figure(summary), refs), ("click a point to open its MSD and bouts" if len(summary)
-                                                                else "No summary table in the selected runs.")
+    ringed = _brushed(summary, brush)
+    text = "click a point to open its MSD and bouts" + (f"; {int(ringed.sum())} groups brushed on α(E) are ringed"
+                                                        if ringed.any() else "")
+    return state.hold(figures.nu_alpha_figure(summary, ringed), refs), (text if len(summary) else
+                                                                        "No summary table in the selected runs.")
+
+
+def _brushed(summary, brush):
+    """The rows of ``summary`` (with its ``run`` column) that are brushed groups."""
+    if summary.empty or not brush:
+        return None
+    mask = pd.Series(False, index=summary.index)
+    for run in summary.run.unique():
+        mask |= (summary.run == run) & summary.group.astype(int).isin(state.brushed_in(brush, run))
+    return mask
 
 
 components.name_exports({"levy-graph": "nu_alpha"}, lambda refs: state.selected(refs, "bouts"), Input("selected-runs", "data"))

@@ -61,8 +61,9 @@ def axes(refs):
 
 
 @callback(Output("pm-graph", "figure"), Output("pm-message", "children"), Input("pm-x", "value"),
-          Input("pm-y", "value"), Input("pm-value", "value"), Input("selected-runs", "data"), Input("poll", "n_intervals"))
-def update(x, y, value, refs, _):
+          Input("pm-y", "value"), Input("pm-value", "value"), Input("selected-runs", "data"), Input("brushed-groups", "data"),
+          Input("poll", "n_intervals"))
+def update(x, y, value, refs, brush, _):
     if state.unchanged_on_poll(refs):
         raise PreventUpdate
     try:
@@ -77,9 +78,11 @@ def update(x, y, value, refs, _):
     if x == y:
         msg = f"choose two different axes (both are {x})"
         return figures.empty_figure(msg), msg
-    return state.hold(figures.phase_map_figure(summary, x, y, value), [ref], x, y, value), \
+    ringed = summary.group.astype(int).isin(state.brushed_in(brush, ref))
+    return state.hold(figures.phase_map_figure(summary, x, y, value, ringed), [ref], x, y, value), \
         f"{ref}: click a cell to open its group's MSD and bouts" + \
-        ("; D, K_α and λ are drawn on a log₁₀ colour scale" if value in figures.LOG_COLOURS else "")
+        ("; D, K_α and λ are drawn on a log₁₀ colour scale" if value in figures.LOG_COLOURS else "") + \
+        (f"; {int(ringed.sum())} groups brushed on α(E) are ringed" if ringed.any() else "")
 
 
 components.name_exports({"pm-graph": "phase_map"}, lambda refs: state.selected(refs)[:1], Input("selected-runs", "data"))
