@@ -123,6 +123,29 @@ def click_until(driver, click, condition, tries=5):
     raise AssertionError(f"{tries} clicks did not give: {condition}")
 
 
+LOG_DECADES = 30
+"""A log axis spanning beyond 10^-30 .. 10^30 was stretched by something placed in the wrong coordinate
+(a label at 10^x instead of x: the nu(t_min) scan once reached 10^232), not by data."""
+
+
+def bad_axes(driver):
+    """Every axis of every Plotly figure on the page whose range is not finite, or that spans more than
+    LOG_DECADES decades on a log axis: [(graph id, axis, range)], [] when all are data-driven."""
+    return driver.execute_script(f"""
+        const out = [];
+        document.querySelectorAll('.js-plotly-plot').forEach(el => {{
+            const fl = el._fullLayout; if (!fl) return;
+            const id = (el.closest('[id]') || {{}}).id || '?';
+            Object.keys(fl).filter(k => /^[xy]axis[0-9]*$/.test(k)).forEach(k => {{
+                const ax = fl[k]; if (!ax || !ax.range || ax.visible === false) return;
+                const r = ax.range.map(Number);
+                const bad = !r.every(Number.isFinite) || (ax.type === 'log' && r.some(v => Math.abs(v) > {LOG_DECADES}));
+                if (bad) out.push([id, k, ax.range]);
+            }});
+        }});
+        return out;""")
+
+
 def severe_console_errors(driver):
     return [e for e in driver.get_log("browser") if e["level"] == "SEVERE" and "favicon" not in e["message"]]
 

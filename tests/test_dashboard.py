@@ -14,8 +14,8 @@ from dashboard.data import Data, parse_run_ref
 from engine import runner, study as study_mod
 from engine.store import Manifest, Store, StoreError
 
-from chromium import (click_cell, click_point, click_until, dashboard_in_chromium, select_points,  # noqa: F401
-                      severe_console_errors, trace_points, wait_for)
+from chromium import (bad_axes, click_cell, click_point, click_until, dashboard_in_chromium,  # noqa: F401
+                      select_points, severe_console_errors, trace_points, wait_for)
 
 HERE = Path(__file__).parent
 
@@ -310,8 +310,10 @@ def trace_names(driver, graph_id):
 
 
 def shot(driver, name, tmp_path, full_page=False):
-    """Screenshot the page (the whole scrolled height when full_page) for docs/screenshots."""
+    """Screenshot the page (the whole scrolled height when full_page) for docs/screenshots, after checking
+    that every axis of its figures has a finite, data-driven range (chromium.bad_axes)."""
     time.sleep(0.8)
+    assert bad_axes(driver) == []
     if full_page:
         width, height = driver.get_window_size()["width"], driver.get_window_size()["height"]
         driver.set_window_size(width, driver.execute_script("return document.body.scrollHeight") + 140)
@@ -366,7 +368,7 @@ def test_every_page_loads_with_data(browser, store, tmp_path):
     # (tiny-b) has no sections, so the Poincare page falls back to the one that does (tiny-map)
     browser.get(browser.base + "/poincare")
     assert all(n > 10 for n in trace_points(browser, "pc-graph")[1:])
-    assert severe_console_errors(browser) == []
+    assert severe_console_errors(browser) == [] and bad_axes(browser) == []
 
 
 def select_only(driver, study):
@@ -417,7 +419,7 @@ def test_phase_map_and_poincare_pages_show_a_sections_run(browser, store, tmp_pa
     assert density > 0
     assert all(n > 10 for n in trace_points(browser, "pc-graph")[1:])  # the highlighted trajectories' crossings
     shot(browser, "poincare", tmp_path)
-    assert severe_console_errors(browser) == []
+    assert severe_console_errors(browser) == [] and bad_axes(browser) == []
 
 
 def test_group_page_shows_the_msd_fit_the_moments_and_the_bout_tail(browser, store, tmp_path):
@@ -441,7 +443,7 @@ def test_group_page_shows_the_msd_fit_the_moments_and_the_bout_tail(browser, sto
         assert any(n.startswith("fit: ν") for n in trace_names(browser, "gr-bouts"))
         assert trace_points(browser, "gr-scan")[0] >= 1
     shot(browser, "group", tmp_path)
-    assert severe_console_errors(browser) == []
+    assert severe_console_errors(browser) == [] and bad_axes(browser) == []
 
 
 def test_group_page_shows_the_running_lyapunov_estimate(browser, store):
@@ -504,7 +506,7 @@ def test_groups_brushed_on_alpha_energy_are_ringed_on_nu_alpha_and_the_phase_map
     browser.find_element("id", "nav-phase_map").click()
     wait_for(browser, "const el = document.querySelector('#pm-graph .js-plotly-plot');"
                       "return el && el.data && el.data.length === 1")  # the rings are gone
-    assert severe_console_errors(browser) == []
+    assert severe_console_errors(browser) == [] and bad_axes(browser) == []
 
 
 def test_run_selector_changes_what_is_plotted(browser, store):
@@ -512,7 +514,7 @@ def test_run_selector_changes_what_is_plotted(browser, store):
     browser.find_element("id", "nav-alpha_energy").click()
     points = trace_points(browser, "alpha-graph")
     assert points[0] == 3 and any(n.startswith("tiny/") for n in trace_names(browser, "alpha-graph"))
-    assert severe_console_errors(browser) == []
+    assert severe_console_errors(browser) == [] and bad_axes(browser) == []
 
 
 def test_atlas_page_shows_the_shell_classes_the_coloured_section_and_the_section_map(browser, store, tmp_path):
@@ -541,7 +543,7 @@ def test_atlas_page_shows_the_shell_classes_the_coloured_section_and_the_section
     click_until(browser, lambda: click_point(browser, "at-lyapunov", 3),
                 "return window.location.pathname === '/group' && window.location.search.includes('tiny-atlas')")
     assert trace_points(browser, "gr-msd")[0] > 5
-    assert severe_console_errors(browser) == []
+    assert severe_console_errors(browser) == [] and bad_axes(browser) == []
 
 
 def test_path_traversal_in_the_url_is_refused(browser):
@@ -563,7 +565,7 @@ def test_damaged_runs_show_a_message_not_an_error(browser, store):
     browser.get(browser.base + f"/group?run=dmg-table/{run}&group=0")
     wait_for(browser, "return document.getElementById('gr-message') && "
                       "document.getElementById('gr-message').innerText.includes('summary.parquet is damaged')")
-    assert severe_console_errors(browser) == []
+    assert severe_console_errors(browser) == [] and bad_axes(browser) == []
 
 
 def _copy_run(store, study, new):
@@ -611,14 +613,14 @@ def test_damaged_tables_and_bad_addresses_get_a_message(browser, store):
         state.set_store(store.root)
         old, state.unchanged_on_poll = state.unchanged_on_poll, lambda refs: False
         try:
-            fig, text = phase_map.update("energy_target", "energy_target", "alpha", [ref_of(store, "tiny-map")], 0)
+            fig, text = phase_map.update("energy_target", "energy_target", "alpha", [ref_of(store, "tiny-map")], None, 0)
         finally:
             state.unchanged_on_poll = old
         assert "two different axes" in text and "two different axes" in fig.layout.annotations[0].text
     finally:
         for path in runs.values():
             shutil.rmtree(path.parent)
-    assert severe_console_errors(browser) == []
+    assert severe_console_errors(browser) == [] and bad_axes(browser) == []
 
 
 def test_a_view_that_fails_says_so_in_the_banner(browser, store, monkeypatch):
@@ -674,7 +676,7 @@ def test_an_address_restores_a_selection_and_follows_it(browser, store):
     wait_for(browser, f"return decodeURIComponent(window.location.search).includes('runs={ref}')")
     browser.get(browser.base + "/alpha-energy?runs=../../etc,tiny%2F..")  # nothing but run references is taken
     wait_for(browser, "return document.getElementById('ae-message').innerText.includes('runs: tiny-b/')")
-    assert severe_console_errors(browser) == []
+    assert severe_console_errors(browser) == [] and bad_axes(browser) == []
 
 
 def test_a_zoom_survives_two_polls_of_a_running_run(browser, store):
@@ -718,7 +720,7 @@ def test_a_zoom_survives_two_polls_of_a_running_run(browser, store):
         np.testing.assert_allclose(d, zoom)  # alpha and D share the energy axis
     finally:
         shutil.rmtree(live.parent)
-    assert severe_console_errors(browser) == []
+    assert severe_console_errors(browser) == [] and bad_axes(browser) == []
 
 
 def test_a_page_that_showed_a_running_run_draws_it_once_it_completes(browser, store):
@@ -743,7 +745,7 @@ def test_a_page_that_showed_a_running_run_draws_it_once_it_completes(browser, st
         assert sum(trace_points(browser, "alpha-graph")[:-1]) == summary.alpha.notna().sum()  # every group (last: the SI example)
     finally:
         shutil.rmtree(live.parent)
-    assert severe_console_errors(browser) == []
+    assert severe_console_errors(browser) == [] and bad_axes(browser) == []
 
 
 def test_a_run_is_settled_some_polls_after_it_completes(store):
@@ -838,7 +840,7 @@ def test_svg_exports_are_vector_where_the_page_draws_webgl(browser, store, tmp_p
                              ".toImageButtonOptions.filename")
     svg = exported_svg(browser, "pc-graph", tmp_path, name)
     assert svg.count("<image") == 1 and svg.count('class="point') >= crossings
-    assert severe_console_errors(browser) == []
+    assert severe_console_errors(browser) == [] and bad_axes(browser) == []
 
 
 def test_integration_page_shows_the_energy_error_the_drifts_and_the_excluded_trajectories(browser, store, tmp_path):
@@ -876,7 +878,7 @@ def test_integration_page_shows_the_energy_error_the_drifts_and_the_excluded_tra
     assert np.all((ratio > 0.35) & (ratio < 0.65)), ratio
     click_until(browser, lambda: click_point(browser, "iq-energy", 0),
                 "return window.location.pathname === '/group' && window.location.search.includes('group=')")
-    assert severe_console_errors(browser) == []
+    assert severe_console_errors(browser) == [] and bad_axes(browser) == []
 
 
 def test_poincare_panels_compare_the_runs_and_show_the_turning_points(browser, store, tmp_path):
@@ -922,7 +924,7 @@ def test_poincare_panels_compare_the_runs_and_show_the_turning_points(browser, s
     browser.find_element("id", "gr-trajectory-link").click()
     wait_for(browser, "return window.location.pathname === '/trajectory'")
     assert trace_points(browser, "tr-theta")[0] > 100
-    assert severe_console_errors(browser) == []
+    assert severe_console_errors(browser) == [] and bad_axes(browser) == []
 
 
 def test_labels_on_log_axes_sit_at_their_line():

@@ -71,7 +71,7 @@ def test_the_regimes_show_at_the_papers_length():
 
 def test_the_dashboard_shows_the_dataset():
     """alpha(E) of the family (30 energies) and a group page with the window the run was fitted on."""
-    from chromium import dashboard_in_chromium, severe_console_errors, trace_points, wait_for
+    from chromium import bad_axes, dashboard_in_chromium, severe_console_errors, trace_points, wait_for
 
     _, study, run_id = the_run()
     ref = f"{study}/{run_id}"
@@ -82,4 +82,4 @@ def test_the_dashboard_shows_the_dataset():
         text = wait_for(browser, "const t = document.getElementById('gr-fit').innerText; "
                                  "return t.includes('alpha = ') && t")
         assert "on [250, 2500]" in text
-        assert severe_console_errors(browser) == []
+        assert severe_console_errors(browser) == [] and bad_axes(browser) == []

@@ -11,7 +11,7 @@ import pytest
 
 from engine.store import SCHEMA_VERSION, Store
 
-from chromium import dashboard_in_chromium, severe_console_errors, trace_points, wait_for
+from chromium import bad_axes, dashboard_in_chromium, severe_console_errors, trace_points, wait_for
 
 STORED = Path(__file__).parent / "stored_runs"
 THREEBODY = [sys.executable, "-m", "engine.cli"]
@@ -76,7 +76,7 @@ def test_every_page_opens_a_stored_run(browser, name):
     assert trace_points(browser, "tr-theta")[0] > 100
     browser.get(browser.base + f"/compare?a={r['stored-tiny']}&b={r['stored-earlier']}")
     wait_for(browser, "return document.body.innerText.includes('stored-earlier')")
-    assert severe_console_errors(browser) == []
+    assert severe_console_errors(browser) == [] and bad_axes(browser) == []
 
 
 def test_map_sections_and_atlas_pages_open_stored_runs(browser):
@@ -88,4 +88,4 @@ def test_map_sections_and_atlas_pages_open_stored_runs(browser):
     browser.get(browser.base + f"/atlas?run={r['stored-atlas']}")
     wait_for(browser, "return document.querySelector('#at-fractions .js-plotly-plot') && "
                       "document.querySelector('#at-fractions .js-plotly-plot').data.length > 0")
-    assert severe_console_errors(browser) == []
+    assert severe_console_errors(browser) == [] and bad_axes(browser) == []

@@ -40,9 +40,9 @@ def update(refs, brush, _):
 
 def _brushed(summary, brush):
     """The rows of ``summary`` (with its ``run`` column) that are brushed groups."""
-    if summary.empty or not brush:
-        return None
     mask = pd.Series(False, index=summary.index)
+    if summary.empty or not brush:
+        return mask
     for run in summary.run.unique():
         mask |= (summary.run == run) & summary.group.astype(int).isin(state.brushed_in(brush, run))
     return mask
