@@ -446,7 +446,7 @@ def test_group_page_shows_the_msd_fit_the_moments_and_the_bout_tail(browser, sto
     assert severe_console_errors(browser) == [] and bad_axes(browser) == []
 
 
-def test_group_page_shows_the_running_lyapunov_estimate(browser, store):
+def test_group_page_shows_the_running_lyapunov_estimate(browser, store, tmp_path):
     """tiny-b kept lambda(t): the group page draws the median over its three replicas at every kept time,
     the band, and each replica's lambda at the end, which is the stored trajectories' lyapunov."""
     ref = ref_of(store, "tiny-b")
@@ -461,11 +461,12 @@ def test_group_page_shows_the_running_lyapunov_estimate(browser, store):
     ys = browser.execute_script("const d = document.querySelector('#gr-lyapunov .js-plotly-plot').data;"
                                 "return Array.from(d[d.length - 1].y._inputArray || d[d.length - 1].y)")
     np.testing.assert_allclose(sorted(ys), sorted(final[final.group == 1].lyapunov))
+    shot(browser, "group_lyapunov", tmp_path, full_page=True)
     browser.get(browser.base + f"/group?run={ref_of(store, 'tiny')}&group=1")  # a run that did not keep it
     wait_for(browser, "return document.querySelector('#gr-lyapunov').textContent.includes('set running = true')")
 
 
-def test_groups_brushed_on_alpha_energy_are_ringed_on_nu_alpha_and_the_phase_map(browser, store):
+def test_groups_brushed_on_alpha_energy_are_ringed_on_nu_alpha_and_the_phase_map(browser, store, tmp_path):
     """Linked brushing: a box selection of groups on alpha(E) rings the same groups on nu vs alpha (at
     their (alpha, nu)) and on the phase map (at their cells); the button clears the brush."""
     ref = ref_of(store, "tiny-b")
@@ -500,6 +501,7 @@ def test_groups_brushed_on_alpha_energy_are_ringed_on_nu_alpha_and_the_phase_map
     expected = cells.loc[[int(g) for g in groups]]
     assert sorted(zip(ring[1], ring[2])) == sorted(zip(expected.energy_target, expected.phase_difference))
     assert "2 groups brushed on α(E) are ringed" in browser.find_element("id", "pm-message").text
+    shot(browser, "phase_map_brushed", tmp_path)
     browser.find_element("id", "nav-alpha_energy").click()
     browser.find_element("id", "ae-brush-clear").click()
     wait_for(browser, "return document.getElementById('ae-brush-message').innerText.startsWith('Box or lasso')")
