@@ -262,16 +262,14 @@ def _energy_key(df: pd.DataFrame) -> pd.Series:
 
 def _band_traces(fig: go.Figure, df: pd.DataFrame, col: str, key: str) -> None:
     """An ensemble of states per energy (random initial conditions): the median over the states at
-    each energy as a line, the 16-84% quantiles as a band."""
-    g = df.groupby(_energy_key(df), sort=True)
-    e, med = g["energy"].median(), g[col].median()
-    lo, hi = g[col].quantile(0.16), g[col].quantile(0.84)
-    n = int(g.size().median())
+    each energy as a line, the 16-84% quantiles as a band (:func:`_per_energy`)."""
+    per = _per_energy(df, col)
+    e, lo, hi = per.energy.to_numpy(), per[f"{col}_lo"].to_numpy(), per[f"{col}_hi"].to_numpy()
     fig.add_trace(go.Scatter(x=np.concatenate([e, e[::-1]]), y=np.concatenate([hi, lo[::-1]]), fill="toself",
                              mode="lines", line=dict(width=0), opacity=0.25, hoverinfo="skip", showlegend=False,
                              legendgroup=key, name=f"{key}: 16-84%"))
-    fig.add_trace(go.Scatter(x=e, y=med, mode="lines", name=f"{key}: median of the {n} states per energy, 16-84% band",
-                             legendgroup=key, line=dict(width=2)))
+    fig.add_trace(go.Scatter(x=e, y=per[col], mode="lines", legendgroup=key, line=dict(width=2),
+                             name=f"{key}: median of the {int(per.n.median())} states per energy, 16-84% band"))
 
 
 def _energy_traces(fig: go.Figure, summary: pd.DataFrame, col: str, by: str = "run and family") -> None:
@@ -318,11 +316,12 @@ def alpha_energy_figure(summary: pd.DataFrame, log_x: bool = False, by: str = "r
     _shade_regimes(fig, labelled=True, log_x=log_x)
     fig.add_hline(y=2, line_dash="dash", line_color="lightgray")
     fig.add_hline(y=1, line_dash="dash", line_color="lightgray")
-    fig.add_trace(go.Scatter(x=[MSD_EXAMPLE_ENERGY], y=[ALPHA_MSD_EXAMPLE], mode="markers",
-                             name=f"paper: SI MSD example, α = {ALPHA_MSD_EXAMPLE:g} (A = 1.3, φ₂ = π/8)",
-                             marker=dict(symbol="star", size=14, color="black", line=dict(color="white", width=1)),
-                             hovertemplate=f"paper (SI): α = {ALPHA_MSD_EXAMPLE:g} at E = {MSD_EXAMPLE_ENERGY:.4g}"
-                                           "<extra></extra>"))
+    if summary.energy.min() <= MSD_EXAMPLE_ENERGY <= summary.energy.max():  # never stretches the axis to it
+        fig.add_trace(go.Scatter(x=[MSD_EXAMPLE_ENERGY], y=[ALPHA_MSD_EXAMPLE], mode="markers",
+                                 name=f"paper: SI MSD example, α = {ALPHA_MSD_EXAMPLE:g} (A = 1.3, φ₂ = π/8)",
+                                 marker=dict(symbol="star", size=14, color="black", line=dict(color="white", width=1)),
+                                 hovertemplate=f"paper (SI): α = {ALPHA_MSD_EXAMPLE:g} at E = {MSD_EXAMPLE_ENERGY:.4g}"
+                                               "<extra></extra>"))
     fig.update_layout(xaxis_title=label("energy"), yaxis_title=label("alpha"), template=TEMPLATE,
                       xaxis_type="log" if log_x else "linear")
     return fig
@@ -853,11 +852,12 @@ def coloured_section_figure(crossings: pd.DataFrame, column: str = "alpha", bins
 
 
 def comparison_figure(pairs: pd.DataFrame, names: tuple[str, str] = ("a", "b"), column: str = "alpha",
-                      run: str | None = None) -> go.Figure:
+                      run: str | None = None, agree: str | None = None) -> go.Figure:
     """``column`` of run b minus run a per group against E with its 95% half-width
-    (engine.comparison.paired); groups that agree (widened intervals overlap, or |d| within the tie of
-    an exponent: engine.comparison.tie_for) in blue, the others in red.  With ``run`` (b's reference)
-    each point carries (group, run) for a click to open the group."""
+    (engine.comparison.paired); groups that agree (its ``consistent`` column: widened intervals overlap,
+    or |d| within the tie of an exponent, engine.comparison.tie_for) in blue, the others in red; ``agree``
+    names the rule in the legend where the caller judged agreement otherwise.  With ``run`` (b's
+    reference) each point carries (group, run) for a click to open the group."""
     if pairs.empty:
         return empty_figure("no groups in common")
     from engine.comparison import tie_for
@@ -869,8 +869,8 @@ def comparison_figure(pairs: pd.DataFrame, names: tuple[str, str] = ("a", "b"), 
         fig.add_trace(go.Scattergl(
             x=df.energy, y=df.d_alpha, mode="markers", error_y=dict(type="data", array=df.d_err),
             marker=dict(color="#2166ac" if ok else "#b2182b", size=8),
-            name=("agree" + (f" (intervals overlap or |Δ{name}| ≤ {tie:g})" if tie else " (intervals overlap)")) if ok
-            else "differ",
+            name=(f"agree ({agree})" if agree else "agree" + (f" (intervals overlap or |Δ{name}| ≤ {tie:g})" if tie
+                                                               else " (intervals overlap)")) if ok else "differ",
             customdata=np.column_stack([df.group, np.full(len(df), run or ""), df.alpha_a, df.alpha_b]),
             hovertemplate=f"group %{{customdata[0]}}<br>E = %{{x:.5g}}<br>{name}: %{{customdata[2]:.4g}} → "
                           f"%{{customdata[3]:.4g}}<br>Δ{name} = %{{y:.3g}} ± %{{error_y.array:.3g}}<extra></extra>"))

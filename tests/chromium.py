@@ -129,8 +129,8 @@ LOG_DECADES = 30
 
 
 def bad_axes(driver):
-    """Every axis of every Plotly figure on the page whose range is not finite, or that spans more than
-    LOG_DECADES decades on a log axis: [(graph id, axis, range)], [] when all are data-driven."""
+    """Every axis of every Plotly figure on the page whose range is not finite, or, on a log axis, has an
+    end beyond 10^±LOG_DECADES: [(graph id, axis, range)], [] when all are data-driven."""
     return driver.execute_script(f"""
         const out = [];
         document.querySelectorAll('.js-plotly-plot').forEach(el => {{

@@ -503,7 +503,7 @@ def test_groups_brushed_on_alpha_energy_are_ringed_on_nu_alpha_and_the_phase_map
     assert "2 groups brushed on α(E) are ringed" in browser.find_element("id", "pm-message").text
     shot(browser, "phase_map_brushed", tmp_path)
     browser.find_element("id", "nav-alpha_energy").click()
-    browser.find_element("id", "ae-brush-clear").click()
+    wait_for(browser, "return document.getElementById('ae-brush-clear')").click()
     wait_for(browser, "return document.getElementById('ae-brush-message').innerText.startsWith('Box or lasso')")
     browser.find_element("id", "nav-phase_map").click()
     wait_for(browser, "const el = document.querySelector('#pm-graph .js-plotly-plot');"

@@ -15,7 +15,9 @@
 
   function install() {
     if (!window.Plotly || !window.Plotly.register || !window.Plotly.downloadImage) {
-      return setTimeout(install, 100);  // plotly.js is loaded asynchronously by dcc.Graph
+      // plotly.js is loaded by the first dcc.Graph, which may be on a page the user navigates to later
+      // (the app is one page: this script runs once), so keep looking, twice a second
+      return setTimeout(install, 500);
     }
     const original = window.Plotly.downloadImage;
     window.Plotly.register({moduleType: 'apiMethod', name: 'downloadImage', fn: function (gd, opts) {

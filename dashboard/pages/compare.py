@@ -1,5 +1,5 @@
 """Two runs of the same groups compared: what their settings differ in, and the difference of alpha (or
-D, nu, lambda) per group with its uncertainty (engine.comparison; the robustness question of the SI
+D, nu) per group with its uncertainty (engine.comparison; the robustness question of the SI
 Methods: another dt, integrator, precision or estimator setting).
 ``/compare?a=STUDY/RUN_ID&b=STUDY/RUN_ID&statistic=nu`` opens a given pair and statistic."""
 import dash
@@ -11,8 +11,9 @@ from engine import comparison
 
 dash.register_page(__name__, path="/compare", name="Compare runs", order=7)
 
-STATISTICS = ("alpha", "D", "nu", "lyapunov")
-"""What can be compared: each has a 95% interval (``_lo``, ``_hi``) in the summary."""
+STATISTICS = ("alpha", "D", "nu")
+"""What can be compared: each has a 95% interval (``_lo``, ``_hi``) in the summary (lambda has none: the
+summary keeps its group mean only)."""
 COLUMNS = ("group", "energy") + tuple(f"{c}{s}" for c in STATISTICS for s in ("", "_lo", "_hi", "_sys"))
 RECENT = 200
 """Runs the default pair is chosen among (the latest)."""

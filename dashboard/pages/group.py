@@ -123,7 +123,8 @@ def update(group, url, refs):
     figs = (figures.msd_fit_figure(msd, row, window), figures.zeta_figure(row),
             figures.bouts_figure(bouts, row), figures.nu_scan_figure(bouts, row),
             figures.turning_points_figure(series, smoothing),
-            figures.lyapunov_time_figure(running, trajectories.get("lyapunov") if trajectories is not None else None))
+            figures.lyapunov_time_figure(running, None if trajectories is None or "lyapunov" not in trajectories else
+                                         trajectories[trajectories.status == 0].lyapunov))  # as the band: good ones
     link = dcc.Link("θ₁(t), spectra and shape of this group's trajectory", href=f"/trajectory?run={ref}&group={group}",
                     id="gr-trajectory-link") if len(series) else ""
     return (fit_text(row, window), link, *(state.hold(f, [ref], group) for f in figs))

@@ -75,7 +75,7 @@ def _quality(refs):
 
 def _rows(df: pd.DataFrame, columns) -> list[dict]:
     cols = [c for c in columns if c in df]
-    return df[cols].round(15).fillna("").to_dict("records")
+    return df[cols].fillna("").to_dict("records")  # full precision: drifts of 1e-16 are not zeros
 
 
 @callback(Output("iq-energy", "figure"), Output("iq-drift", "figure"), Output("iq-groups", "data"),

@@ -32,8 +32,11 @@ def update(refs, brush, _):
     except StoreError as e:
         return figures.empty_figure(str(e)), str(e)
     ringed = _brushed(summary, brush)
-    text = "click a point to open its MSD and bouts" + (f"; {int(ringed.sum())} groups brushed on α(E) are ringed"
-                                                        if ringed.any() else "")
+    shown = int((ringed & summary.get("nu", pd.Series(dtype=float)).notna()
+                 & summary.get("alpha", pd.Series(dtype=float)).notna()).sum()) if len(summary) else 0
+    text = "click a point to open its MSD and bouts" + (
+        f"; {shown} of the {int(ringed.sum())} groups brushed on α(E) are ringed (the others have no fitted ν)"
+        if shown < ringed.sum() else f"; {shown} groups brushed on α(E) are ringed" if shown else "")
     return state.hold(figures.nu_alpha_figure(summary, ringed), refs), (text if len(summary) else
                                                                         "No summary table in the selected runs.")
 

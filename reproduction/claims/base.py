@@ -21,8 +21,8 @@ AGREES, DISAGREES, NO_DATA = "agrees", "disagrees", "no data"
 
 STUDY_FILES = Path(__file__).resolve().parents[2] / "studies"
 """The repository's study files, against which a run changed by ``--set`` is measured (:attr:`Run.cut_down`)."""
-SIZE_KEYS = ("initial.", "integrate.duration")
-"""Overrides of these keys change which initial conditions a run holds, or how long it runs."""
+SIZE_KEYS = ("initial.grid", "initial.energy", "initial.replicas", "initial.states_per_energy", "integrate.duration")
+"""Overrides of these keys change how many initial conditions a run holds, or how long it runs."""
 
 
 @dataclass
@@ -68,9 +68,9 @@ class Run:
     @property
     def cut_down(self) -> str | None:
         """A sentence when ``--set`` overrides made the run smaller than its study file as written: fewer
-        trajectories or a shorter T (trajectory-time below the file's, measured against
-        ``studies/<study>.toml``; where that file cannot be read, any override of the initial conditions
-        or the duration counts), None otherwise.  Its claims then judge another ensemble than the one
+        trajectories, or a shorter T (each on its own: twice the replicas do not make up for half the
+        length), measured against ``studies/<study>.toml``; where that file cannot be read, any override of
+        the :data:`SIZE_KEYS` counts.  None otherwise.  Its claims then judge another ensemble than the one
         the study was written to answer the paper with."""
         keys = [o.split("=", 1)[0].strip() for o in self.manifest.overrides or []]
         sized = [k for k in keys if k.startswith(SIZE_KEYS)]
@@ -84,7 +84,7 @@ class Run:
             n, duration = written.n_groups() * written.initial.replicas, written.integrate.duration
         except (OSError, ValueError):
             return f"{self.ref} was run with --set {', '.join(sized)} (its study file could not be read to measure it)"
-        if not (m.n_trajectories and m.duration) or m.n_trajectories * m.duration >= n * duration:
+        if not (m.n_trajectories and m.duration) or (m.n_trajectories >= n and m.duration >= duration * (1 - 1e-12)):
             return None
         return (f"{self.ref} is cut down from studies/{self.study}.toml by --set {', '.join(sized)}: "
                 f"{m.n_trajectories} of {n} trajectories, T = {m.duration:g} of {duration:g} "

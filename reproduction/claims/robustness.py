@@ -200,11 +200,16 @@ def figures(runs) -> list:
                          for k in kept if len(k[2])], ignore_index=True)
         out.append(("Spectra of the highest-energy group's replica 0 for each integrator, time step and "
                     "precision (SI Methods)", plots.spectrum_figure(one)))
-        for column, symbol, what in (("peak", "ω_peak", "velocity-spectrum peak"), ("speed", "bout speed", "median bout speed")):
+        for column, symbol, what, tolerance in (("peak", "ω_peak", "velocity-spectrum peak", PEAK_AGREE),
+                                                ("speed", "bout speed", "median bout speed", SPEED_AGREE)):
             diffs = pd.concat([comparison.paired(ref[-1][2], f, column)
                                for _, m, f in features if len(f) and m is not ref[-1][1]], ignore_index=True)
+            if len(diffs):  # coloured as the claim judges them
+                diffs = diffs.assign(consistent=_features_agree(diffs, tolerance, relative=True))
+            rule = f"intervals overlap or within {tolerance:.0%} of the reference: the claim's criterion"
             out.append((f"The replicas' mean {what} of each variant minus the reference's, per group, with "
-                        "its 95% half-width (SI Methods)", plots.comparison_figure(diffs, ("reference", "variant"), symbol)))
+                        "its 95% half-width (SI Methods)",
+                        plots.comparison_figure(diffs, ("reference", "variant"), symbol, agree=rule)))
     if pairs:
         both = pd.concat([s.assign(run=m.variant) for _, m, s in pairs], ignore_index=True)
         out.append(("alpha(E) for each integrator, time step and precision", plots.alpha_energy_figure(both)))
