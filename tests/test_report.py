@@ -159,8 +159,8 @@ PAPER_SIZE = ROOT / "data" / "paper-size"
 
 def test_the_shipped_paper_size_dataset_is_judged_beside_the_cpu_size_runs(report_store, tmp_path):
     """A fresh clone shows paper-size results without rerunning: the alpha(E) claims are judged on the
-    shipped paper_alpha_energy_full run (T = 1e7), and the report names the override that cut it to one
-    family; the report command takes the dataset as --paper-size."""
+    shipped paper_alpha_energy_full run (T = 1e7, the study file as written: no run is cut down); the
+    report command takes the dataset as --paper-size."""
     from reproduction import report
 
     paper = report.build(report.select_runs(Store(PAPER_SIZE), full=True))
@@ -176,5 +176,6 @@ def test_the_shipped_paper_size_dataset_is_judged_beside_the_cpu_size_runs(repor
            str(PAPER_SIZE), "--out", str(tmp_path / "r.html")]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
-    assert "Runs, paper size: `paper_alpha_energy_full/" in done.stdout and "T 1e+07" in done.stdout
-    assert "run with --set initial.grid=" in done.stdout  # the one family it holds, said beside its claims
+    shipped = done.stdout.split("Runs, paper size:")[1]
+    assert "`paper_alpha_energy_full/" in shipped and "T 1e+07" in shipped
+    assert "run with --set" not in done.stdout.split("Runs, paper size:")[1] and "cut down" not in done.stderr
