@@ -24,10 +24,12 @@ def unchanged_on_poll(refs) -> bool:
     """True when the callback was fired by the poll alone and the runs it shows completed more than
     FINAL_REDRAW_S ago: the figure would be redrawn identically, so the callback should not update.
     (Judged by completion alone, the poll that first saw a run complete stopped, and a page that had
-    shown it running stayed on "No summary table".)"""
+    shown it running stayed on "No summary table".)  A call that a control fired in the same batch as a
+    poll (Dash merges them: both are in ``ctx.triggered``) draws: skipping it lost the page's first
+    drawing, and every later poll of a settled run skipped too."""
     from dash import ctx
 
-    return ctx.triggered_id == "poll" and _data.settled(selected(refs), FINAL_REDRAW_S)
+    return set(ctx.triggered_prop_ids) == {"poll.n_intervals"} and _data.settled(selected(refs), FINAL_REDRAW_S)
 
 
 def hold(fig, refs, *keys):
