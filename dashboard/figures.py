@@ -889,7 +889,7 @@ def _worst_per_energy(df: pd.DataFrame, col: str, bins: int = 500) -> pd.DataFra
     return df.loc[df.groupby(key, observed=True)[col].idxmax().dropna().astype(int)]
 
 
-def _quality_traces(fig: go.Figure, quality: pd.DataFrame, col: str, what: str, dash_: str = "solid") -> None:
+def _quality_traces(fig: go.Figure, quality: pd.DataFrame, col: str, what: str, symbol: str = "circle") -> None:
     """One marker trace of ``col`` per run (``scheme`` names its integrator, dt and precision); zeros,
     which a log axis cannot draw, counted in the legend; a large run as its worst group per energy."""
     for key, df in quality.groupby("scheme", sort=False):
@@ -900,8 +900,7 @@ def _quality_traces(fig: go.Figure, quality: pd.DataFrame, col: str, what: str, 
         if len(df) > MAX_POINTS:
             df, name = _worst_per_energy(df, col), name + " (the worst group per energy bin)"
         fig.add_trace(go.Scattergl(
-            x=df.energy, y=df[col], mode="markers", name=name, marker=dict(size=6, symbol="circle" if dash_ == "solid"
-                                                                           else "x"),
+            x=df.energy, y=df[col], mode="markers", name=name, marker=dict(size=6, symbol=symbol),
             customdata=np.column_stack([df.group, df.run, df.n, df.n_excluded, df.status_flags.replace("", "none")]),
             hovertemplate="group %{customdata[0]} of %{customdata[1]}<br>E = %{x:.5g}<br>" + what + " = %{y:.3g}<br>"
                           "%{customdata[2]} trajectories, %{customdata[3]} excluded (%{customdata[4]})<extra></extra>"))
@@ -932,7 +931,7 @@ def drift_figure(quality: pd.DataFrame) -> go.Figure:
         return empty_figure("no trajectories table in the selected runs")
     fig = go.Figure()
     _quality_traces(fig, quality, "angular_momentum_max", "max |L − L₀|")
-    _quality_traces(fig, quality, "linear_momentum_max", "max |P − P₀|", dash_="x")
+    _quality_traces(fig, quality, "linear_momentum_max", "max |P − P₀|", symbol="x")
     marked_hline(fig, MOMENTUM_LIMIT, f"excluded above {MOMENTUM_LIMIT:g}", log_y=True, line_dash="dash",
                  line_color="#b2182b")
     fig.update_layout(xaxis_title=label("energy"), yaxis_title="largest drift in the group [model units]",

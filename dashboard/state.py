@@ -100,9 +100,16 @@ def brushed(selection) -> list[list]:
     return out
 
 
-def brushed_in(brush, ref: str) -> set[int]:
-    """The groups of run ``ref`` in a ``brushed-groups`` value."""
-    return {int(g) for r, g in (brush or []) if r == ref}
+def brushed_mask(summary, brush, ref: str | None = None):
+    """Which rows of ``summary`` are groups of a ``brushed-groups`` value: matched on the rows' ``run``
+    column (several runs), else as groups of run ``ref``.  All False without a brush."""
+    import pandas as pd
+
+    pairs = {(str(r), int(g)) for r, g in (brush or [])}
+    if summary.empty or not pairs:
+        return pd.Series(False, index=summary.index)
+    runs = summary["run"].astype(str) if "run" in summary else pd.Series(ref, index=summary.index)
+    return pd.Series([(r, int(g)) in pairs for r, g in zip(runs, summary.group)], index=summary.index)
 
 
 def group_page(click) -> str:

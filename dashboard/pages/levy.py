@@ -1,6 +1,5 @@
 """nu against alpha, with the Levy-walk line alpha = 3 - nu."""
 import dash
-import pandas as pd
 from dash import Input, Output, State, callback, dcc, html
 from dash.exceptions import PreventUpdate
 
@@ -31,24 +30,13 @@ def update(refs, brush, _):
         summary, refs = _summary(refs)
     except StoreError as e:
         return figures.empty_figure(str(e)), str(e)
-    ringed = _brushed(summary, brush)
-    shown = int((ringed & summary.get("nu", pd.Series(dtype=float)).notna()
-                 & summary.get("alpha", pd.Series(dtype=float)).notna()).sum()) if len(summary) else 0
+    ringed = state.brushed_mask(summary, brush)
+    shown = int((ringed & summary.nu.notna() & summary.alpha.notna()).sum()) if {"nu", "alpha"} <= set(summary) else 0
     text = "click a point to open its MSD and bouts" + (
         f"; {shown} of the {int(ringed.sum())} groups brushed on α(E) are ringed (the others have no fitted ν)"
         if shown < ringed.sum() else f"; {shown} groups brushed on α(E) are ringed" if shown else "")
     return state.hold(figures.nu_alpha_figure(summary, ringed), refs), (text if len(summary) else
                                                                         "No summary table in the selected runs.")
-
-
-def _brushed(summary, brush):
-    """The rows of ``summary`` (with its ``run`` column) that are brushed groups."""
-    mask = pd.Series(False, index=summary.index)
-    if summary.empty or not brush:
-        return mask
-    for run in summary.run.unique():
-        mask |= (summary.run == run) & summary.group.astype(int).isin(state.brushed_in(brush, run))
-    return mask
 
 
 components.name_exports({"levy-graph": "nu_alpha"}, lambda refs: state.selected(refs, "bouts"), Input("selected-runs", "data"))

@@ -78,7 +78,7 @@ def update(x, y, value, refs, brush, _):
     if x == y:
         msg = f"choose two different axes (both are {x})"
         return figures.empty_figure(msg), msg
-    ringed = summary.group.astype(int).isin(state.brushed_in(brush, ref))
+    ringed = state.brushed_mask(summary, brush, ref)
     return state.hold(figures.phase_map_figure(summary, x, y, value, ringed), [ref], x, y, value), \
         f"{ref}: click a cell to open its group's MSD and bouts" + \
         ("; D, K_α and λ are drawn on a log₁₀ colour scale" if value in figures.LOG_COLOURS else "") + \

@@ -9,6 +9,7 @@ features it extracts, ``claims(runs)`` and ``figures(runs)``, and ends with ``re
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Callable
 
@@ -65,13 +66,13 @@ class Run:
         extra = self.manifest.overrides
         return self.manifest.settings + (f"; run with --set {' --set '.join(extra)}" if extra else "")
 
-    @property
+    @cached_property
     def cut_down(self) -> str | None:
         """A sentence when ``--set`` overrides made the run smaller than its study file as written: fewer
         trajectories, or a shorter T (each on its own: twice the replicas do not make up for half the
         length), measured against ``studies/<study>.toml``; where that file cannot be read, any override of
         the :data:`SIZE_KEYS` counts.  None otherwise.  Its claims then judge another ensemble than the one
-        the study was written to answer the paper with."""
+        the study was written to answer the paper with.  Measured once per run (the report asks three times)."""
         keys = [o.split("=", 1)[0].strip() for o in self.manifest.overrides or []]
         sized = [k for k in keys if k.startswith(SIZE_KEYS)]
         if not sized:
