@@ -492,7 +492,7 @@ def test_groups_brushed_on_alpha_energy_are_ringed_on_nu_alpha_and_the_phase_map
                                     "return (t.customdata._inputArray || t.customdata).slice(0, 2).map(c => c[0])")
     select_points(browser, "alpha-graph", [0, 1])
     wait_for(browser, "const el = document.getElementById('ae-brushed'); return el && el.innerText.startsWith('2 groups')")
-    browser.find_element("id", "nav-phase_map").click()
+    browser.get(browser.base + f"/phase-map?runs={grid}")  # a fresh load: the brush is kept for the session
     ring = wait_for(browser, "const el = document.querySelector('#pm-graph .js-plotly-plot');"
                              "const t = el && el.data && el.data.find(t => (t.name || '').startsWith('brushed'));"
                              "return t && [el.layout.xaxis.title.text, Array.from(t.x._inputArray || t.x),"
