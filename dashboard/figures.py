@@ -17,6 +17,7 @@ import plotly.io as pio
 
 from engine.analysis import spectra
 from engine.observables.bouts import turning_points
+from engine.observables.moments import zeta_columns
 from engine.paper import (ALPHA_MSD_EXAMPLE, D_SLOPE, MSD_EXAMPLE_ENERGY, OMEGA_DEGENERATE, OMEGA_STRETCH, REGIME_HIGH,
                           REGIME_LOW)
 from engine.results import ENERGY_LIMIT, MOMENTUM_LIMIT
@@ -199,6 +200,13 @@ def colour_choices(summary: pd.DataFrame) -> list[str]:
                                                                              "zeta", "lyapunov", "rms", "w3"))
             and summary[c].dtype.kind in "fi" and 1 < summary[c].nunique() <= MAX_FAMILIES]
     return list(COLOUR_BY) + cols
+
+
+def zeta_error(points: pd.DataFrame):
+    """Error bars of zeta(q) from a frame with columns zeta, zeta_lo, zeta_hi (None without intervals,
+    or where every interval is NaN: a group of one trajectory)."""
+    bars = _error(points, "zeta")
+    return bars if bars is not None and np.isfinite(points.zeta_lo).any() else None
 
 
 def _error(df, col):
@@ -625,6 +633,8 @@ def msd_fit_figure(msd: pd.DataFrame, row: pd.Series | None, window: tuple[float
     fig = go.Figure()
     for est, df in msd.groupby("estimator", observed=True):
         df = df.sort_values("lag")
+        if "msd_se" in df and np.isfinite(df.msd_se).any():
+            _msd_band(fig, df, est)
         fig.add_trace(go.Scatter(x=df.lag, y=df.msd, mode="markers+lines", name=f"MSD ({est})",
                                  hovertemplate="t = %{x:.4g}<br>⟨Δθ²⟩ = %{y:.4g}<extra>%{fullData.name}</extra>"))
     if window is not None:
@@ -646,18 +656,35 @@ def msd_fit_figure(msd: pd.DataFrame, row: pd.Series | None, window: tuple[float
     return fig
 
 
+MSD_BAND_Z = 1.96
+"""The MSD band is the group mean +- this many standard errors over its replicas (95% for a normal mean)."""
+
+
+def _msd_band(fig: go.Figure, df: pd.DataFrame, estimator: str) -> None:
+    """The 95% band of one estimator's MSD over the group's replicas (msd +- MSD_BAND_Z standard errors,
+    the lower edge kept above zero on the log axis: at 1% of the MSD where the band would cross it)."""
+    se = df.msd_se.fillna(0.0)
+    upper, lower = df.msd + MSD_BAND_Z * se, (df.msd - MSD_BAND_Z * se).clip(lower=0.01 * df.msd)
+    fig.add_trace(go.Scatter(x=np.concatenate([df.lag, df.lag[::-1]]), y=np.concatenate([upper, lower[::-1]]),
+                             fill="toself", mode="lines", line=dict(width=0), fillcolor="rgba(31,119,180,0.2)",
+                             name=f"95% band over replicas ({estimator})", hoverinfo="skip"))
+
+
 def zeta_figure(row: pd.Series | None) -> go.Figure:
     """zeta(q) of one group with its bilinear fit (slope_low below q_c, slope_high above) and the guides
     zeta = q (ballistic), q/2 (diffusive) and q alpha/2 (a self-similar walk with the group's alpha: a
-    Levy walk bends away from it, the paper's bilinear zeta).  The moments carry no interval (the
-    summary stores none)."""
-    cols = sorted((c for c in (row.index if row is not None else []) if c.startswith("zeta_") and c[5:6].isdigit()),
-                  key=lambda c: float(c[5:]))
-    if not cols:
+    Levy walk bends away from it, the paper's bilinear zeta).  Each zeta(q) carries its 95% bootstrap
+    interval over the group's trajectories where the summary has one (``zeta_<q>_lo``, ``_hi``)."""
+    orders = zeta_columns(row.index) if row is not None else []
+    if not orders:
         return empty_figure("no fractional moments for this group")
-    q = np.array([float(c[5:]) for c in cols])
-    z = row[cols].to_numpy(float)
-    fig = go.Figure(go.Scatter(x=q, y=z, mode="markers", name="ζ(q)", marker=dict(size=9)))
+    q = np.array([o for o, _ in orders])
+    points = pd.DataFrame({"zeta": row[[c for _, c in orders]].to_numpy(float)})
+    for end in ("_lo", "_hi"):
+        if all(c + end in row.index for _, c in orders):
+            points["zeta" + end] = row[[c + end for _, c in orders]].to_numpy(float)
+    fig = go.Figure(go.Scatter(x=q, y=points.zeta, mode="markers", name="ζ(q)", marker=dict(size=9),
+                               error_y=zeta_error(points)))
     fig.add_trace(go.Scatter(x=[0, q.max()], y=[0, q.max()], mode="lines", name="ζ = q (ballistic)",
                              line=dict(color="gray", dash="dash")))
     fig.add_trace(go.Scatter(x=[0, q.max()], y=[0, q.max() / 2], mode="lines", name="ζ = q/2 (diffusive)",

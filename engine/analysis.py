@@ -8,8 +8,8 @@ array operations, not a Python loop.  The single-group functions are the same co
   (:data:`DEFAULT_WINDOW_FRACTION`), refitted on a shorter and a longer window for the window systematic
   ``alpha_sys``; the diffusion coefficient D = MSD / (2 t) where alpha ~ 1; bootstrap intervals over
   trajectories.
-* :func:`zeta` and :func:`bilinear_zeta_rows` / :func:`bilinear_zeta` -- the exponents of the fractional
-  moments S_q(t) ~ t^zeta(q) and a two-piece linear fit of zeta(q) (Levy-walk diagnostic, Rebenshtok
+* :func:`zeta`, :func:`zeta_intervals` and :func:`bilinear_zeta_rows` / :func:`bilinear_zeta` -- the
+  exponents of the fractional moments S_q(t) ~ t^zeta(q) with bootstrap intervals and a two-piece linear fit of zeta(q) (Levy-walk diagnostic, Rebenshtok
   et al., PRL 112, 110601 (2014)); named zeta, not nu: nu is the bout exponent (engine.tails).
 * :func:`spectra` and :func:`spectral_slope` -- Welch power spectra of theta and of the angular velocity
   (paper Fig. 2 e-h), and a log-log slope over a band.
@@ -141,6 +141,17 @@ class PowerLawFit:
         return PowerLawFit(*(float(np.asarray(getattr(self, f))[i]) for f in self.FIELDS), n_lags=self.n_lags)
 
 
+def bootstrap_weights(n: int, n_boot: int, seed: int) -> np.ndarray:
+    """(n_boot, n) weights of the bootstrap over a group's n trajectories: row b holds how often each
+    trajectory is drawn in replicate b (n draws with replacement, from ``seed``), over n, so that a
+    replicate's mean is ``weights[b] @ values``.  Every fit draws the same sets for the same (n, seed),
+    so the intervals of alpha, D and zeta(q) come from the same resamples."""
+    idx = np.random.default_rng(seed).integers(0, n, (n_boot, n))
+    weights = np.zeros((n_boot, n))
+    np.add.at(weights, (np.arange(n_boot)[:, None], idx), 1.0)
+    return weights / n
+
+
 def fit_msd_groups(lags: np.ndarray, sums: np.ndarray, counts: np.ndarray, window,
                    n_boot: int = 200, seed: int = 0) -> PowerLawFit:
     """Fit sigma^2(t) = 2 K t^alpha for g groups of n trajectories each, with a bootstrap over trajectories.
@@ -170,10 +181,7 @@ def fit_msd_groups(lags: np.ndarray, sums: np.ndarray, counts: np.ndarray, windo
     rms = np.sqrt(mean_all[:, inside][:, -1])
     lo = np.full((6, g), np.nan)
     if n >= 2 and n_boot > 0:
-        idx = np.random.default_rng(seed).integers(0, n, (n_boot, n))
-        weights = np.zeros((n_boot, n))
-        np.add.at(weights, (np.arange(n_boot)[:, None], idx), 1.0)
-        weights /= n
+        weights = bootstrap_weights(n, n_boot, seed)
         step = max(1, BOOTSTRAP_BLOCK // (n_boot * max(n, L)))
         d_traj = (s / (c * 2 * t)).mean(axis=2)  # D is linear in the MSD: its replicates are weights @ d_traj
         for a in range(0, g, step):
@@ -203,6 +211,28 @@ def zeta(lags: np.ndarray, moments_mean: np.ndarray, window) -> np.ndarray:
     m = np.asarray(moments_mean)
     rows = np.moveaxis(m[..., mask, :], -1, -2)  # (..., n_q, lags in window)
     return loglog_fit_rows(lags[mask], rows.reshape(-1, rows.shape[-1]))[0].reshape(rows.shape[:-1])
+
+
+def zeta_intervals(lags: np.ndarray, sums: np.ndarray, counts: np.ndarray, window, n_boot: int = 200,
+                   seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """95% bootstrap percentiles of zeta(q) for g groups of n trajectories each: ``sums`` (g, n, n_lags,
+    n_q) are per-trajectory sums of |dtheta|^q with ``counts`` (n_lags,) terms per lag.  Each replicate
+    resamples the n trajectories (:func:`bootstrap_weights`, the resamples of alpha's interval) and
+    refits every zeta on the window.  Returns (lo, hi), each (g, n_q); NaN where n < 2 or n_boot = 0."""
+    g, n, _, n_q = sums.shape
+    lo, hi = np.full((g, n_q), np.nan), np.full((g, n_q), np.nan)
+    mask = _window_mask(lags, window) & (counts > 0)
+    if n < 2 or n_boot <= 0 or mask.sum() < 2:
+        return lo, hi
+    weights, s, c, L = bootstrap_weights(n, n_boot, seed), sums[:, :, mask], counts[mask], int(mask.sum())
+    step = max(1, BOOTSTRAP_BLOCK // (n_boot * max(n, L) * n_q))
+    for a in range(0, g, step):
+        boot = np.einsum("bn,gnlq->gbql", weights, s[a: a + step]) / c  # (groups, replicates, n_q, lags)
+        z = loglog_fit_rows(lags[mask], boot.reshape(-1, L))[0].reshape(-1, n_boot, n_q)
+        with np.errstate(all="ignore"):
+            pct = np.percentile if np.isfinite(z).all() else np.nanpercentile
+            lo[a: a + step], hi[a: a + step] = pct(z, [2.5, 97.5], axis=1)
+    return lo, hi
 
 
 @dataclass

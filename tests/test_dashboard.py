@@ -12,6 +12,7 @@ import pytest
 from dashboard import figures
 from dashboard.data import Data, parse_run_ref
 from engine import runner, study as study_mod
+from engine.observables.moments import zeta_columns
 from engine.store import Manifest, Store, StoreError
 
 from chromium import (bad_axes, click_cell, click_point, click_until, dashboard_in_chromium,  # noqa: F401
@@ -424,8 +425,9 @@ def test_phase_map_and_poincare_pages_show_a_sections_run(browser, store, tmp_pa
 
 def test_group_page_shows_the_msd_fit_the_moments_and_the_bout_tail(browser, store, tmp_path):
     """/group?run=...&group=G: the MSD of both estimators with the fitted line and the t, t^2 guides
-    (the fit window shaded), zeta(q) with its bilinear fit, the bout histogram and the nu(t_min) scan
-    where the tail has 50 bouts; the fit text states alpha with both errors."""
+    (the fit window shaded) and the 95% band over the replicas around the mean, zeta(q) with its
+    bootstrap bars and bilinear fit, the bout histogram and the nu(t_min) scan where the tail has 50
+    bouts; the fit text states alpha with both errors."""
     cat = store.catalogue()
     run = cat[cat.study == "tiny"].run_id.iloc[0]
     summary = store.read_table("tiny", run, "summary")
@@ -434,9 +436,20 @@ def test_group_page_shows_the_msd_fit_the_moments_and_the_bout_tail(browser, sto
     names = wait_for(browser, """
         const el = document.querySelector('#gr-msd .js-plotly-plot');
         return el && el.data && el.data.length >= 4 && el.data.map(t => t.name);""")
-    assert names[0] == "MSD (segments)" and any(n.startswith("fit: α") for n in names) and "∝ t²" in names
+    assert names[:2] == ["95% band over replicas (segments)", "MSD (segments)"]
+    assert any(n.startswith("fit: α") for n in names) and "∝ t²" in names
+    band, msd = wait_for(browser, """
+        const el = document.querySelector('#gr-msd .js-plotly-plot');
+        const values = a => Array.from(a._inputArray || a);
+        return [values(el.data[0].y), values(el.data[1].y)];""")
+    upper, lower = np.array(band[:len(msd)]), np.array(band[len(msd):][::-1])
+    assert (lower <= np.array(msd)).all() and (np.array(msd) <= upper).all() and (upper > lower).any()
     assert wait_for(browser, "return document.querySelector('#gr-fit').textContent.includes('95% bootstrap')")
-    assert trace_points(browser, "gr-zeta")[0] == len([c for c in summary.columns if c.startswith("zeta_") and c[5].isdigit()])
+    assert trace_points(browser, "gr-zeta")[0] == len(zeta_columns(summary.columns))
+    bars = wait_for(browser, """
+        const t = document.querySelector('#gr-zeta .js-plotly-plot').data[0];
+        return t.error_y && t.error_y.visible !== false && Array.from(t.error_y.array._inputArray || t.error_y.array);""")
+    assert len(bars) == len(zeta_columns(summary.columns)) and max(bars) > 0  # zeta(q)'s bootstrap bars
     assert trace_points(browser, "gr-bouts")[0] > 3
     row = summary[summary.group == g].iloc[0]
     if np.isfinite(row.nu):

@@ -143,6 +143,13 @@ def test_vectorised_tables_equal_a_per_group_loop(accumulators):
         mask = (seg.lags >= window[0]) & (seg.lags <= window[1])
         z = np.array([loop_loglog(seg.lags[mask], mean[mask, j])[0] for j in range(len(seg.moments))])
         np.testing.assert_allclose(summary.loc[g, [f"zeta_{q:g}" for q in seg.moments]].to_numpy(float), z, rtol=1e-10)
+        rng = np.random.default_rng(fit.seed)  # zeta(q)'s interval: the same resamples as alpha's
+        n = int(members.sum())
+        boots = [[loop_loglog(seg.lags[mask], (seg.sums[members][pick].sum(axis=0) / (seg.counts[:, None] * n))[mask, j])[0]
+                  for j in range(len(seg.moments))] for pick in (rng.integers(0, n, n) for _ in range(fit.n_boot))]
+        for end, pct in (("_lo", 2.5), ("_hi", 97.5)):
+            np.testing.assert_allclose(summary.loc[g, [f"zeta_{q:g}{end}" for q in seg.moments]].to_numpy(float),
+                                       np.nanpercentile(boots, pct, axis=0), rtol=1e-10)
         s1, s2, qc = loop_bilinear(seg.moments, z)
         assert (summary.loc[g, "zeta_slope_low"], summary.loc[g, "zeta_slope_high"], summary.loc[g, "zeta_q_c"]) == \
             pytest.approx((s1, s2, qc), rel=1e-8, abs=1e-10)
@@ -153,6 +160,8 @@ def test_vectorised_tables_equal_a_per_group_loop(accumulators):
         assert summary.loc[g, "n_bouts"] == hist.sum()
         rows = tables.msd[(tables.msd.group == g) & (tables.msd.estimator == "segments")]
         np.testing.assert_allclose(rows.msd.to_numpy(), mean[:, 3], rtol=1e-13)
+        per_trajectory = seg.sums[members][:, :, 3] / seg.counts
+        np.testing.assert_allclose(rows.msd_se.to_numpy(), per_trajectory.std(axis=0, ddof=1) / np.sqrt(n), rtol=1e-12)
         checked += 1
     assert checked == N_GROUPS - 1
     assert np.isfinite(summary.nu).sum() > N_GROUPS / 2  # the tail fits are exercised, not skipped
@@ -181,3 +190,27 @@ def test_nu_of_an_exact_power_law_histogram():
     f = tails.fit_nu(edges, 1e6 * p / p.sum(), t_min=1.0)
     assert f.nu == pytest.approx(1.4, abs=1e-10)
     assert 0 < f.nu_err < 0.01
+
+
+def test_zeta_intervals_cover_brownian_motions_exponents():
+    """Brownian motion has S_q(t) = E|B(t)|^q proportional to t^(q/2), so zeta(q) = q/2 exactly.  For 300
+    groups of 20 independent paths (10 segments each, sampled exactly at the lags), the 95% bootstrap
+    interval of zeta(q) contains q/2 in at least 80% of the groups for every q, and its width shrinks
+    with more trajectories.  The percentile bootstrap of a 20-trajectory mean under-covers (its spread
+    is the plug-in one, short by sqrt((n - 1) / n), and the tails of |B|^q are skewed): 88-91% measured
+    here, so 0.80 is 5 binomial standard errors (0.018 at 300 groups) below what it does."""
+    rng = np.random.default_rng(11)
+    lags = np.geomspace(1.0, 100.0, 12)
+    q = np.array([0.5, 1.0, 2.0, 4.0])
+    groups, n, segments = 300, 20, 10
+    steps = rng.standard_normal((groups, n, segments, lags.size)) * np.sqrt(np.diff(lags, prepend=0.0))
+    path = np.abs(np.cumsum(steps, axis=-1))
+    sums = (path[..., None] ** q).sum(axis=2)  # (groups, n, lags, q)
+    counts = np.full(lags.size, segments)
+    lo, hi = analysis.zeta_intervals(lags, sums, counts, (1.0, 100.0), n_boot=200, seed=2)
+    covered = ((lo <= q / 2) & (q / 2 <= hi)).mean(axis=0)
+    assert (covered >= 0.80).all(), covered
+    lo5, hi5 = analysis.zeta_intervals(lags, sums[:, :5], counts, (1.0, 100.0), n_boot=200, seed=2)
+    assert np.median(hi5 - lo5) > 1.5 * np.median(hi - lo)
+    one = analysis.zeta_intervals(lags, sums[:, :1], counts, (1.0, 100.0), n_boot=200, seed=2)
+    assert np.isnan(one).all()  # one trajectory: nothing to resample

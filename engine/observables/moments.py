@@ -50,6 +50,21 @@ def moment_column(q: float) -> str:
     return f"S_{q:g}"
 
 
+def zeta_column(q: float) -> str:
+    """The summary column of zeta(q); its 95% bootstrap interval is ``<column>_lo``, ``<column>_hi``."""
+    return f"zeta_{q:g}"
+
+
+def zeta_columns(columns) -> list[tuple[float, str]]:
+    """(q, column) of every zeta(q) among ``columns`` (not their intervals nor the bilinear fit), by q."""
+    found = []
+    for c in columns:
+        head, _, order = str(c).partition("_")
+        if head == "zeta" and order.replace(".", "", 1).isdigit():
+            found.append((float(order), c))
+    return sorted(found)
+
+
 @dataclass
 class Moments:
     """Sums of |dtheta|^q per trajectory: ``sums`` (N, n_lags, n_q), with ``counts`` (n_lags,) terms each
@@ -76,10 +91,11 @@ FLAGS = ("alpha_ci_collapsed", "diffusive")
 
 
 class MomentsReadout(Readout):
-    """Group rows of the ``msd`` table (one per lag: count, S_q, msd) and the summary fits
-    (analysis.fit_msd_groups): alpha with its bootstrap interval, the window systematic and the
-    collapsed-interval flag, the generalised coefficient K_alpha, D where the motion is diffusive, and
-    zeta(q) with its bilinear fit.  A second moment estimator adds rows only (the first one fitted the summary).
+    """Group rows of the ``msd`` table (one per lag: count, S_q, msd, and msd_se, the MSD's standard error
+    over the replicas, in a run that has them) and the summary fits (analysis.fit_msd_groups): alpha with
+    its bootstrap interval, the window systematic and the collapsed-interval flag, the generalised
+    coefficient K_alpha, D where the motion is diffusive, and zeta(q) with its bootstrap interval
+    (analysis.zeta_intervals) and its bilinear fit.  A second moment estimator adds rows only (the first one fitted the summary).
     Work goes slice by slice of groups (engine.groups), so memory stays bounded."""
 
     table = "msd"
@@ -113,16 +129,34 @@ class MomentsReadout(Readout):
             df[moment_column(q)] = mean[:, :, j].reshape(-1)
         if 2.0 in m.moments:
             df["msd"] = df[moment_column(2.0)]
+            if groups.n_ok.size and groups.n_ok.max() >= 2:  # a run with replicas: the MSD's standard error over them
+                df["msd_se"] = self.standard_errors(groups, sel, list(m.moments).index(2.0))[has].reshape(-1)
         return df
+
+    def standard_errors(self, groups, sel: slice, j: int) -> np.ndarray:
+        """Standard error of S_q(lag) (q = moments[j]) over each group's good trajectories, (g, n_lags):
+        the sample standard deviation of the per-trajectory means over sqrt(n); NaN for n < 2.  The
+        trajectories are independent, so this is the error of the group's mean; the segments within one
+        trajectory are not, and are averaged first."""
+        first, last, _ = sel.indices(len(groups))
+        out = np.full((last - first, len(self.m.lags)), np.nan)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            for where, members in groups.blocks(sel):
+                n = members.shape[1]
+                if n >= 2:
+                    per_trajectory = self.m.sums[members, :, j] / self.m.counts  # (g, n, n_lags)
+                    out[where - first] = per_trajectory.std(axis=1, ddof=1) / np.sqrt(n)
+        return out
 
     def group_summary(self, groups, fit, summary):
         if "alpha" in summary:  # the other moment estimator already fitted these groups
             return {}
         m, n = self.m, len(groups)
         fits = SUMMARY_FITS if 2.0 in m.moments else ()
-        zetas = ["zeta_" + format(q, "g") for q in m.moments]
+        zetas = [zeta_column(q) for q in m.moments]
+        bounds = [z + end for z in zetas for end in ("_lo", "_hi")]
         bilinear = ("zeta_slope_low", "zeta_slope_high", "zeta_q_c") if len(m.moments) >= 3 else ()
-        out = {c: np.full(n, np.nan) for c in (*fits, *zetas, *bilinear)}
+        out = {c: np.full(n, np.nan) for c in (*fits, *zetas, *bounds, *bilinear)}
         lo, hi = self.window
         fitted = int(((m.lags >= lo) & (m.lags <= hi) & (m.counts > 0)).sum())
         if fitted < 2:  # only where the run was not checked first (engine.observables.Observable.check_run)
@@ -141,8 +175,11 @@ class MomentsReadout(Readout):
                 b = analysis.bilinear_zeta_rows(m.moments, z[finite])
                 at = sel.start + finite
                 out["zeta_slope_low"][at], out["zeta_slope_high"][at], out["zeta_q_c"][at] = b.slope_low, b.slope_high, b.q_c
-            if msd is not None:
-                for where, members in groups.blocks(sel):
+            for where, members in groups.blocks(sel):
+                z_lo, z_hi = analysis.zeta_intervals(m.lags, m.sums[members], m.counts, self.window, fit.n_boot, fit.seed)
+                for k, name in enumerate(zetas):
+                    out[name + "_lo"][where], out[name + "_hi"][where] = z_lo[:, k], z_hi[:, k]
+                if msd is not None:
                     f = analysis.fit_msd_groups(m.lags, msd[members], m.counts, self.window, fit.n_boot, fit.seed)
                     for c, field in fits.items():
                         out[c][where] = getattr(f, field)

@@ -7,6 +7,7 @@ import numpy as np
 import pandas as pd
 
 from dashboard import figures as plots
+from engine.observables.moments import zeta_columns
 from engine.paper import D_SLOPE, REGIME_HIGH, REGIME_LOW
 from engine.regimes import BALLISTIC_FROM, DIFFUSIVE_WITHIN, non_rotating
 
@@ -176,7 +177,7 @@ def diffusive_moments_claim(summary: pd.DataFrame, source: str = "") -> Claim:
     if summary.empty or not need <= set(summary.columns):
         return Claim("moments at alpha = 1", paper, "no fractional moments", crit, NO_DATA, source)
     key = summary["energy_target"] if "energy_target" in summary else summary["energy"]
-    q_max = max(float(c[5:]) for c in summary.columns if c.startswith("zeta_") and c[5:6].isdigit())
+    q_max = max(q for q, _ in zeta_columns(summary.columns))
     parts, ok, judged = [], True, True
     for e in ZETA_ENERGIES:
         there = summary[np.isclose(key, e, atol=0.026)]
@@ -285,17 +286,22 @@ def claims(runs) -> list[Claim]:
 
 
 def zeta_groups_figure(summary: pd.DataFrame):
-    """zeta(q) of each group in ``summary`` (one line each, named by E), with the uncorrelated walk's
-    zeta = q/2 and the ballistic zeta = q (SI fractional moments)."""
+    """zeta(q) of each group in ``summary`` (one line each, named by E, with its 95% bootstrap bars where
+    the run stored them), with the uncorrelated walk's zeta = q/2 and the ballistic zeta = q (SI
+    fractional moments)."""
     import plotly.graph_objects as go
 
-    cols = sorted((c for c in summary.columns if c.startswith("zeta_") and c[5:6].isdigit()), key=lambda c: float(c[5:]))
-    if summary.empty or not cols:
+    orders = zeta_columns(summary.columns)
+    if summary.empty or not orders:
         return plots.empty_figure("no fractional moments")
-    q = np.array([float(c[5:]) for c in cols])
+    q, cols = np.array([o for o, _ in orders]), [c for _, c in orders]
     out = go.Figure()
+    bounds = all(c + end in summary for c in cols for end in ("_lo", "_hi"))
     for _, row in summary.iterrows():
-        out.add_trace(go.Scatter(x=q, y=row[cols].to_numpy(float), mode="lines+markers",
+        points = pd.DataFrame({"zeta": row[cols].to_numpy(float)})
+        if bounds:
+            points["zeta_lo"], points["zeta_hi"] = (row[[c + end for c in cols]].to_numpy(float) for end in ("_lo", "_hi"))
+        out.add_trace(go.Scatter(x=q, y=points.zeta, mode="lines+markers", error_y=plots.zeta_error(points),
                                  name=f"E = {row.energy:.3g}, group {int(row.group)}, α = {row.alpha:.2f}"))
     for slope, name, dash_ in ((0.5, "ζ = q/2 (uncorrelated walk)", "dash"), (1.0, "ζ = q (ballistic)", "dot")):
         out.add_trace(go.Scatter(x=[0, q.max()], y=[0, slope * q.max()], mode="lines", name=name,
