@@ -22,6 +22,7 @@ from typing import Callable
 import numpy as np
 
 from . import fixed_order, model
+from .groups import unique_rows
 from .model import Parameters
 
 FAMILIES = ("normal_modes", "shape_modes")
@@ -174,8 +175,7 @@ def rescale_to_energy(params: Parameters, builder: Builder | str, amplitudes, ph
     e_target = np.broadcast_to(e_target, (n,))
     if np.any(np.all(a == 0, axis=1)):
         raise ValueError("cannot rescale an all-zero amplitude vector to an energy")
-    rays, ray = np.unique(np.concatenate([a, ph], axis=1), axis=0, return_inverse=True)
-    ray = ray.reshape(-1)
+    rays, ray = unique_rows(np.concatenate([a, ph], axis=1))
     ra, rp = rays[:, :3], rays[:, 3:]
     need = np.zeros(rays.shape[0])
     np.maximum.at(need, ray, e_target)

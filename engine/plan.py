@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from . import initial, microcanonical, model
+from .groups import unique_rows
 from .integration import Integration
 from .observables import ObserveConfig
 from .observables.poincare import BYTES_PER_CROSSING
@@ -176,7 +177,7 @@ def branch_changed(ray: np.ndarray, energy: np.ndarray, branch: np.ndarray) -> n
     rescaled = np.flatnonzero(np.isfinite(energy))
     if rescaled.size == 0:
         return out
-    _, family = np.unique(np.round(ray[rescaled], 12), axis=0, return_inverse=True)
+    family = unique_rows(np.round(ray[rescaled], 12))[1]
     order = np.lexsort((energy[rescaled], family.ravel()))
     fam, br = family.ravel()[order], branch[rescaled][order]
     changed = np.r_[False, (fam[1:] == fam[:-1]) & (br[1:] != br[:-1])]

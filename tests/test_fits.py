@@ -214,3 +214,20 @@ def test_zeta_intervals_cover_brownian_motions_exponents():
     assert np.median(hi5 - lo5) > 1.5 * np.median(hi - lo)
     one = analysis.zeta_intervals(lags, sums[:, :1], counts, (1.0, 100.0), n_boot=200, seed=2)
     assert np.isnan(one).all()  # one trajectory: nothing to resample
+
+
+def test_unique_rows_is_numpys_row_unique():
+    """engine.groups.unique_rows (hashing) returns what np.unique(axis=0, return_inverse=True) does: the
+    same distinct rows in the same order and the same inverse, -0.0 counted as 0.0."""
+    from engine.groups import unique_rows
+
+    rng = np.random.default_rng(0)
+    base = rng.normal(size=(300, 6)).round(1)  # rounding makes rows share leading columns
+    base[::7, 2], base[3::11, 1] = -0.0, 0.0
+    values = base[rng.integers(0, base.shape[0], 20_000)]
+    rows, inverse = unique_rows(values)
+    expected, expected_inverse = np.unique(values, axis=0, return_inverse=True)
+    assert np.array_equal(rows, expected) and np.array_equal(inverse, expected_inverse.reshape(-1))
+    assert np.array_equal(rows[inverse], values)
+    empty_rows, empty_inverse = unique_rows(np.empty((0, 6)))
+    assert empty_rows.shape == (0, 6) and empty_inverse.size == 0
