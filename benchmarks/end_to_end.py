@@ -3,7 +3,9 @@ the kernel alone on the same trajectories, at several sizes.
 
 The study is the phase map of ``studies/phase_map_gpu.toml`` cut to a CPU: an (E, phase difference)
 grid of N cells, one replica each, T = 200 (2e4 steps of dt = 0.01), MSD segments of 40 with the fit
-window [2, 20], Lyapunov on, one chunk.  Each size runs as ``threebody run`` in a fresh process, so
+window [2, 20], Lyapunov on, one chunk; each size runs twice, asking of the MSD what the map study asks
+(``map``: the MSD alone) and every default (``paper``: 8 moments, the bilinear fit, every S_q row),
+side by side (:data:`REQUESTS`).  Each size runs as ``threebody run`` in a fresh process, so
 its peak resident memory is its own; the kernel-only figure integrates the same initial states with
 the same observers in one launch, in this process.  Reported per size: the wall time of each phase
 (from the run's manifest), end-to-end and kernel-only triangle-steps/s and their ratio, checkpoint
@@ -51,6 +53,7 @@ duration = 200.0
 [observe.msd]
 segment = 40.0
 window = [2.0, 20.0]
+{msd_request}
 
 [observe.lyapunov]
 
@@ -58,6 +61,11 @@ window = [2.0, 20.0]
 chunk_size = 4194304
 n_boot = 50
 """
+
+
+REQUESTS = {"map": 'moments = [2.0]\nrows = "msd"\n', "paper": ""}
+"""What the study asks of the MSD observable: ``map`` as studies/phase_map_gpu.toml does (the MSD alone,
+msd rows of the MSD only), ``paper`` every default (8 moments, the bilinear zeta fit, every S_q row)."""
 
 
 def grid_shape(n: int) -> tuple[int, int]:
@@ -83,13 +91,13 @@ def kernel_only(study_path: Path) -> float:
     return p.n_trajectories * (it.n_steps - it.sample_stride) / (time.perf_counter() - t)
 
 
-def one_size(n: int, folder: Path, store: Path) -> dict:
+def one_size(n: int, folder: Path, store: Path, request: str = "map") -> dict:
     from engine import study as study_mod
     from engine.store import Store
 
     ne, np_ = grid_shape(n)
     path = folder / f"e2e_{n}.toml"
-    path.write_text(STUDY.format(n=n, ne=ne, np_=np_))
+    path.write_text(STUDY.format(n=n, ne=ne, np_=np_, msd_request=REQUESTS[request]))
     t = time.perf_counter()
     out = subprocess.run([sys.executable, "-m", "engine.cli", "run", str(path), "--store", str(store), "--quiet"],
                          capture_output=True, text=True)
@@ -106,19 +114,19 @@ def one_size(n: int, folder: Path, store: Path) -> dict:
     steps = n * st.integrate.n_steps
     device = n * st.observe_config().build(st.integrate.sample_dt, st.params()).bytes_per_trajectory()
     kernel = kernel_only(path)
-    return {"N": n, "phases_s": m.phases, "wall_s": m.wall_s, "process_s": elapsed,
+    return {"N": n, "msd": request, "phases_s": m.phases, "wall_s": m.wall_s, "process_s": elapsed,
             "end_to_end_steps_per_s": steps / m.wall_s, "kernel_steps_per_s": kernel,
             "ratio": steps / m.wall_s / kernel, "checkpoint_bytes": m.checkpoint_bytes or 0,
             "peak_rss_bytes": rss, "device_bytes": device, "rss_over_device": rss / device}
 
 
 def format_table(rows: list[dict]) -> str:
-    head = ["N", "plan", "integrate", "checkpoint", "fit", "store", "wall", "e2e steps/s", "kernel steps/s",
+    head = ["N", "msd", "plan", "integrate", "checkpoint", "fit", "store", "wall", "e2e steps/s", "kernel steps/s",
             "e2e/kernel", "ckpt MB", "peak RSS MB", "RSS/device"]
     lines = [" ".join(f"{h:>13}" for h in head)]
     for r in rows:
         ph = r["phases_s"]
-        cells = [f"{r['N']:.0e}"] + [f"{ph.get(p, 0):.1f}" for p in ("plan", "integrate", "checkpoint", "fit", "store")]
+        cells = [f"{r['N']:.0e}", r.get("msd", "paper")] + [f"{ph.get(p, 0):.1f}" for p in ("plan", "integrate", "checkpoint", "fit", "store")]
         cells += [f"{r['wall_s']:.1f}", f"{r['end_to_end_steps_per_s']:.3g}", f"{r['kernel_steps_per_s']:.3g}",
                   f"{r['ratio']:.2f}", f"{r['checkpoint_bytes'] / 1e6:.0f}", f"{r['peak_rss_bytes'] / 1e6:.0f}",
                   f"{r['rss_over_device']:.2f}"]
@@ -136,8 +144,9 @@ def main(args) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         store = Path(args.keep) if args.keep else Path(tmp) / "store"
         for n in sorted(sizes):
-            rows.append(one_size(n, Path(tmp), store))
-            print(format_table(rows[-1:]) if len(rows) > 1 else format_table(rows), flush=True)
+            for request in args.msd_requests or ["map", "paper"]:
+                rows.append(one_size(n, Path(tmp), store, request))
+                print(format_table(rows[-1:]).splitlines()[-1] if len(rows) > 1 else format_table(rows), flush=True)
     print()
     print(format_table(rows))
     if args.json:

@@ -629,7 +629,7 @@ def msd_fit_figure(msd: pd.DataFrame, row: pd.Series | None, window: tuple[float
     """<dtheta^2>(t) of one group on log-log axes, one trace per estimator, with the fitted 2 K_alpha t^alpha
     over the fit window (shaded) and t and t^2 guides through the first point of the window."""
     if msd is None or msd.empty or "msd" not in msd:
-        return empty_figure("no MSD stored for this group")
+        return empty_figure("no MSD rows stored for this group (a run with [observe.msd] rows = \"none\" keeps the fits only)")
     fig = go.Figure()
     for est, df in msd.groupby("estimator", observed=True):
         df = df.sort_values("lag")

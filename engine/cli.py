@@ -49,6 +49,14 @@ def _store_path(text: str) -> str:
     return text
 
 
+def _choices(text: str, allowed: tuple[str, ...]) -> list[str]:
+    """A comma-separated list of names, each one of ``allowed``."""
+    names = [t.strip() for t in text.split(",") if t.strip()]
+    if not names or any(n not in allowed for n in names):
+        raise argparse.ArgumentTypeError(f"expected some of {', '.join(allowed)}, comma-separated; got {text!r}")
+    return names
+
+
 def _bounded(lo: int, hi: int):
     def parse(text: str) -> int:
         try:
@@ -145,6 +153,9 @@ def _parser() -> argparse.ArgumentParser:
                    help="time whole studies (plan, integration, checkpoints, fits, store) beside the kernel alone "
                         "(default sizes 1e4,1e5,1e6)")
     b.add_argument("--keep", metavar="DIR", help="--end-to-end: keep the runs in this store")
+    b.add_argument("--msd-requests", type=lambda text: _choices(text, ("map", "paper")),
+                   help="--end-to-end: what the map asks of the MSD, comma-separated (default map,paper: the MSD "
+                        "alone, then every moment and row)")
     return ap
 
 

@@ -111,13 +111,17 @@ def accumulators():
     status = np.zeros(theta.shape[0], np.int32)
     status[7 * REPLICAS: 8 * REPLICAS] = 1
     status[3 * REPLICAS] = 2
-    n = theta.shape[0]
-    result = EnsembleResult(q=np.zeros((n, 3, 2)), v=np.zeros((n, 3, 2)), theta=theta[:, -1], energy0=np.zeros(n),
-                            energy_error_max=np.zeros(n), angular_momentum_max=np.zeros(n),
-                            linear_momentum_max=np.zeros(n), status=status, time=res.time, steps=10 * res.samples,
-                            samples=res.samples)
     group = np.repeat(np.arange(N_GROUPS), REPLICAS)
-    return observers, acc, result, group
+    return observers, acc, replayed_result(theta, res, status), group
+
+
+def replayed_result(theta: np.ndarray, res, status: np.ndarray) -> EnsembleResult:
+    """The EnsembleResult of replayed walks (no positions: only theta, the times and the status flags)."""
+    n = theta.shape[0]
+    return EnsembleResult(q=np.zeros((n, 3, 2)), v=np.zeros((n, 3, 2)), theta=theta[:, -1], energy0=np.zeros(n),
+                          energy_error_max=np.zeros(n), angular_momentum_max=np.zeros(n),
+                          linear_momentum_max=np.zeros(n), status=status, time=res.time, steps=10 * res.samples,
+                          samples=res.samples)
 
 
 def test_vectorised_tables_equal_a_per_group_loop(accumulators):
@@ -231,3 +235,51 @@ def test_unique_rows_is_numpys_row_unique():
     assert np.array_equal(rows[inverse], values)
     empty_rows, empty_inverse = unique_rows(np.empty((0, 6)))
     assert empty_rows.shape == (0, 6) and empty_inverse.size == 0
+
+
+def _levy_walks(n: int, k: int, seed: int) -> np.ndarray:
+    """n renewal walks at unit speed with Pareto(1.5) flights, sampled every DT_S for k samples."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(k + 1) * DT_S
+    theta = np.empty((n, k + 1))
+    for i in range(n):
+        durations = 0.5 * rng.uniform(size=400) ** (-1 / 1.5)
+        ends = np.cumsum(durations)
+        signs = np.where(np.arange(durations.size) % 2 == 0, 1.0, -1.0)
+        idx = np.searchsorted(ends, t, side="right").clip(max=durations.size - 1)
+        start = np.concatenate([[0.0], np.cumsum(signs * durations)[:-1]])
+        theta[i] = start[idx] + signs[idx] * (t - (ends - durations)[idx])
+    return theta
+
+
+def _tables_of(msd: "ob.MSDConfig", theta: np.ndarray, group: np.ndarray):
+    observers, acc, res = replay(ob.ObserveConfig(msd=msd), theta, DT_S)
+    n = theta.shape[0]
+    return group_tables(replayed_result(theta, res, np.zeros(n, np.int32)), acc, observers, group, np.zeros(n, int),
+                        np.ones(n), fit=analysis.FitConfig(n_boot=20))
+
+
+def test_what_a_map_asks_of_the_msd_costs_less_and_keeps_alpha():
+    """A map's request (moments = [2.0], rows = "msd") on the same walks as every default: alpha, its
+    interval, the window systematic, K_alpha and D equal to round-off (the MSD is summed as |x| * |x|
+    instead of sqrt(|x|)^4: 1e-12 relative at most), no fractional moments or bilinear fit in the summary,
+    msd rows of the MSD and its error only; rows = "none" keeps no msd table; bilinear = false drops
+    the two-line fit alone.  The new keys leave a default config's dump (its fingerprint) as it was."""
+    theta = _levy_walks(24, 3000, seed=8)
+    group = np.repeat(np.arange(8), 3)
+    base = dict(segment=100.0, window=(1.0, 40.0))
+    full = _tables_of(ob.MSDConfig(**base), theta, group)
+    lean = _tables_of(ob.MSDConfig(**base, moments=(2.0,), rows="msd"), theta, group)
+    for col in ("alpha", "alpha_lo", "alpha_hi", "alpha_sys", "K_alpha", "D", "rms_turn"):
+        np.testing.assert_allclose(lean.summary[col], full.summary[col], rtol=1e-12, atol=1e-15, err_msg=col)
+    assert "zeta_slope_low" not in lean.summary and "zeta_0.5" not in lean.summary
+    assert list(lean.msd.columns) == ["group", "estimator", "lag", "count", "msd", "msd_se"]
+    np.testing.assert_allclose(lean.msd.msd, full.msd.msd, rtol=1e-12)
+    np.testing.assert_allclose(lean.msd.msd_se, full.msd.msd_se, rtol=1e-9)
+    assert "S_0.5" in full.msd and "zeta_slope_low" in full.summary
+    none = _tables_of(ob.MSDConfig(**base, rows="none"), theta, group)
+    assert len(none.msd) == 0 and np.array_equal(none.summary.alpha, full.summary.alpha)
+    straight = _tables_of(ob.MSDConfig(**base, bilinear=False), theta, group)
+    assert "zeta_slope_low" not in straight.summary and np.array_equal(straight.summary["zeta_4"], full.summary["zeta_4"])
+    assert "rows" not in ob.MSDConfig().model_dump() and "bilinear" not in ob.MSDConfig().model_dump()
+    assert ob.MSDConfig(rows="msd").model_dump()["rows"] == "msd"

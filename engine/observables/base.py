@@ -17,7 +17,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 import pandas as pd
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, model_serializer
 
 REGISTRY: dict[str, type["Observable"]] = {}
 """name -> config class, in registration (column) order."""
@@ -42,6 +42,10 @@ class Observable(Strict):
     """Base of every observable's config.  Subclasses set ``name`` and override what they record."""
 
     name: ClassVar[str]
+    quiet_defaults: ClassVar[tuple[str, ...]] = ()
+    """Keys added after runs were stored: dumped (and so fingerprinted, for ``--resume``, and shown by a
+    comparison) only when set away from their default, so a study that does not use one reads as
+    before the key existed."""
     drains: ClassVar[bool] = False
     """Whether its kernel part records more than fits between launches (a kept series, crossings): the
     host drains it after every launch (engine.kernels.observers.Drain), its columns are a buffer, not
@@ -55,6 +59,14 @@ class Observable(Strict):
             if cls.name in REGISTRY and REGISTRY[cls.name].__qualname__ != cls.__qualname__:
                 raise ValueError(f"observable name {cls.name!r} is taken by {REGISTRY[cls.name].__qualname__}")
             REGISTRY[cls.name] = cls
+
+    @model_serializer(mode="wrap")
+    def _without_quiet_defaults(self, handler):
+        data = handler(self)
+        for key in self.quiet_defaults:
+            if getattr(self, key) == type(self).model_fields[key].default:
+                data.pop(key, None)
+        return data
 
     def build(self, sample_dt: float, params):
         """The kernel part (an engine.kernels.observers.Observer) for sample interval ``sample_dt``

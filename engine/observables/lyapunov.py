@@ -20,7 +20,7 @@ from typing import ClassVar
 
 import numpy as np
 import pandas as pd
-from pydantic import Field, model_serializer
+from pydantic import Field
 
 from .base import Observable, Readout, whole_samples
 
@@ -32,20 +32,12 @@ decade (each a distinct whole number)."""
 
 class LyapunovConfig(Observable):
     name: ClassVar[str] = "lyapunov"
+    quiet_defaults: ClassVar[tuple[str, ...]] = ("running",)
     d0: float = Field(default=1e-8, gt=0, lt=1e-2)
     renorm: float = Field(default=1.0, gt=0)
     running: bool = False
     """Keep the running estimate lambda(t) at four times per decade (table ``lyapunov_time``); costs 38 more
     f64 accumulator columns per trajectory."""
-
-    @model_serializer(mode="wrap")
-    def _without_default_running(self, handler):
-        """``running`` is written only when set: a study without it dumps (and fingerprints, for
-        ``--resume``) as before the key existed, and two such runs show no difference in it."""
-        data = handler(self)
-        if not self.running:
-            data.pop("running", None)
-        return data
 
     def build(self, sample_dt, params):
         from ..kernels.observers import Lyapunov

@@ -100,8 +100,9 @@ class MomentsReadout(Readout):
 
     table = "msd"
 
-    def __init__(self, moments: Moments, estimator: str, window):
+    def __init__(self, moments: Moments, estimator: str, window, bilinear: bool = True, rows: str = "moments"):
         self.m, self.estimator, self.window = moments, estimator, tuple(window)
+        self.bilinear, self.rows = bilinear, rows  # engine.observables.msd.MSDConfig says what they ask for
         self._warnings: list[str] = []
 
     def warnings(self):
@@ -115,7 +116,7 @@ class MomentsReadout(Readout):
 
     def group_rows(self, groups, sel):
         has = groups.has_members[sel]
-        if not has.any():
+        if self.rows == "none" or not has.any():
             return None
         m, n_lags = self.m, len(self.m.lags)
         ids, n_ok = groups.ids[sel][has], groups.n_ok[sel][has]
@@ -125,10 +126,10 @@ class MomentsReadout(Readout):
                            "estimator": pd.Categorical.from_codes(
                                np.full(rows, ESTIMATORS.index(self.estimator), np.int8), ESTIMATORS),
                            "lag": np.tile(m.lags, ids.size), "count": (n_ok[:, None] * m.counts[None, :]).reshape(-1)})
-        for j, q in enumerate(m.moments):
+        for j, q in enumerate(m.moments if self.rows == "moments" else ()):
             df[moment_column(q)] = mean[:, :, j].reshape(-1)
         if 2.0 in m.moments:
-            df["msd"] = df[moment_column(2.0)]
+            df["msd"] = mean[:, :, list(m.moments).index(2.0)].reshape(-1)
             if groups.n_ok.size and groups.n_ok.max() >= 2:  # a run with replicas: the MSD's standard error over them
                 df["msd_se"] = self.standard_errors(groups, sel, list(m.moments).index(2.0))[has].reshape(-1)
         return df
@@ -155,7 +156,7 @@ class MomentsReadout(Readout):
         fits = SUMMARY_FITS if 2.0 in m.moments else ()
         zetas = [zeta_column(q) for q in m.moments]
         bounds = [z + end for z in zetas for end in ("_lo", "_hi")]
-        bilinear = ("zeta_slope_low", "zeta_slope_high", "zeta_q_c") if len(m.moments) >= 3 else ()
+        bilinear = ("zeta_slope_low", "zeta_slope_high", "zeta_q_c") if self.bilinear and len(m.moments) >= 3 else ()
         out = {c: np.full(n, np.nan) for c in (*fits, *zetas, *bounds, *bilinear)}
         lo, hi = self.window
         fitted = int(((m.lags >= lo) & (m.lags <= hi) & (m.counts > 0)).sum())

@@ -9,7 +9,7 @@ order q.  The ensemble mean over segments and replicas is S_q(t); q = 2 is the M
 """
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import ClassVar, Literal
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -27,14 +27,23 @@ def log_lags(max_lag: int, n: int) -> tuple[int, ...]:
 class MSDConfig(Observable):
     """Segment d = ``segment`` (time; the paper's 5000), ``n_lags`` lags up to ``max_lag`` (time; None:
     d less one sample), moment orders q (must include 2), fit ``window`` [t_min, t_max] (time; None:
-    [d/20, d/2], moving with the segment)."""
+    [d/20, d/2], moving with the segment).
+
+    What the run keeps follows what it asks for: ``bilinear`` (the two-piece fit of zeta(q), a scan of
+    401 breakpoints per group; only with three or more moments) and ``rows``, the msd table's
+    granularity: ``"moments"`` (every S_q and the MSD at every lag), ``"msd"`` (the MSD and its
+    standard error only) or ``"none"`` (no rows: the summary's fits only).  A map of alpha per cell asks
+    for ``moments = [2.0]``, ``rows = "msd"``: integer orders also spare the kernel its square roots."""
 
     name: ClassVar[str] = "msd"
+    quiet_defaults: ClassVar[tuple[str, ...]] = ("bilinear", "rows")
     segment: float = Field(default=5000.0, gt=0)
     n_lags: int = Field(default=40, ge=2, le=200)
     max_lag: float | None = Field(default=None, gt=0, description="longest lag (time); None: the segment")
     moments: tuple[float, ...] = Field(default=DEFAULT_MOMENTS, min_length=1, max_length=16)
     window: tuple[float, float] | None = Field(default=None, description="fit window (time); None: [d/20, d/2]")
+    bilinear: bool = Field(default=True, description="fit zeta(q) by two lines (three or more moments)")
+    rows: Literal["moments", "msd", "none"] = Field(default="moments", description="msd table: every S_q, the MSD, or none")
 
     @model_validator(mode="after")
     def _check(self):
@@ -84,4 +93,4 @@ class MSDConfig(Observable):
         sums = acc[:, kernel.offset + 1: kernel.offset + kernel.n_columns].reshape(-1, len(lags), len(kernel.twice))
         counts = np.where(samples >= lags, (samples - lags) // kernel.segment + 1, 0)
         moments = Moments(lags * sample_dt, np.array(kernel.twice) / 2, sums, counts)
-        return MomentsReadout(moments, "segments", self.fit_window)
+        return MomentsReadout(moments, "segments", self.fit_window, bilinear=self.bilinear, rows=self.rows)
