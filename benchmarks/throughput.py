@@ -1,10 +1,13 @@
 """``threebody bench``: the engine and its peers on the same initial conditions and steps, in one run.
 
 Throughput is triangle-steps per second (one full step of one triangle; a 4th-order step counts once).
-Peers: a NumPy ensemble integrator vectorised over trajectories and a Numba ``njit(parallel=True)``
-one with one trajectory per ``prange`` iteration (if numba is installed: ``pip install .[bench]``),
-both symplectic Euler in f64 with no statistics -- the engine's "observers off" row still unwraps
-theta and tracks E, L, P at every sample point, so the comparison favours the peers.
+Peers (benchmarks.peers): a NumPy ensemble integrator vectorised over trajectories, a Numba
+``njit(parallel=True)`` one with one trajectory per ``prange`` iteration and a JAX one (``jax.numpy``
+over trajectories, ``lax.fori_loop`` over steps, XLA; numba and jax from ``pip install .[bench]``), all
+symplectic Euler in f64 with no statistics -- the engine's "observers off" row still unwraps theta
+and tracks E, L, P at every sample point, so the comparison favours the peers.  JAX also runs with
+theta1 and the segment MSD at q = 2 (``jax f64 euler msd q=2``), beside the engine asked for the same
+(``engine f64 euler msd q=2``: moments = [2.0]), the work of a map.
 The "sequential" rows run the engine with its lanes stepped one after another instead of the default
 pipelined schedule (engine.kernels.schedule), the alternative measured beside it.
 Each timing is warmed up first and repeated; the median is reported.
@@ -26,64 +29,15 @@ import numpy as np
 from engine import Ensemble, Parameters, initial
 from engine import observables as ob
 
+from .peers import jax_euler_factory, numba_euler_factory, numpy_euler
+
 OBSERVER_SETS = {
     "off": ob.ObserveConfig(msd=None),
     "msd": ob.ObserveConfig(),
+    "msd q=2": ob.ObserveConfig(msd=ob.MSDConfig(moments=(2.0,))),
     "msd+bouts+poincare+lyapunov": ob.ObserveConfig(bouts=ob.BoutsConfig(), lyapunov=ob.LyapunovConfig(),
                                                      poincare=ob.PoincareConfig()),
 }
-
-
-# ----------------------------------------------------------------------------- peers
-
-def numpy_euler(q, v, dt, n_steps, k=1.0, rest=2.0):
-    """Semi-implicit Euler for all triangles at once (unit masses), NumPy vectorised over N."""
-    q, v = q.copy(), v.copy()
-    pairs = ((0, 1), (0, 2), (1, 2))
-    for _ in range(n_steps):
-        a = np.zeros_like(q)
-        for i, j in pairs:
-            d = q[:, i] - q[:, j]
-            r = np.sqrt(np.einsum("nd,nd->n", d, d))[:, None]
-            f = k * (rest / r - 1.0) * d
-            a[:, i] += f
-            a[:, j] -= f
-        v += dt * a
-        q += dt * v
-    return q, v
-
-
-def numba_euler_factory():
-    try:
-        import numba
-    except ImportError:
-        return None
-
-    @numba.njit(parallel=True, fastmath=False, cache=True)
-    def run(q, v, dt, n_steps):
-        """One trajectory per prange iteration, its state in scalar locals (registers); k = 1, L = 2."""
-        for t in numba.prange(q.shape[0]):
-            x1, y1, x2, y2, x3, y3 = q[t, 0, 0], q[t, 0, 1], q[t, 1, 0], q[t, 1, 1], q[t, 2, 0], q[t, 2, 1]
-            u1, w1, u2, w2, u3, w3 = v[t, 0, 0], v[t, 0, 1], v[t, 1, 0], v[t, 1, 1], v[t, 2, 0], v[t, 2, 1]
-            for _ in range(n_steps):
-                dx, dy = x1 - x2, y1 - y2
-                f = 2.0 / np.sqrt(dx * dx + dy * dy) - 1.0
-                a1x, a1y, a2x, a2y = f * dx, f * dy, -f * dx, -f * dy
-                dx, dy = x1 - x3, y1 - y3
-                f = 2.0 / np.sqrt(dx * dx + dy * dy) - 1.0
-                a1x, a1y, a3x, a3y = a1x + f * dx, a1y + f * dy, -f * dx, -f * dy
-                dx, dy = x2 - x3, y2 - y3
-                f = 2.0 / np.sqrt(dx * dx + dy * dy) - 1.0
-                a2x, a2y, a3x, a3y = a2x + f * dx, a2y + f * dy, a3x - f * dx, a3y - f * dy
-                u1, w1, u2, w2, u3, w3 = u1 + dt * a1x, w1 + dt * a1y, u2 + dt * a2x, w2 + dt * a2y, \
-                    u3 + dt * a3x, w3 + dt * a3y
-                x1, y1, x2, y2, x3, y3 = x1 + dt * u1, y1 + dt * w1, x2 + dt * u2, y2 + dt * w2, \
-                    x3 + dt * u3, y3 + dt * w3
-            q[t, 0, 0], q[t, 0, 1], q[t, 1, 0], q[t, 1, 1], q[t, 2, 0], q[t, 2, 1] = x1, y1, x2, y2, x3, y3
-            v[t, 0, 0], v[t, 0, 1], v[t, 1, 0], v[t, 1, 1], v[t, 2, 0], v[t, 2, 1] = u1, w1, u2, w2, u3, w3
-        return q, v
-
-    return run
 
 
 # ----------------------------------------------------------------------------- timing
@@ -95,6 +49,19 @@ def _median_time(fn, repeat):
         fn()
         times.append(time.perf_counter() - t0)
     return pystats.median(times)
+
+
+def time_jax(peer, q, v, steps, repeat) -> dict:
+    """The JAX peer's rows: bare, and with theta1 + the segment MSD at q = 2 on the engine's default lags
+    (segment 5000, sampled every 10 steps of 0.01); each compiled for its step count first."""
+    cfg = ob.MSDConfig()
+    segment, lags = cfg.segment_and_lags(0.1)
+    peer.euler(q, v, 0.01, steps)
+    bare = len(q) * steps / _median_time(lambda: peer.euler(q, v, 0.01, steps), repeat)
+    samples = steps // 10
+    peer.euler_msd(q, v, 0.01, samples, 10, segment, lags)
+    msd = len(q) * samples * 10 / _median_time(lambda: peer.euler_msd(q, v, 0.01, samples, 10, segment, lags), repeat)
+    return {"jax f64 euler": bare, "jax f64 euler msd q=2": msd}
 
 
 def time_engine(q, v, steps, repeat, integrator="euler", precision="f64", observers="off", threads=None,
@@ -201,7 +168,7 @@ def main(args) -> int:
     repeat = min(args.repeat, 2) if args.quick else args.repeat
     min_work = MIN_LAUNCH_WORK // 20 if args.quick else MIN_LAUNCH_WORK
     rows = []
-    numba_run = numba_euler_factory()
+    numba_run, jax_peer = numba_euler_factory(), jax_euler_factory()
     prm = Parameters()
     for n in sizes:
         q, v, _, _ = initial.energy_shell(prm, 0.5, n, seed=1)
@@ -212,8 +179,8 @@ def main(args) -> int:
                 if args.quick and integ != "euler":
                     continue
                 row[f"engine {prec} {integ} off"] = time_engine(q, v, steps, repeat, integ, prec, "off")
-            for obs in ("msd", "msd+bouts+poincare+lyapunov"):
-                if args.quick and obs != "msd":
+            for obs in ("msd", "msd q=2", "msd+bouts+poincare+lyapunov"):
+                if (args.quick and obs == "msd+bouts+poincare+lyapunov") or (obs == "msd q=2" and prec == "f32"):
                     continue
                 row[f"engine {prec} euler {obs}"] = time_engine(q, v, steps, repeat, "euler", prec, obs)
             for obs in ("off", "msd"):  # the alternative schedule, same run (engine.kernels.schedule)
@@ -224,6 +191,8 @@ def main(args) -> int:
         if numba_run is not None:
             numba_run(q[:8].copy(), v[:8].copy(), 0.01, 10)  # compile
             row["numba f64 euler"] = n * steps / _median_time(lambda: numba_run(q.copy(), v.copy(), 0.01, steps), repeat)
+        if jax_peer is not None:
+            row.update(time_jax(jax_peer, q, v, steps, repeat))
         rows.append(row)
     # both cores against one in the steady state: the largest size up to 1e5 (1e8 triangle-steps a launch)
     n_threads = max([n for n in sizes if n <= 100_000] or sizes[:1])
@@ -257,10 +226,14 @@ def format_table(result: dict) -> str:
     for k in keys:
         lines.append(k.ljust(40) + "".join(f"{r.get(k, float('nan')):<13.3g}" for r in rows))
     lines.append("")
-    for peer in ("numpy f64 euler", "numba f64 euler"):
+    for peer in ("numpy f64 euler", "numba f64 euler", "jax f64 euler"):
         if peer in rows[0]:
-            for k in ("engine f64 euler off", "engine f64 euler msd"):
+            for k in ("engine f64 euler off", "engine f64 euler msd", "engine f64 euler msd q=2"):
                 lines.append(f"{k} / {peer}".ljust(50) + "".join(f"{r[k] / r[peer]:<10.2f}" for r in rows))
+    if "jax f64 euler msd q=2" in rows[0]:
+        k = "engine f64 euler msd q=2"
+        lines.append(f"{k} / jax f64 euler msd q=2".ljust(50)
+                     + "".join(f"{r[k] / r['jax f64 euler msd q=2']:<10.2f}" for r in rows))
     for k in ("engine f32 euler off", "engine f32 euler msd"):
         f64 = k.replace("f32", "f64")
         lines.append(f"{k} / {f64}".ljust(50) + "".join(f"{r[k] / r[f64]:<10.2f}" for r in rows))

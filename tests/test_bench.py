@@ -14,11 +14,13 @@ def test_bench_quick_runs_and_writes_json(tmp_path):
     result = json.loads(out_json.read_text())
     row = result["rows"][0]
     assert row["N"] == 512
-    for key in ("engine f64 euler off", "engine f64 euler msd", "engine f32 euler off", "numpy f64 euler",
+    for key in ("engine f64 euler off", "engine f64 euler msd", "engine f64 euler msd q=2", "engine f32 euler off",
+                "numpy f64 euler", "numba f64 euler", "jax f64 euler", "jax f64 euler msd q=2",
                 "engine f64 euler off sequential", "engine f64 euler msd sequential"):
         assert row[key] > 0
     assert "engine f64 euler msd: pipelined / sequential" in out.stdout
     assert "engine f64 euler off / numpy f64 euler" in out.stdout
+    assert "engine f64 euler msd q=2 / jax f64 euler msd q=2" in out.stdout
     assert result["bytes_per_trajectory"]["msd"] < 4096
     assert result["divider_peak"]["f32"] > result["divider_peak"]["f64"] > 0
     assert result["rsqrt_peak"]["f64"] > 0 and result["rsqrt_peak"]["f32"] > 0
@@ -41,3 +43,37 @@ def test_a_reinitialised_taichi_gets_new_kernels():
         keys.append(backend.program_key())
         assert np.isfinite(ens.result().theta).all()
     assert len(set(keys)) == 3
+
+
+def test_the_jax_peer_integrates_the_same_step_and_measures_the_same_msd():
+    """The JAX peer (Jacobi coordinates) against the NumPy peer (Cartesian): the same symplectic Euler
+    step, so after 500 steps the Jacobi vectors agree to 1e-12 (measured 4e-15); with theta1 and the
+    segment MSD on, theta1 and the per-lag sums equal a NumPy loop written from the definition (the
+    signed angle between successive r12, segments restarting every 50 samples) to 1e-12 relative."""
+    from benchmarks.peers import jax_euler_factory, numpy_euler, to_jacobi
+    from engine import Parameters, initial
+
+    peer = jax_euler_factory()
+    q, v, _, _ = initial.energy_shell(Parameters(), 0.5, 64, seed=1)
+    rho, pi = peer.euler(q, v, 0.01, 500)
+    q_ref, v_ref = numpy_euler(q, v, 0.01, 500)
+    np.testing.assert_allclose(rho, to_jacobi(q_ref), rtol=0, atol=1e-12)
+    np.testing.assert_allclose(pi, to_jacobi(v_ref), rtol=0, atol=1e-12)
+
+    stride, segment, lags, samples = 10, 50, [1, 2, 4, 8, 16, 32, 49], 120
+    _, _, theta, sums = peer.euler_msd(q, v, 0.01, samples, stride, segment, lags)
+    x, u = q.copy(), v.copy()
+    expected, origin, tau, ref = np.zeros(len(q)), np.zeros(len(q)), 0, np.zeros((len(q), len(lags)))
+    for _ in range(samples):
+        a = x[:, 0] - x[:, 1]
+        x, u = numpy_euler(x, u, 0.01, stride)
+        b = x[:, 0] - x[:, 1]
+        expected += np.arctan2(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], (a * b).sum(axis=1))
+        tau += 1
+        if tau in lags:
+            ref[:, lags.index(tau)] += (expected - origin) ** 2
+        if tau == segment:
+            origin, tau = expected.copy(), 0
+    np.testing.assert_allclose(theta, expected, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(sums, ref, rtol=1e-12)
+    assert np.abs(expected).max() > 0.01  # the triangles turned: the comparison is not of zeros
