@@ -17,7 +17,8 @@ single-threaded worker processes (``workers=N``), or an existing cluster (``sche
 where a chunk's ensemble stays on its worker.  Chunks are the tasks, results come back as NumPy, and
 only this process writes the store.
 
-The manifest records the wall time of each phase (``phases``: plan, integrate, checkpoint, fit, store)
+The manifest records the wall time of each phase (``phases``: plan, integrate, checkpoint, fit, store;
+fit and store overlap while the row tables are written, each counted for the time it was busy)
 and the checkpoint bytes written; ``wall_s`` is the whole run (summed over resumed sessions).
 """
 from __future__ import annotations
@@ -26,7 +27,9 @@ import os
 import shutil
 import signal
 import socket
+import queue
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -428,15 +431,17 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
                             params=prep.groups.drop(columns=["energy"]),
                             fit=FitConfig(n_boot=study.run.n_boot, seed=study.initial.seed))
     t = clock.add("fit", t)
-    fit_before = clock.spent["fit"]
     manifest.n_excluded, manifest.warnings = excluded_warning(res.status)
     manifest.warnings = manifest.warnings + stats.warnings
     for line in manifest.warnings:
         print(f"threebody: warning: {manifest.ref}: {line}", file=sys.stderr)
     store.write_table(path, "summary", stats.summary)
     store.write_table(path, "trajectories", stats.trajectories)
-    for name in stats.tables_with_rows():  # rows are computed slice by slice of groups as they are written
-        store.write_table(path, name, _timed(stats.rows(name), clock), allow_empty=True)
+    waited = 0.0
+    for name in stats.tables_with_rows():  # rows are fitted slice by slice of groups while the last is written
+        rows = Ahead(_timed(stats.rows(name), clock))
+        store.write_table(path, name, rows, allow_empty=True)
+        waited += rows.waited
     for c in (c for c in cfg if c.drains):
         table = c.drained_table(drained.get(c.name, []), prep, params, it.sample_dt)
         if table is not None:
@@ -444,7 +449,7 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
     for name, n in dropped.items():
         setattr(manifest, f"{name}_dropped", n)
     clock.add("store", t)
-    clock.spent["store"] -= clock.spent["fit"] - fit_before  # row computation is fitting, not storing
+    clock.spent["store"] -= waited  # the writer's own time: the two phases overlap, each is counted busy
     manifest.status, manifest.progress, manifest.finished = "complete", 1.0, time.strftime("%Y-%m-%dT%H:%M:%S")
     manifest.phases, manifest.wall_s = clock.spent, wall()
     store.write_manifest(path, manifest)
@@ -465,6 +470,56 @@ def excluded_warning(status: np.ndarray) -> tuple[int, list[str]]:
         if n:
             lines.append(f"{n} {bit.name}: {bit.message}")
     return int(bad.sum()), lines
+
+
+class Ahead:
+    """Iterate ``parts`` computed ``depth`` ahead in a worker thread: the rows of the next slice of
+    groups are fitted while this one is written (NumPy's array loops and Arrow's Parquet encoding
+    release the GIL, so the two use both cores).  ``waited`` is the time the consumer spent waiting
+    for a part; an exception of the producer is raised in the consumer, and a consumer that stops
+    early stops the producer."""
+
+    _DONE = object()
+
+    def __init__(self, parts, depth: int = 2):
+        self.parts, self.depth, self.waited = parts, depth, 0.0
+
+    def __iter__(self):
+        items, stop = queue.Queue(self.depth), threading.Event()
+
+        def put(item) -> bool:  # False once the consumer has stopped
+            while not stop.is_set():
+                try:
+                    items.put(item, timeout=0.1)
+                    return True
+                except queue.Full:
+                    pass
+            return False
+
+        def produce():
+            try:
+                for part in self.parts:
+                    if not put(part):
+                        return
+                put(self._DONE)
+            except BaseException as e:  # handed to the consumer, raised there
+                put(e)
+
+        worker = threading.Thread(target=produce, name="fit-ahead", daemon=True)
+        worker.start()
+        try:
+            while True:
+                t = time.time()
+                item = items.get()
+                self.waited += time.time() - t
+                if item is self._DONE:
+                    return
+                if isinstance(item, BaseException):
+                    raise item
+                yield item
+        finally:
+            stop.set()
+            worker.join()
 
 
 def _timed(parts, clock: _Clock):

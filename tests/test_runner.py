@@ -512,3 +512,41 @@ def test_sigterm_and_sighup_save_and_the_printed_command_resumes(reference_run, 
     path = Path(out.stdout.strip().splitlines()[-1])
     assert path == manifests[0].parent
     pd.testing.assert_frame_equal(read_summary(path), read_summary(ref_path))
+
+
+def test_rows_fitted_ahead_of_the_writer_keep_their_order_and_their_errors():
+    """runner.Ahead: the parts come in the producer's order, the producer runs ahead while the consumer
+    works (its parts are made during the consumer's time), an error in the producer is raised in the
+    consumer, and a consumer that stops early stops the producer (no thread left blocked)."""
+    import threading
+    import time
+
+    from engine.runner import Ahead
+
+    made = []
+
+    def slow_parts(n):
+        for i in range(n):
+            time.sleep(0.02)
+            made.append(i)
+            yield i
+
+    ahead = Ahead(slow_parts(10))
+    seen = []
+    for part in ahead:
+        time.sleep(0.02)  # the writer's own work, while the next part is made
+        seen.append(part)
+    assert seen == list(range(10)) and ahead.waited < 10 * 0.02
+
+    def failing():
+        yield 1
+        raise ValueError("fit failed")
+
+    with pytest.raises(ValueError, match="fit failed"):
+        list(Ahead(failing()))
+    before = threading.active_count()
+    for part in Ahead(slow_parts(100), depth=1):
+        if part == 2:
+            break
+    assert threading.active_count() == before
+    assert len(made) - 10 <= 3 + 1 + 1  # three taken, one queued, one in hand when the consumer stopped
