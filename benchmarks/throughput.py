@@ -8,8 +8,9 @@ symplectic Euler in f64 with no statistics -- the engine's "observers off" row s
 and tracks E, L, P at every sample point, so the comparison favours the peers.  JAX also runs with
 theta1 and the segment MSD at q = 2 (``jax f64 euler msd q=2``), beside the engine asked for the same
 (``engine f64 euler msd q=2``: moments = [2.0]), the work of a map.
-The "sequential" rows run the engine with its lanes stepped one after another instead of the default
-pipelined schedule (engine.kernels.schedule), the alternative measured beside it.
+The rows without a schedule are what a user gets (on the CPU, the schedule measured faster on this
+machine, engine.calibration); the "pipelined" and "sequential" rows name the lane schedule
+(engine.kernels.schedule), the two alternatives measured beside each other.
 Each timing is warmed up first and repeated; the median is reported.
 """
 from __future__ import annotations
@@ -183,9 +184,10 @@ def main(args) -> int:
                 if (args.quick and obs == "msd+bouts+poincare+lyapunov") or (obs == "msd q=2" and prec == "f32"):
                     continue
                 row[f"engine {prec} euler {obs}"] = time_engine(q, v, steps, repeat, "euler", prec, obs)
-            for obs in ("off", "msd"):  # the alternative schedule, same run (engine.kernels.schedule)
-                row[f"engine {prec} euler {obs} sequential"] = time_engine(q, v, steps, repeat, "euler", prec, obs,
-                                                                           schedule="sequential")
+            for obs in ("off", "msd"):  # both schedules by name, same run (engine.kernels.schedule)
+                for schedule in ("pipelined", "sequential"):
+                    row[f"engine {prec} euler {obs} {schedule}"] = time_engine(q, v, steps, repeat, "euler", prec, obs,
+                                                                               schedule=schedule)
         np_steps = max(10, min(steps, int(2e7 / n)))
         row["numpy f64 euler"] = n * np_steps / _median_time(lambda: numpy_euler(q, v, 0.01, np_steps), repeat)
         if numba_run is not None:
@@ -240,7 +242,7 @@ def format_table(result: dict) -> str:
     for k in ("engine f64 euler off", "engine f64 euler msd", "engine f32 euler off", "engine f32 euler msd"):
         if f"{k} sequential" in rows[0]:
             lines.append(f"{k}: pipelined / sequential".ljust(50)
-                         + "".join(f"{r[k] / r[k + ' sequential']:<10.2f}" for r in rows))
+                         + "".join(f"{r[k + ' pipelined'] / r[k + ' sequential']:<10.2f}" for r in rows))
     for energy, row in result.get("precision", {}).items():
         a64, a32 = row["f64"], row["f32"]
         lines.append(f"alpha at E = {energy}: f64 {a64[0]:.3f} [{a64[1]:.3f}, {a64[2]:.3f}], f32 {a32[0]:.3f} "

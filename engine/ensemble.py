@@ -79,7 +79,9 @@ class Ensemble:
     lanes: trajectories per outer-loop iteration (compile-time; default 16 on CPU, 1 on GPU).
     schedule: the order of the lanes' steps (engine.kernels.schedule): ``pipelined`` interleaves the two
         halves of the lanes, ``sequential`` steps them in turn; the numbers are the same to the bit.
-        None: pipelined for an even number of lanes, else sequential.
+        None: on the CPU, the one measured faster on this machine for the precision, integrator,
+        lanes and threads (engine.calibration: measured once for an ensemble of 16384 trajectories or
+        more, then cached; pipelined before that), sequential for an odd number of lanes and on a GPU.
     block_dim: GPU threads per block.  (On the CPU, Taichi 1.7.4 hands each thread 512 outer iterations
         at a time whatever loop_config says -- measured; :func:`spread_factor` works around it.)
     seed: of the Lyapunov shadow's random direction.
@@ -108,6 +110,10 @@ class Ensemble:
         self.diag_every = int(diag_every)
         lanes = int(lanes) if lanes is not None else default_lanes(self.arch)
         _positive("lanes", lanes, integer=True)
+        if schedule is None and self.arch == "cpu" and lanes >= 2 and lanes % 2 == 0:
+            from .calibration import fastest_schedule
+
+            schedule = fastest_schedule(precision, integrator, lanes, threads, q.shape[0])
         self.schedule = resolve_schedule(schedule, lanes)
         if not isinstance(observe, Observers):
             observe = (observe if observe is not None else ObserveConfig(msd=None)).build(self.sample_dt, params)

@@ -380,3 +380,33 @@ def test_momentum_drift_is_flagged_and_excluded(paper):
     turning = simulate(spin, 0.5 * np.stack([-spin[..., 1], spin[..., 0]], axis=-1), dt=0.01, duration=100.0)
     assert turning.status[0] == 0 and abs(model.angular_momentum(paper, spin, 0.5 * np.stack(
         [-spin[..., 1], spin[..., 0]], axis=-1))[0]) > 0.1
+
+
+def test_an_unnamed_schedule_is_the_one_measured_faster_here(tmp_path, monkeypatch):
+    """engine.calibration: a CPU ensemble that names no schedule and is large enough to matter times both
+    schedules once, keeps the faster in the cache file with both speeds, and later ensembles (of any
+    size) take the cached answer without measuring; a small ensemble before any measurement gets
+    pipelined.  A cached answer is obeyed whichever it is (the schedules give the same bits)."""
+    import json
+
+    from engine import calibration
+
+    monkeypatch.setenv("THREEBODY_CACHE", str(tmp_path))
+    monkeypatch.setattr(calibration, "CALIBRATION_TRAJECTORIES", 2048)
+    monkeypatch.setattr(calibration, "WORTH_CALIBRATING", 4096)
+    monkeypatch.setattr(calibration, "CALIBRATION_STEPS", 100)
+    prm = Parameters()
+    small = np.repeat(initial.normal_modes(prm, [[1.3, 1.3, 1.3]], [[0.0, np.pi / 8, 0.0]])[0], 64, axis=0)
+    assert Ensemble(prm, small, np.zeros_like(small), dt=0.01).schedule == "pipelined"
+    assert not calibration.cache_file().exists()
+    big = np.repeat(small[:1], 4096, axis=0)
+    chosen = Ensemble(prm, big, np.zeros_like(big), dt=0.01).schedule
+    (entry,) = json.loads(calibration.cache_file().read_text()).values()
+    assert entry["schedule"] == chosen == max(entry["steps_per_s"], key=entry["steps_per_s"].get)
+    assert set(entry["steps_per_s"]) == {"pipelined", "sequential"} and min(entry["steps_per_s"].values()) > 0
+    other = {"pipelined": "sequential", "sequential": "pipelined"}[chosen]
+    key = next(iter(json.loads(calibration.cache_file().read_text())))
+    calibration.cache_file().write_text(json.dumps({key: dict(entry, schedule=other)}))
+    monkeypatch.setattr(calibration, "measure", lambda *a: pytest.fail("measured again despite the cache"))
+    assert Ensemble(prm, small, np.zeros_like(small), dt=0.01).schedule == other
+    assert Ensemble(prm, big, np.zeros_like(big), dt=0.01, schedule=chosen).schedule == chosen  # a named one stands

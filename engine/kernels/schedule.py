@@ -24,7 +24,9 @@ pipes.
   sample stride of 1.
 
 Both schedules do the same operations in the same order for every trajectory, so they give the same
-numbers to the bit (tests/test_kernel.py).  ``pipelined`` needs an even number of lanes; on a GPU
+numbers to the bit (tests/test_kernel.py).  Which one is faster depends on the CPU (pipelined 1.5x
+faster on one AMD EPYC VM, sequential 1.3x faster on another): an ensemble that names none gets the one
+measured faster on its machine (engine.calibration).  ``pipelined`` needs an even number of lanes; on a GPU
 (one lane per thread, latency hidden by other warps) the schedule is ``sequential``.
 """
 import taichi as ti
@@ -34,7 +36,8 @@ SCHEDULES = ("pipelined", "sequential")
 
 def resolve_schedule(schedule: str | None, lanes: int) -> str:
     """The schedule to run: ``schedule`` checked against ``lanes``, or, for None, ``pipelined`` where the
-    lanes split into two halves and ``sequential`` where they do not."""
+    lanes split into two halves and ``sequential`` where they do not (the ensemble asks
+    engine.calibration first on the CPU)."""
     if schedule is None:
         return "pipelined" if lanes >= 2 and lanes % 2 == 0 else "sequential"
     if schedule not in SCHEDULES:

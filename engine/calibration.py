@@ -1,0 +1,124 @@
+"""Which lane schedule (engine.kernels.schedule) is faster on this CPU: measured once, then cached.
+
+The two schedules give the same numbers to the bit, but not the same speed, and which one wins depends
+on the CPU: on the 2-core AMD EPYC of 2026-12-15 interleaving the lanes (``pipelined``) took the bare f64
+Euler step from 3.4e8 to 5.2e8 steps/s; on the 2-core AMD EPYC (family 25) of 2026-12-20 the same kernel
+ran at 1.9-2.7e8 pipelined and 3.0-3.6e8 ``sequential`` (benchmarks/RESULTS.md).  So a large CPU
+ensemble that does not name its schedule gets the one measured faster here: :func:`fastest_schedule`
+times both on :data:`CALIBRATION_TRAJECTORIES` bare trajectories (no observers; best of
+:data:`CALIBRATION_REPEATS` launches of :data:`CALIBRATION_STEPS` steps each) per precision, integrator,
+lane count and thread count, and keeps the answer in ``schedules.json`` under the cache directory
+(``$THREEBODY_CACHE``, else ``$XDG_CACHE_HOME/threebody``, else ``~/.cache/threebody``), keyed by the
+machine (its signature, model name, and CPU family, model and stepping).  Delete the file to measure
+again (after moving the cache between machines, say); ``threebody bench`` always times both.
+"""
+from __future__ import annotations
+
+import json
+import os
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import machine
+
+CALIBRATION_TRAJECTORIES = 1 << 14
+"""Trajectories of the calibration launches (1024 outer iterations of 16 lanes: both threads busy)."""
+CALIBRATION_STEPS = 1000
+CALIBRATION_REPEATS = 3
+WORTH_CALIBRATING = 1 << 14
+"""Ensembles of fewer trajectories take the cached answer if there is one and ``pipelined`` otherwise:
+they finish in well under the second a calibration costs (two kernel compilations and six launches)."""
+
+
+def cache_file() -> Path:
+    root = os.environ.get("THREEBODY_CACHE")
+    if root:
+        return Path(root) / "schedules.json"
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "threebody" / "schedules.json"
+
+
+def _cpu_identity() -> str:
+    """CPU family, model and stepping from /proc/cpuinfo (where there is one): a VM's model name is
+    often only "AMD EPYC", and two generations behind it schedule differently."""
+    fields = {}
+    try:
+        for line in Path("/proc/cpuinfo").read_text(errors="replace").splitlines():
+            key, _, value = line.partition(":")
+            key = key.strip().lower()
+            if key in ("cpu family", "model", "stepping", "cpu part", "cpu variant") and key not in fields:
+                fields[key] = value.strip()
+            if not line.strip() and fields:
+                break
+    except OSError:
+        pass
+    return "-".join(f"{k}={v}" for k, v in sorted(fields.items())) or platform.processor()
+
+
+def machine_key() -> str:
+    return f"{machine.signature()}|{machine.description()}|{_cpu_identity()}"
+
+
+def _read(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, ValueError):
+        return {}
+
+
+def _write(path: Path, table: dict) -> None:
+    """Atomically (a temporary file renamed): two processes calibrating at once leave one whole file."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f".{path.name}.{os.getpid()}")
+        tmp.write_text(json.dumps(table, indent=2, sort_keys=True) + "\n")
+        os.replace(tmp, path)
+    except OSError:  # a read-only home: the answer is used, not kept
+        pass
+
+
+def measure(precision: str, integrator: str, lanes: int, threads: int | None) -> dict[str, float]:
+    """Bare steps/s of each schedule on this machine (the same initial states for both)."""
+    from .ensemble import Ensemble
+    from .kernels.schedule import SCHEDULES
+    from .model import Parameters
+    from . import initial
+
+    params = Parameters()
+    amplitude = np.full((CALIBRATION_TRAJECTORIES, 3), 1.3)
+    phases = np.zeros((CALIBRATION_TRAJECTORIES, 3))
+    phases[:, 1] = np.linspace(0.0, np.pi, CALIBRATION_TRAJECTORIES)
+    q, v = initial.normal_modes(params, amplitude, phases)
+    speed = {}
+    for schedule in SCHEDULES:
+        ens = Ensemble(params, q, v, dt=0.01, integrator=integrator, precision=precision, lanes=lanes,
+                       threads=threads, schedule=schedule)
+        ens.advance(10)  # compile and warm up
+        best = np.inf
+        for _ in range(CALIBRATION_REPEATS):
+            t = time.perf_counter()
+            ens.advance(CALIBRATION_STEPS)
+            best = min(best, time.perf_counter() - t)
+        speed[schedule] = CALIBRATION_TRAJECTORIES * CALIBRATION_STEPS / best
+    return speed
+
+
+def fastest_schedule(precision: str, integrator: str, lanes: int, threads: int | None, n_trajectories: int) -> str:
+    """The schedule measured faster on this machine for these settings (cached), measuring it first for
+    an ensemble of at least :data:`WORTH_CALIBRATING` trajectories; ``pipelined`` for a smaller one
+    before any measurement."""
+    path, key = cache_file(), f"{machine_key()}|{precision}|{integrator}|lanes={lanes}|threads={threads or 'all'}"
+    known = _read(path).get(key)
+    if known:
+        return known["schedule"]
+    if n_trajectories < WORTH_CALIBRATING:
+        return "pipelined"
+    speed = measure(precision, integrator, lanes, threads)
+    choice = max(speed, key=speed.get)
+    table = _read(path)
+    table[key] = {"schedule": choice, "steps_per_s": speed, "measured": time.strftime("%Y-%m-%dT%H:%M:%S")}
+    _write(path, table)
+    return choice
