@@ -317,9 +317,16 @@ def atomic_write_json(path: Path, obj) -> None:
     atomic_write_bytes(path, json.dumps(obj, indent=2, sort_keys=True, default=str).encode())
 
 
+ROW_GROUP_ROWS = 1 << 16
+"""Rows per Parquet row group at most: the dashboard reads one group's rows with a filter on ``group``,
+which decodes only the row groups whose statistics can hold it, so a million-row summary or
+trajectories table is not decoded whole for one group page (benchmarks/row_groups.py)."""
+
+
 def atomic_write_parquet(path: Path, parts) -> None:
-    """Write a DataFrame, or an iterable of DataFrames with one schema (one row group each, so a large
-    table never needs to be in memory at once), to ``path`` atomically."""
+    """Write a DataFrame, or an iterable of DataFrames with one schema (a part of at most
+    :data:`ROW_GROUP_ROWS` rows is one row group, a larger one is split; a large table never needs to be
+    in memory at once), to ``path`` atomically."""
     parts = [parts] if isinstance(parts, pd.DataFrame) else parts
     with _atomic(path) as tmp:
         writer = None
@@ -328,7 +335,7 @@ def atomic_write_parquet(path: Path, parts) -> None:
                 table = pa.Table.from_pandas(df, preserve_index=False)
                 if writer is None:
                     writer = pq.ParquetWriter(tmp, table.schema, compression="zstd")
-                writer.write_table(table.cast(writer.schema))
+                writer.write_table(table.cast(writer.schema), row_group_size=ROW_GROUP_ROWS)
             if writer is None:
                 raise StoreError(f"{path.name}: nothing to write")
         finally:
