@@ -1,8 +1,8 @@
 """What a user would write instead of the engine, timed beside it by ``threebody bench``.
 
 All are symplectic Euler in f64 for three unit masses joined by springs of unit stiffness and rest
-length 2 (the paper's parameters), the same arithmetic per spring as the engine's step:
-f = L / r - 1, v += dt a, then q += dt v.  Arrays of initial states are (N, 3, 2) as the engine takes them.
+length 2 (the paper's parameters): per spring f = L / r - 1, then v += dt a and q += dt v.  The NumPy and
+Numba peers do the engine's Cartesian arithmetic; the JAX peer the same step in Jacobi coordinates.  Arrays of initial states are (N, 3, 2) as the engine takes them.
 
 * :func:`numpy_euler`: NumPy vectorised over the N triangles, one Python iteration per step.
 * :func:`numba_euler_factory`: ``numba.njit(parallel=True)``, one triangle per ``prange`` iteration with

@@ -660,13 +660,17 @@ MSD_BAND_Z = 1.96
 """The MSD band is the group mean +- this many standard errors over its replicas (95% for a normal mean)."""
 
 
+BAND_FILLS = {"segments": "rgba(31,119,180,0.2)", "multitau": "rgba(255,127,14,0.2)"}
+"""Fill of each estimator's band over replicas (translucent blue and orange)."""
+
+
 def _msd_band(fig: go.Figure, df: pd.DataFrame, estimator: str) -> None:
     """The 95% band of one estimator's MSD over the group's replicas (msd +- MSD_BAND_Z standard errors,
     the lower edge kept above zero on the log axis: at 1% of the MSD where the band would cross it)."""
     se = df.msd_se.fillna(0.0)
     upper, lower = df.msd + MSD_BAND_Z * se, (df.msd - MSD_BAND_Z * se).clip(lower=0.01 * df.msd)
     fig.add_trace(go.Scatter(x=np.concatenate([df.lag, df.lag[::-1]]), y=np.concatenate([upper, lower[::-1]]),
-                             fill="toself", mode="lines", line=dict(width=0), fillcolor="rgba(31,119,180,0.2)",
+                             fill="toself", mode="lines", line=dict(width=0), fillcolor=BAND_FILLS.get(estimator, BAND_FILLS["segments"]),
                              name=f"95% band over replicas ({estimator})", hoverinfo="skip"))
 
 

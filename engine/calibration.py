@@ -9,14 +9,14 @@ times both on :data:`CALIBRATION_TRAJECTORIES` bare trajectories (no observers; 
 :data:`CALIBRATION_REPEATS` launches of :data:`CALIBRATION_STEPS` steps each) per precision, integrator,
 lane count and thread count, and keeps the answer in ``schedules.json`` under the cache directory
 (``$THREEBODY_CACHE``, else ``$XDG_CACHE_HOME/threebody``, else ``~/.cache/threebody``), keyed by the
-machine (its signature, model name, and CPU family, model and stepping).  Delete the file to measure
+machine and the code (:func:`machine_key`).  Delete the file to measure
 again (after moving the cache between machines, say); ``threebody bench`` always times both.
 """
 from __future__ import annotations
 
 import json
 import os
-import platform
+import threading
 import time
 from pathlib import Path
 
@@ -41,25 +41,15 @@ def cache_file() -> Path:
     return (Path(xdg) if xdg else Path.home() / ".cache") / "threebody" / "schedules.json"
 
 
-def _cpu_identity() -> str:
-    """CPU family, model and stepping from /proc/cpuinfo (where there is one): a VM's model name is
-    often only "AMD EPYC", and two generations behind it schedule differently."""
-    fields = {}
-    try:
-        for line in Path("/proc/cpuinfo").read_text(errors="replace").splitlines():
-            key, _, value = line.partition(":")
-            key = key.strip().lower()
-            if key in ("cpu family", "model", "stepping", "cpu part", "cpu variant") and key not in fields:
-                fields[key] = value.strip()
-            if not line.strip() and fields:
-                break
-    except OSError:
-        pass
-    return "-".join(f"{k}={v}" for k, v in sorted(fields.items())) or platform.processor()
-
-
 def machine_key() -> str:
-    return f"{machine.signature()}|{machine.description()}|{_cpu_identity()}"
+    """What a cached answer belongs to: the machine (signature, model name, CPU family, model and
+    stepping, core count) and the code that was timed (threebody and Taichi versions)."""
+    import taichi
+
+    from . import __version__
+
+    return (f"{machine.signature()}|{machine.description()}|{machine.cpu_identity()}|cores={os.cpu_count()}"
+            f"|threebody {__version__}|taichi {taichi.__version__}")
 
 
 def _read(path: Path) -> dict:
@@ -73,7 +63,7 @@ def _write(path: Path, table: dict) -> None:
     """Atomically (a temporary file renamed): two processes calibrating at once leave one whole file."""
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.{os.getpid()}")
+        tmp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}")
         tmp.write_text(json.dumps(table, indent=2, sort_keys=True) + "\n")
         os.replace(tmp, path)
     except OSError:  # a read-only home: the answer is used, not kept
@@ -111,8 +101,10 @@ def fastest_schedule(precision: str, integrator: str, lanes: int, threads: int |
     an ensemble of at least :data:`WORTH_CALIBRATING` trajectories; ``pipelined`` for a smaller one
     before any measurement."""
     path, key = cache_file(), f"{machine_key()}|{precision}|{integrator}|lanes={lanes}|threads={threads or 'all'}"
+    from .kernels.schedule import SCHEDULES
+
     known = _read(path).get(key)
-    if known:
+    if isinstance(known, dict) and known.get("schedule") in SCHEDULES:
         return known["schedule"]
     if n_trajectories < WORTH_CALIBRATING:
         return "pipelined"

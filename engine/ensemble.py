@@ -110,7 +110,8 @@ class Ensemble:
         self.diag_every = int(diag_every)
         lanes = int(lanes) if lanes is not None else default_lanes(self.arch)
         _positive("lanes", lanes, integer=True)
-        if schedule is None and self.arch == "cpu" and lanes >= 2 and lanes % 2 == 0:
+        # only where the CPU was asked for: the calibration's ensembles then run on the same Taichi settings
+        if schedule is None and integration.arch == "cpu" and lanes >= 2 and lanes % 2 == 0:
             from .calibration import fastest_schedule
 
             schedule = fastest_schedule(precision, integrator, lanes, threads, q.shape[0])

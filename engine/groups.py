@@ -28,7 +28,8 @@ def unique_rows(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     Each column is factorised (pandas' hash table, linear time) and the codes are combined column by
     column, re-factorised after each so they stay below the row count; sorted factorisation keeps the
-    lexicographic order.  -0.0 counts as 0.0 and NaN as one value, as in np.unique.  A million rows
+    lexicographic order.  For finite rows it is np.unique's answer (tested); -0.0 counts as 0.0 (np.unique
+    returns -0.0 where such a row came first) and NaN as one value (np.unique keeps NaN rows apart).  A million rows
     of six columns take ~0.3 s, against ~5 s for np.unique's row sort."""
     values = np.asarray(values, dtype=float) + 0.0  # -0.0 + 0.0 is 0.0
     code = np.zeros(values.shape[0], np.int64)

@@ -64,6 +64,25 @@ def signature() -> str:
     return f"{platform.machine().lower()}-{vector_level()}-numpy:{numpy_simd()}"
 
 
+def cpu_identity() -> str:
+    """CPU family, model and stepping (x86) or part and variant (ARM) from /proc/cpuinfo, where there is
+    one: a VM's model name is often only "AMD EPYC", and two generations behind it differ in speed."""
+    wanted = ("cpu family", "model", "stepping", "cpu part", "cpu variant")
+    fields = {}
+    try:
+        lines = Path("/proc/cpuinfo").read_text(errors="replace").splitlines()
+    except OSError:
+        lines = []
+    for line in lines:
+        if not line.strip() and fields:  # the first processor's block is enough
+            break
+        key, _, value = line.partition(":")
+        key = key.strip().lower()
+        if key in wanted and key not in fields:
+            fields[key] = value.strip()
+    return "-".join(f"{k}={v}" for k, v in sorted(fields.items())) or platform.processor() or "unknown"
+
+
 def description() -> str:
     """The CPU's model name, for people (not part of the signature: two models of one type agree)."""
     return _cpuinfo()[0] or platform.processor() or platform.machine()

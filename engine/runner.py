@@ -23,11 +23,12 @@ and the checkpoint bytes written; ``wall_s`` is the whole run (summed over resum
 """
 from __future__ import annotations
 
+import contextlib
 import os
+import queue
 import shutil
 import signal
 import socket
-import queue
 import sys
 import threading
 import time
@@ -440,7 +441,8 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
     waited = 0.0
     for name in stats.tables_with_rows():  # rows are fitted slice by slice of groups while the last is written
         rows = Ahead(_timed(stats.rows(name), clock))
-        store.write_table(path, name, rows, allow_empty=True)
+        with contextlib.closing(iter(rows)) as parts:  # a failed write stops the producer at once
+            store.write_table(path, name, parts, allow_empty=True)
         waited += rows.waited
     for c in (c for c in cfg if c.drains):
         table = c.drained_table(drained.get(c.name, []), prep, params, it.sample_dt)
@@ -509,9 +511,9 @@ class Ahead:
         worker.start()
         try:
             while True:
-                t = time.time()
+                t = time.perf_counter()
                 item = items.get()
-                self.waited += time.time() - t
+                self.waited += time.perf_counter() - t
                 if item is self._DONE:
                     return
                 if isinstance(item, BaseException):

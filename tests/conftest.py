@@ -1,6 +1,12 @@
-"""Shared fixtures: the paper's parameters and a seeded generator."""
+"""Shared fixtures: the paper's parameters and a seeded generator.  The tests keep their schedule
+calibrations (engine.calibration) in a cache of their own, not the user's."""
+import os
+import tempfile
+
 import numpy as np
 import pytest
+
+os.environ.setdefault("THREEBODY_CACHE", tempfile.mkdtemp(prefix="threebody-test-cache-"))
 
 from engine import Parameters
 

@@ -386,7 +386,8 @@ def test_an_unnamed_schedule_is_the_one_measured_faster_here(tmp_path, monkeypat
     """engine.calibration: a CPU ensemble that names no schedule and is large enough to matter times both
     schedules once, keeps the faster in the cache file with both speeds, and later ensembles (of any
     size) take the cached answer without measuring; a small ensemble before any measurement gets
-    pipelined.  A cached answer is obeyed whichever it is (the schedules give the same bits)."""
+    pipelined.  A cached answer is obeyed whichever it is (the schedules give the same bits); a damaged
+    one is measured again."""
     import json
 
     from engine import calibration
@@ -410,3 +411,6 @@ def test_an_unnamed_schedule_is_the_one_measured_faster_here(tmp_path, monkeypat
     monkeypatch.setattr(calibration, "measure", lambda *a: pytest.fail("measured again despite the cache"))
     assert Ensemble(prm, small, np.zeros_like(small), dt=0.01).schedule == other
     assert Ensemble(prm, big, np.zeros_like(big), dt=0.01, schedule=chosen).schedule == chosen  # a named one stands
+    calibration.cache_file().write_text(json.dumps({key: {"schedule": "bogus"}}))  # a damaged entry is measured again
+    monkeypatch.setattr(calibration, "measure", lambda *a: {"pipelined": 1.0, "sequential": 2.0})
+    assert Ensemble(prm, big, np.zeros_like(big), dt=0.01).schedule == "sequential"

@@ -17,8 +17,9 @@ a *runtime* loop over the lanes, innermost: LLVM's loop vectoriser turns it into
 trajectories (4 doubles or 8 floats per AVX2 instruction), which unrolled per-lane code does not get
 (the SLP vectoriser packs such code two-wide at best; benchmarks/RESULTS.md has the comparison).  The
 steps between two sample points run in the order engine.kernels.schedule gives: on the CPU the two
-halves of the lanes are interleaved, one half's divisions beside the other half's arithmetic.  On a
-GPU ``lanes`` is 1 and the loop disappears.
+halves of the lanes interleaved (one half's divisions beside the other half's arithmetic) or in turn,
+whichever engine.calibration measured faster on the machine.  On a GPU ``lanes`` is 1 and the loop
+disappears.
 
 Taichi 1.7.4's CPU runtime hands a thread blocks of 512 outer iterations whatever ``block_dim`` says,
 so an ensemble of fewer than 512 x threads iterations would run on one core.  ``advance`` therefore

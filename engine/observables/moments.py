@@ -166,6 +166,8 @@ class MomentsReadout(Readout):
                                   "or run longer")
             return out
         msd = m.sums[:, :, list(m.moments).index(2.0)] if fits else None
+        inside = np.flatnonzero((m.lags >= lo) & (m.lags <= hi) & (m.counts > 0))
+        resampled = np.array([j for j, q in enumerate(m.moments) if msd is None or q != 2.0], dtype=np.int64)
 
         def fit_slice(sel):  # writes only its own groups' entries of out
             z = analysis.zeta(m.lags, self.means(groups, sel), self.window)  # (g, n_q)
@@ -177,13 +179,21 @@ class MomentsReadout(Readout):
                 at = sel.start + finite
                 out["zeta_slope_low"][at], out["zeta_slope_high"][at], out["zeta_q_c"][at] = b.slope_low, b.slope_high, b.q_c
             for where, members in groups.blocks(sel):
-                z_lo, z_hi = analysis.zeta_intervals(m.lags, m.sums[members], m.counts, self.window, fit.n_boot, fit.seed)
-                for k, name in enumerate(zetas):
-                    out[name + "_lo"][where], out[name + "_hi"][where] = z_lo[:, k], z_hi[:, k]
                 if msd is not None:
                     f = analysis.fit_msd_groups(m.lags, msd[members], m.counts, self.window, fit.n_boot, fit.seed)
                     for c, field in fits.items():
                         out[c][where] = getattr(f, field)
+                if members.shape[1] < 2 or fit.n_boot <= 0:
+                    continue  # nothing to resample: the intervals stay NaN
+                if msd is not None:  # zeta(2) is alpha: the same resamples and the same fit give its interval
+                    out[zeta_column(2.0) + "_lo"][where] = out["alpha_lo"][where]
+                    out[zeta_column(2.0) + "_hi"][where] = out["alpha_hi"][where]
+                if resampled.size:  # only the window's lags and the other orders are gathered
+                    sums = m.sums[members[:, :, None, None], inside[None, None, :, None], resampled[None, None, None, :]]
+                    z_lo, z_hi = analysis.zeta_intervals(m.lags[inside], sums, m.counts[inside], self.window,
+                                                         fit.n_boot, fit.seed)
+                    for k, j in enumerate(resampled):
+                        out[zetas[j] + "_lo"][where], out[zetas[j] + "_hi"][where] = z_lo[:, k], z_hi[:, k]
 
         groups.each_slice(fit_slice)
         if msd is not None and groups.has_members.all():

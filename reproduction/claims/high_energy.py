@@ -100,8 +100,8 @@ def alpha_below(msd: pd.DataFrame, scale: pd.Series) -> pd.Series:
     for g, df in seg.groupby("group"):
         tau = scale.get(g, np.nan)
         lo, hi = max(SHORTEST_LAG, tau * BELOW_SCALE[0]), tau * BELOW_SCALE[1]
-        sel = df[(df.lag >= lo) & (df.lag <= hi) & (df.S_2 > 0)]
-        out[g] = (float(np.polyfit(np.log(sel.lag), np.log(sel.S_2), 1)[0])
+        sel = df[(df.lag >= lo) & (df.lag <= hi) & (df.msd > 0)]
+        out[g] = (float(np.polyfit(np.log(sel.lag), np.log(sel.msd), 1)[0])
                   if hi / lo >= MIN_SPAN and len(sel) >= 3 else np.nan)
     return pd.Series(out)
 

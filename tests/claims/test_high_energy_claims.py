@@ -39,11 +39,11 @@ def test_secular_claim_measures_the_time_scale_the_kinds_and_alpha_below_it():
     traj = pd.DataFrame({"group": range(12), "energy": energies, "lyapunov": lam, "status": 0})
     lags = np.geomspace(1, 5000, 40)
     msd = pd.concat([pd.DataFrame({"group": g, "estimator": "segments", "lag": lags,
-                                   "S_2": lags ** 2 if g >= 6 else lags}) for g in range(12)])
+                                   "msd": lags ** 2 if g >= 6 else lags}) for g in range(12)])
     claim = high_energy.secular_claim(summary, traj, msd, duration)
     assert claim.verdict == AGREES
     assert "E = 10: tau 20," in claim.ours and "alpha below tau n/a" in claim.ours
     assert "E = 10000: tau 1e+03, kinds regular 17% / reversing 17% / chaotic 67%, alpha below tau 2.000 (6)" in claim.ours
-    diffusive = msd.assign(S_2=msd.lag)
+    diffusive = msd.assign(msd=msd.lag)
     assert high_energy.secular_claim(summary, traj, diffusive, duration).verdict == DISAGREES
     assert high_energy.secular_claim(pd.DataFrame(), traj, msd, duration).verdict == NO_DATA
