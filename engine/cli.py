@@ -9,6 +9,7 @@ import argparse
 import contextlib
 import io
 import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -121,10 +122,26 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--out", metavar="FILE", help="write to FILE instead of standard output")
 
     d = sub.add_parser("dashboard", help="open the Dash dashboard on the store",
-                       description="Serve the dashboard (reads only the store).")
+                       description="Serve the dashboard on the store, with a worker beside it that runs the "
+                       "requests made from the page (engine.service).")
     store_arg(d)
     d.add_argument("--host", default="127.0.0.1", help="interface to listen on (default 127.0.0.1)")
     d.add_argument("--port", type=_bounded(1, 65535), default=8050, help="port (default 8050)")
+    d.add_argument("--no-worker", action="store_true", help="start no worker: requests wait for `threebody serve`")
+
+    sv = sub.add_parser("serve", help="run the requests queued in the store (the dashboard's worker)",
+                        description="Run the store's requests one at a time in this process, Taichi kept "
+                        "initialised (engine.service), until Ctrl-C or SIGTERM (a running request is saved "
+                        "and resumed by the next worker).")
+    store_arg(sv)
+    sv.add_argument("--once", action="store_true", help="stop when the queue is empty")
+
+    sb = sub.add_parser("submit", help="queue a study file as a request for the worker",
+                        description="Validate a study file and queue it in the store for `threebody serve` (or "
+                        "the dashboard's worker); prints the request id.  Limits: engine.requests.")
+    sb.add_argument("study", metavar="STUDY.toml")
+    store_arg(sb)
+    sb.add_argument("--label", help="the run's label (default: the study name)")
 
     rp = sub.add_parser("report", help="HTML report: the paper's claims beside our numbers",
                         description="Evaluate the paper's claims on stored runs of studies/paper_*.toml and write a "
@@ -166,7 +183,7 @@ def main(argv=None) -> int:
 
     try:
         return {"run": cmd_run, "list": cmd_list, "show": cmd_show, "dashboard": cmd_dashboard,
-                "report": cmd_report, "bench": cmd_bench}[args.command](args)
+                "report": cmd_report, "bench": cmd_bench, "serve": cmd_serve, "submit": cmd_submit}[args.command](args)
     except (StudyError, StoreError, BackendError, RunError) as e:
         print(f"threebody: error: {e}", file=sys.stderr)
         return 2
@@ -315,7 +332,43 @@ def cmd_dashboard(args) -> int:
             probe.bind((args.host, args.port))
     except (OSError, UnicodeError) as e:
         raise StoreError(f"dashboard: cannot listen on {args.host}:{args.port} ({getattr(e, 'strerror', None) or e})") from None
-    serve(args.store, host=args.host, port=args.port)
+    worker = None if args.no_worker else start_worker(args.store)
+    try:
+        serve(args.store, host=args.host, port=args.port)
+    finally:
+        if worker is not None:
+            stop_worker(worker)
+    return 0
+
+
+def start_worker(store) -> subprocess.Popen:
+    """``threebody serve STORE`` as a child process (the dashboard's own process never imports Taichi)."""
+    Path(store).mkdir(parents=True, exist_ok=True)
+    return subprocess.Popen([sys.executable, "-m", "engine.cli", "serve", "--store", str(store)])
+
+
+def stop_worker(worker) -> None:
+    """SIGTERM (a running request is saved and requeued), then wait; killed after 60 s."""
+    worker.terminate()
+    try:
+        worker.wait(60)
+    except subprocess.TimeoutExpired:
+        worker.kill()
+
+
+def cmd_serve(args) -> int:
+    from .service import serve
+
+    return serve(args.store, once=args.once)
+
+
+def cmd_submit(args) -> int:
+    from . import requests, study as study_mod
+
+    study_mod.load(args.study)  # the file's own one-line errors first
+    request = requests.submit(args.store, study_mod.read_text(args.study), label=args.label or "",
+                              origin=f"cli: {args.study}")
+    print(request.id)
     return 0
 
 

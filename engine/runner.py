@@ -103,10 +103,12 @@ def _versions() -> dict:
 def run(study: Study, store: Store, *, source: str = "<study>", study_text: str | None = None,
         resume: bool = False, workers: int | None = None, scheduler: str | None = None,
         progress: bool = True, stop_after_slices: int | None = None, label: str | None = None,
-        overrides: list[str] | None = None) -> Path:
+        overrides: list[str] | None = None, should_stop=None, on_start=None) -> Path:
     """Run (or resume) a study and return its run directory.  ``label`` names the run in the catalogue
     and the dashboard (a resume with a label replaces it); ``overrides`` are the ``--set`` strings the
-    study was loaded with, recorded in the manifest for the catalogue.
+    study was loaded with, recorded in the manifest for the catalogue.  ``should_stop()``, asked before
+    every slice, stops the run as a signal does (checkpoint, ``interrupted``, Interrupted raised);
+    ``on_start(path)`` is told the run directory once it exists (engine.service records it).
 
     ``stop_after_slices`` stops after that many slices as if interrupted (for tests of resume).
     """
@@ -117,7 +119,7 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
         from . import backend
 
         backend.ensure(it.arch, it.precision)
-    stop = {"flag": False}
+    stop = {"flag": False, "asked": should_stop}
     previous = _catch_signals(stop)  # from here a signal stops the run cleanly (one while a cluster starts too)
     try:
         executor = make_executor(workers, scheduler)  # a cluster that cannot be had fails before anything is stored
@@ -139,6 +141,8 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
         manifest.label = label
     manifest.heartbeat = time.strftime("%Y-%m-%dT%H:%M:%S")
     store.write_manifest(path, manifest)
+    if on_start is not None:
+        on_start(path)
     try:
         return _loop(study, prep, store, path, manifest, executor, t_start, progress, stop_after_slices, stop)
     except Interrupted:
@@ -261,7 +265,8 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
 
     try:
         while any(samples[s.index] < target for s in prep.chunks):
-            if stop["flag"] or (stop_after_slices is not None and slices >= stop_after_slices):
+            if stop["flag"] or (stop["asked"] is not None and stop["asked"]()) or \
+                    (stop_after_slices is not None and slices >= stop_after_slices):
                 raise Interrupted
             tasks = [(s, ckpts[s.index], samples[s.index], min(slice_of[s.index], n_steps - samples[s.index] * it.sample_stride),
                       key) for s in prep.chunks if samples[s.index] < target]

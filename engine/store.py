@@ -455,11 +455,12 @@ class Store:
         return m
 
     def run_dirs(self) -> list[Path]:
-        """Every run directory of the store (``STUDY/RUN_ID`` by name), with a manifest or not."""
+        """Every run directory of the store (``STUDY/RUN_ID`` by name), with a manifest or not; hidden
+        folders (``.requests``, engine.requests) are not studies."""
         if not self.root.is_dir():
             return []
         return sorted(p for p in self.root.glob("*/*") if p.is_dir() and NAME.match(p.parent.name)
-                      and RUN_ID.match(p.name))
+                      and not p.parent.name.startswith(".") and RUN_ID.match(p.name))
 
     def catalogue(self) -> pd.DataFrame:
         """One row per run directory: study, run_id (the directory's names), status, progress, sizes, arch,

@@ -30,8 +30,8 @@ from .observables.base import finite as _finite
 
 
 class StudySection(_Strict):
-    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$", max_length=100, description="study name: letters, digits, _ . - "
-                      "(at most 100: it names a directory)")
+    name: str = Field(pattern=r"^[A-Za-z0-9_-][A-Za-z0-9_.-]*$", max_length=100, description="study name: letters, "
+                      "digits, _ . -, not starting with a dot (at most 100: it names a directory)")
     description: str = ""
 
 
