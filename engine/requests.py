@@ -117,9 +117,10 @@ def triangle_steps(st) -> float:
     return float(st.n_groups() * st.initial.replicas * st.integrate.n_steps)
 
 
-def submit(root: str | Path, text: str, label: str = "", origin: str = "cli") -> Request:
+def submit(root: str | Path, text: str, label: str = "", origin: str = "cli", extra: dict | None = None) -> Request:
     """Validate ``text`` as a study (StudyError, one line, as for a file) and queue it under ``label``
-    (default: the study name); RequestRefused if
+    (default: the study name), with ``extra`` (what the page that made it wants to find it by);
+    RequestRefused if
     the store already has MAX_PENDING pending requests or the study is larger than MAX_TRIANGLE_STEPS."""
     if not Path(root).is_dir():
         raise StoreError(f"{root}: no such store")
@@ -142,7 +143,7 @@ def submit(root: str | Path, text: str, label: str = "", origin: str = "cli") ->
     where.mkdir(parents=True)
     (where / "study.toml").write_text(text, encoding="utf-8")
     request = Request(id=request_id, study=st.study.name, label=label or st.study.name, origin=origin, submitted=now(),
-                      triangle_steps=size)
+                      triangle_steps=size, extra=dict(extra or {}))
     write(root, request)
     return request
 

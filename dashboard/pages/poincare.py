@@ -1,11 +1,19 @@
 """Poincare sections (J1/J2, psi1): the density image of one energy with a few trajectories highlighted,
-and the SI's figure: one small panel per energy, side by side."""
+and the SI's figure: one small panel per energy, side by side.  With "a click launches an orbit", a
+click on the section queues the orbit through that point (engine.explore.section_orbit, run by the
+worker, engine.service) and its crossings are drawn over the section in a new colour once it is done,
+named by its alpha and Lyapunov exponent; "clear the orbits" removes them from the view (their runs
+stay in the store)."""
 import dash
 import numpy as np
+import plotly.graph_objects as go
 from dash import Input, Output, State, callback, dcc, html
+from dash.exceptions import PreventUpdate
 
 from dashboard import components, figures, state
 from dashboard.data import StoreError
+from engine import explore, requests
+from engine.study import StudyError
 
 dash.register_page(__name__, path="/poincare", name="Poincare sections", order=4)
 
@@ -17,7 +25,18 @@ layout = html.Div([
     html.Div([dcc.Dropdown(id="pc-energy", placeholder="energy", style={"width": "14em"}),
               components.csv_button("pc", "Download this energy's crossings (CSV)")], className="controls"),
     html.Div(id="pc-message"),
+    html.Div([dcc.Checklist(id="pc-launch", options=[{"label": " a click on the section launches an orbit", "value": "on"}],
+                            value=[], inline=True),
+              html.Span("integrated for T =", style={"marginLeft": "1.5em"}),
+              html.Div(dcc.Slider(id="pc-duration", min=0, max=len(explore.DURATIONS) - 1, step=1, value=2,
+                                  marks={i: f"{d:g}" for i, d in enumerate(explore.DURATIONS)}),
+                       style={"width": "22em", "display": "inline-block", "verticalAlign": "middle"}),
+              html.Button("clear the orbits", id="pc-clear", n_clicks=0)], className="controls"),
+    html.Div(id="pc-launched"),
+    dcc.Store(id="pc-orbits", data=[]),
+    dcc.Store(id="pc-cleared", data="", storage_type="session"),
     components.graph("pc-graph", "poincare"),
+    html.Ul(id="pc-seeds"),
     html.H3("All energies (the SI's Poincare figure)"),
     components.graph("pc-panels", "poincare_panels"),
 ])
@@ -50,9 +69,73 @@ def _at(points, energy):
     return points[np.isclose(points.energy, energy)]
 
 
+def _explored(energy, cleared: str) -> list[dict]:
+    """The orbits launched from this page at ``energy`` since the last clear: request id, state, run."""
+    if energy is None:
+        return []
+    out = []
+    for r in requests.all_requests(state.data().store.root):
+        if r.origin == explore.SECTION_ORIGIN and r.id > (cleared or "") and np.isclose(r.extra.get("energy", np.nan), energy):
+            out.append({"id": r.id, "state": r.state, "run": r.run, "label": r.label, "message": r.message})
+    return out
+
+
+@callback(Output("pc-orbits", "data"), Input("poll", "n_intervals"), Input("pc-energy", "value"),
+          Input("pc-launched", "children"), Input("pc-cleared", "data"), State("pc-orbits", "data"))
+def orbits(_, energy, __, cleared, known):
+    """The explored orbits, changed only when one is added or changes state (so polls do not redraw)."""
+    now = _explored(energy, cleared)
+    if now == known:
+        raise PreventUpdate
+    return now
+
+
+@callback(Output("pc-launched", "children"), Input("pc-graph", "clickData"), State("pc-launch", "value"),
+          State("pc-energy", "value"), State("pc-duration", "value"), prevent_initial_call=True)
+def launch(click, mode, energy, duration_index):
+    if not click or "on" not in (mode or []) or energy is None:
+        raise PreventUpdate
+    point = click["points"][0]
+    text, label = explore.section_orbit(energy, point["x"], point["y"], explore.DURATIONS[int(duration_index)])
+    try:
+        r = requests.submit(state.data().store.root, text, label=label, origin=explore.SECTION_ORIGIN,
+                            extra={"energy": float(energy)})
+    except (StudyError, StoreError) as e:
+        return html.Span(f"not launched: {e}", id="pc-refused", style={"color": "#b2182b"})
+    return html.Span(f"{label}: queued as request {r.id} (the Jobs page lists it)", id="pc-queued")
+
+
+@callback(Output("pc-cleared", "data"), Input("pc-clear", "n_clicks"), prevent_initial_call=True)
+def clear(_):
+    return max((r.id for r in requests.all_requests(state.data().store.root)), default="")
+
+
+@callback(Output("pc-seeds", "children"), Input("pc-orbits", "data"))
+def seeds(orbits):
+    return [html.Li([dcc.Link(o["label"], href=f"/group?run={o['run']}&group=0") if o["run"] and o["state"] == "done"
+                     else o["label"], f" ({o['state']}{': ' + o['message'] if o['message'] else ''})"])
+            for o in orbits]
+
+
+def _orbit_points(orbits) -> list[tuple[str, object]]:
+    """(name, crossings) of every explored orbit that is done, named by its alpha and lambda."""
+    data, out = state.data(), []
+    for o in orbits:
+        if o["state"] != "done" or not o["run"]:
+            continue
+        pts = data.table(o["run"], "poincare", COLUMNS)
+        summary = data.table(o["run"], "summary")
+        if pts is None or pts.empty:
+            continue
+        row = summary.iloc[0] if summary is not None and len(summary) else {}
+        alpha, lam = row.get("alpha", np.nan), row.get("lyapunov", np.nan)
+        out.append((f"{o['label'].split(', E =')[0]}: α = {alpha:.2f}, λ = {lam:.2g}", pts))
+    return out
+
+
 @callback(Output("pc-graph", "figure"), Input("pc-energy", "value"), Input("pc-graph", "relayoutData"),
-          Input("selected-runs", "data"))
-def update(energy, relayout, refs):
+          Input("selected-runs", "data"), Input("pc-orbits", "data"))
+def update(energy, relayout, refs, orbits):
     try:
         points = _points(refs)
     except StoreError as e:
@@ -65,7 +148,11 @@ def update(energy, relayout, refs):
         xr = (relayout["xaxis.range[0]"], relayout["xaxis.range[1]"])
         yr = (relayout.get("yaxis.range[0]", 0.0), relayout.get("yaxis.range[1]", 2 * np.pi))
     few = pts[pts.trajectory.isin(pts.trajectory.unique()[:3])]
-    return state.hold(figures.poincare_figure(pts, few, x_range=xr, y_range=yr), _refs(refs), energy)
+    fig = figures.poincare_figure(pts, few, x_range=xr, y_range=yr)
+    for name, crossings in _orbit_points(orbits or []):
+        fig.add_trace(go.Scattergl(x=crossings.J1_over_J2, y=crossings.psi1, mode="markers", marker=dict(size=4),
+                                   name=name))
+    return state.hold(fig, _refs(refs), energy)
 
 
 components.name_exports({"pc-graph": "poincare", "pc-panels": "poincare_panels"}, _refs, Input("selected-runs", "data"))
