@@ -15,7 +15,7 @@ from engine.study import StudyError
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = (ROOT / "tests" / "studies" / "tiny.toml").read_text()
-LONG = TINY.replace('name = "tiny"', 'name = "tiny_long"').replace("duration = 2000.0", "duration = 40000.0")
+LONG = TINY.replace('name = "tiny"', 'name = "tiny_long"').replace("duration = 2000.0", "duration = 20000.0")
 
 
 def worker(store: Path, *extra) -> subprocess.Popen:
