@@ -29,7 +29,7 @@ layout = html.Div([
                             value=[], inline=True),
               html.Span("integrated for T =", style={"marginLeft": "1.5em"}),
               html.Div(dcc.Slider(id="pc-duration", min=0, max=len(explore.DURATIONS) - 1, step=1, value=2,
-                                  marks={i: f"{d:g}" for i, d in enumerate(explore.DURATIONS)}),
+                                  marks={i: f"{d:g}" for i, d in enumerate(explore.DURATIONS)}, allow_direct_input=False),
                        style={"width": "22em", "display": "inline-block", "verticalAlign": "middle"}),
               html.Button("clear the orbits", id="pc-clear", n_clicks=0)], className="controls"),
     html.Div(id="pc-launched"),
