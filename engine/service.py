@@ -14,6 +14,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+import traceback
 from pathlib import Path
 
 from . import requests
@@ -89,6 +90,11 @@ def run_request(root: Path, request: requests.Request) -> requests.Request:
     except (StudyError, StoreError, RunError, BackendError, ValueError) as e:
         return requests.update(root, request.id, state="failed", pid=None, finished=requests.now(),
                                message=str(e).splitlines()[0] if str(e) else type(e).__name__)
+    except Exception as e:  # a bug, not the request's fault: said, and the worker goes on with the queue
+        traceback.print_exc()
+        first = str(e).splitlines()[0] if str(e) else ""
+        return requests.update(root, request.id, state="failed", pid=None, finished=requests.now(),
+                               message=f"{type(e).__name__}: {first} (an internal error: the worker's log has the traceback)")
     return requests.update(root, request.id, state="done", pid=None, finished=requests.now(),
                            run=f"{path.parent.name}/{path.name}")
 

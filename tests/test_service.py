@@ -122,3 +122,26 @@ def test_a_request_survives_its_worker(tmp_path):
     assert done.state == "done" and done.run == back.run
     cat = Store(tmp_path).catalogue()
     assert len(cat) == 1 and cat.status.iloc[0] == "complete"
+
+
+def test_an_internal_error_fails_the_request_and_the_worker_goes_on(tmp_path, monkeypatch):
+    """A bug in the run (here the runner raising a RuntimeError) marks that request failed with the error's
+    type and first line, and the worker goes on with the next request."""
+    from engine import runner, service
+
+    broken = requests.submit(tmp_path, TINY, label="broken")
+    fine = requests.submit(tmp_path, TINY, label="fine")
+    real = runner.run
+    calls = []
+
+    def run(st, store, **kw):
+        calls.append(kw["label"])
+        if kw["label"] == "broken":
+            raise RuntimeError("something no request can cause\nsecond line")
+        return real(st, store, **kw)
+
+    monkeypatch.setattr(runner, "run", run)
+    assert service.serve(tmp_path, once=True) == 0
+    failed = requests.read(tmp_path, broken.id)
+    assert failed.state == "failed" and failed.message.startswith("RuntimeError: something no request can cause (an")
+    assert requests.read(tmp_path, fine.id).state == "done" and calls == ["broken", "fine"]
