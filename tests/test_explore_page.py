@@ -1,7 +1,7 @@
 """Exploring from the Poincare page in headless Chromium, with a real worker on a real store: with
 "a click launches an orbit" on, a click on the section queues the orbit through that point, the worker
-runs it, and its crossings are drawn over the section, named by its alpha and lambda, crossing the
-section where it was launched; "clear the orbits" removes them.  Every wait is for the state it asserts."""
+runs it, and its crossings are drawn over the section, coloured by its alpha (on a 0-2 scale) and named by
+its alpha and lambda, crossing the section where it was launched; "clear the orbits" removes them.  Every wait is for the state it asserts."""
 import os
 import subprocess
 import sys
@@ -32,7 +32,8 @@ def orbit_traces(driver) -> list:
         const el = document.querySelector('#pc-graph .js-plotly-plot');
         if (!el || !el.data) return [];
         const values = a => Array.from(a._inputArray || a);
-        return el.data.filter(t => (t.name || '').startsWith('orbit at')).map(t => [t.name, values(t.x), values(t.y)]);""")
+        return el.data.filter(t => (t.name || '').startsWith('orbit at')).map(t => [t.name, values(t.x), values(t.y),
+            t.marker.cmin, t.marker.cmax, values(t.marker.color)[0]]);""")
 
 
 def test_a_click_on_the_section_launches_an_orbit_drawn_over_it(page):
@@ -57,8 +58,11 @@ def test_a_click_on_the_section_launches_an_orbit_drawn_over_it(page):
         worker.wait(60)
     if os.environ.get("THREEBODY_SCREENSHOTS"):
         page.save_screenshot(str(Path(os.environ["THREEBODY_SCREENSHOTS"]) / "poincare_explore.png"))
-    (name, x, y), = orbit_traces(page)
+    (name, x, y, lowest, highest, colour), = orbit_traces(page)
     assert "α = " in name and "λ = " in name and len(x) > 3
+    cat = Store(page.store).catalogue()
+    alpha = Store(page.store).read_table("explore_section", cat[cat.study == "explore_section"].run_id.iloc[0], "summary").alpha[0]
+    assert (lowest, highest) == (0, 2) and colour == pytest.approx(alpha)  # coloured by its alpha on the 0-2 scale
     assert np.min(np.hypot(np.array(x) - 0.3, (np.array(y) - 1.0) / (2 * np.pi))) < 0.05  # it passes where it was seeded
     assert Store(page.store).catalogue().label.str.startswith("orbit at").sum() == 1
     page.find_element(By.ID, "pc-clear").click()

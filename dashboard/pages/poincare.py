@@ -1,8 +1,8 @@
 """Poincare sections (J1/J2, psi1): the density image of one energy with a few trajectories highlighted,
 and the SI's figure: one small panel per energy, side by side.  With "a click launches an orbit", a
 click on the section queues the orbit through that point (engine.explore.section_orbit, run by the
-worker, engine.service) and its crossings are drawn over the section in a new colour once it is done,
-named by its alpha and Lyapunov exponent; "clear the orbits" removes them from the view (their runs
+worker, engine.service) and its crossings are drawn over the section once it is done, coloured by its
+alpha on one scale (0 to 2) and named by its alpha and Lyapunov exponent; "clear the orbits" removes them from the view (their runs
 stay in the store)."""
 import dash
 import numpy as np
@@ -117,8 +117,8 @@ def seeds(orbits):
             for o in orbits]
 
 
-def _orbit_points(orbits) -> list[tuple[str, object]]:
-    """(name, crossings) of every explored orbit that is done, named by its alpha and lambda."""
+def _orbit_points(orbits) -> list[tuple[str, float, object]]:
+    """(name, alpha, crossings) of every explored orbit that is done, named by its alpha and lambda."""
     data, out = state.data(), []
     for o in orbits:
         if o["state"] != "done" or not o["run"]:
@@ -129,8 +129,22 @@ def _orbit_points(orbits) -> list[tuple[str, object]]:
             continue
         row = summary.iloc[0] if summary is not None and len(summary) else {}
         alpha, lam = row.get("alpha", np.nan), row.get("lyapunov", np.nan)
-        out.append((f"{o['label'].split(', E =')[0]}: α = {alpha:.2f}, λ = {lam:.2g}", pts))
+        out.append((f"{o['label'].split(', E =')[0]}: α = {alpha:.2f}, λ = {lam:.2g}", alpha, pts))
     return out
+
+
+ORBIT_COLOURS = "Plasma"
+"""Explored orbits are coloured by their alpha on one scale from 0 (no rotation) to 2 (ballistic)."""
+
+
+def _orbit_trace(name: str, alpha: float, crossings, first: bool) -> go.Scattergl:
+    """One explored orbit's crossings, coloured by its alpha (grey where it has none); the first carries
+    the colour bar."""
+    marker = dict(size=4, color="#888888")
+    if np.isfinite(alpha):
+        marker = dict(size=4, color=np.full(len(crossings), alpha), cmin=0.0, cmax=2.0, colorscale=ORBIT_COLOURS,
+                      showscale=first, colorbar=dict(title=dict(text="α of the orbits", side="right"), x=1.16))
+    return go.Scattergl(x=crossings.J1_over_J2, y=crossings.psi1, mode="markers", marker=marker, name=name)
 
 
 @callback(Output("pc-graph", "figure"), Input("pc-energy", "value"), Input("pc-graph", "relayoutData"),
@@ -149,9 +163,8 @@ def update(energy, relayout, refs, orbits):
         yr = (relayout.get("yaxis.range[0]", 0.0), relayout.get("yaxis.range[1]", 2 * np.pi))
     few = pts[pts.trajectory.isin(pts.trajectory.unique()[:3])]
     fig = figures.poincare_figure(pts, few, x_range=xr, y_range=yr)
-    for name, crossings in _orbit_points(orbits or []):
-        fig.add_trace(go.Scattergl(x=crossings.J1_over_J2, y=crossings.psi1, mode="markers", marker=dict(size=4),
-                                   name=name))
+    for k, (name, alpha, crossings) in enumerate(_orbit_points(orbits or [])):
+        fig.add_trace(_orbit_trace(name, alpha, crossings, first=k == 0))
     return state.hold(fig, _refs(refs), energy)
 
 
