@@ -16,13 +16,13 @@ from __future__ import annotations
 
 import json
 import os
-import threading
 import time
 from pathlib import Path
 
 import numpy as np
 
 from . import machine
+from .store import atomic_write_json
 
 CALIBRATION_TRAJECTORIES = 1 << 14
 """Trajectories of the calibration launches (1024 outer iterations of 16 lanes: both threads busy)."""
@@ -60,12 +60,9 @@ def _read(path: Path) -> dict:
 
 
 def _write(path: Path, table: dict) -> None:
-    """Atomically (a temporary file renamed): two processes calibrating at once leave one whole file."""
+    """Atomically (engine.store.atomic_write_json): two processes calibrating at once leave one whole file."""
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}")
-        tmp.write_text(json.dumps(table, indent=2, sort_keys=True) + "\n")
-        os.replace(tmp, path)
+        atomic_write_json(path, table)
     except OSError:  # a read-only home: the answer is used, not kept
         pass
 

@@ -19,7 +19,6 @@ This module does not import Taichi: the dashboard uses it.
 from __future__ import annotations
 
 import json
-import os
 import time
 import uuid
 from dataclasses import asdict, dataclass, field
@@ -27,6 +26,7 @@ from pathlib import Path
 
 from . import study as study_mod
 from .errors import StoreError
+from .store import atomic_write_json
 from .study import StudyError
 
 REQUESTS_DIR = ".requests"
@@ -73,12 +73,6 @@ def now() -> str:
     return time.strftime("%Y-%m-%dT%H:%M:%S")
 
 
-def _write_json(path: Path, data: dict) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}")
-    tmp.write_text(json.dumps(data, indent=2) + "\n")
-    os.replace(tmp, path)
-
-
 def read(root: str | Path, request_id: str) -> Request:
     path = folder(root) / request_id / "status.json"
     try:
@@ -88,7 +82,7 @@ def read(root: str | Path, request_id: str) -> Request:
 
 
 def write(root: str | Path, request: Request) -> None:
-    _write_json(folder(root) / request.id / "status.json", asdict(request))
+    atomic_write_json(folder(root) / request.id / "status.json", asdict(request))
 
 
 def update(root: str | Path, request_id: str, **changes) -> Request:

@@ -64,6 +64,11 @@ def next_request(root: Path) -> requests.Request | None:
     return None
 
 
+def _ref(run_dir: Path) -> str:
+    """STUDY/RUN_ID of a run directory."""
+    return f"{run_dir.parent.name}/{run_dir.name}"
+
+
 def run_request(root: Path, request: requests.Request) -> requests.Request:
     """Run one claimed request to its end state."""
     from . import runner, study as study_mod
@@ -72,7 +77,7 @@ def run_request(root: Path, request: requests.Request) -> requests.Request:
     store = Store(root)
 
     def started(path: Path):
-        requests.update(root, request.id, run=f"{path.parent.name}/{path.name}")
+        requests.update(root, request.id, run=_ref(path))
 
     try:
         text = requests.study_text(root, request.id)
@@ -96,7 +101,7 @@ def run_request(root: Path, request: requests.Request) -> requests.Request:
         return requests.update(root, request.id, state="failed", pid=None, finished=requests.now(),
                                message=f"{type(e).__name__}: {first} (an internal error: the worker's log has the traceback)")
     return requests.update(root, request.id, state="done", pid=None, finished=requests.now(),
-                           run=f"{path.parent.name}/{path.name}")
+                           run=_ref(path))
 
 
 def serve(root: str | Path, once: bool = False, poll: float = POLL_S) -> int:

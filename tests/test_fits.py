@@ -89,22 +89,27 @@ def loop_nu(edges, counts, first_bin, min_tail=50):
     return best[1]
 
 
-@pytest.fixture(scope="module")
-def accumulators():
-    """Replicas of Levy walks with a different tail exponent per group, replayed through the kernel's
-    msd, multitau and bouts observers; group 7's trajectories are all flagged, and one of group 3's."""
-    rng = np.random.default_rng(3)
-    k = 4000
+def levy_walks(nus, k: int, rng) -> np.ndarray:
+    """One renewal walk at unit speed per tail exponent in ``nus`` (Pareto flights of scale 0.5, signs
+    alternating), sampled every DT_S for k samples."""
     t = np.arange(k + 1) * DT_S
-    theta = np.empty((N_GROUPS * REPLICAS, k + 1))
-    for i in range(theta.shape[0]):
-        nu = 1.2 + 0.6 * (i // REPLICAS) / N_GROUPS
+    theta = np.empty((len(nus), k + 1))
+    for i, nu in enumerate(nus):
         durations = 0.5 * rng.uniform(size=400) ** (-1 / nu)
         ends = np.cumsum(durations)
         signs = np.where(np.arange(durations.size) % 2 == 0, 1.0, -1.0)
         idx = np.searchsorted(ends, t, side="right").clip(max=durations.size - 1)
         start = np.concatenate([[0.0], np.cumsum(signs * durations)[:-1]])
         theta[i] = start[idx] + signs[idx] * (t - (ends - durations)[idx])
+    return theta
+
+
+@pytest.fixture(scope="module")
+def accumulators():
+    """Replicas of Levy walks with a different tail exponent per group, replayed through the kernel's
+    msd, multitau and bouts observers; group 7's trajectories are all flagged, and one of group 3's."""
+    nus = 1.2 + 0.6 * (np.arange(N_GROUPS * REPLICAS) // REPLICAS) / N_GROUPS
+    theta = levy_walks(nus, 4000, np.random.default_rng(3))
     cfg = ob.ObserveConfig(msd=ob.MSDConfig(segment=100.0, window=(1.0, 40.0)),
                            multitau=ob.MultiTauConfig(p=8, levels=6, moments=(1.0, 2.0)), bouts=ob.BoutsConfig(window=0.5))
     observers, acc, res = replay(cfg, theta, DT_S)
@@ -237,21 +242,6 @@ def test_unique_rows_is_numpys_row_unique():
     assert empty_rows.shape == (0, 6) and empty_inverse.size == 0
 
 
-def _levy_walks(n: int, k: int, seed: int) -> np.ndarray:
-    """n renewal walks at unit speed with Pareto(1.5) flights, sampled every DT_S for k samples."""
-    rng = np.random.default_rng(seed)
-    t = np.arange(k + 1) * DT_S
-    theta = np.empty((n, k + 1))
-    for i in range(n):
-        durations = 0.5 * rng.uniform(size=400) ** (-1 / 1.5)
-        ends = np.cumsum(durations)
-        signs = np.where(np.arange(durations.size) % 2 == 0, 1.0, -1.0)
-        idx = np.searchsorted(ends, t, side="right").clip(max=durations.size - 1)
-        start = np.concatenate([[0.0], np.cumsum(signs * durations)[:-1]])
-        theta[i] = start[idx] + signs[idx] * (t - (ends - durations)[idx])
-    return theta
-
-
 def _tables_of(msd: "ob.MSDConfig", theta: np.ndarray, group: np.ndarray):
     observers, acc, res = replay(ob.ObserveConfig(msd=msd), theta, DT_S)
     n = theta.shape[0]
@@ -265,7 +255,7 @@ def test_what_a_map_asks_of_the_msd_costs_less_and_keeps_alpha():
     instead of sqrt(|x|)^4: 1e-12 relative at most), no fractional moments or bilinear fit in the summary,
     msd rows of the MSD and its error only; rows = "none" keeps no msd table; bilinear = false drops
     the two-line fit alone.  The new keys leave a default config's dump (its fingerprint) as it was."""
-    theta = _levy_walks(24, 3000, seed=8)
+    theta = levy_walks([1.5] * 24, 3000, np.random.default_rng(8))
     group = np.repeat(np.arange(8), 3)
     base = dict(segment=100.0, window=(1.0, 40.0))
     full = _tables_of(ob.MSDConfig(**base), theta, group)
