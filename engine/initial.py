@@ -1,7 +1,8 @@
 """Initial-condition families (docs/physics.md, "Readings of the paper" and "Initial conditions").
 
 Every function returns ``(q, v)`` arrays of shape (N, 3, 2) with the centre of mass at the origin,
-zero linear momentum P and zero angular momentum L; :func:`check_rest_frame` asserts it.
+zero linear momentum P and the angular momentum L asked for (0 unless ``angular_momentum`` is given;
+docs/physics.md, "Angular momentum"); :func:`check_rest_frame` asserts it.
 
 * :func:`normal_modes` -- the paper's: amplitudes and phases of the *Cartesian* modes u1..u3 (SI
   "Cartesian Linearization"; u1 the sqrt 3 stretch, u2 and u3 the degenerate sqrt(3/2) pair).
@@ -46,36 +47,55 @@ def _broadcast(amplitudes, phases):
     return np.broadcast_to(a, (n, 3)), np.broadcast_to(ph, (n, 3))
 
 
-def check_rest_frame(params: Parameters, q: np.ndarray, v: np.ndarray, tol: float = 1e-12) -> None:
-    """Raise if a state has its centre of mass off the origin, or P or L above round-off.
+def _scales(params: Parameters, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """1 + sum m |r| and 1 + sum m |v| per state: the scales the rest-frame tolerance is relative to."""
+    return (np.einsum("i,ni->n", params.masses, np.linalg.norm(q, axis=-1)) + 1.0,
+            np.einsum("i,ni->n", params.masses, np.linalg.norm(v, axis=-1)) + 1.0)
 
-    The tolerance is relative to the natural scales sum m |r| and sum m |r| |v|.
+
+REST_TOLERANCE = 1e-12
+"""Centre of mass, P and L - L_target allowed, relative to the natural scales (:func:`check_rest_frame`)."""
+
+
+def nominal_angular_momentum(params: Parameters, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """L of each state, with 0 where it is within :func:`check_rest_frame`'s tolerance of 0: the L a state
+    was built with (the round-off of a state built at L = 0 is not a rotation)."""
+    ang = model.angular_momentum(params, q, v)
+    scale_q, scale_v = _scales(params, q, v)
+    return np.where(np.abs(ang) > REST_TOLERANCE * scale_q * scale_v, ang, 0.0)
+
+
+def check_rest_frame(params: Parameters, q: np.ndarray, v: np.ndarray, tol: float = REST_TOLERANCE, L=0.0) -> None:
+    """Raise if a state has its centre of mass off the origin, or P or L - ``L`` above round-off.
+
+    The tolerance is relative to the natural scales sum m |r| and sum m |r| |v| (:func:`_scales`).
     """
-    scale_q = np.einsum("i,ni->n", params.masses, np.linalg.norm(q, axis=-1)) + 1.0
-    scale_v = np.einsum("i,ni->n", params.masses, np.linalg.norm(v, axis=-1)) + 1.0
+    scale_q, scale_v = _scales(params, q, v)
     com = np.linalg.norm(model.centre_of_mass(params, q), axis=-1) * params.total_mass
     mom = np.linalg.norm(model.linear_momentum(params, v), axis=-1)
-    ang = np.abs(model.angular_momentum(params, q, v))
+    ang = np.abs(model.angular_momentum(params, q, v) - np.asarray(L, dtype=float))
     if np.any(com > tol * scale_q) or np.any(mom > tol * scale_v) or np.any(ang > tol * scale_q * scale_v):
         raise AssertionError(
             f"initial state not in the rest frame: max |R| M = {com.max():.3g}, |P| = {mom.max():.3g}, "
-            f"|L| = {ang.max():.3g}"
+            f"|L - L_target| = {ang.max():.3g}"
         )
 
 
-def _finish(params: Parameters, q: np.ndarray, v: np.ndarray, check: bool = True):
-    q, v = model.to_rest_frame(params, q, v)
+def _finish(params: Parameters, q: np.ndarray, v: np.ndarray, check: bool = True, L=0.0):
+    q, v = model.to_rest_frame(params, q, v, L)
     if check:
-        check_rest_frame(params, q, v)
+        check_rest_frame(params, q, v, L=L)
     return q, v
 
 
-def normal_modes(params: Parameters, amplitudes, phases, check: bool = True):
+def normal_modes(params: Parameters, amplitudes, phases, check: bool = True, angular_momentum=0.0):
     """The paper's initial conditions: u_l(t) = A_l cos(omega_l t + phi_l) for l = 1..3, u4..u6 = 0.
 
     dr = B^-1 u(0) and dv = B^-1 u'(0) about :func:`engine.model.equilibrium_positions`, then the
-    centre-of-mass motion and the second-order rigid rotation Omega = L / I are removed.  ``check``
-    asserts the rest frame (the exact-energy search skips it for its trial states).
+    centre-of-mass motion and the second-order rigid rotation Omega = L / I are removed, and a rigid
+    rotation carrying ``angular_momentum`` (one per state or one for all) is added; its energy
+    L^2 / (2 I) counts in E.  ``check`` asserts the rest frame (the exact-energy search skips it for
+    its trial states).
     """
     a, ph = _broadcast(amplitudes, phases)
     modes = model.normal_modes(params)
@@ -89,11 +109,12 @@ def normal_modes(params: Parameters, amplitudes, phases, check: bool = True):
     def to_xy(flat):
         return np.stack([flat[:, :3], flat[:, 3:]], axis=-1)
 
-    return _finish(params, model.equilibrium_positions(params) + to_xy(dr), to_xy(dv), check)
+    return _finish(params, model.equilibrium_positions(params) + to_xy(dr), to_xy(dv), check, angular_momentum)
 
 
-def shape_modes(params: Parameters, amplitudes, phases, check: bool = True):
-    """dw_l = A_l cos(omega_l t + phi_l) about w_eq at t = 0, p = w'/(2w), theta1 = 0, L = 0.
+def shape_modes(params: Parameters, amplitudes, phases, check: bool = True, angular_momentum=0.0):
+    """dw_l = A_l cos(omega_l t + phi_l) about w_eq at t = 0, p = w'/(2w), theta1 = 0, and the rigid
+    rotation carrying ``angular_momentum`` (L / I added to theta1', its energy L^2 / (2 I) in E).
 
     For the paper's parameters w_eq = (0, 0, 2), omega = (sqrt(3/2), sqrt(3/2), sqrt 3); the mean
     rotation rate at small amplitude is eq. `constVel`: (1/16) sqrt(3/2) A1 A2 sin(phi1 - phi2).
@@ -106,7 +127,7 @@ def shape_modes(params: Parameters, amplitudes, phases, check: bool = True):
     w_dot = -a * sm.frequencies * np.sin(ph)
     p = w_dot / (2 * np.linalg.norm(w, axis=-1)[:, None])
     q, v = model.shape_to_cartesian(params, w, p, 0.0, 0.0)
-    return _finish(params, q, v, check)
+    return _finish(params, q, v, check, angular_momentum)
 
 
 Builder = Callable[[Parameters, np.ndarray, np.ndarray], tuple]
@@ -135,22 +156,23 @@ class Rescaled:
     branch: np.ndarray
 
 
-def _energies(params, builder, a, ph, s) -> np.ndarray:
-    """Exact energy of builder(s a, ph) per row; inf where the family cannot build the state (a family
-    raises for the whole batch, so a failing batch is split until the failing rows are found)."""
+def _energies(params, builder, a, ph, s, L) -> np.ndarray:
+    """Exact energy of builder(s a, ph) at angular momentum L per row; inf where the family cannot build
+    the state (a family raises for the whole batch, so a failing batch is split until the failing rows
+    are found)."""
     try:
-        q, v = builder(params, a * s[:, None], ph, check=False)  # trial states: checked once at the end
+        q, v = builder(params, a * s[:, None], ph, check=False, angular_momentum=L)  # trial states: checked at the end
         return model.energy(params, q, v)
     except ValueError:
         if s.size == 1:
             return np.full(1, np.inf)
         h = s.size // 2
-        return np.concatenate([_energies(params, builder, a[:h], ph[:h], s[:h]),
-                               _energies(params, builder, a[h:], ph[h:], s[h:])])
+        return np.concatenate([_energies(params, builder, a[:h], ph[:h], s[:h], L[:h]),
+                               _energies(params, builder, a[h:], ph[h:], s[h:], L[h:])])
 
 
 def rescale_to_energy(params: Parameters, builder: Builder | str, amplitudes, phases, energies,
-                      max_scale: float = 1e3, return_info: bool = False):
+                      max_scale: float = 1e3, return_info: bool = False, angular_momentum=0.0):
     """Scale each amplitude vector by the *smallest* s > 0 at which the exact energy of builder(s A, phi)
     equals E.
 
@@ -163,6 +185,11 @@ def rescale_to_energy(params: Parameters, builder: Builder | str, amplitudes, ph
     (bracketing regula falsi) refines it to round-off in ~10 evaluations instead of bisection's ~55.
     Of the two final bracket ends the one closer in energy is taken (E hit to ~1e-15 relative).
 
+    With ``angular_momentum`` L (one per state or one for all) every state carries a rigid rotation
+    whose energy L^2 / (2 I) counts in E, so E(0) is L^2 / (2 I) of the equilibrium triangle instead of
+    0, and an energy at or below it is refused (the triangle cannot carry L there).  The rays are then
+    the distinct (amplitude direction, phases, L).
+
     Returns (q, v, scaled_amplitudes), and with ``return_info`` also a :class:`Rescaled`.
     """
     builder = family(builder) if isinstance(builder, str) else builder
@@ -173,15 +200,25 @@ def rescale_to_energy(params: Parameters, builder: Builder | str, amplitudes, ph
     n = max(a.shape[0], e_target.size)
     a, ph = np.broadcast_to(a, (n, 3)), np.broadcast_to(ph, (n, 3))
     e_target = np.broadcast_to(e_target, (n,))
+    ang = np.broadcast_to(np.asarray(angular_momentum, dtype=float).reshape(-1), (n,))
     if np.any(np.all(a == 0, axis=1)):
         raise ValueError("cannot rescale an all-zero amplitude vector to an energy")
-    rays, ray = unique_rows(np.concatenate([a, ph], axis=1))
-    ra, rp = rays[:, :3], rays[:, 3:]
+    rays, ray = unique_rows(np.concatenate([a, ph, ang[:, None]], axis=1))
+    ra, rp, rl = rays[:, :3], rays[:, 3:6], rays[:, 6]
+    e_rest = np.zeros(rays.shape[0])  # E(0): the equilibrium triangle's rotational energy L^2 / (2 I)
+    turning = rl != 0
+    if turning.any():
+        e_rest[turning] = _energies(params, builder, ra[turning], rp[turning], np.zeros(turning.sum()), rl[turning])
+        low = e_target <= e_rest[ray]
+        if low.any():
+            i = int(np.flatnonzero(low)[0])
+            raise ValueError(f"energy {e_target[i]:g} is at or below {e_rest[ray[i]]:.6g}, the rotational energy "
+                             f"L^2 / (2 I) of the equilibrium triangle at angular_momentum = {ang[i]:g}")
     need = np.zeros(rays.shape[0])
     np.maximum.at(need, ray, e_target)
     hi_ray = np.ones(rays.shape[0])
     for _ in range(60):
-        below = _energies(params, builder, ra, rp, hi_ray) < need
+        below = _energies(params, builder, ra, rp, hi_ray, rl) < need
         if not below.any():
             break
         hi_ray = np.where(below, hi_ray * 2, hi_ray)
@@ -192,7 +229,7 @@ def rescale_to_energy(params: Parameters, builder: Builder | str, amplitudes, ph
     k_points = int(np.clip(SCAN_BUDGET // rays.shape[0], *SCAN_POINTS))
     grid = hi_ray[:, None] * (np.arange(1, k_points + 1) / k_points)  # (rays, K)
     scan = _energies(params, builder, np.repeat(ra, k_points, axis=0), np.repeat(rp, k_points, axis=0),
-                     grid.reshape(-1)).reshape(grid.shape)
+                     grid.reshape(-1), np.repeat(rl, k_points)).reshape(grid.shape)
     running = np.maximum.accumulate(scan, axis=1)
     peaks = np.zeros_like(scan, dtype=np.int64)  # maxima of E(s) at or below each scan point
     peaks[:, 1:-1] = (scan[:, 1:-1] > scan[:, :-2]) & (scan[:, 1:-1] > scan[:, 2:])
@@ -203,11 +240,12 @@ def rescale_to_energy(params: Parameters, builder: Builder | str, amplitudes, ph
         r = ray[rows]
         k = np.argmax(running[r] >= e_target[rows, None], axis=1)  # first scan point that reaches E
         lo[rows] = np.where(k > 0, grid[r, np.maximum(k - 1, 0)], 0.0)
-        e_lo[rows] = np.where(k > 0, scan[r, np.maximum(k - 1, 0)], 0.0)
+        e_lo[rows] = np.where(k > 0, scan[r, np.maximum(k - 1, 0)], e_rest[r])
         hi[rows], e_hi[rows] = grid[r, k], scan[r, k]
         branch[rows] = np.where(k > 0, peaks[r, np.maximum(k - 1, 0)], 0)
-    s, e_s = _illinois(lambda idx, x: _energies(params, builder, a[idx], ph[idx], x), e_target, lo, hi, e_lo, e_hi)
-    q, v = builder(params, a * s[:, None], ph)
+    s, e_s = _illinois(lambda idx, x: _energies(params, builder, a[idx], ph[idx], x, ang[idx]), e_target, lo, hi,
+                       e_lo, e_hi)
+    q, v = builder(params, a * s[:, None], ph, angular_momentum=ang)
     out = (q, v, a * s[:, None])
     return out + (Rescaled(scale=s, branch=branch.astype(np.int64)),) if return_info else out
 
@@ -306,10 +344,11 @@ def section_states(params: Parameters, energy: float, j1_over_j2, psi1, pair_sha
 
 
 def replicas(params: Parameters, q: np.ndarray, v: np.ndarray, n_replicas: int, perturbation: float = 1e-8,
-             seed: int = 0):
+             seed: int = 0, angular_momentum=0.0):
     """Repeat each of the N states n_replicas times; replica 0 is the state itself, replica r > 0 has
     Gaussian perturbations of standard deviation ``perturbation`` added to every position and velocity
-    component, then the rest frame restored (P = 0, L = 0, centre of mass at the origin).
+    component, then the rest frame restored (P = 0, L = ``angular_momentum`` of its state, one per
+    state or one for all, centre of mass at the origin).
 
     Output order is group-major: index = group * n_replicas + replica.  Returns (q, v, group, replica).
     """
@@ -325,21 +364,28 @@ def replicas(params: Parameters, q: np.ndarray, v: np.ndarray, n_replicas: int, 
     kick = replica > 0
     qq[kick] += perturbation * rng.standard_normal(qq[kick].shape)
     vv[kick] += perturbation * rng.standard_normal(vv[kick].shape)
-    qq, vv = _finish(params, qq, vv)
+    ang = np.broadcast_to(np.asarray(angular_momentum, dtype=float).reshape(-1), (n,))
+    qq, vv = _finish(params, qq, vv, L=np.repeat(ang, n_replicas))
     return qq, vv, np.repeat(np.arange(n), n_replicas), replica
 
 
 def shadow(params: Parameters, q: np.ndarray, v: np.ndarray, distance: float, seed: int = 0):
     """A shadow state for each (q, v) at phase-space distance ~``distance`` with the same energy, P = 0
-    and L = 0 (for the Lyapunov exponent, engine.kernels.observers.Lyapunov): a random Gaussian
-    direction in the 12 Cartesian components scaled to ``distance``, the rest frame restored, then the
-    velocities scaled by sqrt((E - V) / T) so that the energy is the reference's (scaling v keeps P
-    and L zero)."""
+    and the same L (for the Lyapunov exponent, engine.kernels.observers.Lyapunov): a random Gaussian
+    direction in the 12 Cartesian components scaled to ``distance``, the rest frame restored with the
+    reference's L (:func:`nominal_angular_momentum`), then
+    the shape velocities scaled so that the energy is the reference's: the rigid rotation carrying L is
+    taken off, v scaled by sqrt((E - V - L^2 / (2 I)) / T_shape), and put back (scaling keeps P zero)."""
     rng = np.random.default_rng(seed)
     dq, dv = rng.standard_normal(q.shape), rng.standard_normal(v.shape)
     norm = np.sqrt(np.sum(dq**2, axis=(1, 2)) + np.sum(dv**2, axis=(1, 2)))[:, None, None]
+    ang = nominal_angular_momentum(params, q, v)
     qs, vs = _finish(params, q + distance * dq / norm, v + distance * dv / norm)
     kinetic = model.kinetic_energy(params, vs)
     target = model.energy(params, q, v) - model.potential_energy(params, qs)
+    if np.any(ang != 0):
+        target = target - ang**2 / (2 * model.moment_of_inertia(params, qs))
     vs = vs * np.sqrt(np.clip(target, 0, None) / np.where(kinetic > 0, kinetic, 1.0))[:, None, None]
+    if np.any(ang != 0):
+        qs, vs = model.to_rest_frame(params, qs, vs, ang)
     return qs, vs

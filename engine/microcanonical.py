@@ -1,4 +1,4 @@
-"""Exact microcanonical sampling of the energy shell at zero linear and angular momentum.
+"""Exact microcanonical sampling of the energy shell at zero linear momentum and a given angular momentum.
 
 The measure (derived in docs/physics.md, "The microcanonical measure at L = 0"): in the centre-of-mass
 frame the mass-weighted Jacobi vectors rho = (rho1, rho2) in R^4 and their momenta pi = rho' are
@@ -18,6 +18,14 @@ leaves the configuration density sqrt(E - V(rho)) / |rho|.  Through the Hopf map
 
 (the horizontal part of the Hopf map is conformal, |w'| = |rho| |rho'|, so a uniform sphere of
 momenta pi maps to a uniform sphere of p).  Any masses, stiffnesses and rest lengths.
+
+At angular momentum L != 0 (docs/physics.md, "The microcanonical measure at fixed (E, L)") the
+constraint a . pi = L is an affine 3-plane: pi = (L / |rho|^2) a + pi_h with pi_h in the plane a . pi = 0,
+and |pi|^2 / 2 = |pi_h|^2 / 2 + L^2 / (2 I), I = |rho|^2 = 2 |w|.  The momenta are again a uniform
+2-sphere, of radius sqrt(2 (E - V_eff)), about the rigid rotation (L / I) a, with the effective
+potential V_eff = V + L^2 / (4 |w|), and the same integration gives the shape density
+sqrt(E - V_eff(w)) / |w|^(3/2): every formula above with V replaced by V_eff, and the rigid rotation
+carrying L added to the velocities.  L = 0 is the same code path and the same numbers.
 
 Shapes are drawn by rejection from the better of two exact proposals (chosen by a pilot batch):
 ``box``, uniform in a box around {V < E} built from the spring-length bounds |r_ij - L_ij| <=
@@ -68,24 +76,31 @@ class ShapeBounds:
         self.w3_lo = math.sqrt(max(self.w_lo**2 - planar, 0.0))
 
 
-def _propose_box(b: ShapeBounds, energy: float, params: Parameters, rng, n: int):
-    """Uniform in the box, weight sqrt(E - V) / |w|^(3/2) relative to its bound sqrt(E) / w_lo^(3/2)."""
+def effective_potential(params: Parameters, w: np.ndarray, L: float) -> np.ndarray:
+    """V_eff(w) = V(w) + L^2 / (4 |w|): the shape potential plus the rotational energy L^2 / (2 I)."""
+    v = model.shape_potential(params, w)
+    return v + L**2 / (4 * np.linalg.norm(w, axis=-1)) if L else v
+
+
+def _propose_box(b: ShapeBounds, energy: float, params: Parameters, rng, n: int, L: float = 0.0):
+    """Uniform in the box, weight sqrt(E - V_eff) / |w|^(3/2) relative to its bound sqrt(E) / w_lo^(3/2)
+    (V_eff >= V, so the box around {V < E} holds {V_eff < E})."""
     w3 = rng.uniform(b.w3_lo, b.w_hi, n) * rng.choice((-1.0, 1.0), n)
     w = np.column_stack([rng.uniform(*b.w1, n), rng.uniform(*b.w2, n), w3])
     wn = np.linalg.norm(w, axis=1)
-    kinetic = energy - model.shape_potential(params, w)
+    kinetic = energy - effective_potential(params, w, L)
     with np.errstate(invalid="ignore"):
         ratio = np.sqrt(np.clip(kinetic, 0, None) / energy) * (b.w_lo / wn) ** 1.5
     return w, (kinetic > 0) & (rng.uniform(size=n) < ratio)
 
 
-def _propose_radial(b: ShapeBounds, energy: float, params: Parameters, rng, n: int):
-    """|w| with density |w|^(1/2) on [w_lo, w_hi] and a uniform direction; weight sqrt((E - V) / E)."""
+def _propose_radial(b: ShapeBounds, energy: float, params: Parameters, rng, n: int, L: float = 0.0):
+    """|w| with density |w|^(1/2) on [w_lo, w_hi] and a uniform direction; weight sqrt((E - V_eff) / E)."""
     lo, hi = b.w_lo**1.5, b.w_hi**1.5
     wn = (lo + rng.uniform(size=n) * (hi - lo)) ** (2 / 3)
     u = rng.standard_normal((n, 3))
     w = wn[:, None] * u / np.linalg.norm(u, axis=1)[:, None]
-    kinetic = energy - model.shape_potential(params, w)
+    kinetic = energy - effective_potential(params, w, L)
     return w, (kinetic > 0) & (rng.uniform(size=n) < np.sqrt(np.clip(kinetic, 0, None) / energy))
 
 
@@ -94,22 +109,24 @@ def _uniform_sphere(rng, n: int) -> np.ndarray:
     return u / np.linalg.norm(u, axis=1)[:, None]
 
 
-def shapes(params: Parameters, energy: float, n: int, rng) -> tuple[np.ndarray, str]:
-    """n shapes w (n, 3) from the density sqrt(E - V(w)) / |w|^(3/2), and the proposal used."""
+def shapes(params: Parameters, energy: float, n: int, rng, L: float = 0.0) -> tuple[np.ndarray, str]:
+    """n shapes w (n, 3) from the density sqrt(E - V_eff(w)) / |w|^(3/2) at angular momentum L, and the
+    proposal used."""
     bounds = ShapeBounds(params, energy)
     proposals = {"radial": _propose_radial}
     if bounds.w_lo > 0:
         proposals["box"] = _propose_box
-    rate = {name: f(bounds, energy, params, rng, PILOT)[1].mean() for name, f in proposals.items()}
+    rate = {name: f(bounds, energy, params, rng, PILOT, L)[1].mean() for name, f in proposals.items()}
     name = max(rate, key=rate.get)
     if rate[name] == 0:
-        raise ValueError(f"microcanonical: no shape with V < E = {energy:g} found in {PILOT} proposals")
+        raise ValueError(f"microcanonical: no shape with V + L^2 / (2 I) < E = {energy:g} (L = {L:g}) found in "
+                         f"{PILOT} proposals")
     propose = proposals[name]
     out, have = [], 0
     for _ in range(MAX_ROUNDS):
         if have >= n:
             break
-        w, keep = propose(bounds, energy, params, rng, BATCH)
+        w, keep = propose(bounds, energy, params, rng, BATCH, L)
         out.append(w[keep])
         have += int(keep.sum())
     else:
@@ -117,23 +134,32 @@ def shapes(params: Parameters, energy: float, n: int, rng) -> tuple[np.ndarray, 
     return np.concatenate(out)[:n], name
 
 
-def sample(params: Parameters, energy: float, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """n states (q, v) drawn from the microcanonical measure at energy E with P = 0 and L = 0.
+def sample(params: Parameters, energy: float, n: int, seed: int | list[int] = 0,
+           angular_momentum: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """n states (q, v) drawn from the microcanonical measure at energy E with P = 0 and L = ``angular_momentum``.
 
     Shapes from :func:`shapes`, theta1 uniform, reduced momenta uniform on their sphere, the round-off
-    L and P of the map to Cartesian coordinates removed, then the velocities scaled by sqrt((E - V) / T) so that E is hit to round-off (a scaling keeps P = L = 0).
+    L and P of the map to Cartesian coordinates removed, the shape velocities scaled by
+    sqrt((E - V_eff) / T) so that E is hit to round-off (a scaling keeps P = L = 0), then the rigid
+    rotation carrying L added (engine.model.to_rest_frame), which adds exactly its L^2 / (2 I).
     """
     if not (np.isfinite(energy) and energy > 0):
         raise ValueError(f"energy must be finite and > 0; got {energy}")
     if n < 1:
         raise ValueError(f"n must be >= 1; got {n}")
+    if not np.isfinite(angular_momentum):
+        raise ValueError(f"angular_momentum must be finite; got {angular_momentum}")
     rng = np.random.default_rng(seed)
-    w, _ = shapes(params, energy, n, rng)
+    L = float(angular_momentum)
+    w, _ = shapes(params, energy, n, rng, L)
     wn = np.linalg.norm(w, axis=1)
-    kinetic = energy - model.shape_potential(params, w)
+    kinetic = energy - effective_potential(params, w, L)
     p = np.sqrt(kinetic / wn)[:, None] * _uniform_sphere(rng, n)
     q, v = model.shape_to_cartesian(params, w, p, rng.uniform(0, 2 * np.pi, n), 0.0)
     q, v = model.to_rest_frame(params, q, v)  # L and P of the map's round-off (1e-11 near collisions)
     t = model.kinetic_energy(params, v)
-    v *= np.sqrt((energy - model.potential_energy(params, q)) / t)[:, None, None]
+    rotation = L**2 / (2 * model.moment_of_inertia(params, q)) if L else 0.0
+    v *= np.sqrt((energy - model.potential_energy(params, q) - rotation) / t)[:, None, None]
+    if L:
+        q, v = model.to_rest_frame(params, q, v, L)
     return q, v

@@ -164,16 +164,23 @@ def angular_momentum(params: Parameters, q: np.ndarray, v: np.ndarray) -> np.nda
     return np.einsum("i,ni->n", params.masses, _cross(dq, dv))
 
 
-def to_rest_frame(params: Parameters, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Move the centre of mass to the origin at rest, and remove the rigid rotation ``Omega = L / I``.
+def moment_of_inertia(params: Parameters, q: np.ndarray) -> np.ndarray:
+    """``I = sum_i m_i |r_i|^2`` of positions with the centre of mass at the origin, shape (N,); in shape
+    coordinates I = 2 |w| (the mass-weighted Jacobi vectors have |rho1|^2 + |rho2|^2 = 2 |w|)."""
+    return np.einsum("i,ni->n", params.masses, np.sum(q**2, axis=-1))
 
-    This is how the linear-mode initial conditions lose the second-order angular momentum the
-    linear map leaves (docs/physics.md, "Readings of the paper").
+
+def to_rest_frame(params: Parameters, q: np.ndarray, v: np.ndarray, L=0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Move the centre of mass to the origin at rest, and set the angular momentum to ``L`` (a number or
+    one per state; 0 by default) by a rigid rotation: v -= (L(q, v) - L_target) / I  z x r.
+
+    At L_target = 0 this is how the linear-mode initial conditions lose the second-order angular momentum
+    the linear map leaves (docs/physics.md, "Readings of the paper").  A rigid rotation adds
+    (L_target^2 - L^2) / (2 I) to the kinetic energy and changes nothing else (T = T_shape + L^2 / (2 I)).
     """
     q = q - centre_of_mass(params, q)[:, None]
     v = v - centre_of_mass(params, v)[:, None]
-    inertia = np.einsum("i,ni->n", params.masses, np.sum(q**2, axis=-1))
-    omega = angular_momentum(params, q, v) / inertia
+    omega = (angular_momentum(params, q, v) - np.asarray(L, dtype=float)) / moment_of_inertia(params, q)
     # v -= Omega z x r,  z x (x, y) = (-y, x)
     v = v - omega[:, None, None] * np.stack([-q[..., 1], q[..., 0]], axis=-1)
     return q, v

@@ -70,7 +70,8 @@ def plan(study: Study, source: str = "<study>") -> Plan:
     check_energies(groups["energy"].to_numpy(), groups["energy_target"].to_numpy(), collision, source,
                    "an initial condition")
     with np.errstate(over="ignore", invalid="ignore"):
-        qq, vv, group, replica = initial.replicas(params, q, v, ini.replicas, ini.perturbation, ini.seed)
+        qq, vv, group, replica = initial.replicas(params, q, v, ini.replicas, ini.perturbation, ini.seed,
+                                                  _angular_momenta(groups))
         energy = model.energy(params, qq, vv)
     check_energies(energy, groups["energy"].to_numpy()[group], collision, source,
                    f"a replica (initial.perturbation = {ini.perturbation:g})", REPLICA_ENERGY_TOLERANCE)
@@ -99,15 +100,15 @@ def _initial_states(study: Study, groups: pd.DataFrame, source: str):
     amps = groups[[f"amplitude_{i}" for i in (1, 2, 3)]].to_numpy(copy=True)
     phases = groups[[f"phase_{i}" for i in (1, 2, 3)]].to_numpy(copy=True)
     target = groups["energy_target"].to_numpy()
+    ang = _angular_momenta(groups)
     q = np.empty((len(groups), 3, 2))
     v = np.empty_like(q)
     try:
         if ini.family in ("microcanonical", "section"):  # no mode amplitudes: the columns stay NaN
             groups[[f"amplitude_{i}" for i in (1, 2, 3)] + [f"phase_{i}" for i in (1, 2, 3)]] = np.nan
         if ini.family == "microcanonical":
-            for e in np.unique(target):
-                rows = np.flatnonzero(target == e)
-                q[rows], v[rows] = microcanonical.sample(params, e, rows.size, seed=ini.seed + int(1e6 * e))
+            for (e, L), rows in _cells(target, ang):
+                q[rows], v[rows] = microcanonical.sample(params, e, rows.size, seed=_seed(ini.seed, e, L), angular_momentum=L)
         elif ini.family == "section":
             for e in np.unique(target):
                 rows = np.flatnonzero(target == e)
@@ -127,10 +128,12 @@ def _initial_states(study: Study, groups: pd.DataFrame, source: str):
         else:
             rescale = ~np.isnan(target)
             if (~rescale).any():
-                q[~rescale], v[~rescale] = initial.family(ini.family)(params, amps[~rescale], phases[~rescale])
+                q[~rescale], v[~rescale] = initial.family(ini.family)(params, amps[~rescale], phases[~rescale],
+                                                                      angular_momentum=ang[~rescale])
             if rescale.any():
                 q[rescale], v[rescale], scaled, found = initial.rescale_to_energy(
-                    params, ini.family, amps[rescale], phases[rescale], target[rescale], return_info=True)
+                    params, ini.family, amps[rescale], phases[rescale], target[rescale], return_info=True,
+                    angular_momentum=ang[rescale])
                 for i in range(3):
                     groups.loc[rescale, f"amplitude_{i + 1}"] = scaled[:, i]
                 groups["amplitude_scale"], groups["branch"] = np.nan, np.nan
@@ -141,6 +144,28 @@ def _initial_states(study: Study, groups: pd.DataFrame, source: str):
         raise StudyError(f"{source}: [initial]: {e}") from None
     groups["w3_0"] = model.cartesian_to_shape(params, q, v).w[:, 2]
     return q, v
+
+
+def _angular_momenta(groups: pd.DataFrame) -> np.ndarray:
+    """L of each group: its ``angular_momentum`` column, 0 where a study has none."""
+    if "angular_momentum" in groups:
+        return groups["angular_momentum"].to_numpy(dtype=float)
+    return np.zeros(len(groups))
+
+
+def _cells(target: np.ndarray, ang: np.ndarray):
+    """((E, L), rows) for each distinct pair of target energy and angular momentum."""
+    for e in np.unique(target):
+        at_e = np.flatnonzero(target == e)
+        for L in np.unique(ang[at_e]):
+            yield (float(e), float(L)), at_e[ang[at_e] == L]
+
+
+def _seed(seed: int, energy: float, L: float):
+    """The sampler's seed of cell (E, L): ``seed + int(1e6 E)`` at L = 0 (as before L existed); at L != 0
+    that with the sign and micro-units of L appended (a numpy SeedSequence entropy list)."""
+    base = seed + int(1e6 * energy)
+    return base if L == 0 else [base, int(L < 0), int(round(1e6 * abs(L)))]
 
 
 TARGET_ENERGY_TOLERANCE = 1e-9

@@ -10,7 +10,7 @@ import json
 import math
 import re
 from pathlib import Path
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 import pandas as pd
@@ -23,7 +23,7 @@ except ModuleNotFoundError:  # Python 3.10
 
 from .errors import StudyError  # noqa: F401 (raised here, re-exported)
 from .integration import ARCHES, INTEGRATORS, PRECISIONS, Integration
-from .observables import REGISTRY, ObserveConfig
+from .observables import REGISTRY, MSDConfig, ObserveConfig, RotationConfig
 from .observables.base import Strict as _Strict
 from .observables.base import check_sample_count
 from .observables.base import finite as _finite
@@ -64,7 +64,8 @@ MAX_TRAJECTORIES = 10**9
 RANDOM_FAMILIES = ("energy_shell", "microcanonical")
 """Families that draw states_per_energy random states at each energy (no amplitudes or phases given)."""
 
-GRID_PARAMETER = re.compile(r"^(energy|amplitudes\[[0-2]\]|phases\[[0-2]\]|phase_difference|amplitude_ratio|J1_over_J2|psi1)$")
+GRID_PARAMETER = re.compile(r"^(energy|amplitudes\[[0-2]\]|phases\[[0-2]\]|phase_difference|amplitude_ratio|J1_over_J2|psi1"
+                            r"|angular_momentum)$")
 SECTION_AXES = ("J1_over_J2", "psi1")
 """The grid axes of the ``section`` family: Birkhoff coordinates on the section dw3 = 0."""
 
@@ -84,8 +85,8 @@ class GridAxis(_Strict):
         if not GRID_PARAMETER.match(v):
             raise ValueError("must be one of energy, amplitudes[0..2], phases[0..2], phase_difference "
                              "(phases[1] - phases[2] for normal_modes, phases[0] - phases[1] for shape_modes), "
-                             "amplitude_ratio (amplitudes[1] / amplitudes[0]), and for the section family "
-                             "J1_over_J2 and psi1")
+                             "amplitude_ratio (amplitudes[1] / amplitudes[0]), angular_momentum, and for the "
+                             "section family J1_over_J2 and psi1")
         return v
 
     @field_validator("values", "start", "stop")
@@ -108,6 +109,7 @@ class GridAxis(_Strict):
 
 
 class InitialSection(_Strict):
+    quiet_defaults: ClassVar[tuple[str, ...]] = ("angular_momentum",)
     family: Literal["normal_modes", "shape_modes", "energy_shell", "microcanonical", "section"] = "normal_modes"
     amplitudes: list[float] = Field(default=[1.3, 1.3, 1.3], min_length=3, max_length=3)
     phases: list[float] = Field(default=[0.0, math.pi / 8, 0.0], min_length=3, max_length=3)
@@ -121,9 +123,11 @@ class InitialSection(_Strict):
     pair_share: float = Field(default=0.5, gt=0, le=1, description="section: linearised share of E in the "
                               "degenerate pair (omega J2 = pair_share E)")
     psi2: float = Field(default=0.0, description="section: the fixed angle psi2")
+    angular_momentum: float = Field(default=0.0, description="L of every state (a rigid rotation; normal_modes, "
+                                    "shape_modes, microcanonical): docs/physics.md, \"Angular momentum\"")
     grid: list[GridAxis] = Field(default_factory=list, max_length=2)
 
-    @field_validator("amplitudes", "phases", "perturbation", "pair_share", "psi2")
+    @field_validator("amplitudes", "phases", "perturbation", "pair_share", "psi2", "angular_momentum")
     @classmethod
     def _fin(cls, v):
         return _finite(v)
@@ -189,6 +193,7 @@ class _ObserveBase(_Strict):
 
 ObserveSection = create_model("ObserveSection", __base__=_ObserveBase,
                               **{name: _observe_field(name, cls) for name, cls in REGISTRY.items()})
+ObserveSection.quiet_defaults = tuple(name for name, cls in REGISTRY.items() if cls.quiet_when_off)
 """``[observe]``: one optional sub-section per observable registered when this module is imported
 (engine.observables), each its config."""
 
@@ -214,7 +219,18 @@ class Study(_Strict):
         return hashlib.sha256(json.dumps(self.model_dump(mode="json"), sort_keys=True).encode()).hexdigest()[:16]
 
     def observe_config(self) -> ObserveConfig:
-        return self.observe.to_config()
+        """The observables of the run: ``[observe]``, and for a study that carries angular momentum
+        (:attr:`turns`) the ``rotation`` observable on the MSD's settings unless it is configured."""
+        cfg = self.observe.to_config()
+        if self.turns and cfg.rotation is None:
+            msd = cfg.msd or MSDConfig()
+            cfg = cfg.replace(rotation=RotationConfig(segment=msd.segment, n_lags=msd.n_lags, window=msd.window))
+        return cfg
+
+    @property
+    def turns(self) -> bool:
+        """Whether some state carries angular momentum (``initial.angular_momentum`` or its grid axis)."""
+        return self.initial.angular_momentum != 0 or any(ax.parameter == "angular_momentum" for ax in self.initial.grid)
 
     def fit_settings(self) -> dict:
         """What the run's fits use, resolved (a run's manifest keeps it as ``fits``, so that the run reads
@@ -274,13 +290,17 @@ class Study(_Strict):
                 raise ValueError("J1_over_J2 must lie in [0, 1]")
         elif set(SECTION_AXES) & set(axes):
             raise ValueError("grid axes J1_over_J2 and psi1 belong to the section family")
+        if self.turns and ini.family in ("energy_shell", "section"):
+            raise ValueError(f"angular_momentum is not available for the {ini.family} family; use microcanonical "
+                             "(the exact measure at fixed E and L), normal_modes or shape_modes")
+
         if ini.family in RANDOM_FAMILIES and "energy" not in axes:
             raise ValueError(f"{ini.family} needs energies: set initial.energy or an energy grid axis")
 
     def groups(self) -> pd.DataFrame:
         """One row per group (initial condition): amplitude_1..3, phase_1..3, energy_target (NaN = as
-        given), plus a column per grid axis.  Groups of the random families (energy_shell, microcanonical)
-        carry their sample index ``shell_sample``."""
+        given), ``angular_momentum`` in a study that :attr:`turns`, plus a column per grid axis.  Groups of
+        the random families (energy_shell, microcanonical) carry their sample index ``shell_sample``."""
         self.check_groups()
         ini = self.initial
         base = {f"amplitude_{i + 1}": a for i, a in enumerate(ini.amplitudes)}
@@ -290,6 +310,8 @@ class Study(_Strict):
         n = values[0].size if axes else 1
         cols = {k: np.full(n, float(v)) for k, v in base.items()}
         cols["energy_target"] = np.full(n, np.nan)
+        if self.turns:
+            cols["angular_momentum"] = np.full(n, ini.angular_momentum)
         for (name, _), v in zip(axes, values):
             cols[name if name != "energy" else "energy_target"] = v.reshape(-1).astype(float)
             _apply(cols, name, v.reshape(-1).astype(float), ini.family)

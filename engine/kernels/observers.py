@@ -246,6 +246,81 @@ class Bouts(Observer):
 
 
 @ti.data_oriented
+class GeometricRotation(Observer):
+    """The rotation that shape changes alone produce, theta_g(t) = theta1(t) - L integral_0^t dt' / I(t')
+    (docs/physics.md, "Angular momentum"), fed to an inner observer in place of theta1.
+
+    theta1' = geometric term + L / I(shape) (paper eq. `theta1` with L != 0, I = sum m |r - R|^2), so
+    theta_g takes the drift L / I out.  The integral is the trapezoid rule over the sample points (h =
+    the sample interval); its error over [0, t] is -(h^2 / 12) (f'(t) - f'(0)) + O(h^4) with f = 1 / I,
+    bounded in time, so it does not accumulate into the MSD.  At L = 0 theta_g is theta1 exactly.
+
+    Columns: L (of the initial state: engine.initial.nominal_angular_momentum), the integral of 1 / I so far, 1 / I at the previous sample
+    point, theta1(0), then the inner observer's columns.  ``masses`` are compiled in.
+    """
+
+    L, INTEGRAL, PREVIOUS, THETA0 = 0, 1, 2, 3
+    OWN = 4
+
+    def __init__(self, inner: Observer, masses, sample_dt: float):
+        self.inner = inner
+        self.masses = tuple(float(m) for m in masses)
+        self.h = float(sample_dt)
+        self.n_columns = self.OWN + inner.n_columns
+
+    def bind(self, offset: int, lanes: int):
+        super().bind(offset, lanes)
+        self.inner.bind(offset + self.OWN, lanes)
+        return self
+
+    @property
+    def key(self):
+        return ("geometric", self.masses, self.h, self.inner.key, self.offset)
+
+    def initial_columns(self, start):
+        import numpy as np
+
+        from ..initial import nominal_angular_momentum
+        from ..model import moment_of_inertia
+
+        inertia = moment_of_inertia(start.params, start.q)
+        with np.errstate(divide="ignore"):
+            inverse = np.where(inertia > 0, 1.0 / inertia, 0.0)
+        columns = {self.L: nominal_angular_momentum(start.params, start.q, start.v), self.PREVIOUS: inverse,
+                   self.THETA0: start.theta0}
+        columns.update({self.OWN + c: v for c, v in self.inner.initial_columns(start).items()})
+        return columns
+
+    @ti.func
+    def inverse_inertia(self, q: ti.template(), l):
+        """1 / I of lane ``l`` (0 for a lane without a triangle), in f64."""
+        m = ti.static(self.masses)
+        total = m[0] + m[1] + m[2]
+        cx, cy = ti.cast(0.0, ti.f64), ti.cast(0.0, ti.f64)  # f64 whatever the run's default precision
+        for i in ti.static(range(3)):
+            cx += m[i] * ti.cast(q[2 * i, l], ti.f64)
+            cy += m[i] * ti.cast(q[2 * i + 1, l], ti.f64)
+        cx, cy = cx / total, cy / total
+        inertia = ti.cast(0.0, ti.f64)
+        for i in ti.static(range(3)):
+            dx = ti.cast(q[2 * i, l], ti.f64) - cx
+            dy = ti.cast(q[2 * i + 1, l], ti.f64) - cy
+            inertia += m[i] * (dx * dx + dy * dy)
+        return ti.select(inertia > 0.0, 1.0 / inertia, ti.cast(0.0, ti.f64))
+
+    @ti.func
+    def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
+        o = self.offset
+        thg = ti.Vector.zero(ti.f64, self.lanes)
+        for l in range(self.lanes):
+            inverse = self.inverse_inertia(q, l)
+            acc[it, o + self.INTEGRAL, l] += 0.5 * self.h * (acc[it, o + self.PREVIOUS, l] + inverse)
+            acc[it, o + self.PREVIOUS, l] = inverse
+            thg[l] = th[l] - acc[it, o + self.L, l] * acc[it, o + self.INTEGRAL, l]
+        self.inner.sample(acc, it, k, thg, q)
+
+
+@ti.data_oriented
 class Lyapunov(Observer):
     """Largest Lyapunov exponent by Benettin's two-trajectory method (Benettin et al. 1980).
 

@@ -10,6 +10,8 @@ observable     records                                                     store
 ``series``     strobed theta1 and positions of chosen trajectories         series
 ``lyapunov``   largest Lyapunov exponent (Benettin)                        trajectories, summary
 ``poincare``   section crossings in Birkhoff coordinates                   poincare
+``rotation``   theta_g = theta1 - L int dt / I (L != 0): its MSD fit; the  trajectories, summary
+               rotation and drift rates
 =============  ==========================================================  ==================
 
 >>> from engine import observables as ob
@@ -35,10 +37,11 @@ from .bouts import BoutsConfig
 from .series import SeriesConfig
 from .lyapunov import LyapunovConfig
 from .poincare import PoincareConfig
+from .rotation import RotationConfig
 from .moments import DEFAULT_MOMENTS, Moments, moment_column
 
 __all__ = ["REGISTRY", "Observable", "Readout", "ObserveConfig", "Observers", "MSDConfig", "MultiTauConfig",
-           "BoutsConfig", "SeriesConfig", "LyapunovConfig", "PoincareConfig", "DEFAULT_MOMENTS",
+           "BoutsConfig", "SeriesConfig", "LyapunovConfig", "PoincareConfig", "RotationConfig", "DEFAULT_MOMENTS",
            "Moments", "moment_column", "assign_offsets", "whole_samples"]
 
 

@@ -37,15 +37,27 @@ class Strict(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
+    quiet_defaults: ClassVar[tuple[str, ...]] = ()
+    """Keys added after runs were stored: dumped (and so fingerprinted, for ``--resume``, and shown by a
+    comparison) only when set away from their default, so a study that does not use one reads as
+    before the key existed."""
+
+    @model_serializer(mode="wrap")
+    def _without_quiet_defaults(self, handler):
+        data = handler(self)
+        for key in self.quiet_defaults:
+            if getattr(self, key) == type(self).model_fields[key].default:
+                data.pop(key, None)
+        return data
+
 
 class Observable(Strict):
     """Base of every observable's config.  Subclasses set ``name`` and override what they record."""
 
     name: ClassVar[str]
-    quiet_defaults: ClassVar[tuple[str, ...]] = ()
-    """Keys added after runs were stored: dumped (and so fingerprinted, for ``--resume``, and shown by a
-    comparison) only when set away from their default, so a study that does not use one reads as
-    before the key existed."""
+    quiet_when_off: ClassVar[bool] = False
+    """An observable added after runs were stored: left out of a study's ``[observe]`` dump when off
+    (Strict.quiet_defaults of engine.study's ObserveSection)."""
     drains: ClassVar[bool] = False
     """Whether its kernel part records more than fits between launches (a kept series, crossings): the
     host drains it after every launch (engine.kernels.observers.Drain), its columns are a buffer, not
@@ -59,14 +71,6 @@ class Observable(Strict):
             if cls.name in REGISTRY and REGISTRY[cls.name].__qualname__ != cls.__qualname__:
                 raise ValueError(f"observable name {cls.name!r} is taken by {REGISTRY[cls.name].__qualname__}")
             REGISTRY[cls.name] = cls
-
-    @model_serializer(mode="wrap")
-    def _without_quiet_defaults(self, handler):
-        data = handler(self)
-        for key in self.quiet_defaults:
-            if getattr(self, key) == type(self).model_fields[key].default:
-                data.pop(key, None)
-        return data
 
     def build(self, sample_dt: float, params):
         """The kernel part (an engine.kernels.observers.Observer) for sample interval ``sample_dt``
