@@ -36,6 +36,7 @@ OBSERVER_SETS = {
     "off": ob.ObserveConfig(msd=None),
     "msd": ob.ObserveConfig(),
     "msd q=2": ob.ObserveConfig(msd=ob.MSDConfig(moments=(2.0,))),
+    "msd+rotation": ob.ObserveConfig(rotation=ob.RotationConfig()),
     "msd+bouts+poincare+lyapunov": ob.ObserveConfig(bouts=ob.BoutsConfig(), lyapunov=ob.LyapunovConfig(),
                                                      poincare=ob.PoincareConfig()),
 }
@@ -180,8 +181,8 @@ def main(args) -> int:
                 if args.quick and integ != "euler":
                     continue
                 row[f"engine {prec} {integ} off"] = time_engine(q, v, steps, repeat, integ, prec, "off")
-            for obs in ("msd", "msd q=2", "msd+bouts+poincare+lyapunov"):
-                if (args.quick and obs == "msd+bouts+poincare+lyapunov") or (obs == "msd q=2" and prec == "f32"):
+            for obs in ("msd", "msd q=2", "msd+rotation", "msd+bouts+poincare+lyapunov"):
+                if (args.quick and obs in ("msd+rotation", "msd+bouts+poincare+lyapunov")) or (obs == "msd q=2" and prec == "f32"):
                     continue
                 row[f"engine {prec} euler {obs}"] = time_engine(q, v, steps, repeat, "euler", prec, obs)
             for obs in ("off", "msd"):  # both schedules by name, same run (engine.kernels.schedule)

@@ -39,11 +39,13 @@ LABELS = {
     "J1_over_J2": "J₁/J₂", "psi1": "ψ₁ [rad]", "psi2": "ψ₂ [rad]", "phase_difference": "phase difference Δφ [rad]",
     "amplitude_ratio": "A₂/A₁", "time": f"t [{TIME}]", "lag": f"lag t [{TIME}]", "theta": "θ₁ [rad]",
     "omega": f"ω [1 / {TIME}]", "bout": f"bout length T [{TIME}]", "t_min": f"cutoff t_min [{TIME}]",
+    "angular_momentum": "angular momentum L [L² √(mk)]", "alpha_geometric": "MSD exponent α of θ_g",
+    "D_geometric": f"D of θ_g [rad² / {TIME}]", "drift_rate": f"drift rate L⟨1/I⟩ [rad / {TIME}]",
 }
 """Axis and colour-bar titles of the columns the figures plot."""
 ANGLES = {"psi1", "psi2", "phase_difference", "phase_1", "phase_2", "phase_3"}
 """Columns that are angles in [0, 2 pi): ticked at multiples of pi / 2."""
-LOG_COLOURS = {"D", "K_alpha", "lyapunov"}
+LOG_COLOURS = {"D", "K_alpha", "lyapunov", "D_geometric"}
 """Columns that span decades: drawn on a log10 colour scale."""
 
 
@@ -191,6 +193,26 @@ def series_key(df: pd.DataFrame, by: str = "run and family") -> pd.Series:
             key = _family_text(df, col) if one_run else key + ", " + _family_text(df, col)  # one run: no id to repeat
             one_run = False
     return key
+
+
+GEOMETRIC_FITS = ("alpha", "alpha_lo", "alpha_hi", "alpha_sys", "D", "D_lo", "D_hi")
+"""The fit columns that the geometric part theta_g of a run at L != 0 has too, as ``<name>_geometric...``
+(engine.observables.rotation)."""
+
+
+def geometric_view(summary: pd.DataFrame) -> pd.DataFrame:
+    """The summary with the raw theta1 fits replaced by those of the geometric part theta_g (alpha_geometric
+    as alpha, ...) on the rows of runs that have one (their ``rotation_rate`` is set), for the figures
+    that draw alpha and D; other rows keep theta1's (at L = 0 the two are the same walk)."""
+    from engine.observables.rotation import geometric_column
+
+    if "rotation_rate" not in summary:
+        return summary
+    out, rows = summary.copy(), summary["rotation_rate"].notna()
+    for c in GEOMETRIC_FITS:
+        if geometric_column(c) in out:
+            out.loc[rows, c] = out.loc[rows, geometric_column(c)]
+    return out
 
 
 def colour_choices(summary: pd.DataFrame) -> list[str]:
@@ -449,8 +471,9 @@ def phase_map_figure(summary: pd.DataFrame, x: str, y: str, value: str = "alpha"
         summary = summary.assign(**{value: np.log10(summary[value].where(summary[value] > 0))})
         name = f"log₁₀ {symbol(value)}"
     z, group, xs, ys, block = _grid(summary, x, y, value)
-    fig = go.Figure(go.Heatmap(z=z, x=xs, y=ys, customdata=group, colorscale="RdBu_r" if value == "alpha" else "Viridis",
-                               zmin=0.0 if value == "alpha" else None, zmax=2.2 if value == "alpha" else None,
+    exponent = value in ("alpha", "alpha_geometric")  # on the regimes' fixed scale
+    fig = go.Figure(go.Heatmap(z=z, x=xs, y=ys, customdata=group, colorscale="RdBu_r" if exponent else "Viridis",
+                               zmin=0.0 if exponent else None, zmax=2.2 if exponent else None,
                                colorbar=dict(title=name),
                                hovertemplate=f"{symbol(x)} = %{{x:.4g}}<br>{symbol(y)} = %{{y:.4g}}<br>"
                                              f"{name.split(' [')[0]} = %{{z:.4g}}"

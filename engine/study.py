@@ -220,11 +220,13 @@ class Study(_Strict):
 
     def observe_config(self) -> ObserveConfig:
         """The observables of the run: ``[observe]``, and for a study that carries angular momentum
-        (:attr:`turns`) the ``rotation`` observable on the MSD's settings unless it is configured."""
+        (:attr:`turns`) the ``rotation`` observable on the MSD's and the bouts' settings unless it is
+        configured."""
         cfg = self.observe.to_config()
         if self.turns and cfg.rotation is None:
             msd = cfg.msd or MSDConfig()
-            cfg = cfg.replace(rotation=RotationConfig(segment=msd.segment, n_lags=msd.n_lags, window=msd.window))
+            cfg = cfg.replace(rotation=RotationConfig(segment=msd.segment, n_lags=msd.n_lags, window=msd.window,
+                                                      bouts=cfg.bouts))
         return cfg
 
     @property

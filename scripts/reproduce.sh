@@ -2,7 +2,7 @@
 # Run the CPU-size reproduction studies of the paper and write the report (docs/REPRODUCTION.md).
 #   bash scripts/reproduce.sh [STORE]          # default store: results
 #   SIZE=full bash scripts/reproduce.sh STORE  # the paper's sizes (*_full.toml: a GPU or a cluster)
-# Runs one study after another (about 55 minutes on a 2-core CPU, 13 of them the atlas); extra arguments for `threebody run`
+# Runs one study after another (about 57 minutes on a 2-core CPU, 13 of them the atlas); extra arguments for `threebody run`
 # (for example --arch cuda or --workers 4) go in RUN_ARGS.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -27,7 +27,7 @@ run paper_poincare_trapping
 run paper_poincare_trapping --set initial.pair_share=0.9
 run paper_unequal_masses_lock
 run paper_unequal_masses_lock --set "model.masses=[1.0,1.0,1.1]"
-for s in paper_levy_bouts paper_alpha_energy_high paper_alpha_energy_high_random; do run "$s"; done
+for s in paper_levy_bouts paper_alpha_energy_high paper_alpha_energy_high_random angular_momentum; do run "$s"; done
 atlas=atlas_cpu
 [ "${SIZE:-cpu}" = full ] && atlas=atlas_gpu
 $tb run "studies/$atlas.toml" --store "$store" --quiet ${RUN_ARGS:-} | tail -1   # the atlas claims

@@ -103,8 +103,9 @@ def test_replicas_and_lyapunov_shadows_keep_each_states_L():
     np.testing.assert_allclose(model.energy(prm, qs, vs), model.energy(prm, qq, vv), rtol=1e-12)
 
 
-def _rotation_tables(q, v, **kw):
-    observe = ob.ObserveConfig(msd=ob.MSDConfig(segment=50.0), rotation=ob.RotationConfig(segment=50.0))
+def _rotation_tables(q, v, bouts=None, **kw):
+    observe = ob.ObserveConfig(msd=ob.MSDConfig(segment=50.0), bouts=bouts,
+                               rotation=ob.RotationConfig(segment=50.0, bouts=bouts))
     return measure(q, v, observe=observe, **kw)
 
 
@@ -112,14 +113,17 @@ def test_theta_g_is_theta1_at_zero_angular_momentum():
     """At L = 0 the geometric part is the raw rotation: the same rates to the bit, the same MSD fit to
     round-off (the raw MSD, with half-integer moment orders, forms |x|^2 as sqrt(|x|)^4)."""
     q, v = microcanonical.sample(Parameters(), 1.2, 6, seed=3)
-    t = _rotation_tables(q, v, group=np.repeat([0, 1], 3), dt=0.01, duration=200.0)
+    t = _rotation_tables(q, v, bouts=ob.BoutsConfig(), group=np.repeat([0, 1], 3), dt=0.01, duration=400.0)
     tr, s = t.trajectories, t.summary
+    for c in ("nu", "nu_lo", "n_bouts"):  # the bouts of theta_g are theta1's, to the bit
+        np.testing.assert_array_equal(s[ob.rotation.geometric_column(c)], s[c])
+    assert (s.n_bouts > 0).all()
     np.testing.assert_array_equal(tr.rotation_rate_geometric, tr.rotation_rate)
     assert (tr.drift_rate == 0).all() and (tr.angular_momentum == 0).all()
     for c in ("alpha", "alpha_lo", "alpha_hi", "K_alpha"):
         np.testing.assert_allclose(s[ob.rotation.geometric_column(c)], s[c], rtol=1e-12)
     theta0 = np.arctan2(q[:, 0, 1] - q[:, 1, 1], q[:, 0, 0] - q[:, 1, 0])
-    np.testing.assert_allclose(tr.rotation_rate, (tr.theta_final - theta0) / 200.0, rtol=1e-12)
+    np.testing.assert_allclose(tr.rotation_rate, (tr.theta_final - theta0) / 400.0, rtol=1e-12)
 
 
 def test_the_drift_integral_matches_an_independent_reference():

@@ -5,18 +5,21 @@ from dash.exceptions import PreventUpdate
 
 from dashboard import components, figures, state
 from dashboard.data import StoreError
+from engine.observables.rotation import geometric_column
 
 dash.register_page(__name__, path="/alpha-energy", name="α(E), D(E)", order=1)
 
 COLUMNS = ("group", "energy", "energy_target", "n_trajectories", "alpha", "alpha_lo", "alpha_hi", "alpha_sys", "D",
-           "D_lo", "D_hi") + figures.FAMILY_COLUMNS
+           "D_lo", "D_hi") + figures.FAMILY_COLUMNS + ("angular_momentum", "rotation_rate") + tuple(
+               geometric_column(c) for c in figures.GEOMETRIC_FITS)
 """The summary columns this page reads (a million-group summary has ~40)."""
 
 layout = html.Div([
     html.H2("α(E) and D(E)"),
     html.Div([dcc.Checklist(id="ae-options", options=[{"label": " log energy axis", "value": "log"},
                                                       {"label": " D: log axes", "value": "dlog"},
-                                                      {"label": " D: paper's slope 0.32", "value": "ref"}],
+                                                      {"label": " D: paper's slope 0.32", "value": "ref"},
+                                                      {"label": " L ≠ 0: geometric part θ_g", "value": "geometric"}],
                             value=["ref"], inline=True),
               html.Label(["colour by ", dcc.Dropdown(id="ae-colour", options=list(figures.COLOUR_BY),
                                                      value=figures.COLOUR_BY[0], clearable=False,
@@ -73,6 +76,8 @@ def update(refs, options, by, _):
         msg = "No summary table in the selected runs (still running, failed, or the store is empty)."
         return figures.empty_figure(msg), figures.empty_figure(msg), msg, list(figures.COLOUR_BY)
     options, choices = options or [], figures.colour_choices(summary)
+    if "geometric" in options:
+        summary = figures.geometric_view(summary)
     by = by if by in choices else figures.COLOUR_BY[0]
     return (state.hold(figures.alpha_energy_figure(summary, log_x="log" in options, by=by), refs, "log" in options, by),
             state.hold(figures.d_energy_figure(summary, log_axes="dlog" in options, reference="ref" in options, by=by),

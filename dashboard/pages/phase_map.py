@@ -11,7 +11,9 @@ dash.register_page(__name__, path="/phase-map", name="Phase map", order=3)
 STANDARD = {"group", "energy", "n_trajectories", "n_excluded", "amplitude_1", "amplitude_2", "amplitude_3",
             "phase_1", "phase_2", "phase_3", "shell_sample", "amplitude_scale", "branch", "branch_changed", "w3_0",
             "diffusive", "rms_turn"}
-VALUES = ["alpha", "alpha_sys", "K_alpha", "D", "nu", "lyapunov"]
+VALUES = ["alpha", "alpha_sys", "K_alpha", "D", "nu", "lyapunov", "alpha_geometric", "D_geometric", "drift_rate"]
+"""What a map can show: the fits of theta1, and of its geometric part theta_g in a run at L != 0
+(engine.observables.rotation; an (E, L) grid maps where the regimes move), and the drift rate L <1/I>."""
 
 layout = html.Div([
     html.H2("Phase map"),
@@ -40,7 +42,7 @@ def _summary(refs, columns=None):
 def _candidates(names) -> list[str]:
     """Summary columns that can be a map axis: grid parameters, not statistics."""
     return [c for c in names if (c == "energy_target" or c not in STANDARD)
-            and not c.startswith(("alpha", "D", "K_alpha", "nu", "n_bouts", "zeta", "lyapunov"))]
+            and not c.startswith(("alpha", "D", "K_alpha", "nu", "n_bouts", "zeta", "lyapunov", "rotation_rate", "drift_rate"))]
 
 
 @callback(Output("pm-x", "options"), Output("pm-y", "options"), Output("pm-x", "value"), Output("pm-y", "value"),

@@ -248,7 +248,7 @@ class Bouts(Observer):
 @ti.data_oriented
 class GeometricRotation(Observer):
     """The rotation that shape changes alone produce, theta_g(t) = theta1(t) - L integral_0^t dt' / I(t')
-    (docs/physics.md, "Angular momentum"), fed to an inner observer in place of theta1.
+    (docs/physics.md, "Angular momentum"), fed to inner observers in place of theta1.
 
     theta1' = geometric term + L / I(shape) (paper eq. `theta1` with L != 0, I = sum m |r - R|^2), so
     theta_g takes the drift L / I out.  The integral is the trapezoid rule over the sample points (h =
@@ -256,26 +256,29 @@ class GeometricRotation(Observer):
     bounded in time, so it does not accumulate into the MSD.  At L = 0 theta_g is theta1 exactly.
 
     Columns: L (of the initial state: engine.initial.nominal_angular_momentum), the integral of 1 / I so far, 1 / I at the previous sample
-    point, theta1(0), then the inner observer's columns.  ``masses`` are compiled in.
+    point, theta1(0), then the inner observers' columns in turn.  ``masses`` are compiled in.
     """
 
     L, INTEGRAL, PREVIOUS, THETA0 = 0, 1, 2, 3
     OWN = 4
 
-    def __init__(self, inner: Observer, masses, sample_dt: float):
-        self.inner = inner
+    def __init__(self, inners: tuple, masses, sample_dt: float):
+        self.inners = tuple(inners)
         self.masses = tuple(float(m) for m in masses)
         self.h = float(sample_dt)
-        self.n_columns = self.OWN + inner.n_columns
+        self.n_columns = self.OWN + sum(k.n_columns for k in self.inners)
 
     def bind(self, offset: int, lanes: int):
         super().bind(offset, lanes)
-        self.inner.bind(offset + self.OWN, lanes)
+        start = offset + self.OWN
+        for k in self.inners:
+            k.bind(start, lanes)
+            start += k.n_columns
         return self
 
     @property
     def key(self):
-        return ("geometric", self.masses, self.h, self.inner.key, self.offset)
+        return ("geometric", self.masses, self.h, tuple(k.key for k in self.inners), self.offset)
 
     def initial_columns(self, start):
         import numpy as np
@@ -288,7 +291,8 @@ class GeometricRotation(Observer):
             inverse = np.where(inertia > 0, 1.0 / inertia, 0.0)
         columns = {self.L: nominal_angular_momentum(start.params, start.q, start.v), self.PREVIOUS: inverse,
                    self.THETA0: start.theta0}
-        columns.update({self.OWN + c: v for c, v in self.inner.initial_columns(start).items()})
+        for k in self.inners:
+            columns.update({k.offset - self.offset + c: v for c, v in k.initial_columns(start).items()})
         return columns
 
     @ti.func
@@ -317,7 +321,8 @@ class GeometricRotation(Observer):
             acc[it, o + self.INTEGRAL, l] += 0.5 * self.h * (acc[it, o + self.PREVIOUS, l] + inverse)
             acc[it, o + self.PREVIOUS, l] = inverse
             thg[l] = th[l] - acc[it, o + self.L, l] * acc[it, o + self.INTEGRAL, l]
-        self.inner.sample(acc, it, k, thg, q)
+        for inner in ti.static(self.inners):
+            inner.sample(acc, it, k, thg, q)
 
 
 @ti.data_oriented
