@@ -47,10 +47,10 @@ def _observables(params, q, v):
     return model.potential_energy(params, q), model.cartesian_to_shape(params, q, v).w[:, 2], r12
 
 
-@pytest.mark.parametrize("energy, L", [(0.4, 0.5), (1.2, 0.5), (1.2, 1.5)])
+@pytest.mark.parametrize("energy, L", [(0.4, 0.5), (0.4, 1.0), (1.2, 0.5), (1.2, 1.5)])
 def test_the_measure_at_fixed_L_is_invariant_under_the_flow(energy, L):
     """5000 states integrated for t = 100 keep the distribution of V, w3 and r12 (two-sample KS against an
-    independent draw) at two energies and two values of L."""
+    independent draw) at two energies and two values of L each."""
     prm, n = Parameters(), 5000
     q, v = microcanonical.sample(prm, energy, n, seed=1, angular_momentum=L)
     fresh = _observables(prm, *microcanonical.sample(prm, energy, n, seed=2, angular_momentum=L))

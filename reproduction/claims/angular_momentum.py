@@ -210,6 +210,8 @@ def figures(runs) -> list:
         return []
     return [("alpha(E) of the geometric part theta_g at each L (L = 0: theta1 itself)",
              plots.alpha_energy_figure(plots.geometric_view(summary), by="angular_momentum")),
+            ("D(E) of the geometric part theta_g at each L (its diffusive groups)",
+             plots.d_energy_figure(plots.geometric_view(summary), by="angular_momentum")),
             ("alpha(E) of the raw theta1 at each L (the drift L/I makes it ballistic)",
              plots.alpha_energy_figure(summary, by="angular_momentum"))]
 

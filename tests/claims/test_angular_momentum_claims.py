@@ -78,4 +78,4 @@ def test_the_claims_read_a_real_run(tmp_path):
     assert len(table) == 4 and (table.n == 6).all()
     assert am.drift_claim(table).verdict == AGREES
     assert am.geometric_mean_claim(table).verdict == AGREES
-    assert len(am.figures(runs)) == 2
+    assert len(am.figures(runs)) == 3
