@@ -16,7 +16,7 @@ from engine.store import RUN_ID, NAME, Store, StoreError, read_parquet, read_sch
 
 KEY_COLUMNS = {"summary": ("group", "energy"), "trajectories": ("group", "replica"), "msd": ("group", "lag"),
                "bouts": ("group", "t_lo"), "poincare": ("trajectory", "energy"), "series": ("trajectory", "time"),
-               "lyapunov_time": ("group", "time")}
+               "lyapunov_time": ("group", "time"), "ergodicity": ("group", "lag")}
 """Columns every stored table of each kind has: a file without them is another table, not a damaged read."""
 
 
@@ -59,6 +59,10 @@ class Data:
             have = set(read_schema_names(path))
             columns = tuple(c for c in columns if c in have)
         return _read(str(path), path.stat().st_mtime_ns, tuple(columns) if columns else None).copy()
+
+    def has_table(self, ref: str, name: str) -> bool:
+        """Whether the run has table ``name`` (StoreError if it is damaged)."""
+        return self._path(ref, name) is not None
 
     def group_rows(self, ref: str, name: str, group: int) -> pd.DataFrame | None:
         """The rows of one group of a per-group table (msd, bouts), read with a Parquet filter so a

@@ -806,6 +806,71 @@ def lyapunov_time_figure(rows: pd.DataFrame | None, final: pd.Series | None = No
     return fig
 
 
+NO_ERGODICITY = "no time-averaged MSD for this group: add [observe.ergodicity] to the study"
+
+
+def _band(x, lo, hi, colour: str, name: str) -> go.Scatter:
+    """A filled band between ``lo`` and ``hi`` over ``x`` (NaN ends dropped)."""
+    keep = np.isfinite(lo) & np.isfinite(hi)
+    x, lo, hi = np.asarray(x)[keep], np.asarray(lo)[keep], np.asarray(hi)[keep]
+    return go.Scatter(x=np.concatenate([x, x[::-1]]), y=np.concatenate([hi, lo[::-1]]), fill="toself", mode="lines",
+                      line=dict(width=0), fillcolor=colour, hoverinfo="skip", name=name)
+
+
+def ergodicity_figure(rows: pd.DataFrame | None) -> go.Figure:
+    """One group's ensemble MSD from the start (EAMSD) and mean time-averaged MSD (TAMSD) against the lag,
+    log-log, and their ratio TAMSD / EAMSD with its 95% bootstrap band on a second axis (1: time and
+    ensemble averages agree) (table ``ergodicity``, engine.observables.ergodicity)."""
+    if rows is None or rows.empty or "tamsd" not in rows:
+        return empty_figure(NO_ERGODICITY)
+    df = rows.sort_values("lag")
+    fig = go.Figure([
+        go.Scatter(x=df.lag, y=df.eamsd, mode="lines+markers", name="EAMSD ⟨(θ(t) − θ(0))²⟩", line=dict(color="#b2182b")),
+        go.Scatter(x=df.lag, y=df.tamsd, mode="lines+markers", name="mean TAMSD ⟨δ²(t)⟩", line=dict(color="#2166ac")),
+        _band(df.lag, df.ratio_lo, df.ratio_hi, "rgba(90,90,90,0.2)", "ratio: 95% bootstrap").update(yaxis="y2"),
+        go.Scatter(x=df.lag, y=df.ratio, mode="lines", name="TAMSD / EAMSD", yaxis="y2", line=dict(color="black", dash="dot"))])
+    fig.update_layout(xaxis=dict(type="log", title=label("lag")), yaxis=dict(type="log", title="MSD [rad²]",
+                                                                             domain=[0.35, 1.0]),
+                      yaxis2=dict(domain=[0.0, 0.28], title="TAMSD / EAMSD", type="log"), template=TEMPLATE)
+    fig.add_hline(y=1, line_color="lightgray", yref="y2")
+    return fig
+
+
+def eb_figure(rows: pd.DataFrame | None) -> go.Figure:
+    """One group's ergodicity-breaking parameter EB(t) = <(delta^2)^2> / <delta^2>^2 - 1 over its
+    trajectories, with its 95% bootstrap band and the Brownian value 4 t / (3 T); and the kurtosis of the
+    displacement from the start (3: Gaussian) on a second axis."""
+    if rows is None or rows.empty or "eb" not in rows:
+        return empty_figure(NO_ERGODICITY)
+    df = rows.sort_values("lag")
+    fig = go.Figure([
+        _band(df.lag, df.eb_lo, df.eb_hi, "rgba(33,102,172,0.2)", "EB: 95% bootstrap"),
+        go.Scatter(x=df.lag, y=df.eb, mode="lines+markers", name="EB(t)", line=dict(color="#2166ac")),
+        go.Scatter(x=df.lag, y=df.eb_brownian, mode="lines", name="Brownian motion: 4t / (3T)",
+                   line=dict(color="gray", dash="dash")),
+        go.Scatter(x=df.lag, y=df["kurtosis"], mode="lines", name="kurtosis of θ(t) − θ(0) (Gaussian: 3)", yaxis="y2",
+                   line=dict(color="#b2182b", dash="dot"))])
+    fig.update_layout(xaxis=dict(type="log", title=label("lag")), yaxis=dict(type="log", title="EB"),
+                      yaxis2=dict(overlaying="y", side="right", title="kurtosis", showgrid=False), template=TEMPLATE)
+    return fig
+
+
+def alpha_ta_figure(trajectories: pd.DataFrame | None) -> go.Figure:
+    """The distribution of single-trajectory exponents alpha_ta (each trajectory's own TAMSD slope), over
+    the group's good trajectories, with their median."""
+    if trajectories is None or trajectories.empty or "alpha_ta" not in trajectories:
+        return empty_figure(NO_ERGODICITY)
+    a = trajectories[trajectories.status == 0].alpha_ta.dropna()
+    if a.empty:
+        return empty_figure("no single-trajectory exponent: the fit window holds fewer than two lags of the run")
+    fig = go.Figure(go.Histogram(x=a, nbinsx=max(5, min(40, a.size // 2)), name="trajectories",
+                                 marker_color="#67a9cf"))
+    fig.add_vline(x=float(a.median()), line_dash="dash", annotation_text=f"median {a.median():.3f}")
+    fig.update_layout(xaxis_title="single-trajectory exponent α_ta", yaxis_title="trajectories", template=TEMPLATE,
+                      bargap=0.05)
+    return fig
+
+
 REGIME_COLOURS = {"ballistic": "#b2182b", "Levy-like": "#ef8a62", "diffusive": "#67a9cf", "subdiffusive": "#2166ac",
                   "non-rotating": "#999999", "unfitted": "#dddddd"}
 """One colour per motion class of engine.regimes (warm: fast transport, cool: slow)."""

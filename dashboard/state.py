@@ -1,7 +1,7 @@
 """The store the running app reads (set once by create_app), and the default run selection."""
 from __future__ import annotations
 
-from .data import Data, parse_run_ref
+from .data import Data, StoreError, parse_run_ref
 
 _data: Data | None = None
 
@@ -72,6 +72,18 @@ def url_run(url, refs, table: str = "summary") -> str | None:
         return url["run"]
     refs = selected(refs, table)
     return refs[0] if refs else None
+
+
+def url_group(url) -> int | None:
+    """The group an address names (``group=G``), None if it names none; StoreError unless G is a whole
+    number."""
+    text = (url or {}).get("group")
+    if text is None or text == "":
+        return None
+    try:
+        return int(str(text))
+    except ValueError:
+        raise StoreError(f"group must be a whole number; got {str(text)[:40]!r}") from None
 
 
 MAX_BRUSHED = 5000

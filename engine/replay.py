@@ -13,7 +13,7 @@ import numpy as np
 from .observables import ObserveConfig, assign_offsets
 from .results import LaneLayout
 
-REPLAYABLE = ("msd", "multitau", "bouts")
+REPLAYABLE = ("msd", "multitau", "bouts", "ergodicity")
 
 
 def replay(cfg: ObserveConfig, theta: np.ndarray, sample_dt: float, lanes: int = 8):

@@ -35,24 +35,12 @@ def layout(run=None, group=None, **_):
     ])
 
 
-def url_group(url) -> int | None:
-    """The group an address names (``group=G``), None if it names none; StoreError unless G is a whole
-    number."""
-    text = (url or {}).get("group")
-    if text is None or text == "":
-        return None
-    try:
-        return int(str(text))
-    except ValueError:
-        raise StoreError(f"group must be a whole number; got {str(text)[:40]!r}") from None
-
-
 @callback(Output("gr-pick", "options"), Output("gr-pick", "value"), Output("gr-message", "children"),
           Input("gr-url", "data"), Input("selected-runs", "data"))
 def options(url, refs):
     try:
         ref = state.url_run(url, refs)
-        wanted = url_group(url)
+        wanted = state.url_group(url)
         summary = state.data().table(ref, "summary", ("group", "energy")) if ref else None
     except (StoreError, ValueError) as e:
         return [], None, f"refused: {e}"
@@ -116,6 +104,7 @@ def update(group, url, refs):
         series = data.group_rows(ref, "series", group)
         running, trajectories = data.group_rows(ref, "lyapunov_time", group), data.group_rows(ref, "trajectories", group)
         window, smoothing = data.fit_window(ref), data.manifest(ref).bout_window
+        diagnostics = data.has_table(ref, "ergodicity")
     except (StoreError, ValueError) as e:
         msg = figures.empty_figure(f"refused: {e}" if not isinstance(e, StoreError) else str(e))
         return "", "", msg, msg, msg, msg, msg, msg
@@ -125,9 +114,13 @@ def update(group, url, refs):
             figures.turning_points_figure(series, smoothing),
             figures.lyapunov_time_figure(running, None if trajectories is None or "lyapunov" not in trajectories else
                                          trajectories[trajectories.status == 0].lyapunov))  # as the band: good ones
-    link = dcc.Link("θ₁(t), spectra and shape of this group's trajectory", href=f"/trajectory?run={ref}&group={group}",
-                    id="gr-trajectory-link") if len(series) else ""
-    return (fit_text(row, window), link, *(state.hold(f, [ref], group) for f in figs))
+    links = [dcc.Link("θ₁(t), spectra and shape of this group's trajectory", href=f"/trajectory?run={ref}&group={group}",
+                      id="gr-trajectory-link")] if len(series) else []
+    if diagnostics:
+        links.append(dcc.Link("Levy-walk diagnostics: time against ensemble averages, EB",
+                              href=f"/diagnostics?run={ref}&group={group}", id="gr-diagnostics-link"))
+    links = [x for link in links for x in (link, html.Br())][:-1]
+    return (fit_text(row, window), links, *(state.hold(f, [ref], group) for f in figs))
 
 
 def _rows(name):

@@ -246,26 +246,14 @@ class Bouts(Observer):
 
 
 @ti.data_oriented
-class GeometricRotation(Observer):
-    """The rotation that shape changes alone produce, theta_g(t) = theta1(t) - L integral_0^t dt' / I(t')
-    (docs/physics.md, "Angular momentum"), fed to inner observers in place of theta1.
+class Composite(Observer):
+    """Several kernel parts as one observable's: ``OWN`` columns of its own (none here), then each inner
+    part's columns in turn; every inner part samples the theta it is given (this one: theta1 itself)."""
 
-    theta1' = geometric term + L / I(shape) (paper eq. `theta1` with L != 0, I = sum m |r - R|^2), so
-    theta_g takes the drift L / I out.  The integral is the trapezoid rule over the sample points (h =
-    the sample interval); its error over [0, t] is -(h^2 / 12) (f'(t) - f'(0)) + O(h^4) with f = 1 / I,
-    bounded in time, so it does not accumulate into the MSD.  At L = 0 theta_g is theta1 exactly.
+    OWN = 0
 
-    Columns: L (of the initial state: engine.initial.nominal_angular_momentum), the integral of 1 / I so far, 1 / I at the previous sample
-    point, theta1(0), then the inner observers' columns in turn.  ``masses`` are compiled in.
-    """
-
-    L, INTEGRAL, PREVIOUS, THETA0 = 0, 1, 2, 3
-    OWN = 4
-
-    def __init__(self, inners: tuple, masses, sample_dt: float):
+    def __init__(self, inners: tuple):
         self.inners = tuple(inners)
-        self.masses = tuple(float(m) for m in masses)
-        self.h = float(sample_dt)
         self.n_columns = self.OWN + sum(k.n_columns for k in self.inners)
 
     def bind(self, offset: int, lanes: int):
@@ -275,6 +263,85 @@ class GeometricRotation(Observer):
             k.bind(start, lanes)
             start += k.n_columns
         return self
+
+    @property
+    def key(self):
+        return ("composite", tuple(k.key for k in self.inners), self.offset)
+
+    def initial_columns(self, start):
+        columns = {}
+        for k in self.inners:
+            columns.update({k.offset - self.offset + c: v for c, v in k.initial_columns(start).items()})
+        return columns
+
+    @ti.func
+    def sample_inners(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
+        for inner in ti.static(self.inners):
+            inner.sample(acc, it, k, th, q)
+
+    @ti.func
+    def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
+        self.sample_inners(acc, it, k, th, q)
+
+
+@ti.data_oriented
+class OriginDisplacements(Observer):
+    """theta(t) - theta(0) of every trajectory at the lags of the multiple-tau grid (``lags``, in samples,
+    in the order of MultiTauMoments' columns: 1..p, then p/2 + 1 .. p times 2^h for each level h >= 1).
+
+    Columns: theta(0), then one displacement per lag (0 until the run reaches it).  The lag index of
+    sample k is found by arithmetic, not a scan of the lags: k <= p is lag k - 1; above, k = i 2^h with
+    p/2 < i <= p is lag p + (h - 1) p/2 + i - p/2 - 1."""
+
+    def __init__(self, p: int, levels: int):
+        self.p, self.levels = int(p), int(levels)
+        self.n_lags = self.p + (self.levels - 1) * (self.p // 2)
+        self.n_columns = 1 + self.n_lags
+
+    @property
+    def key(self):
+        return ("origin", self.p, self.levels, self.offset)
+
+    def initial_columns(self, start):
+        return {0: start.theta0}
+
+    @ti.func
+    def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
+        half = self.p // 2
+        j = -1
+        if k <= self.p:
+            j = k - 1
+        for h in range(1, self.levels):
+            c = k >> h
+            if (c << h) == k and c > half and c <= self.p:
+                j = self.p + (h - 1) * half + c - half - 1
+        if j >= 0:
+            for l in range(self.lanes):
+                acc[it, self.offset + 1 + j, l] = th[l] - acc[it, self.offset, l]
+
+
+@ti.data_oriented
+class GeometricRotation(Composite):
+    """The rotation that shape changes alone produce, theta_g(t) = theta1(t) - L integral_0^t dt' / I(t')
+    (docs/physics.md, "Angular momentum"), fed to inner observers in place of theta1.
+
+    theta1' = geometric term + L / I(shape) (paper eq. `theta1` with L != 0, I = sum m |r - R|^2), so
+    theta_g takes the drift L / I out.  The integral is the trapezoid rule over the sample points (h =
+    the sample interval); its error over [0, t] is -(h^2 / 12) (f'(t) - f'(0)) + O(h^4) with f = 1 / I,
+    bounded in time, so it does not accumulate into the MSD.  At L = 0 theta_g is theta1 exactly.
+
+    Columns: L (of the initial state: engine.initial.nominal_angular_momentum), the integral of 1 / I so
+    far, 1 / I at the previous sample point, theta1(0), then the inner observers' columns in turn.
+    ``masses`` are compiled in.
+    """
+
+    L, INTEGRAL, PREVIOUS, THETA0 = 0, 1, 2, 3
+    OWN = 4
+
+    def __init__(self, inners: tuple, masses, sample_dt: float):
+        self.masses = tuple(float(m) for m in masses)
+        self.h = float(sample_dt)
+        super().__init__(inners)
 
     @property
     def key(self):
@@ -289,11 +356,8 @@ class GeometricRotation(Observer):
         inertia = moment_of_inertia(start.params, start.q)
         with np.errstate(divide="ignore"):
             inverse = np.where(inertia > 0, 1.0 / inertia, 0.0)
-        columns = {self.L: nominal_angular_momentum(start.params, start.q, start.v), self.PREVIOUS: inverse,
-                   self.THETA0: start.theta0}
-        for k in self.inners:
-            columns.update({k.offset - self.offset + c: v for c, v in k.initial_columns(start).items()})
-        return columns
+        return {self.L: nominal_angular_momentum(start.params, start.q, start.v), self.PREVIOUS: inverse,
+                self.THETA0: start.theta0} | super().initial_columns(start)
 
     @ti.func
     def inverse_inertia(self, q: ti.template(), l):
@@ -321,8 +385,7 @@ class GeometricRotation(Observer):
             acc[it, o + self.INTEGRAL, l] += 0.5 * self.h * (acc[it, o + self.PREVIOUS, l] + inverse)
             acc[it, o + self.PREVIOUS, l] = inverse
             thg[l] = th[l] - acc[it, o + self.L, l] * acc[it, o + self.INTEGRAL, l]
-        for inner in ti.static(self.inners):
-            inner.sample(acc, it, k, thg, q)
+        self.sample_inners(acc, it, k, thg, q)
 
 
 @ti.data_oriented

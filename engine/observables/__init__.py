@@ -12,6 +12,8 @@ observable     records                                                     store
 ``poincare``   section crossings in Birkhoff coordinates                   poincare
 ``rotation``   theta_g = theta1 - L int dt / I (L != 0): its MSD fit; the  trajectories, summary
                rotation and drift rates
+``ergodicity`` each trajectory's TAMSD and displacement from the start:    ergodicity, summary,
+               EAMSD, TAMSD/EAMSD, EB, kurtosis, alpha_ta                  trajectories
 =============  ==========================================================  ==================
 
 >>> from engine import observables as ob
@@ -38,10 +40,11 @@ from .series import SeriesConfig
 from .lyapunov import LyapunovConfig
 from .poincare import PoincareConfig
 from .rotation import RotationConfig
+from .ergodicity import ErgodicityConfig
 from .moments import DEFAULT_MOMENTS, Moments, moment_column
 
 __all__ = ["REGISTRY", "Observable", "Readout", "ObserveConfig", "Observers", "MSDConfig", "MultiTauConfig",
-           "BoutsConfig", "SeriesConfig", "LyapunovConfig", "PoincareConfig", "RotationConfig", "DEFAULT_MOMENTS",
+           "BoutsConfig", "SeriesConfig", "LyapunovConfig", "PoincareConfig", "RotationConfig", "ErgodicityConfig", "DEFAULT_MOMENTS",
            "Moments", "moment_column", "assign_offsets", "whole_samples"]
 
 

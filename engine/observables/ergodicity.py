@@ -1,0 +1,170 @@
+"""Time against ensemble averages: the time-averaged MSD of each trajectory, the ensemble MSD from the
+start, their ratio and the ergodicity-breaking parameter (docs/statistics.md, "Ergodicity").
+
+For each trajectory i the kernel keeps (engine.kernels.observers.Composite of MultiTauMoments and
+OriginDisplacements), on the multiple-tau lag grid of engine.observables.multitau (lags 1..p samples,
+then p/2 per octave up to p 2^(levels-1)):
+
+* the time-averaged MSD  delta_i^2(D) = sum over origins t of (theta(t + D) - theta(t))^2 / (their number),
+  the origins every 2^h samples at level h (decimation: every displacement exact, about T / 2^h origins);
+* the displacement from the start, theta_i(D) - theta_i(0).
+
+Per group of n trajectories and lag D (table ``ergodicity``):
+
+* ``eamsd`` = <(theta(D) - theta(0))^2>, the ensemble MSD from t = 0;
+* ``tamsd`` = <delta^2(D)>, the mean time-averaged MSD, and ``ratio`` = tamsd / eamsd (1 for an ergodic
+  process; weak ergodicity breaking moves it);
+* ``eb`` = <(delta^2)^2> / <delta^2>^2 - 1, the ergodicity-breaking parameter (Rytov, Burov et al.;
+  Metzler, Jeon, Cherstvy & Barkai 2014, eq. 33): 4 D / (3 T) for Brownian motion at D << T (Deng &
+  Barkai 2009), 0 for a deterministic line, of order 1 where single trajectories do not self-average;
+  ``eb_brownian`` is that reference;
+* 95% bootstrap intervals of ``ratio`` and ``eb`` over the trajectories (``_lo``, ``_hi``; the same
+  resamples as alpha's, engine.analysis.bootstrap_weights); ``kurtosis`` = <x^4> / <x^2>^2 of the
+  displacement from the start (3 for a Gaussian propagator).
+
+Trajectories table: ``alpha_ta``, the log-log slope of the trajectory's own TAMSD on ``window`` (the
+scatter of single-trajectory exponents).  Summary: its median and 16% / 84% quantiles over the group
+(``alpha_ta``, ``alpha_ta_q16``, ``alpha_ta_q84``), and at the lag closest to the window's end
+``eb_window`` and ``ta_ea_ratio`` with their intervals.
+"""
+from __future__ import annotations
+
+import warnings
+from typing import ClassVar
+
+import numpy as np
+import pandas as pd
+from pydantic import Field, model_validator
+
+from .. import analysis
+from ..analysis import default_window
+from .base import Observable, Readout
+from .moments import check_window
+from .multitau import MultiTauConfig
+
+
+class ErgodicityConfig(Observable):
+    """The multiple-tau grid (``p`` even, ``levels`` octaves: lags up to p 2^(levels-1) samples) and the
+    ``window`` (time) of the single-trajectory exponents alpha_ta."""
+
+    name: ClassVar[str] = "ergodicity"
+    quiet_when_off: ClassVar[bool] = True
+    p: int = Field(default=8, ge=2, le=64)
+    levels: int = Field(default=18, ge=1, le=30)
+    window: tuple[float, float] = Field(default=default_window(5000.0), description="fit window of alpha_ta (time)")
+
+    @model_validator(mode="after")
+    def _check(self):
+        check_window(self.window)
+        if self.p % 2:
+            raise ValueError(f"p must be even; got {self.p}")
+        return self
+
+    def grid(self) -> MultiTauConfig:
+        """The lag grid and the TAMSD, as a multiple-tau config at q = 2."""
+        return MultiTauConfig(p=self.p, levels=self.levels, moments=(2.0,), window=self.window)
+
+    def lags(self) -> np.ndarray:
+        """The lags in samples, in column order (the multiple-tau grid's)."""
+        return np.array([lag for lag, _ in self.grid().lag_table()])
+
+    def resolved(self, sample_dt):
+        return super().resolved(sample_dt) | {"lags": sorted(float(x) * sample_dt for x in self.lags()),
+                                              "origins": "every 2^h samples at level h (multiple-tau decimation)"}
+
+    def check_run(self, duration, sample_dt, observe):
+        from .base import lags_in_window
+
+        lags = self.lags() * sample_dt
+        lags_in_window("ergodicity.window", lags[lags <= duration * (1 + 1e-12)], self.window)
+
+    def build(self, sample_dt, params):
+        from ..kernels.observers import Composite, OriginDisplacements
+
+        return Composite((self.grid().build(sample_dt, params), OriginDisplacements(self.p, self.levels)))
+
+    def readout(self, kernel, acc, result, sample_dt):
+        samples = result.samples
+        table = self.grid().lag_table()
+        lags = np.array([lag for lag, _ in table])
+        level = np.array([h for _, h in table])
+        grid, origin = kernel.inners
+        start = grid.offset + grid.levels * grid.p
+        counts = np.maximum((samples >> level) - (lags >> level) + 1, 0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            tamsd = acc[:, start: start + len(lags)] / counts
+        disp = acc[:, origin.offset + 1: origin.offset + 1 + len(lags)]
+        kept = np.flatnonzero(lags <= samples)  # the lags the run reached, in column order (increasing)
+        return ErgodicityReadout(lags[kept] * sample_dt, tamsd[:, kept], disp[:, kept], result.time, self.window)
+
+
+class ErgodicityReadout(Readout):
+    """Per-trajectory TAMSD and displacements from the start (N, n_lags) at ``lags`` (time) of a run of
+    duration ``time``; the group rows and summary of the module docstring.  The intervals use the run's
+    bootstrap, which :meth:`group_summary` (called before the rows, engine.tables) is given."""
+
+    table: ClassVar[str] = "ergodicity"
+
+    def __init__(self, lags, tamsd, displacement, time, window):
+        self.lags, self.tamsd, self.disp, self.time, self.window = lags, tamsd, displacement, time, tuple(window)
+        self.fit = analysis.FitConfig()
+        inside = (lags >= window[0]) & (lags <= window[1]) & np.isfinite(tamsd).all(axis=0)
+        self.alpha_ta = np.full(tamsd.shape[0], np.nan)
+        if inside.sum() >= 2:
+            with np.errstate(invalid="ignore", divide="ignore"):
+                self.alpha_ta = analysis.loglog_fit_rows(lags[inside], tamsd[:, inside])[0]
+        self.reference = int(np.argmin(np.abs(np.log(lags / window[1])))) if lags.size else 0
+
+    def trajectory_columns(self):
+        return {"alpha_ta": self.alpha_ta}
+
+    def statistics(self, members: np.ndarray, lags=slice(None)) -> dict:
+        """The table's columns for g groups of n trajectories (``members`` (g, n)) at the lags ``lags``
+        (an index into the lag grid), each (g, lags)."""
+        ta, x2 = self.tamsd[members][:, :, lags], self.disp[members][:, :, lags] ** 2  # (g, n, L)
+        m1, m2, ea = ta.mean(axis=1), (ta**2).mean(axis=1), x2.mean(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out = {"eamsd": ea, "tamsd": m1, "ratio": m1 / ea, "eb": m2 / m1**2 - 1,
+                   "kurtosis": (x2**2).mean(axis=1) / ea**2}
+            for c in ("ratio", "eb"):
+                out[c + "_lo"], out[c + "_hi"] = np.full_like(m1, np.nan), np.full_like(m1, np.nan)
+            n, n_boot = members.shape[1], self.fit.n_boot
+            if n >= 2 and n_boot > 0:
+                w = analysis.bootstrap_weights(n, n_boot, self.fit.seed)  # (B, n): the resamples of alpha's interval
+                b1, b2 = np.einsum("bn,gnl->gbl", w, ta), np.einsum("bn,gnl->gbl", w, ta**2)
+                bea = np.einsum("bn,gnl->gbl", w, x2)
+                for c, boot in (("ratio", b1 / bea), ("eb", b2 / b1**2 - 1)):
+                    out[c + "_lo"], out[c + "_hi"] = np.percentile(boot, [2.5, 97.5], axis=1)
+        return out
+
+    def group_rows(self, groups, sel):
+        parts = []
+        for where, members in groups.blocks(sel):
+            g, n_lags = where.size, self.lags.size
+            df = pd.DataFrame({"group": np.repeat(groups.ids[where].astype(np.int64), n_lags),
+                               "lag": np.tile(self.lags, g), "n": np.repeat(groups.n_ok[where], n_lags)})
+            for c, v in self.statistics(members).items():
+                df[c] = v.reshape(-1)
+            df["eb_brownian"] = np.tile(4 * self.lags / (3 * self.time), g)
+            parts.append(df)
+        if not parts:
+            return None
+        df = pd.concat(parts, ignore_index=True)
+        return df.iloc[np.argsort(df.group.to_numpy(), kind="stable")].reset_index(drop=True)
+
+    def group_summary(self, groups, fit, summary):
+        self.fit = fit
+        n, j = len(groups), self.reference
+        out = {c: np.full(n, np.nan) for c in ("alpha_ta", "alpha_ta_q16", "alpha_ta_q84", "eb_window", "eb_window_lo",
+                                               "eb_window_hi", "ta_ea_ratio", "ta_ea_ratio_lo", "ta_ea_ratio_hi")}
+        for where, members in groups.blocks():
+            a = self.alpha_ta[members]
+            with warnings.catch_warnings():  # a group whose exponents are all NaN: NaN is the answer
+                warnings.simplefilter("ignore", RuntimeWarning)
+                out["alpha_ta"][where] = np.nanmedian(a, axis=1)
+                out["alpha_ta_q16"][where], out["alpha_ta_q84"][where] = np.nanpercentile(a, [16, 84], axis=1)
+            s = self.statistics(members, slice(j, j + 1))
+            for name, c in (("eb_window", "eb"), ("ta_ea_ratio", "ratio")):
+                for end in ("", "_lo", "_hi"):
+                    out[name + end][where] = s[c + end][:, 0]
+        return out

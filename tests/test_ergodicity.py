@@ -1,0 +1,94 @@
+"""The ergodicity observable (engine.observables.ergodicity): the kernel code fed synthetic series with
+known answers through engine.replay -- Brownian motion (EB = 4 D / (3 T), ratio 1, Gaussian
+propagator), a line of one speed (EB = 0) -- every column against a direct NumPy computation, and a
+real run through the store."""
+import numpy as np
+import pytest
+
+from engine import runner
+from engine import study as study_mod
+from engine.analysis import FitConfig
+from engine.groups import Groups
+from engine.observables import ErgodicityConfig, ObserveConfig
+from engine.replay import replay
+from engine.store import Store
+
+SAMPLE_DT = 1.0
+
+
+def _readout(theta, cfg=ErgodicityConfig(p=8, levels=9, window=(20.0, 200.0)), n_boot=200):
+    observers, acc, result = replay(ObserveConfig(msd=None, ergodicity=cfg), theta, SAMPLE_DT)
+    readout = observers.readout("ergodicity", acc, result)
+    groups = Groups(np.zeros(theta.shape[0], int), np.ones(theta.shape[0], bool))
+    summary = readout.group_summary(groups, FitConfig(n_boot=n_boot), {})
+    return readout, readout.group_rows(groups, slice(None)), summary
+
+
+def _tamsd(theta, lag, spacing):
+    """The decimated TAMSD of each row: origins every ``spacing`` samples, as the kernel takes them."""
+    k = theta.shape[1] - 1
+    origins = np.arange(0, k - lag + 1)
+    origins = origins[(origins + lag) % spacing == 0]
+    return ((theta[:, origins + lag] - theta[:, origins]) ** 2).mean(axis=1)
+
+
+def test_every_column_is_the_direct_computation():
+    rng = np.random.default_rng(1)
+    theta = np.cumsum(rng.standard_normal((40, 3001)) * 0.3, axis=1)
+    theta[:, 0] = 0.0
+    readout, rows, _ = _readout(theta)
+    cfg = ErgodicityConfig(p=8, levels=9)
+    levels = dict(cfg.grid().lag_table())
+    for lag in (1, 5, 8, 12, 40, 96, 640, 1024):
+        row = rows[rows.lag == lag].iloc[0]
+        ta = _tamsd(theta, lag, 1 << levels[lag])
+        np.testing.assert_allclose(readout.tamsd[:, list(readout.lags).index(lag)], ta, rtol=1e-12)
+        x2 = (theta[:, lag] - theta[:, 0]) ** 2
+        np.testing.assert_allclose([row["tamsd"], row["eamsd"], row["ratio"], row["eb"], row["kurtosis"]],
+                                   [ta.mean(), x2.mean(), ta.mean() / x2.mean(), (ta**2).mean() / ta.mean()**2 - 1,
+                                    (x2**2).mean() / x2.mean()**2], rtol=1e-10)
+    assert rows.lag.max() == 2048  # the grid's longest lag (8 x 2^8), within the run of 3000 samples
+
+
+def test_brownian_motion_has_the_known_eb_and_is_ergodic():
+    """1000 Brownian trajectories of T = 10000 samples: EB(D) within 15% of 4 D / (3 T) for 20 <= D <= T / 50
+    (its sampling error from 1000 trajectories is ~ sqrt(2/1000) ~ 5%; the discrete-time correction is
+    O(1 / D^2) and the decimated origins' excess a few per cent), the TAMSD/EAMSD ratio's interval holds
+    1 at 90% of the lags, the kurtosis is 3 within 0.6 (about 4 of its standard errors sqrt(24 / n)) and
+    the trajectories' exponents centre on 1."""
+    rng = np.random.default_rng(2)
+    theta = np.zeros((1000, 10001))
+    theta[:, 1:] = np.cumsum(rng.standard_normal((1000, 10000)), axis=1)
+    _, rows, summary = _readout(theta, ErgodicityConfig(p=8, levels=8, window=(20.0, 200.0)))
+    short = rows[(rows.lag >= 20) & (rows.lag <= 200)]
+    np.testing.assert_allclose(short.eb, 4 * short.lag / (3 * 10000), rtol=0.15)
+    assert ((rows.ratio_lo <= 1) & (rows.ratio_hi >= 1)).mean() >= 0.9
+    assert np.abs(rows["kurtosis"] - 3).max() < 0.6
+    assert summary["alpha_ta"][0] == pytest.approx(1.0, abs=0.02)
+    assert summary["alpha_ta_q16"][0] < 1 < summary["alpha_ta_q84"][0]
+
+
+def test_a_line_of_one_speed_has_no_ergodicity_breaking():
+    """theta = theta0 +- v t: every trajectory's TAMSD is v^2 D^2, so EB = 0 and the ratio is 1 exactly (to
+    round-off), and alpha_ta = 2."""
+    rng = np.random.default_rng(3)
+    t = np.arange(4001) * SAMPLE_DT
+    theta = rng.uniform(-3, 3, (16, 1)) + rng.choice([-0.2, 0.2], (16, 1)) * t
+    _, rows, summary = _readout(theta)
+    assert np.abs(rows.eb).max() < 1e-9 and np.abs(rows.ratio - 1).max() < 1e-9
+    np.testing.assert_allclose(rows.tamsd, 0.04 * rows.lag**2, rtol=1e-9)
+    assert summary["alpha_ta"][0] == pytest.approx(2.0, abs=1e-9)
+    assert summary["eb_window"][0] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_run_stores_the_ergodicity_table(tmp_path):
+    text = ('[study]\nname = "ergo"\n[initial]\nfamily = "microcanonical"\nenergy = [1.2]\nstates_per_energy = 2\n'
+            'replicas = 6\n[integrate]\ndt = 0.01\nduration = 2000.0\n[observe.msd]\nsegment = 500.0\n'
+            '[observe.ergodicity]\nwindow = [10.0, 200.0]\n')
+    store = Store(tmp_path / "store")
+    path = runner.run(study_mod.parse(study_mod.tomllib.loads(text)), store, progress=False)
+    table = store.read_table("ergo", path.name, "ergodicity")
+    summary = store.read_table("ergo", path.name, "summary")
+    assert set(table.group) == {0, 1} and (table.n == 6).all() and 1000.0 < table.lag.max() <= 2000.0
+    assert {"alpha_ta", "eb_window", "ta_ea_ratio_lo"} <= set(summary.columns)
+    assert np.isfinite(summary.eb_window).all() and (summary.eb_window_lo <= summary.eb_window).all()
