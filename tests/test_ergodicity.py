@@ -16,7 +16,7 @@ from engine.store import Store
 SAMPLE_DT = 1.0
 
 
-def _readout(theta, cfg=ErgodicityConfig(p=8, levels=9, window=(20.0, 200.0)), n_boot=200):
+def _readout(theta, cfg=ErgodicityConfig(p=8, levels=9, window=(20.0, 200.0)), n_boot=200):  # stride 1 = one sample
     observers, acc, result = replay(ObserveConfig(msd=None, ergodicity=cfg), theta, SAMPLE_DT)
     readout = observers.readout("ergodicity", acc, result)
     groups = Groups(np.zeros(theta.shape[0], int), np.ones(theta.shape[0], bool))
@@ -48,6 +48,19 @@ def test_every_column_is_the_direct_computation():
                                    [ta.mean(), x2.mean(), ta.mean() / x2.mean(), (ta**2).mean() / ta.mean()**2 - 1,
                                     (x2**2).mean() / x2.mean()**2], rtol=1e-10)
     assert rows.lag.max() == 2048  # the grid's longest lag (8 x 2^8), within the run of 3000 samples
+
+
+def test_a_stride_sees_the_decimated_series():
+    """With stride 4 the grid sees every fourth sample: the same numbers as stride 1 on theta[:, ::4], at
+    lags four times as long."""
+    rng = np.random.default_rng(4)
+    theta = np.cumsum(rng.standard_normal((24, 2001)), axis=1)
+    theta[:, 0] = 0.0
+    strided, rows, _ = _readout(theta, ErgodicityConfig(stride=4.0, p=8, levels=6, window=(40.0, 400.0)))
+    plain, plain_rows, _ = _readout(theta[:, ::4], ErgodicityConfig(p=8, levels=6, window=(10.0, 100.0)))
+    np.testing.assert_allclose(strided.lags, 4 * plain.lags)
+    np.testing.assert_allclose(strided.tamsd, plain.tamsd, rtol=1e-12)
+    np.testing.assert_allclose(strided.disp, plain.disp, rtol=1e-12)
 
 
 def test_brownian_motion_has_the_known_eb_and_is_ergodic():

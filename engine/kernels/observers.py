@@ -248,12 +248,17 @@ class Bouts(Observer):
 @ti.data_oriented
 class Composite(Observer):
     """Several kernel parts as one observable's: ``OWN`` columns of its own (none here), then each inner
-    part's columns in turn; every inner part samples the theta it is given (this one: theta1 itself)."""
+    part's columns in turn; every inner part samples the theta it is given (this one: theta1 itself).
+    With ``stride`` s > 1 the inner parts see every s-th sample point only, as sample k / s: a series
+    decimated to s sample intervals (for statistics that need no finer grid, at 1/s of the cost)."""
 
     OWN = 0
 
-    def __init__(self, inners: tuple):
+    def __init__(self, inners: tuple, stride: int = 1):
         self.inners = tuple(inners)
+        self.stride = int(stride)
+        if self.stride < 1:
+            raise ValueError(f"stride must be >= 1; got {stride}")
         self.n_columns = self.OWN + sum(k.n_columns for k in self.inners)
 
     def bind(self, offset: int, lanes: int):
@@ -266,7 +271,7 @@ class Composite(Observer):
 
     @property
     def key(self):
-        return ("composite", tuple(k.key for k in self.inners), self.offset)
+        return ("composite", tuple(k.key for k in self.inners), self.stride, self.offset)
 
     def initial_columns(self, start):
         columns = {}
@@ -276,8 +281,13 @@ class Composite(Observer):
 
     @ti.func
     def sample_inners(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
-        for inner in ti.static(self.inners):
-            inner.sample(acc, it, k, th, q)
+        if ti.static(self.stride == 1):
+            for inner in ti.static(self.inners):
+                inner.sample(acc, it, k, th, q)
+        else:
+            if k % self.stride == 0:
+                for inner in ti.static(self.inners):
+                    inner.sample(acc, it, k // self.stride, th, q)
 
     @ti.func
     def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):

@@ -2,11 +2,11 @@
 start, their ratio and the ergodicity-breaking parameter (docs/statistics.md, "Ergodicity").
 
 For each trajectory i the kernel keeps (engine.kernels.observers.Composite of MultiTauMoments and
-OriginDisplacements), on the multiple-tau lag grid of engine.observables.multitau (lags 1..p samples,
-then p/2 per octave up to p 2^(levels-1)):
+OriginDisplacements, seeing theta every ``stride``), on the multiple-tau lag grid of
+engine.observables.multitau (lags 1..p strides, then p/2 per octave up to p 2^(levels-1)):
 
 * the time-averaged MSD  delta_i^2(D) = sum over origins t of (theta(t + D) - theta(t))^2 / (their number),
-  the origins every 2^h samples at level h (decimation: every displacement exact, about T / 2^h origins);
+  the origins every 2^h strides at level h (decimation: every displacement exact, about T / 2^h origins);
 * the displacement from the start, theta_i(D) - theta_i(0).
 
 Per group of n trajectories and lag D (table ``ergodicity``):
@@ -38,19 +38,23 @@ from pydantic import Field, model_validator
 
 from .. import analysis
 from ..analysis import default_window
-from .base import Observable, Readout
+from .base import Observable, Readout, whole_samples
 from .moments import check_window
 from .multitau import MultiTauConfig
 
 
 class ErgodicityConfig(Observable):
-    """The multiple-tau grid (``p`` even, ``levels`` octaves: lags up to p 2^(levels-1) samples) and the
-    ``window`` (time) of the single-trajectory exponents alpha_ta."""
+    """The multiple-tau grid on theta every ``stride`` (time; a whole number of sample intervals): ``p``
+    (even) lags per level, ``levels`` octaves, lags up to p 2^(levels-1) strides; and the ``window``
+    (time) of the single-trajectory exponents alpha_ta.  The stride sets the cost (the grid's work per
+    point is about 1.5 p lag updates) and the shortest lag; the default, one time unit, is 1/250 of the
+    default window's start."""
 
     name: ClassVar[str] = "ergodicity"
     quiet_when_off: ClassVar[bool] = True
+    stride: float = Field(default=1.0, gt=0, description="time between the points the grid sees")
     p: int = Field(default=8, ge=2, le=64)
-    levels: int = Field(default=18, ge=1, le=30)
+    levels: int = Field(default=17, ge=1, le=30)
     window: tuple[float, float] = Field(default=default_window(5000.0), description="fit window of alpha_ta (time)")
 
     @model_validator(mode="after")
@@ -65,26 +69,31 @@ class ErgodicityConfig(Observable):
         return MultiTauConfig(p=self.p, levels=self.levels, moments=(2.0,), window=self.window)
 
     def lags(self) -> np.ndarray:
-        """The lags in samples, in column order (the multiple-tau grid's)."""
+        """The lags in strides, in column order (the multiple-tau grid's)."""
         return np.array([lag for lag, _ in self.grid().lag_table()])
 
+    def stride_samples(self, sample_dt: float) -> int:
+        return whole_samples("ergodicity.stride", self.stride, sample_dt)
+
     def resolved(self, sample_dt):
-        return super().resolved(sample_dt) | {"lags": sorted(float(x) * sample_dt for x in self.lags()),
-                                              "origins": "every 2^h samples at level h (multiple-tau decimation)"}
+        step = self.stride_samples(sample_dt) * sample_dt
+        return super().resolved(sample_dt) | {"lags": sorted(float(x) * step for x in self.lags()),
+                                              "origins": f"every 2^h x {step:g} at level h (multiple-tau decimation)"}
 
     def check_run(self, duration, sample_dt, observe):
         from .base import lags_in_window
 
-        lags = self.lags() * sample_dt
+        lags = self.lags() * self.stride_samples(sample_dt) * sample_dt
         lags_in_window("ergodicity.window", lags[lags <= duration * (1 + 1e-12)], self.window)
 
     def build(self, sample_dt, params):
         from ..kernels.observers import Composite, OriginDisplacements
 
-        return Composite((self.grid().build(sample_dt, params), OriginDisplacements(self.p, self.levels)))
+        return Composite((self.grid().build(sample_dt, params), OriginDisplacements(self.p, self.levels)),
+                         self.stride_samples(sample_dt))
 
     def readout(self, kernel, acc, result, sample_dt):
-        samples = result.samples
+        samples = result.samples // kernel.stride  # the points the grid saw, after the origin
         table = self.grid().lag_table()
         lags = np.array([lag for lag, _ in table])
         level = np.array([h for _, h in table])
@@ -95,7 +104,8 @@ class ErgodicityConfig(Observable):
             tamsd = acc[:, start: start + len(lags)] / counts
         disp = acc[:, origin.offset + 1: origin.offset + 1 + len(lags)]
         kept = np.flatnonzero(lags <= samples)  # the lags the run reached, in column order (increasing)
-        return ErgodicityReadout(lags[kept] * sample_dt, tamsd[:, kept], disp[:, kept], result.time, self.window)
+        step = kernel.stride * sample_dt
+        return ErgodicityReadout(lags[kept] * step, tamsd[:, kept], disp[:, kept], result.time, self.window)
 
 
 class ErgodicityReadout(Readout):

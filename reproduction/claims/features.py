@@ -7,6 +7,7 @@ import pandas as pd
 
 from engine import comparison
 from engine.analysis import lowest_decade, spectra, spectral_slope
+from engine.regimes import BALLISTIC_FROM
 
 MIN_SPEED_BOUTS = 5
 """Completed bouts a kept series needs for its median bout speed to count."""
@@ -77,3 +78,53 @@ def nu_at(scan: pd.DataFrame, t_min: float) -> tuple[float, float, int]:
         return np.nan, np.nan, 0
     row = scan.iloc[int(np.argmin(np.abs(np.log(scan.t_lo.to_numpy()) - np.log(t_min))))]
     return float(row.nu_above), float(1.96 * row.get("nu_above_err", np.nan)), int(row.get("n_above", 0))
+
+
+ERGODIC_RATIO_SHARE = 0.8
+"""Share of groups whose TAMSD / EAMSD interval must hold 1 for time and ensemble averages to agree."""
+ERGODIC_EB = 0.5
+"""EB a group's median may reach at the window's end and still count as self-averaging (of order 1:
+single trajectories do not self-average)."""
+ALPHA_TA_TOLERANCE = 0.1
+"""|median over groups of alpha_ta - alpha| allowed for one trajectory's exponent to be the ensemble's."""
+
+
+def ergodicity_claims(summary: pd.DataFrame, topic: str, source: str = "") -> list:
+    """Beyond the paper, from the ergodicity observable (engine.observables.ergodicity): do time and
+    ensemble averages agree, and is one trajectory's exponent the ensemble's?  Written before the runs
+    that answer them.
+
+    1. At the lag nearest the fit window's end: the 95% bootstrap interval of TAMSD / EAMSD holds 1 in
+       at least ERGODIC_RATIO_SHARE of the groups, and the median EB is below ERGODIC_EB.
+    2. The median over groups of alpha_ta (each group's median single-trajectory exponent) minus alpha
+       (the segment estimator's ensemble fit) is within ALPHA_TA_TOLERANCE; the text gives the spread
+       of single-trajectory exponents (median 16-84% width)."""
+    from .base import NO_DATA, Claim, fmt, median_ci, verdict
+
+    paper_1 = "(beyond the paper) time and ensemble averages agree: TAMSD = EAMSD, EB small (no weak ergodicity breaking)"
+    crit_1 = (f"at the window's end: TAMSD/EAMSD's 95% interval holds 1 in >= {ERGODIC_RATIO_SHARE:.0%} of the groups "
+              f"and median EB < {ERGODIC_EB:g}")
+    paper_2 = "(beyond the paper) one trajectory's own exponent (its TAMSD) is the ensemble's alpha"
+    crit_2 = f"|median over groups of alpha_ta - alpha| <= {ALPHA_TA_TOLERANCE:g}"
+    if summary.empty or "eb_window" not in summary:
+        return [Claim(topic, paper_1, "no ergodicity observable in the run", crit_1, NO_DATA, source),
+                Claim(topic, paper_2, "no ergodicity observable in the run", crit_2, NO_DATA, source)]
+    s = summary.dropna(subset=["eb_window", "ta_ea_ratio"])
+    holds = (s.ta_ea_ratio_lo <= 1) & (s.ta_ea_ratio_hi >= 1)
+    eb, eb_lo, eb_hi = median_ci(s.eb_window.to_numpy())
+    ratio = median_ci(s.ta_ea_ratio.to_numpy())
+    ballistic = s.alpha >= BALLISTIC_FROM if "alpha" in s else pd.Series(False, index=s.index)
+    parts = [f"{holds[m].mean():.0%} of the {int(m.sum())} {what}" for m, what in
+             ((~ballistic, f"with alpha < {BALLISTIC_FROM:g}"), (ballistic, "ballistic, whose replicas mostly never separate"))
+             if m.any()]
+    ours_1 = (f"{len(s)} groups: TAMSD/EAMSD median {fmt(*ratio)}, its interval holds 1 in {holds.mean():.0%} "
+              f"({'; '.join(parts)}); EB median {fmt(eb, eb_lo, eb_hi)}, largest {s.eb_window.max():.3g}")
+    ok_1 = len(s) > 0 and holds.mean() >= ERGODIC_RATIO_SHARE and eb < ERGODIC_EB
+    d = (s.alpha_ta - s.alpha).dropna()
+    diff = median_ci(d.to_numpy())
+    spread = float(np.nanmedian(s.alpha_ta_q84 - s.alpha_ta_q16))
+    ours_2 = (f"alpha_ta - alpha: median {fmt(*diff)} over {d.size} groups; single-trajectory exponents spread "
+              f"{spread:.3g} (median 16-84% width within a group)")
+    return [Claim(topic, paper_1, ours_1, crit_1, verdict(ok_1), source),
+            Claim(topic, paper_2, ours_2, crit_2, verdict(d.size > 0 and abs(diff[0]) <= ALPHA_TA_TOLERANCE) if d.size
+                  else NO_DATA, source)]

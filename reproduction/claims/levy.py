@@ -11,7 +11,7 @@ from engine import levywalk
 from engine.tails import GOF_REJECT
 
 from .base import NO_DATA, Claim, fmt, median_ci, register, verdict
-from .features import nu_at
+from .features import ergodicity_claims, nu_at
 
 STUDIES = ("paper_levy", "paper_levy_bouts")
 
@@ -170,6 +170,7 @@ def claims(runs) -> list[Claim]:
     if run is None:
         return [Claim("Levy walk", "alpha = 3 - nu", "no paper_levy run", "", NO_DATA)]
     out = levy_claim(run.table("summary"), run.ref, run.table("bouts"))
+    out += ergodicity_claims(run.table("summary"), "Levy walk", run.ref)
     return out + bout_claims(runs.memo("levy_bouts", lambda: diagnoses(runs.latest("paper_levy_bouts"))),
                              getattr(runs.latest("paper_levy_bouts"), "ref", ""))
 

@@ -9,6 +9,7 @@ from dashboard import figures as plots
 from engine.paper import ALPHA_MSD_EXAMPLE
 
 from .base import NO_DATA, Claim, combined, fmt, register, verdict
+from .features import ergodicity_claims
 
 STUDIES = ("paper_msd_example",)
 
@@ -67,7 +68,8 @@ def claims(runs) -> list[Claim]:
     run = runs.latest("paper_msd_example")
     if run is None:
         return [Claim("MSD example", "alpha = 1.85", "no paper_msd_example run", "", NO_DATA)]
-    return msd_example_claims(run.table("summary"), run.ref)
+    return msd_example_claims(run.table("summary"), run.ref) + ergodicity_claims(run.table("summary"), "MSD example",
+                                                                                  run.ref)
 
 
 def moments_figure(msd: pd.DataFrame, estimator: str = "segments"):

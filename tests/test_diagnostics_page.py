@@ -1,0 +1,81 @@
+"""The Levy-walk diagnostics page in headless Chromium on a real stored run with the ergodicity
+observable: reached by the group page's link, it draws the stored EAMSD, mean TAMSD, their ratio, EB
+with the Brownian reference and the single-trajectory exponents; a run without the observable says
+what to add.  Every wait is for the state it asserts."""
+import numpy as np
+import pytest
+from selenium.webdriver.common.by import By
+
+from chromium import dashboard_in_chromium, severe_console_errors, wait_for
+from engine import runner
+from engine import study as study_mod
+from engine.store import Store
+
+STUDY = """
+[study]
+name = "ergodic"
+[initial]
+family = "microcanonical"
+energy = [0.6, 1.2]
+states_per_energy = 1
+replicas = 8
+seed = 5
+[integrate]
+dt = 0.01
+duration = 2000.0
+[observe.msd]
+segment = 500.0
+[observe.ergodicity]
+window = [10.0, 200.0]
+[run]
+n_boot = 50
+"""
+
+
+@pytest.fixture(scope="module")
+def page(tmp_path_factory):
+    root = tmp_path_factory.mktemp("ergodic-store")
+    store = Store(root)
+    path = runner.run(study_mod.parse(study_mod.tomllib.loads(STUDY)), store, progress=False)
+    plain = study_mod.tomllib.loads(STUDY.replace('name = "ergodic"', 'name = "plain"'))
+    del plain["observe"]["ergodicity"]
+    plain_path = runner.run(study_mod.parse(plain), store, progress=False)
+    with dashboard_in_chromium(root) as driver:
+        driver.ref, driver.plain = f"ergodic/{path.name}", f"plain/{plain_path.name}"
+        driver.table = store.read_table("ergodic", path.name, "ergodicity")
+        driver.trajectories = store.read_table("ergodic", path.name, "trajectories")
+        yield driver
+
+
+def trace(driver, graph, name):
+    """x and y of the trace of ``graph`` whose name starts with ``name`` (once drawn)."""
+    return wait_for(driver, f"""const el = document.querySelector('#{graph} .js-plotly-plot');
+        const t = el && el.data && el.data.find(t => (t.name || '').startsWith('{name}'));
+        return t && [Array.from(t.x._inputArray || t.x), Array.from(t.y ? (t.y._inputArray || t.y) : [])];""")
+
+
+def test_the_group_page_links_to_the_diagnostics_which_draw_the_stored_table(page):
+    page.get(f"{page.base}/group?run={page.ref}&group=1")
+    link = wait_for(page, "return document.getElementById('gr-diagnostics-link')")
+    link.click()
+    wait_for(page, "return window.location.pathname == '/diagnostics'")
+    rows = page.table[page.table.group == 1].sort_values("lag")
+    for graph, name, column in (("dg-averages", "EAMSD", "eamsd"), ("dg-averages", "mean TAMSD", "tamsd"),
+                                ("dg-eb", "EB(t)", "eb"), ("dg-eb", "Brownian", "eb_brownian")):
+        x, y = trace(page, graph, name)
+        np.testing.assert_allclose(x, rows.lag, rtol=1e-12)
+        np.testing.assert_allclose(y, rows[column], rtol=1e-9)
+    x, _ = trace(page, "dg-alpha-ta", "trajectories")
+    expected = page.trajectories[(page.trajectories.group == 1) & (page.trajectories.status == 0)].alpha_ta.dropna()
+    np.testing.assert_allclose(sorted(x), sorted(expected), rtol=1e-9)
+    message = page.find_element(By.ID, "dg-message").text
+    assert f"group 1: 8 trajectories" in message and "EB =" in message
+    assert severe_console_errors(page) == []
+
+
+def test_a_run_without_the_observable_says_what_to_add(page):
+    page.get(f"{page.base}/group?run={page.plain}&group=0")
+    wait_for(page, "return document.getElementById('gr-fit').innerText.includes('alpha =')")
+    assert page.execute_script("return document.getElementById('gr-diagnostics-link')") is None
+    page.get(f"{page.base}/diagnostics?run={page.plain}&group=0")
+    wait_for(page, "return document.querySelector('#dg-eb').textContent.includes('[observe.ergodicity]')")
