@@ -69,7 +69,7 @@ def test_the_group_page_links_to_the_diagnostics_which_draw_the_stored_table(pag
     expected = page.trajectories[(page.trajectories.group == 1) & (page.trajectories.status == 0)].alpha_ta.dropna()
     np.testing.assert_allclose(sorted(x), sorted(expected), rtol=1e-9)
     message = page.find_element(By.ID, "dg-message").text
-    assert f"group 1: 8 trajectories" in message and "EB =" in message
+    assert "group 1: 8 trajectories" in message and "EB =" in message
     assert severe_console_errors(page) == []
 
 
