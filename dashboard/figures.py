@@ -457,27 +457,49 @@ def _grid(summary: pd.DataFrame, x: str, y: str, value: str):
 
 
 def phase_map_figure(summary: pd.DataFrame, x: str, y: str, value: str = "alpha",
-                     brushed: pd.Series | None = None) -> go.Figure:
+                     brushed: pd.Series | None = None, finer: tuple = ()) -> go.Figure:
     """Heatmap of value over two grid columns; hover shows the cell's initial condition and values.  A
     grid of more than MAX_CELLS cells is drawn as means over blocks of cells (said in the title).
-    ``brushed`` (a boolean mask of the rows) rings the cells of the groups boxed on alpha(E)."""
+    ``brushed`` (a boolean mask of the rows) rings the cells of the groups boxed on alpha(E).  ``finer``
+    holds (name, summary) pairs of finer maps over boxed regions (engine.explore.refined_map), drawn
+    over the coarse cells on the same colour scale (their cells open nothing: customdata -1).  The cell
+    centres are an invisible scatter, so that the toolbar offers box select on the map (a heatmap alone
+    has no selectable points): a box on them is a region to refine (dashboard/pages/phase_map.py)."""
     if summary.empty or not {x, y} <= set(summary.columns):
         return empty_figure("no phase map: the run needs a 2-D grid ([[initial.grid]] twice, or energy and one axis)")
     if value not in summary:
         return empty_figure(f"no {symbol(value)} in this run" + (": add [observe.bouts] to the study"
                                                               if value.startswith(("nu", "n_bouts")) else ""))
     name = label(value)
-    if value in LOG_COLOURS:  # decades: log10 of the positive values
-        summary = summary.assign(**{value: np.log10(summary[value].where(summary[value] > 0))})
+    def shown(df):  # decades: log10 of the positive values
+        return df.assign(**{value: np.log10(df[value].where(df[value] > 0))}) if value in LOG_COLOURS else df
+
+    if value in LOG_COLOURS:
         name = f"log₁₀ {symbol(value)}"
+    summary = shown(summary)
+    finer = [(n, shown(df)) for n, df in finer if not df.empty and {x, y, value} <= set(df.columns)]
     z, group, xs, ys, block = _grid(summary, x, y, value)
     exponent = value in ("alpha", "alpha_geometric")  # on the regimes' fixed scale
+    zmin, zmax = (0.0, 2.2) if exponent else (None, None)
+    if finer and not exponent:  # one scale for the coarse and the finer cells
+        every = np.concatenate([z.ravel()] + [df[value].to_numpy(float) for _, df in finer])
+        zmin, zmax = float(np.nanmin(every)), float(np.nanmax(every))
     fig = go.Figure(go.Heatmap(z=z, x=xs, y=ys, customdata=group, colorscale="RdBu_r" if exponent else "Viridis",
-                               zmin=0.0 if exponent else None, zmax=2.2 if exponent else None,
+                               zmin=zmin, zmax=zmax,
                                colorbar=dict(title=name),
                                hovertemplate=f"{symbol(x)} = %{{x:.4g}}<br>{symbol(y)} = %{{y:.4g}}<br>"
                                              f"{name.split(' [')[0]} = %{{z:.4g}}"
                                              "<br>group %{customdata}<extra></extra>"))
+    gx, gy = np.meshgrid(xs, ys)  # the cell centres, invisible: what the toolbar's box select selects
+    fig.add_trace(go.Scatter(x=gx.ravel(), y=gy.ravel(), mode="markers", name="cells (box select)", showlegend=False,
+                             hoverinfo="skip", marker=dict(opacity=0), selected=dict(marker=dict(opacity=0)),
+                             unselected=dict(marker=dict(opacity=0))))
+    for finer_name, df in finer:
+        fz, _, fxs, fys, _ = _grid(df, x, y, value)
+        fig.add_trace(go.Heatmap(z=fz, x=fxs, y=fys, customdata=np.full(fz.shape, -1), name=finer_name,
+                                 colorscale="RdBu_r" if exponent else "Viridis", zmin=zmin, zmax=zmax, showscale=False,
+                                 hovertemplate=f"{finer_name}<br>{symbol(x)} = %{{x:.4g}}<br>{symbol(y)} = %{{y:.4g}}<br>"
+                                               f"{name.split(' [')[0]} = %{{z:.4g}}<extra></extra>"))
     if brushed is not None and brushed.any():
         fig.add_trace(brushed_trace(summary[brushed], x, y))
     title = f"means over blocks of {block} cells ({len(summary)} groups)" if block > 1 else None
@@ -829,8 +851,8 @@ def ergodicity_figure(rows: pd.DataFrame | None) -> go.Figure:
         go.Scatter(x=df.lag, y=df.tamsd, mode="lines+markers", name="mean TAMSD ⟨δ²(t)⟩", line=dict(color="#2166ac")),
         _band(df.lag, df.ratio_lo, df.ratio_hi, "rgba(90,90,90,0.2)", "ratio: 95% bootstrap").update(yaxis="y2"),
         go.Scatter(x=df.lag, y=df.ratio, mode="lines", name="TAMSD / EAMSD", yaxis="y2", line=dict(color="black", dash="dot"))])
-    fig.update_layout(xaxis=dict(type="log", title=label("lag")), yaxis=dict(type="log", title="MSD [rad²]",
-                                                                             domain=[0.35, 1.0]),
+    fig.update_layout(xaxis=dict(type="log", title=label("lag"), anchor="y2"),  # the lag axis under both panels
+                      yaxis=dict(type="log", title="MSD [rad²]", domain=[0.35, 1.0]),
                       yaxis2=dict(domain=[0.0, 0.28], title="TAMSD / EAMSD", type="log"), template=TEMPLATE)
     fig.add_hline(y=1, line_color="lightgray", yref="y2")
     return fig

@@ -520,7 +520,7 @@ def test_groups_brushed_on_alpha_energy_are_ringed_on_nu_alpha_and_the_phase_map
     wait_for(browser, "return document.getElementById('ae-brush-message').innerText.startsWith('Box or lasso')")
     browser.find_element("id", "nav-phase_map").click()
     wait_for(browser, "const el = document.querySelector('#pm-graph .js-plotly-plot');"
-                      "return el && el.data && el.data.length === 1")  # the rings are gone
+                      "return el && el.data && !el.data.some(t => (t.name || '').startsWith('brushed'))")  # the rings are gone
     assert severe_console_errors(browser) == [] and bad_axes(browser) == []
 
 

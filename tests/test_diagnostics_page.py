@@ -2,6 +2,9 @@
 observable: reached by the group page's link, it draws the stored EAMSD, mean TAMSD, their ratio, EB
 with the Brownian reference and the single-trajectory exponents; a run without the observable says
 what to add.  Every wait is for the state it asserts."""
+import os
+from pathlib import Path
+
 import numpy as np
 import pytest
 from selenium.webdriver.common.by import By
@@ -70,6 +73,8 @@ def test_the_group_page_links_to_the_diagnostics_which_draw_the_stored_table(pag
     np.testing.assert_allclose(sorted(x), sorted(expected), rtol=1e-9)
     message = page.find_element(By.ID, "dg-message").text
     assert "group 1: 8 trajectories" in message and "EB =" in message
+    if os.environ.get("THREEBODY_SCREENSHOTS"):
+        page.save_screenshot(str(Path(os.environ["THREEBODY_SCREENSHOTS"]) / "diagnostics.png"))
     assert severe_console_errors(page) == []
 
 
