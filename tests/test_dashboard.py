@@ -628,7 +628,7 @@ def test_damaged_tables_and_bad_addresses_get_a_message(browser, store):
         state.set_store(store.root)
         old, state.unchanged_on_poll = state.unchanged_on_poll, lambda refs: False
         try:
-            fig, text = phase_map.update("energy_target", "energy_target", "alpha", [ref_of(store, "tiny-map")], None, 0)
+            fig, text = phase_map.update("energy_target", "energy_target", "alpha", [ref_of(store, "tiny-map")], None, [], 0)
         finally:
             state.unchanged_on_poll = old
         assert "two different axes" in text and "two different axes" in fig.layout.annotations[0].text
