@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import plotly.graph_objects as go
+from plotly.subplots import make_subplots
 import plotly.io as pio
 
 from engine.analysis import spectra
@@ -874,6 +875,33 @@ def eb_figure(rows: pd.DataFrame | None) -> go.Figure:
                    line=dict(color="#b2182b", dash="dot"))])
     fig.update_layout(xaxis=dict(type="log", title=label("lag")), yaxis=dict(type="log", title="EB"),
                       yaxis2=dict(overlaying="y", side="right", title="kurtosis", showgrid=False), template=TEMPLATE)
+    return fig
+
+
+def propagator_figure(rows: pd.DataFrame | None, alpha: float = np.nan) -> go.Figure:
+    """One group's time-averaged propagator P(dtheta, t) at its lags (table ``propagator``), log density
+    against the increment, and beside it the collapse t^(1/mu) P(dtheta / t^(1/mu)) with mu = 3 - alpha
+    (clipped to [1, 2]: 2 is diffusive scaling, 1 ballistic; a Levy walk's centre scales with the tail
+    exponent mu = nu = 3 - alpha): curves that fall on one another collapse."""
+    if rows is None or rows.empty or "density" not in rows:
+        return empty_figure("no increment histograms for this group: add [observe.ergodicity] (propagator_lags) "
+                            "to the study")
+    mu = float(np.clip(3 - alpha, 1, 2)) if np.isfinite(alpha) else 2.0
+    fig = make_subplots(rows=1, cols=2, subplot_titles=("P(Δθ, t)", f"collapsed: t^(1/μ) P, Δθ / t^(1/μ), μ = {mu:.3g}"))
+    colours = ["#2166ac", "#b2182b", "#1b7837", "#762a83", "#e08214", "#4d4d4d", "#35978f", "#c51b7d"]
+    for k, (lag, df) in enumerate(rows[rows.density > 0].groupby("lag")):
+        centre = 0.5 * (df.dtheta_lo + df.dtheta_hi).to_numpy()
+        scale = lag ** (1 / mu)
+        colour = colours[k % len(colours)]
+        fig.add_trace(go.Scatter(x=centre, y=df.density, mode="lines", name=f"t = {lag:.4g}", line=dict(color=colour),
+                                 legendgroup=str(lag)), row=1, col=1)
+        fig.add_trace(go.Scatter(x=centre / scale, y=df.density * scale, mode="lines", showlegend=False,
+                                 line=dict(color=colour), legendgroup=str(lag)), row=1, col=2)
+    fig.update_yaxes(type="log", title_text="density [1 / rad]", exponentformat="power", row=1, col=1)
+    fig.update_yaxes(type="log", exponentformat="power", row=1, col=2)
+    fig.update_xaxes(title_text="Δθ [rad]", row=1, col=1)
+    fig.update_xaxes(title_text="Δθ / t^(1/μ)", row=1, col=2)
+    fig.update_layout(template=TEMPLATE)
     return fig
 
 

@@ -78,13 +78,15 @@ class GroupStatistics:
             self.summary = self.summary.merge(params, left_on="group", right_index=True, how="left")
 
     def tables_with_rows(self) -> list[str]:
-        return sorted({r.table for r in self.readouts if r.table is not None})
+        return sorted({t for r in self.readouts for t in r.tables()})
 
     def rows(self, name: str):
         """The rows of table ``name``, one DataFrame per slice of groups, group by group (the parts of
         two observables writing the same table interleaved per group, as in one loop over groups)."""
         for sel in self.groups.slices(ROW_BLOCK):
-            parts = [p for r in self.readouts if r.table == name and (p := r.group_rows(self.groups, sel)) is not None]
+            parts = [p for r in self.readouts if name in r.tables()
+                     and (p := (r.group_rows(self.groups, sel) if name == r.table else
+                                r.extra_rows(name, self.groups, sel))) is not None]
             if not parts:
                 continue
             df = pd.concat(parts, ignore_index=True) if len(parts) > 1 else parts[0]

@@ -1,7 +1,8 @@
 """The Levy-walk diagnostics page in headless Chromium on a real stored run with the ergodicity
 observable: reached by the group page's link, it draws the stored EAMSD, mean TAMSD, their ratio, EB
 with the Brownian reference and the single-trajectory exponents; a run without the observable says
-what to add.  Every wait is for the state it asserts."""
+what to add.  The propagator panel draws the stored increment histograms.  Every wait is for the state
+it asserts."""
 import os
 from pathlib import Path
 
@@ -46,6 +47,7 @@ def page(tmp_path_factory):
     with dashboard_in_chromium(root) as driver:
         driver.ref, driver.plain = f"ergodic/{path.name}", f"plain/{plain_path.name}"
         driver.table = store.read_table("ergodic", path.name, "ergodicity")
+        driver.propagator = store.read_table("ergodic", path.name, "propagator")
         driver.trajectories = store.read_table("ergodic", path.name, "trajectories")
         yield driver
 
@@ -68,6 +70,12 @@ def test_the_group_page_links_to_the_diagnostics_which_draw_the_stored_table(pag
         x, y = trace(page, graph, name)
         np.testing.assert_allclose(x, rows.lag, rtol=1e-12)
         np.testing.assert_allclose(y, rows[column], rtol=1e-9)
+    increments = page.propagator[(page.propagator.group == 1) & (page.propagator.density > 0)]
+    assert sorted(increments.lag.unique()) == [10.0, 96.0, 1024.0]  # the grid lags nearest 10, 100, 1000
+    x, y = trace(page, "dg-propagator", "t = 96")
+    at = increments[increments.lag == 96.0]
+    np.testing.assert_allclose(y, at.density, rtol=1e-9)
+    np.testing.assert_allclose(x, 0.5 * (at.dtheta_lo + at.dtheta_hi), rtol=1e-9)
     x, _ = trace(page, "dg-alpha-ta", "trajectories")
     expected = page.trajectories[(page.trajectories.group == 1) & (page.trajectories.status == 0)].alpha_ta.dropna()
     np.testing.assert_allclose(sorted(x), sorted(expected), rtol=1e-9)

@@ -105,3 +105,41 @@ def test_a_run_stores_the_ergodicity_table(tmp_path):
     assert set(table.group) == {0, 1} and (table.n == 6).all() and 1000.0 < table.lag.max() <= 2000.0
     assert {"alpha_ta", "eb_window", "ta_ea_ratio_lo"} <= set(summary.columns)
     assert np.isfinite(summary.eb_window).all() and (summary.eb_window_lo <= summary.eb_window).all()
+
+
+def test_the_increment_histograms_are_the_direct_ones_and_brownian_is_gaussian():
+    """The kernel's histograms of theta(k) - theta(k - L) (origins every 2^h points at the lag's level,
+    asinh(u / u0) bins) equal numpy's on the same increments (but for increments on a bin edge, which an
+    ulp of the f32 log can move to the neighbour: at most 1e-5 of them); for Brownian motion of unit
+    steps the increments at L = 40 are Gaussian of variance 40: 68.3% of them within one standard
+    deviation (within 1%: the bins' edges are interpolated linearly)."""
+    rng = np.random.default_rng(5)
+    theta = np.zeros((64, 8001))
+    theta[:, 1:] = np.cumsum(rng.standard_normal((64, 8000)), axis=1)
+    cfg = ErgodicityConfig(p=8, levels=8, window=(20.0, 200.0), propagator_lags=(5.0, 40.0, 640.0), bins=64,
+                           speeds=(1e-3, 5.0))
+    readout, _, _ = _readout(theta, cfg)
+    groups = Groups(np.zeros(theta.shape[0], int), np.ones(theta.shape[0], bool))
+    rows = readout.extra_rows("propagator", groups, slice(None))
+    assert sorted(rows.lag.unique()) == [5.0, 40.0, 640.0]
+    levels = dict(cfg.grid().lag_table())
+    u0, half = 1e-3, np.arcsinh(5.0 / 1e-3)
+    for lag in (5, 40, 640):
+        spacing = 1 << levels[lag]
+        ends = np.arange(lag, 8001)
+        ends = ends[ends % spacing == 0]
+        inc = (theta[:, ends] - theta[:, ends - lag]).ravel()
+        z = (inc / (lag * u0)).astype(np.float32)  # the kernel takes the asinh in f32
+        a = np.sign(z) * np.log(np.abs(z) + np.sqrt(z * z + np.float32(1)))
+        bins = np.floor((a + half) * (64 / (2 * half))).clip(-1, 64).astype(int) + 1
+        direct = np.bincount(bins, minlength=66)
+        mine = rows[rows.lag == lag]
+        moved = np.abs(mine["count"].to_numpy() - direct[1:-1]).sum() / 2  # an increment on an edge, by an f32 ulp
+        assert moved <= max(1, 1e-5 * inc.size) and mine["count"].sum() + mine.n_outside.iloc[0] == inc.size
+    at = rows[rows.lag == 40]
+    sigma = np.sqrt(40.0)
+    lo, hi, count = at.dtheta_lo.to_numpy(), at.dtheta_hi.to_numpy(), at["count"].to_numpy()
+    inside = np.clip((np.minimum(hi, sigma) - np.maximum(lo, -sigma)) / (hi - lo), 0, 1)  # share of each bin within 1 sd
+    assert (count * inside).sum() / count.sum() == pytest.approx(0.683, abs=0.01)
+    density_integral = (at.density * (hi - lo)).sum()
+    assert density_integral == pytest.approx(1.0, abs=1e-9)

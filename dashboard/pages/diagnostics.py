@@ -19,12 +19,14 @@ def layout(run=None, group=None, **_):
         html.Div(id="dg-message"),
         html.Div([components.graph("dg-averages", "time_and_ensemble_averages", flex=1),
                   components.graph("dg-eb", "ergodicity_breaking", flex=1)], style={"display": "flex"}),
+        components.graph("dg-propagator", "propagator"),
         components.graph("dg-alpha-ta", "single_trajectory_alpha"),
     ])
 
 
 @callback(Output("dg-message", "children"), Output("dg-averages", "figure"), Output("dg-eb", "figure"),
-          Output("dg-alpha-ta", "figure"), Input("dg-url", "data"), Input("selected-runs", "data"))
+          Output("dg-propagator", "figure"), Output("dg-alpha-ta", "figure"), Input("dg-url", "data"),
+          Input("selected-runs", "data"))
 def update(url, refs):
     try:
         ref, group = state.url_run(url, refs), state.url_group(url)
@@ -33,14 +35,18 @@ def update(url, refs):
                              "?run=STUDY/RUN_ID&group=G")
         data = state.data()
         rows, trajectories = data.group_rows(ref, "ergodicity", group), data.group_rows(ref, "trajectories", group)
+        propagator = data.group_rows(ref, "propagator", group)
+        summary = data.table(ref, "summary", ("group", "alpha"))
     except (StoreError, ValueError) as e:
         msg = figures.empty_figure(str(e))
-        return str(e), msg, msg, msg
+        return str(e), msg, msg, msg, msg
+    alpha = summary.set_index("group").alpha.get(group, float("nan")) if summary is not None and "alpha" in summary else float("nan")
     text = f"run {ref}, group {group}"
     if rows is not None and len(rows):
         r = rows.sort_values("lag").iloc[-1]
         text += (f": {int(r.n)} trajectories of T = {data.manifest(ref).duration:g}; at the longest lag "
                  f"{r.lag:.4g}, TAMSD / EAMSD = {r.ratio:.3g} [{r.ratio_lo:.3g}, {r.ratio_hi:.3g}], "
                  f"EB = {r.eb:.3g} [{r.eb_lo:.3g}, {r.eb_hi:.3g}] (Brownian: {r.eb_brownian:.3g})")
-    figs = (figures.ergodicity_figure(rows), figures.eb_figure(rows), figures.alpha_ta_figure(trajectories))
+    figs = (figures.ergodicity_figure(rows), figures.eb_figure(rows), figures.propagator_figure(propagator, alpha),
+            figures.alpha_ta_figure(trajectories))
     return (text, *(state.hold(f, [ref], group) for f in figs))

@@ -16,6 +16,8 @@ Each observer's configuration, read-back and tables live in :mod:`engine.observa
 only their device code.  Observers with state beside the accumulators (the Lyapunov shadow) own the
 kernel hooks that load, advance and store it; engine.kernels.advance calls them.
 """
+import math
+
 import numpy as np
 import taichi as ti
 
@@ -328,6 +330,51 @@ class OriginDisplacements(Observer):
         if j >= 0:
             for l in range(self.lanes):
                 acc[it, self.offset + 1 + j, l] = th[l] - acc[it, self.offset, l]
+
+
+@ti.data_oriented
+class IncrementHistograms(Observer):
+    """Histograms of the increments theta(k) - theta(k - L) at a few lags L of a MultiTauMoments grid (read
+    from its rings, so this part must sample before the grid writes theta(k) into them), every 2^h points
+    at the lag's level h: the time-averaged propagator.  Binning: the speed u = increment / (L x
+    ``step``) in ``n_bins`` bins uniform in asinh(u / u0) over |u| <= u_max (relative width ~ 2
+    asinh(u_max / u0) / n_bins beyond u0, linear within), plus an underflow and an overflow column.  The
+    asinh is taken in f32 (every arch has a 32-bit log; the bin needs no more).
+
+    Columns: per lag, the underflow count, n_bins counts, the overflow count."""
+
+    def __init__(self, grid: "MultiTauMoments", lags, step: float, n_bins: int, u0: float, u_max: float):
+        self.grid = grid
+        self.lags = tuple((int(i), int(h)) for i, h in lags)  # lag = i 2^h points of the grid, p/2 < i <= p
+        self.step, self.n_bins, self.u0, self.u_max = float(step), int(n_bins), float(u0), float(u_max)
+        self.half_range = math.asinh(self.u_max / self.u0)
+        self.n_columns = len(self.lags) * (self.n_bins + 2)
+
+    @property
+    def key(self):
+        return ("increments", self.lags, self.step, self.n_bins, self.u0, self.u_max, self.offset, self.grid.key)
+
+    def initial_columns(self, start):
+        return {}
+
+    @ti.func
+    def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
+        p = ti.static(self.grid.p)
+        for m in ti.static(range(len(self.lags))):
+            i, h = ti.static(self.lags[m])
+            c = k >> h
+            if (c << h) == k and c >= i:
+                ring = self.grid.offset + h * p + (c - i) % p
+                base = self.offset + m * (self.n_bins + 2)
+                scale = ti.static(1.0 / ((i << h) * self.step * self.u0))
+                for l in range(self.lanes):
+                    z = ti.cast((th[l] - acc[it, ring, l]) * scale, ti.f32)
+                    x = ti.abs(z)
+                    a = ti.log(x + ti.sqrt(x * x + 1.0))  # asinh |z|
+                    a = ti.select(z < 0, -a, a)
+                    b = ti.floor((a + self.half_range) * (self.n_bins / (2.0 * self.half_range)))
+                    col = ti.cast(ti.min(ti.max(b, -1.0), ti.cast(self.n_bins, ti.f32)), ti.i32) + 1
+                    acc[it, base + col, l] += 1.0
 
 
 @ti.data_oriented

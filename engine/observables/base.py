@@ -103,6 +103,15 @@ class Readout:
 
     table: ClassVar[str | None] = None
     """Name of the stored table its group rows go to (None: summary only)."""
+    extra_tables: ClassVar[tuple[str, ...]] = ()
+    """Further tables it writes, each from :meth:`extra_rows`."""
+
+    def tables(self) -> tuple[str, ...]:
+        return ((self.table,) if self.table is not None else ()) + self.extra_tables
+
+    def extra_rows(self, name: str, groups, sel: slice) -> pd.DataFrame | None:
+        """Rows of its extra table ``name`` for the groups in ``sel``, as :meth:`group_rows`."""
+        return None
 
     def trajectory_columns(self) -> dict[str, np.ndarray]:
         return {}

@@ -56,12 +56,22 @@ class ErgodicityConfig(Observable):
     p: int = Field(default=8, ge=2, le=64)
     levels: int = Field(default=17, ge=1, le=30)
     window: tuple[float, float] = Field(default=default_window(5000.0), description="fit window of alpha_ta (time)")
+    propagator_lags: tuple[float, ...] = Field(default=(10.0, 100.0, 1000.0), max_length=8,
+                                               description="lags (time) of the increment histograms; each is "
+                                                           "taken at the nearest lag of the grid")
+    bins: int = Field(default=96, ge=8, le=1024, description="bins of each increment histogram")
+    speeds: tuple[float, float] = Field(default=(1e-2, 3.0), description="(u0, u_max): the histograms' speed scale "
+                                        "u = increment / lag, bins uniform in asinh(u / u0) over |u| <= u_max")
 
     @model_validator(mode="after")
     def _check(self):
         check_window(self.window)
         if self.p % 2:
             raise ValueError(f"p must be even; got {self.p}")
+        if not 0 < self.speeds[0] < self.speeds[1]:
+            raise ValueError(f"speeds must be 0 < u0 < u_max; got {list(self.speeds)}")
+        if any(t <= 0 for t in self.propagator_lags):
+            raise ValueError("propagator_lags must be > 0")
         return self
 
     def grid(self) -> MultiTauConfig:
@@ -75,6 +85,18 @@ class ErgodicityConfig(Observable):
     def stride_samples(self, sample_dt: float) -> int:
         return whole_samples("ergodicity.stride", self.stride, sample_dt)
 
+    def histogram_lags(self, sample_dt: float) -> list[tuple[int, int]]:
+        """(i, h) of each propagator lag: the grid lag i 2^h strides (i <= p, at level h) nearest in log,
+        each once."""
+        step = self.stride_samples(sample_dt) * sample_dt
+        table = self.grid().lag_table()
+        out = []
+        for t in self.propagator_lags:
+            lag, h = min(table, key=lambda lh: abs(np.log(lh[0] * step / t)))
+            if (lag >> h, h) not in out:
+                out.append((lag >> h, h))
+        return out
+
     def resolved(self, sample_dt):
         step = self.stride_samples(sample_dt) * sample_dt
         return super().resolved(sample_dt) | {"lags": sorted(float(x) * step for x in self.lags()),
@@ -87,9 +109,12 @@ class ErgodicityConfig(Observable):
         lags_in_window("ergodicity.window", lags[lags <= duration * (1 + 1e-12)], self.window)
 
     def build(self, sample_dt, params):
-        from ..kernels.observers import Composite, OriginDisplacements
+        from ..kernels.observers import Composite, IncrementHistograms, OriginDisplacements
 
-        return Composite((self.grid().build(sample_dt, params), OriginDisplacements(self.p, self.levels)),
+        grid = self.grid().build(sample_dt, params)
+        hist = IncrementHistograms(grid, self.histogram_lags(sample_dt), self.stride_samples(sample_dt) * sample_dt,
+                                   self.bins, *self.speeds)
+        return Composite((hist, grid, OriginDisplacements(self.p, self.levels)),  # hist first: it reads the rings
                          self.stride_samples(sample_dt))
 
     def readout(self, kernel, acc, result, sample_dt):
@@ -97,7 +122,7 @@ class ErgodicityConfig(Observable):
         table = self.grid().lag_table()
         lags = np.array([lag for lag, _ in table])
         level = np.array([h for _, h in table])
-        grid, origin = kernel.inners
+        hist, grid, origin = kernel.inners
         start = grid.offset + grid.levels * grid.p
         counts = np.maximum((samples >> level) - (lags >> level) + 1, 0)
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -105,7 +130,43 @@ class ErgodicityConfig(Observable):
         disp = acc[:, origin.offset + 1: origin.offset + 1 + len(lags)]
         kept = np.flatnonzero(lags <= samples)  # the lags the run reached, in column order (increasing)
         step = kernel.stride * sample_dt
-        return ErgodicityReadout(lags[kept] * step, tamsd[:, kept], disp[:, kept], result.time, self.window)
+        counts = acc[:, hist.offset: hist.offset + hist.n_columns].reshape(-1, len(hist.lags), hist.n_bins + 2)
+        reached = [m for m, (i, h) in enumerate(hist.lags) if (i << h) <= samples]
+        edges = hist.u0 * np.sinh(np.linspace(-hist.half_range, hist.half_range, hist.n_bins + 1))
+        propagator = Propagator(np.array([(i << h) * step for i, h in hist.lags])[reached], edges, counts[:, reached])
+        return ErgodicityReadout(lags[kept] * step, tamsd[:, kept], disp[:, kept], result.time, self.window, propagator)
+
+
+class Propagator:
+    """The increment histograms of every trajectory: ``counts`` (N, lags, bins + 2: underflow, the bins,
+    overflow) at ``lags`` (time), over speed bin ``edges`` (rad per time unit)."""
+
+    def __init__(self, lags, edges, counts):
+        self.lags, self.edges, self.counts = lags, edges, counts
+
+    def rows(self, groups, sel) -> pd.DataFrame | None:
+        """Per group with good trajectories, lag and bin: the pooled count, the bin in speed (u_lo, u_hi)
+        and in increment (dtheta_lo, dtheta_hi = u lag), the density P(dtheta, t) = count / (n dtheta)
+        over all n increments at that lag (outside ones counted in ``n_outside``)."""
+        has = groups.has_members[sel]
+        if not has.any() or not self.lags.size:
+            return None
+        pooled = groups.sum(self.counts, sel)[has]  # (g, lags, bins + 2)
+        ids = groups.ids[sel][has]
+        g, n_lags, n_bins = pooled.shape[0], self.lags.size, self.edges.size - 1
+        inside = pooled[:, :, 1:-1]
+        total = pooled.sum(axis=2, keepdims=True)
+        width = np.diff(self.edges)[None, None, :] * self.lags[None, :, None]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            density = inside / (total * width)
+        lag = np.broadcast_to(self.lags[None, :, None], inside.shape)
+        return pd.DataFrame({
+            "group": np.repeat(ids.astype(np.int64), n_lags * n_bins), "lag": lag.reshape(-1),
+            "u_lo": np.tile(self.edges[:-1], g * n_lags), "u_hi": np.tile(self.edges[1:], g * n_lags),
+            "dtheta_lo": (self.edges[:-1][None, None, :] * lag).reshape(-1),
+            "dtheta_hi": (self.edges[1:][None, None, :] * lag).reshape(-1),
+            "count": inside.reshape(-1), "density": density.reshape(-1),
+            "n_outside": np.repeat((pooled[:, :, 0] + pooled[:, :, -1]).reshape(-1), n_bins)})
 
 
 class ErgodicityReadout(Readout):
@@ -114,9 +175,11 @@ class ErgodicityReadout(Readout):
     bootstrap, which :meth:`group_summary` (called before the rows, engine.tables) is given."""
 
     table: ClassVar[str] = "ergodicity"
+    extra_tables: ClassVar[tuple[str, ...]] = ("propagator",)
 
-    def __init__(self, lags, tamsd, displacement, time, window):
+    def __init__(self, lags, tamsd, displacement, time, window, propagator: Propagator | None = None):
         self.lags, self.tamsd, self.disp, self.time, self.window = lags, tamsd, displacement, time, tuple(window)
+        self.propagator = propagator
         self.fit = analysis.FitConfig()
         inside = (lags >= window[0]) & (lags <= window[1]) & np.isfinite(tamsd).all(axis=0)
         self.alpha_ta = np.full(tamsd.shape[0], np.nan)
@@ -161,6 +224,9 @@ class ErgodicityReadout(Readout):
             return None
         df = pd.concat(parts, ignore_index=True)
         return df.iloc[np.argsort(df.group.to_numpy(), kind="stable")].reset_index(drop=True)
+
+    def extra_rows(self, name, groups, sel):
+        return self.propagator.rows(groups, sel) if name == "propagator" and self.propagator is not None else None
 
     def group_summary(self, groups, fit, summary):
         self.fit = fit
