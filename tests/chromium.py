@@ -71,13 +71,13 @@ def wait_for(driver, script, timeout=30):
     raise AssertionError(f"timed out waiting for: {script}\npage: {page}")
 
 
-def trace_points(driver, graph_id):
+def trace_points(driver, graph_id, timeout=30):
     """Number of x values of each plotted trace of a dcc.Graph, read from the live Plotly figure."""
     return wait_for(driver, f"""
         const el = document.querySelector('#{graph_id} .js-plotly-plot');
         if (!el || !el.data || !el.data.length) return null;
         const len = a => a ? (a._inputArray || a).length : 0;  // plotly keeps typed arrays in _inputArray
-        return el.data.map(t => t.x ? len(t.x) : len(t.z));""")
+        return el.data.map(t => t.x ? len(t.x) : len(t.z));""", timeout)
 
 
 def click_point(driver, graph_id, i):

@@ -78,7 +78,9 @@ def test_the_dashboard_shows_the_dataset():
     ref = f"{study}/{run_id}"
     with dashboard_in_chromium(DATA) as browser:
         browser.get(browser.base + f"/alpha-energy?runs={ref}")
-        assert trace_points(browser, "alpha-graph")[:4] == [30] * 4  # then the SI example
+        # a fresh browser's first page (plotly.js parsed, the first callbacks) took over 30 s on the 2-core VM
+        # while the other test worker ran a Dask cluster: wait for the drawing, however long it takes to come
+        assert trace_points(browser, "alpha-graph", timeout=120)[:4] == [30] * 4  # then the SI example
         browser.get(browser.base + f"/group?run={ref}&group=0")
         text = wait_for(browser, "const t = document.getElementById('gr-fit').innerText; "
                                  "return t.includes('alpha = ') && t")
