@@ -187,8 +187,9 @@ def rescale_to_energy(params: Parameters, builder: Builder | str, amplitudes, ph
 
     With ``angular_momentum`` L (one per state or one for all) every state carries a rigid rotation
     whose energy L^2 / (2 I) counts in E, so E(0) is L^2 / (2 I) of the equilibrium triangle instead of
-    0, and an energy at or below it is refused (the triangle cannot carry L there).  The rays are then
-    the distinct (amplitude direction, phases, L).
+    0, and an energy at or below it is refused: the scan starts there (a centrifugally stretched triangle
+    has a little less, 0.1226 against 0.125 at L = 1, which this family does not reach; the microcanonical
+    family samples every state).  The rays are then the distinct (amplitude direction, phases, L).
 
     Returns (q, v, scaled_amplitudes), and with ``return_info`` also a :class:`Rescaled`.
     """
@@ -212,8 +213,10 @@ def rescale_to_energy(params: Parameters, builder: Builder | str, amplitudes, ph
         low = e_target <= e_rest[ray]
         if low.any():
             i = int(np.flatnonzero(low)[0])
-            raise ValueError(f"energy {e_target[i]:g} is at or below {e_rest[ray[i]]:.6g}, the rotational energy "
-                             f"L^2 / (2 I) of the equilibrium triangle at angular_momentum = {ang[i]:g}")
+            raise ValueError(f"energy {e_target[i]:g} is at or below {e_rest[ray[i]]:.6g}, the energy L^2 / (2 I) of the "
+                             f"equilibrium triangle carrying angular_momentum = {ang[i]:g}, where the amplitude scan "
+                             "starts (a centrifugally stretched triangle can have a little less; use the microcanonical "
+                             "family there)")
     need = np.zeros(rays.shape[0])
     np.maximum.at(need, ray, e_target)
     hi_ray = np.ones(rays.shape[0])

@@ -292,6 +292,8 @@ class Study(_Strict):
                 raise ValueError("J1_over_J2 must lie in [0, 1]")
         elif set(SECTION_AXES) & set(axes):
             raise ValueError("grid axes J1_over_J2 and psi1 belong to the section family")
+        if ini.angular_momentum != 0 and "angular_momentum" in axes:
+            raise ValueError("angular_momentum is set both as a number and as a grid axis; give one")
         if self.turns and ini.family in ("energy_shell", "section"):
             raise ValueError(f"angular_momentum is not available for the {ini.family} family; use microcanonical "
                              "(the exact measure at fixed E and L), normal_modes or shape_modes")

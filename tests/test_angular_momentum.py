@@ -87,7 +87,7 @@ def test_mode_families_carry_L_and_count_its_energy(family):
     np.testing.assert_allclose(model.energy(prm, q, v), [0.6, 0.6, 1.0, 1.0], rtol=1e-12)
     np.testing.assert_allclose(model.angular_momentum(prm, q, v), L, atol=1e-13)
     i0 = 4.0  # the equilateral triangle of side 2: 3 masses at 2 / sqrt 3 from the centre
-    with pytest.raises(ValueError, match="rotational energy"):
+    with pytest.raises(ValueError, match="equilibrium triangle carrying"):
         initial.rescale_to_energy(prm, family, [1.0, 1.0, 1.0], [0.0, 0.0, 0.0], [0.1], angular_momentum=1.0)
     q, v = initial.family(family)(prm, [[0.0, 0.0, 0.0]], [[0.0, 0.0, 0.0]], angular_momentum=1.0)
     assert model.energy(prm, q, v)[0] == pytest.approx(1.0 / (2 * i0), rel=1e-12)
@@ -194,3 +194,9 @@ def test_families_without_L_refuse_it(family):
     with pytest.raises(StudyError, match="angular_momentum is not available"):
         _study(f'[study]\nname = "l"\n[initial]\nfamily = "{family}"\nenergy = [1.0]\nangular_momentum = 0.5\n'
                + (grid if family == "section" else ""))
+
+
+def test_angular_momentum_as_a_number_and_as_a_grid_axis_is_refused():
+    with pytest.raises(StudyError, match="both as a number and as a grid axis"):
+        _study('[study]\nname = "l"\n[initial]\nfamily = "microcanonical"\nenergy = [1.0]\nangular_momentum = 0.5\n'
+               '[[initial.grid]]\nparameter = "angular_momentum"\nvalues = [0.0, 1.0]\n')

@@ -48,6 +48,8 @@ def test_every_column_is_the_direct_computation():
                                    [ta.mean(), x2.mean(), ta.mean() / x2.mean(), (ta**2).mean() / ta.mean()**2 - 1,
                                     (x2**2).mean() / x2.mean()**2], rtol=1e-10)
     assert rows.lag.max() == 2048  # the grid's longest lag (8 x 2^8), within the run of 3000 samples
+    theta[3] = np.nan  # one non-finite trajectory: the others keep their exponents
+    assert np.isnan(_readout(theta)[0].alpha_ta[3]) and np.isfinite(np.delete(_readout(theta)[0].alpha_ta, 3)).all()
 
 
 def test_a_stride_sees_the_decimated_series():

@@ -55,7 +55,8 @@ def _summary(refs, columns=None):
 def _candidates(names) -> list[str]:
     """Summary columns that can be a map axis: grid parameters, not statistics."""
     return [c for c in names if (c == "energy_target" or c not in STANDARD)
-            and not c.startswith(("alpha", "D", "K_alpha", "nu", "n_bouts", "zeta", "lyapunov", "rotation_rate", "drift_rate"))]
+            and not c.startswith(("alpha", "D", "K_alpha", "nu", "n_bouts", "zeta", "lyapunov", "rotation_rate", "drift_rate",
+                                   "eb_", "ta_ea_ratio"))]
 
 
 @callback(Output("pm-x", "options"), Output("pm-y", "options"), Output("pm-x", "value"), Output("pm-y", "value"),

@@ -181,7 +181,7 @@ class ErgodicityReadout(Readout):
         self.lags, self.tamsd, self.disp, self.time, self.window = lags, tamsd, displacement, time, tuple(window)
         self.propagator = propagator
         self.fit = analysis.FitConfig()
-        inside = (lags >= window[0]) & (lags <= window[1]) & np.isfinite(tamsd).all(axis=0)
+        inside = (lags >= window[0]) & (lags <= window[1])  # a non-finite row is skipped by the fit, row by row
         self.alpha_ta = np.full(tamsd.shape[0], np.nan)
         if inside.sum() >= 2:
             with np.errstate(invalid="ignore", divide="ignore"):

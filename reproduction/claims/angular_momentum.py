@@ -34,8 +34,8 @@ DRIFT_FLOOR = 0.005
 """Relative tolerance added to the drift criterion: symplectic Euler at dt = 0.01 samples the invariant
 measure of its modified Hamiltonian, O(dt) away (its energy error is ~1%), and the trapezoid's O(h^2)."""
 SMALL_L = (0.25, 0.5)
-"""The values of L whose geometric walk is compared with L = 0 (rotational energy <= 21% of E at E = 0.3,
-<= 2% at E = 1.5)."""
+"""The values of L whose geometric walk is compared with L = 0 (mean rotational energy <L^2 / (2 I)> at most
+10% of E at E = 0.3, 2% at E = 1.5)."""
 DRIFT_DOMINATED_FROM = 0.5
 """L from which the raw theta1 is predicted ballistic (the drift's L <1 / I> t outgrows the walk)."""
 SHAPE_ENERGY_TOLERANCE = 0.15
