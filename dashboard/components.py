@@ -6,7 +6,7 @@ import json
 import re
 
 import pandas as pd
-from dash import Input, Output, callback, clientside_callback, dcc, html
+from dash import Input, Output, State, callback, clientside_callback, dcc, html
 from dash.exceptions import PreventUpdate
 
 from .data import StoreError
@@ -35,9 +35,23 @@ def config(figure: str, refs=(), image_format: str = "svg") -> dict:
 
 
 def graph(graph_id: str, figure: str, **style) -> dcc.Loading:
-    """A dcc.Graph inside a dcc.Loading (a spinner while its callback runs), exported as ``figure``."""
-    return dcc.Loading(dcc.Graph(id=graph_id, config=config(figure)), delay_show=LOADING_DELAY_MS,
-                       parent_style=style or None)
+    """A dcc.Graph inside a dcc.Loading (a spinner while its callback runs), exported as ``figure``, with
+    the store ``<graph_id>-drawn`` that :func:`watch_drawn` keeps (what the browser has drawn)."""
+    return dcc.Loading([dcc.Graph(id=graph_id, config=config(figure)), dcc.Store(id=f"{graph_id}-drawn")],
+                       delay_show=LOADING_DELAY_MS, parent_style=style or None)
+
+
+def watch_drawn(graph_id: str) -> State:
+    """Keep ``<graph_id>-drawn`` at the uirevision of the figure the browser shows ("drawn" without one;
+    None while it shows nothing), in the browser, and return it as a State for the graph's callback, so
+    that a poll skips a redraw only once a figure is on the page (dashboard.state.unchanged_on_poll).
+    Call once per graph, at module level."""
+    clientside_callback(
+        """function(fig) {
+            if (!fig || !fig.data || !fig.data.length) return null;
+            return (fig.layout && fig.layout.uirevision) || 'drawn';
+        }""", Output(f"{graph_id}-drawn", "data"), Input(graph_id, "figure"))
+    return State(f"{graph_id}-drawn", "data")
 
 
 def name_exports(graphs: dict[str, str], runs, *inputs) -> None:

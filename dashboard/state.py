@@ -20,16 +20,20 @@ FINAL_REDRAW_S = 30.0
 it running draws its final tables; the zoom survives (:func:`hold`)."""
 
 
-def unchanged_on_poll(refs) -> bool:
+def unchanged_on_poll(refs, drawn="drawn") -> bool:
     """True when the callback was fired by the poll alone and the runs it shows completed more than
     FINAL_REDRAW_S ago: the figure would be redrawn identically, so the callback should not update.
     (Judged by completion alone, the poll that first saw a run complete stopped, and a page that had
     shown it running stayed on "No summary table".)  A call that a control fired in the same batch as a
     poll (Dash merges them: both are in ``ctx.triggered``) draws: skipping it lost the page's first
-    drawing, and every later poll of a settled run skipped too."""
+    drawing, and every later poll of a settled run skipped too.  ``drawn`` is what the browser shows
+    (components.watch_drawn; None: nothing yet): a poll never skips while the page has drawn nothing,
+    because a first call slower than the poll interval is superseded by the poll's call, whose answer
+    Dash applies instead (under load, the page then never drew)."""
     from dash import ctx
 
-    return set(ctx.triggered_prop_ids) == {"poll.n_intervals"} and _data.settled(selected(refs), FINAL_REDRAW_S)
+    return (drawn is not None and set(ctx.triggered_prop_ids) == {"poll.n_intervals"}
+            and _data.settled(selected(refs), FINAL_REDRAW_S))
 
 
 def hold(fig, refs, *keys):

@@ -626,7 +626,7 @@ def test_damaged_tables_and_bad_addresses_get_a_message(browser, store):
         assert time.time() - t < 10 and trace_points(browser, "alpha-graph") == [3, 1]  # one run, drawn once (and the SI example)
         assert app_mod.runs_from_search("?runs=" + ",".join([tiny] * 5000)) == [tiny]
         state.set_store(store.root)
-        old, state.unchanged_on_poll = state.unchanged_on_poll, lambda refs: False
+        old, state.unchanged_on_poll = state.unchanged_on_poll, lambda refs, drawn=None: False
         try:
             fig, text = phase_map.update("energy_target", "energy_target", "alpha", [ref_of(store, "tiny-map")], None, [], 0)
         finally:

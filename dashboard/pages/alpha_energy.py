@@ -64,9 +64,9 @@ def _summary(refs):
 
 @callback(Output("alpha-graph", "figure"), Output("d-graph", "figure"), Output("ae-message", "children"),
           Output("ae-colour", "options"), Input("selected-runs", "data"), Input("ae-options", "value"),
-          Input("ae-colour", "value"), Input("poll", "n_intervals"))
-def update(refs, options, by, _):
-    if state.unchanged_on_poll(refs):
+          Input("ae-colour", "value"), Input("poll", "n_intervals"), components.watch_drawn("alpha-graph"))
+def update(refs, options, by, _, drawn):
+    if state.unchanged_on_poll(refs, drawn):
         raise PreventUpdate
     try:
         summary, refs = _summary(refs)

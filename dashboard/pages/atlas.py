@@ -79,9 +79,10 @@ def _table(ref):
 
 @callback(Output("at-fractions", "figure"), Output("at-violin", "figure"), Output("at-lyapunov", "figure"),
           Output("at-energy", "options"), Output("at-energy", "value"), Output("at-message", "children"),
-          Input("at-run", "value"), Input("poll", "n_intervals"), State("at-energy", "value"))
-def update(ref, _, energy):
-    if state.unchanged_on_poll([ref] if ref else []):
+          Input("at-run", "value"), Input("poll", "n_intervals"), State("at-energy", "value"),
+          components.watch_drawn("at-fractions"))
+def update(ref, _, energy, drawn):
+    if state.unchanged_on_poll([ref] if ref else [], drawn):
         raise PreventUpdate
     if not ref:
         msg = figures.empty_figure("no microcanonical run in the store: threebody run studies/atlas_cpu.toml")

@@ -80,9 +80,9 @@ def _rows(df: pd.DataFrame, columns) -> list[dict]:
 
 @callback(Output("iq-energy", "figure"), Output("iq-drift", "figure"), Output("iq-groups", "data"),
           Output("iq-excluded", "data"), Output("iq-message", "children"), Output("iq-excluded-message", "children"),
-          Input("selected-runs", "data"), Input("poll", "n_intervals"))
-def update(refs, _):
-    if state.unchanged_on_poll(refs):
+          Input("selected-runs", "data"), Input("poll", "n_intervals"), components.watch_drawn("iq-energy"))
+def update(refs, _, drawn):
+    if state.unchanged_on_poll(refs, drawn):
         raise PreventUpdate
     try:
         groups, bad, refs = _quality(refs)

@@ -22,9 +22,9 @@ def _summary(refs):
 
 
 @callback(Output("levy-graph", "figure"), Output("levy-message", "children"), Input("selected-runs", "data"),
-          Input("brushed-groups", "data"), Input("poll", "n_intervals"))
-def update(refs, brush, _):
-    if state.unchanged_on_poll(refs):
+          Input("brushed-groups", "data"), Input("poll", "n_intervals"), components.watch_drawn("levy-graph"))
+def update(refs, brush, _, drawn):
+    if state.unchanged_on_poll(refs, drawn):
         raise PreventUpdate
     try:
         summary, refs = _summary(refs)

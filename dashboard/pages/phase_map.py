@@ -92,9 +92,9 @@ def _finer(refinements, x, y, value) -> list:
 
 @callback(Output("pm-graph", "figure"), Output("pm-message", "children"), Input("pm-x", "value"),
           Input("pm-y", "value"), Input("pm-value", "value"), Input("selected-runs", "data"), Input("brushed-groups", "data"),
-          Input("pm-refinements", "data"), Input("poll", "n_intervals"))
-def update(x, y, value, refs, brush, refinements, _):
-    if state.unchanged_on_poll(refs):
+          Input("pm-refinements", "data"), Input("poll", "n_intervals"), components.watch_drawn("pm-graph"))
+def update(x, y, value, refs, brush, refinements, _, drawn=None):
+    if state.unchanged_on_poll(refs, drawn):
         raise PreventUpdate
     try:
         summary, ref = _summary(refs, ["group", x, y, value] if x and y else None)
