@@ -19,6 +19,7 @@ import plotly.io as pio
 from engine.analysis import spectra
 from engine.observables.bouts import turning_points
 from engine.observables.moments import zeta_columns
+from engine.observables.rotation import geometric_column
 from engine.paper import (ALPHA_MSD_EXAMPLE, D_SLOPE, MSD_EXAMPLE_ENERGY, OMEGA_DEGENERATE, OMEGA_STRETCH, REGIME_HIGH,
                           REGIME_LOW)
 from engine.results import ENERGY_LIMIT, MOMENTUM_LIMIT
@@ -205,8 +206,6 @@ def geometric_view(summary: pd.DataFrame) -> pd.DataFrame:
     """The summary with the raw theta1 fits replaced by those of the geometric part theta_g (alpha_geometric
     as alpha, ...) on the rows of runs that have one (their ``rotation_rate`` is set), for the figures
     that draw alpha and D; other rows keep theta1's (at L = 0 the two are the same walk)."""
-    from engine.observables.rotation import geometric_column
-
     if "rotation_rate" not in summary:
         return summary
     out, rows = summary.copy(), summary["rotation_rate"].notna()

@@ -9,6 +9,8 @@ from engine import comparison
 from engine.analysis import lowest_decade, spectra, spectral_slope
 from engine.regimes import BALLISTIC_FROM
 
+from .base import NO_DATA, Claim, fmt, median_ci, verdict
+
 MIN_SPEED_BOUTS = 5
 """Completed bouts a kept series needs for its median bout speed to count."""
 MIN_REPLICAS = 3
@@ -99,8 +101,6 @@ def ergodicity_claims(summary: pd.DataFrame, topic: str, source: str = "") -> li
     2. The median over groups of alpha_ta (each group's median single-trajectory exponent) minus alpha
        (the segment estimator's ensemble fit) is within ALPHA_TA_TOLERANCE; the text gives the spread
        of single-trajectory exponents (median 16-84% width)."""
-    from .base import NO_DATA, Claim, fmt, median_ci, verdict
-
     paper_1 = "(beyond the paper) time and ensemble averages agree: TAMSD = EAMSD, EB small (no weak ergodicity breaking)"
     crit_1 = (f"at the window's end: TAMSD/EAMSD's 95% interval holds 1 in >= {ERGODIC_RATIO_SHARE:.0%} of the groups "
               f"and median EB < {ERGODIC_EB:g}")
