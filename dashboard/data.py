@@ -17,7 +17,7 @@ from engine.store import RUN_ID, NAME, Store, StoreError, read_parquet, read_sch
 KEY_COLUMNS = {"summary": ("group", "energy"), "trajectories": ("group", "replica"), "msd": ("group", "lag"),
                "bouts": ("group", "t_lo"), "poincare": ("trajectory", "energy"), "series": ("trajectory", "time"),
                "lyapunov_time": ("group", "time"), "ergodicity": ("group", "lag"),
-               "propagator": ("group", "lag", "u_lo")}
+               "propagator": ("group", "lag", "u_lo"), "ageing": ("group", "age", "lag")}
 """Columns every stored table of each kind has: a file without them is another table, not a damaged read."""
 
 

@@ -16,6 +16,7 @@ import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 import plotly.io as pio
 
+from engine import autocorrelation, propagator
 from engine.analysis import spectra
 from engine.observables.bouts import turning_points
 from engine.observables.moments import zeta_columns
@@ -47,6 +48,8 @@ LABELS = {
 """Axis and colour-bar titles of the columns the figures plot."""
 ANGLES = {"psi1", "psi2", "phase_difference", "phase_1", "phase_2", "phase_3"}
 """Columns that are angles in [0, 2 pi): ticked at multiples of pi / 2."""
+LINE_COLOURS = ("#2166ac", "#b2182b", "#1b7837", "#762a83", "#e08214", "#4d4d4d", "#35978f", "#c51b7d")
+"""The colours of curves told apart by colour alone (lags, trajectories), in order."""
 LOG_COLOURS = {"D", "K_alpha", "lyapunov", "D_geometric"}
 """Columns that span decades: drawn on a log10 colour scale."""
 
@@ -839,18 +842,27 @@ def _band(x, lo, hi, colour: str, name: str) -> go.Scatter:
                       line=dict(width=0), fillcolor=colour, hoverinfo="skip", name=name)
 
 
-def ergodicity_figure(rows: pd.DataFrame | None) -> go.Figure:
+def ergodicity_figure(rows: pd.DataFrame | None, ageing: pd.DataFrame | None = None) -> go.Figure:
     """One group's ensemble MSD from the start (EAMSD) and mean time-averaged MSD (TAMSD) against the lag,
     log-log, and their ratio TAMSD / EAMSD with its 95% bootstrap band on a second axis (1: time and
-    ensemble averages agree) (table ``ergodicity``, engine.observables.ergodicity)."""
+    ensemble averages agree) (table ``ergodicity``, engine.observables.ergodicity); with the ``ageing``
+    table, the EAMSD from each later start t_a too (dashed) and its ratio to the TAMSD."""
     if rows is None or rows.empty or "tamsd" not in rows:
         return empty_figure(NO_ERGODICITY)
     df = rows.sort_values("lag")
+    aged = []
+    for k, (age, one) in enumerate(ageing.sort_values("lag").groupby("age") if ageing is not None and len(ageing) else ()):
+        colour = LINE_COLOURS[(k + 2) % len(LINE_COLOURS)]
+        aged += [go.Scatter(x=one.lag, y=one.eamsd, mode="lines", name=f"EAMSD from t_a = {age:g}", legendgroup=str(age),
+                            line=dict(color=colour, dash="dash")),
+                 go.Scatter(x=one.lag, y=one.tamsd / one.eamsd, mode="lines", name=f"TAMSD / EAMSD(t_a = {age:g})",
+                            yaxis="y2", legendgroup=str(age), line=dict(color=colour, dash="dash"))]
     fig = go.Figure([
         go.Scatter(x=df.lag, y=df.eamsd, mode="lines+markers", name="EAMSD ⟨(θ(t) − θ(0))²⟩", line=dict(color="#b2182b")),
         go.Scatter(x=df.lag, y=df.tamsd, mode="lines+markers", name="mean TAMSD ⟨δ²(t)⟩", line=dict(color="#2166ac")),
         _band(df.lag, df.ratio_lo, df.ratio_hi, "rgba(90,90,90,0.2)", "ratio: 95% bootstrap").update(yaxis="y2"),
-        go.Scatter(x=df.lag, y=df.ratio, mode="lines", name="TAMSD / EAMSD", yaxis="y2", line=dict(color="black", dash="dot"))])
+        go.Scatter(x=df.lag, y=df.ratio, mode="lines", name="TAMSD / EAMSD", yaxis="y2", line=dict(color="black", dash="dot")),
+        *aged])
     fig.update_layout(xaxis=dict(type="log", title=label("lag"), anchor="y2"),  # the lag axis under both panels
                       yaxis=dict(type="log", title="MSD [rad²]", domain=[0.35, 1.0]),
                       yaxis2=dict(domain=[0.0, 0.28], title="TAMSD / EAMSD", type="log"), template=TEMPLATE)
@@ -877,25 +889,67 @@ def eb_figure(rows: pd.DataFrame | None) -> go.Figure:
     return fig
 
 
-def propagator_figure(rows: pd.DataFrame | None, alpha: float = np.nan) -> go.Figure:
+def velocity_autocorrelation_figure(series: pd.DataFrame, window, summary: pd.DataFrame | None = None):
+    """Each kept trajectory's velocity autocorrelation C(t) / C(0) (left) and the running Green-Kubo
+    integral I(t) (right, log-log), with its group's D from the MSD where it is stored, and the fit window."""
+    if series.empty:
+        return empty_figure("no series kept")
+    summary = summary.set_index("group") if summary is not None and "group" in summary else summary
+    fig = make_subplots(rows=1, cols=2, subplot_titles=("C(t) / C(0) of dθ₁/dt", "I(t) = ∫₀ᵗ C: Green-Kubo"))
+    for k, ((g, trajectory), one) in enumerate(series.groupby(["group", "trajectory"])):
+        one = one.sort_values("time")
+        if one.time.iloc[-1] - one.time.iloc[0] <= window[1]:
+            return empty_figure(f"the kept series (T = {one.time.iloc[-1] - one.time.iloc[0]:g}) is not longer than the "
+                                f"fit window's end ({window[1]:g}): no autocorrelation over the window")
+        gk = autocorrelation.green_kubo(one.theta.to_numpy(), float(np.median(np.diff(one.time.to_numpy()))), window, blocks=0)
+        colour = LINE_COLOURS[k % len(LINE_COLOURS)]
+        name = f"E = {one.energy.iloc[0]:.3g}" if "energy" in one else f"trajectory {trajectory}"
+        fig.add_trace(go.Scatter(x=gk["lag"], y=gk["C"] / gk["C"][0], mode="lines", name=name, legendgroup=name,
+                                 line=dict(color=colour)), row=1, col=1)
+        fig.add_trace(go.Scatter(x=gk["lag"][1:], y=gk["I"][1:], mode="lines", showlegend=False, legendgroup=name,
+                                 line=dict(color=colour)), row=1, col=2)
+        d = summary.D.get(g, np.nan) if summary is not None and "D" in summary else np.nan
+        if np.isfinite(d):
+            fig.add_trace(go.Scatter(x=list(window), y=[d, d], mode="lines", name=f"{name}: D from the MSD",
+                                     legendgroup=name, line=dict(color=colour, dash="dash")), row=1, col=2)
+    fig.add_vrect(x0=window[0], x1=window[1], fillcolor="gray", opacity=0.12, line_width=0, row=1, col=2)
+    fig.update_xaxes(type="log", title_text="t", row=1, col=2)
+    fig.update_yaxes(type="log", title_text="I(t) [rad² / t]", exponentformat="power", row=1, col=2)
+    fig.update_xaxes(title_text="t", range=[0, min(60.0, window[1])], row=1, col=1)
+    fig.update_layout(template=TEMPLATE)
+    return fig
+
+
+def propagator_figure(rows: pd.DataFrame | None, alpha: float = np.nan, window=None) -> go.Figure:
     """One group's time-averaged propagator P(dtheta, t) at its lags (table ``propagator``), log density
     against the increment, and beside it the collapse t^(1/mu) P(dtheta / t^(1/mu)) with mu = 3 - alpha
     (clipped to [1, 2]: 2 is diffusive scaling, 1 ballistic; a Levy walk's centre scales with the tail
-    exponent mu = nu = 3 - alpha): curves that fall on one another collapse."""
+    exponent mu = nu = 3 - alpha): curves that fall on one another collapse.  The title gives the
+    measured width exponent gamma (engine.propagator.width_exponent, over the lags in ``window`` if given)
+    beside 1/mu; side peaks (fronts, engine.propagator.side_peak) are marked with their speed."""
     if rows is None or rows.empty or "density" not in rows:
         return empty_figure("no increment histograms for this group: add [observe.ergodicity] (propagator_lags) "
                             "to the study")
     mu = float(np.clip(3 - alpha, 1, 2)) if np.isfinite(alpha) else 2.0
-    fig = make_subplots(rows=1, cols=2, subplot_titles=("P(Δθ, t)", f"collapsed: t^(1/μ) P, Δθ / t^(1/μ), μ = {mu:.3g}"))
-    colours = ["#2166ac", "#b2182b", "#1b7837", "#762a83", "#e08214", "#4d4d4d", "#35978f", "#c51b7d"]
+    lags = rows.lag.unique()
+    inside = lags[(lags >= window[0]) & (lags <= window[1])] if window else lags
+    gamma, _ = propagator.width_exponent(rows, inside if inside.size >= 2 else None)
+    fig = make_subplots(rows=1, cols=2, subplot_titles=(
+        "P(Δθ, t)", f"collapsed: t^(1/μ) P, Δθ / t^(1/μ), μ = {mu:.3g}: 1/μ = {1 / mu:.3g}, median |Δθ| ~ t^{gamma:.3g}"))
     for k, (lag, df) in enumerate(rows[rows.density > 0].groupby("lag")):
         centre = 0.5 * (df.dtheta_lo + df.dtheta_hi).to_numpy()
         scale = lag ** (1 / mu)
-        colour = colours[k % len(colours)]
+        colour = LINE_COLOURS[k % len(LINE_COLOURS)]
         fig.add_trace(go.Scatter(x=centre, y=df.density, mode="lines", name=f"t = {lag:.4g}", line=dict(color=colour),
                                  legendgroup=str(lag)), row=1, col=1)
         fig.add_trace(go.Scatter(x=centre / scale, y=df.density * scale, mode="lines", showlegend=False,
                                  line=dict(color=colour), legendgroup=str(lag)), row=1, col=2)
+        speed, _ = propagator.side_peak(rows[rows.lag == lag])
+        if np.isfinite(speed):
+            x = np.array([-speed, speed]) * lag
+            y = np.interp(x, centre, df.density.to_numpy())
+            fig.add_trace(go.Scatter(x=x, y=y, mode="markers", marker=dict(color=colour, symbol="triangle-down", size=10),
+                                     name=f"front at |u| = {speed:.3g} (t = {lag:.4g})", legendgroup=str(lag)), row=1, col=1)
     fig.update_yaxes(type="log", title_text="density [1 / rad]", exponentformat="power", row=1, col=1)
     fig.update_yaxes(type="log", exponentformat="power", row=1, col=2)
     fig.update_xaxes(title_text="Δθ [rad]", row=1, col=1)

@@ -1,7 +1,8 @@
 """The Levy-walk diagnostics page in headless Chromium on a real stored run with the ergodicity
 observable: reached by the group page's link, it draws the stored EAMSD, mean TAMSD, their ratio, EB
 with the Brownian reference and the single-trajectory exponents; a run without the observable says
-what to add.  The propagator panel draws the stored increment histograms.  Every wait is for the state
+what to add.  The propagator panel draws the stored increment histograms, the autocorrelation panel
+the kept series' velocity autocorrelation.  Every wait is for the state
 it asserts."""
 import os
 from pathlib import Path
@@ -12,6 +13,7 @@ from selenium.webdriver.common.by import By
 
 from chromium import dashboard_in_chromium, severe_console_errors, wait_for
 from engine import runner
+from engine.autocorrelation import green_kubo
 from engine import study as study_mod
 from engine.store import Store
 
@@ -31,6 +33,10 @@ duration = 2000.0
 segment = 500.0
 [observe.ergodicity]
 window = [10.0, 200.0]
+ages = [500.0]
+[observe.series]
+stride = 0.5
+groups = 2
 [run]
 n_boot = 50
 """
@@ -49,6 +55,8 @@ def page(tmp_path_factory):
         driver.table = store.read_table("ergodic", path.name, "ergodicity")
         driver.propagator = store.read_table("ergodic", path.name, "propagator")
         driver.trajectories = store.read_table("ergodic", path.name, "trajectories")
+        driver.series = store.read_table("ergodic", path.name, "series")
+        driver.ageing = store.read_table("ergodic", path.name, "ageing")
         yield driver
 
 
@@ -70,6 +78,10 @@ def test_the_group_page_links_to_the_diagnostics_which_draw_the_stored_table(pag
         x, y = trace(page, graph, name)
         np.testing.assert_allclose(x, rows.lag, rtol=1e-12)
         np.testing.assert_allclose(y, rows[column], rtol=1e-9)
+    aged = page.ageing[page.ageing.group == 1].sort_values("lag")
+    x, y = trace(page, "dg-averages", "EAMSD from t_a = 500")
+    np.testing.assert_allclose(x, aged.lag, rtol=1e-12)
+    np.testing.assert_allclose(y, aged.eamsd, rtol=1e-9)
     increments = page.propagator[(page.propagator.group == 1) & (page.propagator.density > 0)]
     assert sorted(increments.lag.unique()) == [10.0, 96.0, 1024.0]  # the grid lags nearest 10, 100, 1000
     x, y = trace(page, "dg-propagator", "t = 96")
@@ -79,6 +91,11 @@ def test_the_group_page_links_to_the_diagnostics_which_draw_the_stored_table(pag
     x, _ = trace(page, "dg-alpha-ta", "trajectories")
     expected = page.trajectories[(page.trajectories.group == 1) & (page.trajectories.status == 0)].alpha_ta.dropna()
     np.testing.assert_allclose(sorted(x), sorted(expected), rtol=1e-9)
+    one = page.series[page.series.group == 1].sort_values("time")
+    expected = green_kubo(one.theta.to_numpy(), 0.5, (25.0, 250.0), blocks=0)
+    x, y = trace(page, "dg-vacf", "trajectory")
+    np.testing.assert_allclose(y, expected["C"] / expected["C"][0], rtol=1e-9)
+    np.testing.assert_allclose(x, expected["lag"], rtol=1e-12)
     message = page.find_element(By.ID, "dg-message").text
     assert "group 1: 8 trajectories" in message and "EB =" in message
     if os.environ.get("THREEBODY_SCREENSHOTS"):

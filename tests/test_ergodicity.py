@@ -5,7 +5,7 @@ real run through the store."""
 import numpy as np
 import pytest
 
-from engine import runner
+from engine import propagator, runner
 from engine import study as study_mod
 from engine.analysis import FitConfig
 from engine.groups import Groups
@@ -139,9 +139,103 @@ def test_the_increment_histograms_are_the_direct_ones_and_brownian_is_gaussian()
         moved = np.abs(mine["count"].to_numpy() - direct[1:-1]).sum() / 2  # an increment on an edge, by an f32 ulp
         assert moved <= max(1, 1e-5 * inc.size) and mine["count"].sum() + mine.n_outside.iloc[0] == inc.size
     at = rows[rows.lag == 40]
-    sigma = np.sqrt(40.0)
-    lo, hi, count = at.dtheta_lo.to_numpy(), at.dtheta_hi.to_numpy(), at["count"].to_numpy()
-    inside = np.clip((np.minimum(hi, sigma) - np.maximum(lo, -sigma)) / (hi - lo), 0, 1)  # share of each bin within 1 sd
-    assert (count * inside).sum() / count.sum() == pytest.approx(0.683, abs=0.01)
-    density_integral = (at.density * (hi - lo)).sum()
-    assert density_integral == pytest.approx(1.0, abs=1e-9)
+    assert propagator.width(at, 0.6827) == pytest.approx(np.sqrt(40.0), rel=0.02)  # one sd holds 68.27%
+    assert (at.density * (at.dtheta_hi - at.dtheta_lo)).sum() == pytest.approx(1.0, abs=1e-9)
+    gamma, _ = propagator.width_exponent(rows)
+    assert gamma == pytest.approx(0.5, abs=0.02)  # the diffusive collapse, t^(1/2)
+    assert np.isnan(propagator.side_peak(at)[0])  # a Gaussian has no fronts
+
+
+NU = 1.5
+"""The synthetic Levy walk's tail: P(tau > x) = x^-nu for x >= 1 (Pareto, mean bout nu / (nu - 1) = 3)."""
+WALK_LAGS = (10.0, 32.0, 96.0, 320.0, 1024.0)
+
+
+def renewal_levy_walks(n: int, k: int, stationary: bool, seed: int) -> np.ndarray:
+    """n one-speed (v = 1) renewal Levy walks at t = 0..k: bouts of Pareto durations (tail NU) alternating in
+    sign, from a renewal at t = 0 (the ordinary start) or, ``stationary``, with the first bout the forward
+    recurrence time (density P(tau > x) / <tau>: the equilibrium start)."""
+    rng = np.random.default_rng(seed)
+    mean = NU / (NU - 1)
+    tau = rng.random((n, int(3 * k / mean) + 200)) ** (-1 / NU)
+    if stationary:
+        tau[:, 0] = np.where(rng.random(n) < 1 / mean, rng.random(n), rng.random(n) ** (-1 / (NU - 1)))
+    ends = np.cumsum(tau, axis=1)
+    assert (ends[:, -1] > k).all()
+    sign = np.where(np.arange(tau.shape[1]) % 2 == 0, 1.0, -1.0) * rng.choice([-1.0, 1.0], (n, 1))
+    start = np.cumsum(sign * tau, axis=1) - sign * tau
+    t = np.arange(k + 1.0)
+    theta = np.empty((n, k + 1))
+    for i in range(n):
+        j = np.searchsorted(ends[i], t, side="right")
+        theta[i] = start[i, j] + sign[i, j] * (t - (ends[i, j] - tau[i, j]))
+    return theta
+
+
+@pytest.fixture(scope="module")
+def levy_walks():
+    """The ergodicity readout of 1000 walks of T = 10^4 from each start, and the stationary walks'
+    propagator rows."""
+    cfg = ErgodicityConfig(p=8, levels=10, window=(32.0, 1024.0), propagator_lags=WALK_LAGS, bins=384,
+                           ages=(5000.0,))
+    groups = Groups(np.zeros(1000, int), np.ones(1000, bool))
+    out = {}
+    for stationary in (True, False):
+        theta = renewal_levy_walks(1000, 10_000, stationary, seed=7)
+        readout, rows, _ = _readout(theta, cfg)
+        ageing = readout.extra_rows("ageing", groups, slice(None)).set_index("lag")
+        lag = 96
+        direct = ((theta[:, 5000 + lag] - theta[:, 5000]) ** 2).mean()
+        assert ageing.eamsd[lag] == pytest.approx(direct, rel=1e-12) and ageing.age.unique().tolist() == [5000.0]
+        assert ageing.index.max() <= 5000
+        out[stationary] = rows.set_index("lag"), readout.extra_rows("propagator", groups, slice(None)), ageing
+    return out
+
+
+def test_a_renewal_levy_walk_has_its_known_fronts_and_collapse(levy_walks):
+    """The one-speed walk never moves faster than v = 1, so no increment lies past the bin of |u| = 1; that
+    bin holds the front, the increments of no renewal in the lag, a share Phi(D) / <tau> = D^-(nu - 1) / nu
+    for the stationary walk (within 10% at every lag: measured 1.00-1.07 of it over two seeds; 384 bins,
+    3.5% wide in speed, so that the nearly-full bouts that share the front's bin add under 1%); the fronts are side peaks at |u| = 1 at every lag; the median |dtheta| grows like D^(1/nu)
+    (the Levy-stable centre) within 0.05 over 32 <= D <= 1024 (measured on the raw increments: 0.681-0.691
+    over four seeds, against 1/nu = 0.667: finite-lag corrections; the bins add under 0.01)."""
+    _, rows, _ = levy_walks[True]
+    for lag, at in rows.groupby("lag"):
+        front = ((at.u_lo < 1) & (at.u_hi >= 1)) | ((at.u_lo <= -1) & (at.u_hi > -1))
+        assert at["count"][at.u_lo >= 1].sum() == 0 and at["count"][at.u_hi < -1].sum() == 0
+        assert at.n_outside.iloc[0] == 0
+        speed, _ = propagator.side_peak(at)
+        assert at.u_lo[front].iloc[-1] <= speed <= at.u_hi[front].iloc[-1]
+        share = at["count"][front].sum() / at["count"].sum()
+        assert share / (lag ** -(NU - 1) / NU) == pytest.approx(1.0, abs=0.1), lag
+    gamma, widths = propagator.width_exponent(rows, lags=WALK_LAGS[1:])
+    assert gamma == pytest.approx(1 / NU, abs=0.05) and widths.size == 4
+
+
+def test_a_renewal_levy_walk_shows_ultraweak_ergodicity_breaking_from_a_renewal_start(levy_walks):
+    """<TAMSD> / EAMSD: 1 from the equilibrium start (time and ensemble averages agree in the mean), and
+    1 / (nu - 1) = 2 from a renewal at t = 0 (the ultraweak ergodicity breaking of Godec & Metzler, PRL 110,
+    020603 (2013); derived in docs/statistics.md): the EAMSD from a renewal is (nu - 1) times the stationary
+    one at t >> <tau>, which the TAMSD of a long run approaches.  Within 15% over 10 <= D <= 96 (1000 walks
+    scatter by under 8% from seed to seed; the finite-lag corrections, of relative order D^(nu - 2), by
+    5-8% here)."""
+    for stationary, expected in ((True, 1.0), (False, 1 / (NU - 1))):
+        rows, _, _ = levy_walks[stationary]
+        ratio = rows.ratio[(rows.index >= 10) & (rows.index <= 96)]
+        assert ratio.mean() == pytest.approx(expected, rel=0.15), stationary
+        assert (ratio / expected).between(0.75, 1.3).all(), stationary
+
+
+def test_a_renewal_levy_walk_ages_and_an_equilibrium_one_does_not(levy_walks):
+    """The ensemble MSD from t_a = 5000 (half the run, 1700 mean bouts after the renewal start): from the
+    renewal start it has grown to the TAMSD (the walk has relaxed towards equilibrium: TAMSD / EAMSD(t_a)
+    within 15% of 1 over 10 <= D <= 96, against 2 from t = 0); from the equilibrium start it is the MSD from
+    0 (within 15%: no ageing).  The age left in the renewal walk, (D / t_a)^(nu - 1) ~ 0.1 at D = 96, is
+    inside the tolerance."""
+    for stationary in (True, False):
+        _, _, ageing = levy_walks[stationary]
+        short = ageing[(ageing.index >= 10) & (ageing.index <= 96)]
+        assert (short.tamsd / short.eamsd).mean() == pytest.approx(1.0, rel=0.15), stationary
+    _, _, stationary = levy_walks[True]
+    short = stationary[(stationary.index >= 10) & (stationary.index <= 96)]
+    assert (short.eamsd / short.eamsd_0).mean() == pytest.approx(1.0, rel=0.15)

@@ -298,34 +298,42 @@ class Composite(Observer):
 
 @ti.data_oriented
 class OriginDisplacements(Observer):
-    """theta(t) - theta(0) of every trajectory at the lags of the multiple-tau grid (``lags``, in samples,
-    in the order of MultiTauMoments' columns: 1..p, then p/2 + 1 .. p times 2^h for each level h >= 1).
+    """theta(a + t) - theta(a) of every trajectory from the point ``age`` a (0: the start) at the lags of the
+    multiple-tau grid (``lags``, in samples, in the order of MultiTauMoments' columns: 1..p, then p/2 + 1
+    .. p times 2^h for each level h >= 1).
 
-    Columns: theta(0), then one displacement per lag (0 until the run reaches it).  The lag index of
-    sample k is found by arithmetic, not a scan of the lags: k <= p is lag k - 1; above, k = i 2^h with
+    Columns: theta(a), then one displacement per lag (0 until the run reaches it).  The lag index of
+    m = k - a is found by arithmetic, not a scan of the lags: m <= p is lag m - 1; above, m = i 2^h with
     p/2 < i <= p is lag p + (h - 1) p/2 + i - p/2 - 1."""
 
-    def __init__(self, p: int, levels: int):
-        self.p, self.levels = int(p), int(levels)
+    def __init__(self, p: int, levels: int, age: int = 0):
+        self.p, self.levels, self.age = int(p), int(levels), int(age)
+        if self.age < 0:
+            raise ValueError(f"age must be >= 0 points; got {age}")
         self.n_lags = self.p + (self.levels - 1) * (self.p // 2)
         self.n_columns = 1 + self.n_lags
 
     @property
     def key(self):
-        return ("origin", self.p, self.levels, self.offset)
+        return ("origin", self.p, self.levels, self.age, self.offset)
 
     def initial_columns(self, start):
-        return {0: start.theta0}
+        return {0: start.theta0} if self.age == 0 else {}
 
     @ti.func
     def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
         half = self.p // 2
+        m = k - self.age
+        if ti.static(self.age > 0):
+            if m == 0:
+                for l in range(self.lanes):
+                    acc[it, self.offset, l] = th[l]
         j = -1
-        if k <= self.p:
-            j = k - 1
+        if m >= 1 and m <= self.p:
+            j = m - 1
         for h in range(1, self.levels):
-            c = k >> h
-            if (c << h) == k and c > half and c <= self.p:
+            c = m >> h
+            if m > 0 and (c << h) == m and c > half and c <= self.p:
                 j = self.p + (h - 1) * half + c - half - 1
         if j >= 0:
             for l in range(self.lanes):

@@ -26,6 +26,11 @@ Trajectories table: ``alpha_ta``, the log-log slope of the trajectory's own TAMS
 scatter of single-trajectory exponents).  Summary: its median and 16% / 84% quantiles over the group
 (``alpha_ta``, ``alpha_ta_q16``, ``alpha_ta_q84``), and at the lag closest to the window's end
 ``eb_window`` and ``ta_ea_ratio`` with their intervals.
+
+Ageing (``ages``, off by default): the ensemble MSD also from later starts t_a, <(theta(t_a + D) -
+theta(t_a))^2> (engine.kernels.observers.OriginDisplacements at age t_a), table ``ageing``: a process in
+equilibrium does not age (the MSD from t_a is the one from 0); a walk started out of equilibrium
+approaches the TAMSD as t_a grows.
 """
 from __future__ import annotations
 
@@ -62,6 +67,9 @@ class ErgodicityConfig(Observable):
     bins: int = Field(default=96, ge=8, le=1024, description="bins of each increment histogram")
     speeds: tuple[float, float] = Field(default=(1e-2, 3.0), description="(u0, u_max): the histograms' speed scale "
                                         "u = increment / lag, bins uniform in asinh(u / u0) over |u| <= u_max")
+    ages: tuple[float, ...] = Field(default=(), max_length=4, description="ageing: the ensemble MSD also from these "
+                                    "later starts t_a (time; each rounded to the stride)")
+    quiet_defaults: ClassVar[tuple[str, ...]] = ("ages",)
 
     @model_validator(mode="after")
     def _check(self):
@@ -72,6 +80,8 @@ class ErgodicityConfig(Observable):
             raise ValueError(f"speeds must be 0 < u0 < u_max; got {list(self.speeds)}")
         if any(t <= 0 for t in self.propagator_lags):
             raise ValueError("propagator_lags must be > 0")
+        if any(t <= 0 for t in self.ages) or len(set(self.ages)) < len(self.ages):
+            raise ValueError(f"ages must be distinct and > 0 (time); got {list(self.ages)}")
         return self
 
     def grid(self) -> MultiTauConfig:
@@ -102,8 +112,18 @@ class ErgodicityConfig(Observable):
         return super().resolved(sample_dt) | {"lags": sorted(float(x) * step for x in self.lags()),
                                               "origins": f"every 2^h x {step:g} at level h (multiple-tau decimation)"}
 
+    def age_points(self, sample_dt: float) -> list[int]:
+        """Each age in points of the grid (strides), at least 1."""
+        step = self.stride_samples(sample_dt) * sample_dt
+        return [max(1, round(t / step)) for t in self.ages]
+
     def check_run(self, duration, sample_dt, observe):
         from .base import lags_in_window
+
+        late = [t for t in self.ages if t >= duration]
+        if late:
+            raise ValueError(f"ergodicity.ages {late} reach the end of the run (integrate.duration = {duration:g}): "
+                             "an age must leave lags after it")
 
         lags = self.lags() * self.stride_samples(sample_dt) * sample_dt
         lags_in_window("ergodicity.window", lags[lags <= duration * (1 + 1e-12)], self.window)
@@ -114,7 +134,8 @@ class ErgodicityConfig(Observable):
         grid = self.grid().build(sample_dt, params)
         hist = IncrementHistograms(grid, self.histogram_lags(sample_dt), self.stride_samples(sample_dt) * sample_dt,
                                    self.bins, *self.speeds)
-        return Composite((hist, grid, OriginDisplacements(self.p, self.levels)),  # hist first: it reads the rings
+        aged = tuple(OriginDisplacements(self.p, self.levels, a) for a in self.age_points(sample_dt))
+        return Composite((hist, grid, OriginDisplacements(self.p, self.levels), *aged),  # hist first: it reads the rings
                          self.stride_samples(sample_dt))
 
     def readout(self, kernel, acc, result, sample_dt):
@@ -122,7 +143,7 @@ class ErgodicityConfig(Observable):
         table = self.grid().lag_table()
         lags = np.array([lag for lag, _ in table])
         level = np.array([h for _, h in table])
-        hist, grid, origin = kernel.inners
+        hist, grid, origin, *aged = kernel.inners
         start = grid.offset + grid.levels * grid.p
         counts = np.maximum((samples >> level) - (lags >> level) + 1, 0)
         with np.errstate(invalid="ignore", divide="ignore"):
@@ -134,7 +155,10 @@ class ErgodicityConfig(Observable):
         reached = [m for m, (i, h) in enumerate(hist.lags) if (i << h) <= samples]
         edges = hist.u0 * np.sinh(np.linspace(-hist.half_range, hist.half_range, hist.n_bins + 1))
         propagator = Propagator(np.array([(i << h) * step for i, h in hist.lags])[reached], edges, counts[:, reached])
-        return ErgodicityReadout(lags[kept] * step, tamsd[:, kept], disp[:, kept], result.time, self.window, propagator)
+        ageing = {k.age * step: acc[:, k.offset + 1: k.offset + 1 + len(lags)][:, kept[lags[kept] <= samples - k.age]]
+                  for k in aged}
+        return ErgodicityReadout(lags[kept] * step, tamsd[:, kept], disp[:, kept], result.time, self.window, propagator,
+                                 ageing)
 
 
 class Propagator:
@@ -175,11 +199,13 @@ class ErgodicityReadout(Readout):
     bootstrap, which :meth:`group_summary` (called before the rows, engine.tables) is given."""
 
     table: ClassVar[str] = "ergodicity"
-    extra_tables: ClassVar[tuple[str, ...]] = ("propagator",)
+    extra_tables: ClassVar[tuple[str, ...]] = ("propagator", "ageing")
 
-    def __init__(self, lags, tamsd, displacement, time, window, propagator: Propagator | None = None):
+    def __init__(self, lags, tamsd, displacement, time, window, propagator: Propagator | None = None,
+                 ageing: dict | None = None):
         self.lags, self.tamsd, self.disp, self.time, self.window = lags, tamsd, displacement, time, tuple(window)
         self.propagator = propagator
+        self.ageing = ageing or {}  # age (time) -> displacements from it (N, the lags it reached)
         self.fit = analysis.FitConfig()
         inside = (lags >= window[0]) & (lags <= window[1])  # a non-finite row is skipped by the fit, row by row
         self.alpha_ta = np.full(tamsd.shape[0], np.nan)
@@ -226,7 +252,28 @@ class ErgodicityReadout(Readout):
         return df.iloc[np.argsort(df.group.to_numpy(), kind="stable")].reset_index(drop=True)
 
     def extra_rows(self, name, groups, sel):
-        return self.propagator.rows(groups, sel) if name == "propagator" and self.propagator is not None else None
+        if name == "propagator":
+            return self.propagator.rows(groups, sel) if self.propagator is not None else None
+        return self.ageing_rows(groups, sel) if name == "ageing" else None
+
+    def ageing_rows(self, groups, sel) -> pd.DataFrame | None:
+        """Per group, age t_a and lag D: ``eamsd`` = <(theta(t_a + D) - theta(t_a))^2> over the group's good
+        trajectories, the ensemble MSD from the later start, beside ``eamsd_0`` (from t = 0) and ``tamsd``
+        at the same lag, and ``n``."""
+        parts = []
+        for age, disp in self.ageing.items():
+            for where, members in groups.blocks(sel):
+                g, n_lags = where.size, disp.shape[1]
+                parts.append(pd.DataFrame({
+                    "group": np.repeat(groups.ids[where].astype(np.int64), n_lags), "age": age,
+                    "lag": np.tile(self.lags[:n_lags], g), "n": np.repeat(groups.n_ok[where], n_lags),
+                    "eamsd": (disp[members] ** 2).mean(axis=1).reshape(-1),
+                    "eamsd_0": (self.disp[members][:, :, :n_lags] ** 2).mean(axis=1).reshape(-1),
+                    "tamsd": self.tamsd[members][:, :, :n_lags].mean(axis=1).reshape(-1)}))
+        if not parts:
+            return None
+        df = pd.concat(parts, ignore_index=True)
+        return df.iloc[np.lexsort((df.age.to_numpy(), df.group.to_numpy()))].reset_index(drop=True)
 
     def group_summary(self, groups, fit, summary):
         self.fit = fit

@@ -1,11 +1,14 @@
 """Features of kept series that more than one claim reads: the spectrum's peak and slope, the bouts'
-speeds, their means over the replicas of a group, and a run's series joined to its summary."""
+speeds, their means over the replicas of a group, and a run's series joined to its summary; and the
+claims more than one study answers: time against ensemble averages, the propagator's collapse and fronts."""
 from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+import plotly.graph_objects as go
 
-from engine import comparison
+from dashboard import figures as plots
+from engine import comparison, propagator
 from engine.analysis import lowest_decade, spectra, spectral_slope
 from engine.regimes import BALLISTIC_FROM
 
@@ -36,17 +39,20 @@ def spectrum_features(one: pd.DataFrame) -> tuple[float, float, float, float]:
     return float(omega[band][np.argmax(p_vel[band])]), spectral_slope(omega, p_theta, lo, hi), lo, hi
 
 
-def bout_speeds(one: pd.DataFrame, window: float) -> np.ndarray:
-    """The angular speed of each completed bout of one kept series: |theta change| / duration between
-    successive turning points (engine.observables.bouts.turning_points, smoothing ``window`` in time).
-    The turning points are resolved at the window, so a bout of length T reads slow by up to window / T:
-    a bias common to the runs compared."""
+def bout_speeds(one: pd.DataFrame, window: float, longer_than: float = 0.0) -> np.ndarray:
+    """The angular speed of each completed bout of one kept series longer than ``longer_than`` (time):
+    |theta change| / duration between successive turning points (engine.observables.bouts.turning_points,
+    smoothing ``window`` in time).  The turning points are resolved at the window, so a bout of length T
+    reads slow by up to window / T: a bias common to the runs compared."""
     from engine.observables.bouts import turning_points
 
     one = one.sort_values("time")
     t, theta = one.time.to_numpy(), one.theta.to_numpy()
     turns = turning_points(theta, max(1, round(window / float(np.median(np.diff(t))))))
-    return np.abs(np.diff(theta[turns])) / np.diff(t[turns]) if turns.size > 1 else np.zeros(0)
+    if turns.size < 2:
+        return np.zeros(0)
+    length = np.diff(t[turns])
+    return (np.abs(np.diff(theta[turns])) / length)[length > longer_than]
 
 
 def replica_features(series: pd.DataFrame, window: float) -> pd.DataFrame:
@@ -128,3 +134,160 @@ def ergodicity_claims(summary: pd.DataFrame, topic: str, source: str = "") -> li
     return [Claim(topic, paper_1, ours_1, crit_1, verdict(ok_1), source),
             Claim(topic, paper_2, ours_2, crit_2, verdict(d.size > 0 and abs(diff[0]) <= ALPHA_TA_TOLERANCE) if d.size
                   else NO_DATA, source)]
+
+
+COLLAPSE_TOLERANCE = 0.05
+"""|median over groups of gamma - 1/(3 - alpha)| allowed for the propagator's centre to collapse: the
+synthetic Levy walk's gamma lies 0.02 above 1/nu at these lags (finite-lag corrections), and alpha's
+95% interval (about +-0.05) moves 1/(3 - alpha) by +-0.03 at alpha = 1.8."""
+FRONT_SHARE = 0.5
+"""Share of the groups whose propagator must show a side peak for the walk to have ballistic fronts."""
+FRONT_SPEED_FACTOR = 1.5
+"""How far (a factor either way) the fronts' median speed may lie from the median bout speed."""
+
+
+def propagator_claims(summary: pd.DataFrame, rows: pd.DataFrame, window, topic: str, source: str = "",
+                      series: pd.DataFrame | None = None, bout_window: float | None = None) -> list:
+    """Beyond the paper, from the increment histograms (engine.propagator; table ``propagator``): does the
+    propagator collapse under the scaling the exponents predict, and has it ballistic fronts?  Written
+    before the runs that answer them, over the groups with 1 < alpha < BALLISTIC_FROM (a walk with
+    reversals) and the propagator's lags inside the fit ``window``.
+
+    1. Collapse of the centre: gamma, the slope of log median |dtheta| against log t over those lags;
+       the centre collapses under t^(1/mu), mu = 3 - alpha (a Levy walk's Levy-stable centre), when
+       |median over groups of gamma - 1/(3 - alpha)| <= COLLAPSE_TOLERANCE.  The text gives gamma - alpha/2
+       beside it (a self-similar walk, whose every moment scales with one exponent, has gamma = alpha/2).
+    2. Fronts: at the longest of those lags, a side peak (engine.propagator.side_peak) in at least
+       FRONT_SHARE of the groups; with kept ``series`` (and the bouts' smoothing ``bout_window``), the
+       peaks' median speed within a factor FRONT_SPEED_FACTOR of the median speed of the series' bouts
+       longer than that lag, the bouts a front at that lag is made of (revised, docs/REPRODUCTION.md: the
+       first criterion compared with the median speed of all bouts, which the many short, slow bouts set)."""
+    paper_1 = "(beyond the paper) the propagator's centre collapses under t^(1/mu), mu = 3 - alpha (Levy walk)"
+    crit_1 = f"1 < alpha < {BALLISTIC_FROM:g}: |median of gamma - 1/(3 - alpha)| <= {COLLAPSE_TOLERANCE:g}"
+    paper_2 = "(beyond the paper) the propagator has ballistic fronts (side peaks at |dtheta| = v t) at the bout speed"
+    lags = np.sort(rows.lag.unique()) if not rows.empty and "lag" in rows else np.zeros(0)
+    inside = propagator_lags_inside(rows, window)
+    bout_speed, n_bouts = median_bout_speed(series, bout_window, inside[-1] if inside.size else 0.0)
+    crit_2 = (f">= {FRONT_SHARE:.0%} of those groups have a side peak at the longest lag in the window"
+              + (f"; its median speed within x{FRONT_SPEED_FACTOR:g} of the median speed of the kept bouts longer "
+                 "than that lag" if series is not None and not series.empty else ""))
+    walks = summary[(summary.alpha > 1) & (summary.alpha < BALLISTIC_FROM)] if "alpha" in summary else summary.iloc[:0]
+    if inside.size < 2 or walks.empty:
+        why = ("no propagator table" if not lags.size else f"fewer than two propagator lags in the window {window}"
+               if inside.size < 2 else f"no group with 1 < alpha < {BALLISTIC_FROM:g}")
+        return [Claim(topic, paper_1, why, crit_1, NO_DATA, source), Claim(topic, paper_2, why, crit_2, NO_DATA, source)]
+    shapes = propagator_shapes(walks, rows, inside)
+    a, gamma, speed, contrast = (shapes[c].to_numpy(dtype=float) for c in ("alpha", "gamma", "speed", "contrast"))
+    d = median_ci(gamma - 1 / (3 - a))
+    self_similar = median_ci(gamma - a / 2)
+    lag_text = ", ".join(f"{x:g}" for x in inside)
+    ours_1 = (f"{a.size} groups, lags {lag_text}: gamma median {np.nanmedian(gamma):.3g}; gamma - 1/(3 - alpha) = "
+              f"{fmt(*d)}; gamma - alpha/2 = {fmt(*self_similar)}")
+    peaks = np.isfinite(speed)
+    ours_2 = (f"side peak at t = {inside[-1]:g} in {peaks.mean():.0%} of {a.size} groups"
+              + (f", median speed {np.median(speed[peaks]):.3g} rad/t" if peaks.any() else
+                 f" (largest contrast over its trough {np.nanmax(contrast):.3g}, {propagator.FRONT_CONTRAST:g} needed)")
+              + (f"; median speed of the {n_bouts} kept bouts longer than t: {bout_speed:.3g} (of all "
+                 f"{median_bout_speed(series, bout_window)[1]}: {median_bout_speed(series, bout_window)[0]:.3g})"
+                 if np.isfinite(bout_speed) else ""))
+    speed_ok = (not np.isfinite(bout_speed) or
+                (peaks.any() and 1 / FRONT_SPEED_FACTOR <= np.median(speed[peaks]) / bout_speed <= FRONT_SPEED_FACTOR))
+    return [Claim(topic, paper_1, ours_1, crit_1, verdict(np.isfinite(d[0]) and abs(d[0]) <= COLLAPSE_TOLERANCE), source),
+            Claim(topic, paper_2, ours_2, crit_2, verdict(peaks.mean() >= FRONT_SHARE and speed_ok), source)]
+
+
+def propagator_lags_inside(rows: pd.DataFrame, window) -> np.ndarray:
+    """The propagator's lags inside the fit ``window``, increasing."""
+    lags = np.sort(rows.lag.unique()) if not rows.empty and "lag" in rows else np.zeros(0)
+    return lags[(lags >= window[0]) & (lags <= window[1])] if window and lags.size else np.zeros(0)
+
+
+def propagator_shapes(summary: pd.DataFrame, rows: pd.DataFrame, lags: np.ndarray) -> pd.DataFrame:
+    """Per group of ``summary`` with propagator rows: its alpha, the width exponent gamma over ``lags`` and
+    the side peak (``speed``, ``contrast``) at the longest of them (engine.propagator)."""
+    by_group = dict(tuple(rows.groupby("group")))
+    out = []
+    for r in summary.itertuples():
+        mine = by_group.get(r.group)
+        if mine is not None:
+            speed, contrast = propagator.side_peak(mine[np.isclose(mine.lag, lags[-1])])
+            out.append({"group": r.group, "alpha": r.alpha, "gamma": propagator.width_exponent(mine, lags)[0],
+                        "speed": speed, "contrast": contrast})
+    return pd.DataFrame(out, columns=["group", "alpha", "gamma", "speed", "contrast"])
+
+
+def collapse_figure(summary: pd.DataFrame, rows: pd.DataFrame, window):
+    """The propagator's width exponent gamma of each group against its alpha, beside the Levy walk's
+    1/(3 - alpha) and the self-similar alpha/2: the collapse claim at a glance; groups with a front filled."""
+    inside = propagator_lags_inside(rows, window)
+    if inside.size < 2 or "alpha" not in summary:
+        return plots.empty_figure("no propagator lags in the fit window")
+    shapes = propagator_shapes(summary.dropna(subset=["alpha"]), rows, inside)
+    a = np.linspace(1.0, 2.0, 101)
+    front = np.isfinite(shapes.speed)
+    fig = go.Figure([
+        go.Scatter(x=a, y=1 / (3 - a), mode="lines", name="Levy walk: 1/(3 − α)", line=dict(color="#b2182b")),
+        go.Scatter(x=a, y=a / 2, mode="lines", name="self-similar: α/2", line=dict(color="#2166ac", dash="dash")),
+        *[go.Scatter(x=shapes.alpha[m], y=shapes.gamma[m], mode="markers", name=name,
+                     marker=dict(color="black", symbol=symbol, size=8)) for m, name, symbol in
+          ((front, "groups with a front", "circle"), (~front, "groups without", "circle-open")) if m.any()]])
+    fig.update_layout(xaxis_title="α (MSD)", yaxis_title=f"γ: median |Δθ| ~ t^γ over t = {', '.join(f'{x:g}' for x in inside)}",
+                      template=plots.TEMPLATE)
+    return fig
+
+
+def median_bout_speed(series: pd.DataFrame, window: float | None, longer_than: float = 0.0) -> tuple[float, int]:
+    """(median speed, count) over every kept series' completed bouts longer than ``longer_than``
+    (:func:`bout_speeds`); (NaN, 0) without a series, a bout window or such bouts."""
+    if series is None or series.empty or not window:
+        return np.nan, 0
+    speeds = np.concatenate([bout_speeds(one, window, longer_than) for _, one in series.groupby("trajectory")])
+    return (float(np.median(speeds)) if speeds.size else np.nan), int(speeds.size)
+
+
+AGED_AGREES = (0.8, 1.25)
+"""TAMSD / EAMSD(t_a) within this range at the largest age counts as time and ensemble averages agreeing."""
+
+
+def ageing_claim(ergodicity: pd.DataFrame, ageing: pd.DataFrame, window, topic: str, source: str = "",
+                 summary: pd.DataFrame | None = None) -> Claim:
+    """Beyond the paper, from the ergodicity observable's ``ages`` (table ``ageing``): where time and
+    ensemble averages disagree, is it ageing -- replicas started together, out of equilibrium -- rather
+    than ergodicity breaking?  Criterion, written before the runs that answer it: over the groups whose
+    TAMSD / EAMSD interval at the lag nearest the window's end excludes 1, the median of TAMSD /
+    EAMSD(t_a) at the largest age lies within AGED_AGREES and the median |log| of it is below that of
+    TAMSD / EAMSD from t = 0 (the MSD from a later start has moved towards the time average).  With the
+    ``summary``, the text gives the same medians over the non-ballistic groups alone (alpha <
+    BALLISTIC_FROM), whose replicas separate."""
+    paper = "(beyond the paper) where TAMSD and EAMSD disagree, the walk ages: the MSD from a later start t_a is the TAMSD"
+    crit = (f"groups whose ratio interval excludes 1: median TAMSD / EAMSD(t_a) at the largest age within "
+            f"[{AGED_AGREES[0]:g}, {AGED_AGREES[1]:g}] and closer to 1 (in log) than from t = 0")
+    if ageing.empty or ergodicity.empty or not window:
+        return Claim(topic, paper, "no ageing table (ergodicity.ages) in the run", crit, NO_DATA, source)
+    lag = ergodicity.lag.unique()[np.argmin(np.abs(np.log(ergodicity.lag.unique() / window[1])))]
+    at = ergodicity[ergodicity.lag == lag].set_index("group")
+    age = ageing.age.max()
+    aged = ageing[(ageing.age == age) & (ageing.lag == lag)].set_index("group")
+    off = at[(at.ratio_lo > 1) | (at.ratio_hi < 1)].index.intersection(aged.index)
+    if off.empty:
+        return Claim(topic, paper, f"at t = {lag:g} every group's TAMSD / EAMSD interval holds 1 (or the run did not "
+                     f"reach t_a + t = {age + lag:g}): nothing to explain", crit, NO_DATA, source)
+    from_0 = at.ratio[off].to_numpy()
+    from_age = (aged.tamsd[off] / aged.eamsd[off]).to_numpy()
+    m0, ma = median_ci(from_0), median_ci(from_age)
+    closer = np.median(np.abs(np.log(from_age))) < np.median(np.abs(np.log(from_0)))
+    ours = (f"{off.size} of {len(at)} groups disagree at t = {lag:g}: TAMSD / EAMSD from t = 0 median {fmt(*m0)} "
+            f"(median |log| {np.median(np.abs(np.log(from_0))):.3g}), "
+            f"from t_a = {age:g} {fmt(*ma)} (median |log| {np.median(np.abs(np.log(from_age))):.3g}); the ages run: " + ", ".join(
+                f"t_a = {a:g}: {np.median((d.tamsd / d.eamsd).to_numpy()):.3g}" for a, d in
+                ageing[(ageing.lag == lag) & ageing.group.isin(off)].groupby("age")))
+    if summary is not None and "alpha" in summary:
+        walks = off.intersection(summary.set_index("group").query(f"alpha < {BALLISTIC_FROM}").index)
+        if len(walks):
+            ours += (f"; the {len(walks)} of them with alpha < {BALLISTIC_FROM:g}: from t = 0 "
+                     f"{fmt(*median_ci(at.ratio[walks].to_numpy()))}, from t_a = {age:g} "
+                     f"{fmt(*median_ci((aged.tamsd[walks] / aged.eamsd[walks]).to_numpy()))}, median |log| "
+                     f"{np.median(np.abs(np.log(at.ratio[walks]))):.3g} -> "
+                     f"{np.median(np.abs(np.log(aged.tamsd[walks] / aged.eamsd[walks]))):.3g}")
+    ok = closer and AGED_AGREES[0] <= ma[0] <= AGED_AGREES[1]
+    return Claim(topic, paper, ours, crit, verdict(ok), source)

@@ -8,9 +8,10 @@ import pandas as pd
 from dashboard import figures as plots
 from dashboard.figures import decimate
 from engine.analysis import line_splitting, local_slopes, spectra, widest_band
+from engine.autocorrelation import green_kubo
 from engine.paper import OMEGA_DEGENERATE
 
-from .base import NO_DATA, Claim, register, verdict
+from .base import NO_DATA, Claim, fmt, register, verdict
 from .features import series_with, spectrum_features
 
 STUDIES = ("paper_fig2_trajectories",)
@@ -151,6 +152,50 @@ def beat_claim(series: pd.DataFrame, source: str = "") -> Claim:
     return Claim("beat", paper, ours, crit, verdict(beats), source)
 
 
+GREEN_KUBO_DIFFUSIVE = 0.1
+"""|alpha - 1| at most this (where the MSD's D is stored, engine.analysis) for the Green-Kubo comparison."""
+
+
+def green_kubo_rows(series: pd.DataFrame, summary: pd.DataFrame, window) -> pd.DataFrame:
+    """Per kept trajectory (``series`` with ``energy``): D_GK over the fit ``window`` with its block interval
+    (engine.autocorrelation.green_kubo) beside its group's alpha and the MSD's D with their intervals."""
+    summary = summary.set_index("group") if "group" in summary else summary
+    rows = []
+    for (g, trajectory), one in series.groupby(["group", "trajectory"]):
+        one = one.sort_values("time")
+        gk = green_kubo(one.theta.to_numpy(), float(np.median(np.diff(one.time.to_numpy()))), window)
+        row = summary.loc[g] if g in summary.index else pd.Series(dtype=float)
+        rows.append({"group": g, "trajectory": trajectory, "energy": float(one.energy.iloc[0]),
+                     **{k: gk[k] for k in ("D_gk", "D_gk_lo", "D_gk_hi")},
+                     **{c: float(row.get(c, np.nan)) for c in ("alpha", "D", "D_lo", "D_hi")}})
+    return pd.DataFrame(rows)
+
+
+def green_kubo_claim(rows: pd.DataFrame, window, source: str = "") -> Claim:
+    """Beyond the paper: where the rotation diffuses, the Green-Kubo integral of the angular velocity's
+    autocorrelation is the MSD's diffusion coefficient, D = int_0^inf <theta'(0) theta'(t)> dt.
+
+    Ours (criterion written before the run): for each kept series of a group with |alpha - 1| <=
+    GREEN_KUBO_DIFFUSIVE (where D is stored), D_GK, the running integral's mean over the MSD's fit window
+    (engine.autocorrelation), and the group's D from the MSD; they agree when their 95% intervals (blocks
+    of the one series; bootstrap over the group's replicas) overlap, at every such energy."""
+    paper = "(beyond the paper) where alpha = 1, Green-Kubo: D = int <theta'(0) theta'(t)> dt equals the MSD's D"
+    crit = f"|alpha - 1| <= {GREEN_KUBO_DIFFUSIVE:g}: the 95% intervals of D_GK (one series) and D (MSD) overlap"
+    if rows.empty:
+        return Claim("Green-Kubo", paper, "no series kept", crit, NO_DATA, source)
+    near = rows[(rows.alpha - 1).abs() <= GREEN_KUBO_DIFFUSIVE].dropna(subset=["D", "D_gk"])
+    others = ", ".join(f"E = {r.energy:g} (alpha {r.alpha:.3g}): I(t) over the window {r.D_gk:.3g}"
+                       for r in rows.itertuples() if r.Index not in near.index)
+    if near.empty:
+        return Claim("Green-Kubo", paper, f"no kept series where alpha is within {GREEN_KUBO_DIFFUSIVE:g} of 1; "
+                     + others, crit, NO_DATA, source)
+    overlap = (near.D_gk_lo <= near.D_hi) & (near.D_lo <= near.D_gk_hi)
+    ours = "; ".join(f"E = {r.energy:g} (alpha {r.alpha:.3g}): D_GK = {fmt(r.D_gk, r.D_gk_lo, r.D_gk_hi)}, MSD's D = "
+                     f"{fmt(r.D, r.D_lo, r.D_hi)} (ratio {r.D_gk / r.D:.3g})" for r in near.itertuples())
+    ours += f"; window {window[0]:g}-{window[1]:g}" + (f"; elsewhere (no plateau expected) {others}" if others else "")
+    return Claim("Green-Kubo", paper, ours, crit, verdict(bool(overlap.all())), source)
+
+
 def _series(runs):
     run = runs.latest("paper_fig2_trajectories")
     return run, (runs.memo("fig2 series", lambda: series_with(run, "energy", "alpha")) if run else pd.DataFrame())
@@ -160,7 +205,10 @@ def claims(runs) -> list[Claim]:
     run, series = _series(runs)
     if run is None:
         return [Claim("spectra", "Fig. 2 spectra", "no paper_fig2_trajectories run", "", NO_DATA)]
-    return [*spectrum_claims(series, run.ref), beat_claim(series, run.ref)]
+    window = run.manifest.fit_window
+    gk = (runs.memo("fig2 green-kubo", lambda: green_kubo_rows(series, run.table("summary"), window))
+          if window and not series.empty else pd.DataFrame())
+    return [*spectrum_claims(series, run.ref), beat_claim(series, run.ref), green_kubo_claim(gk, window, run.ref)]
 
 
 def line_splitting_figure(series: pd.DataFrame, centre: float = OMEGA_DEGENERATE, half_width: float = 0.25):
@@ -191,6 +239,10 @@ def figures(runs) -> list:
             line_splitting_figure(low)),
            ("Fig. 2 e-h: the local slope of the theta spectrum against omega (half-decade windows), -2 dashed",
             slope_curve_figure(series))]
+    if run.manifest.fit_window:
+        out.append(("Beyond the paper: the angular velocity's autocorrelation and its Green-Kubo integral, with D "
+                    "from the MSD (dashed) where alpha is 1; the fit window shaded",
+                    plots.velocity_autocorrelation_figure(series, run.manifest.fit_window, run.table("summary"))))
     for e, one in series.groupby(series.energy.round(4)):
         out += [(f"Fig. 2, E = {e:g}: theta(t)", plots.theta_figure(decimate(one, FIGURE_POINTS))),
                 (f"Fig. 2, E = {e:g}: power spectra", plots.spectrum_figure(one)),

@@ -11,7 +11,7 @@ from engine import levywalk
 from engine.tails import GOF_REJECT
 
 from .base import NO_DATA, Claim, fmt, median_ci, register, verdict
-from .features import ergodicity_claims, nu_at
+from .features import ageing_claim, collapse_figure, ergodicity_claims, nu_at, propagator_claims
 
 STUDIES = ("paper_levy", "paper_levy_bouts")
 
@@ -171,6 +171,9 @@ def claims(runs) -> list[Claim]:
         return [Claim("Levy walk", "alpha = 3 - nu", "no paper_levy run", "", NO_DATA)]
     out = levy_claim(run.table("summary"), run.ref, run.table("bouts"))
     out += ergodicity_claims(run.table("summary"), "Levy walk", run.ref)
+    out += propagator_claims(run.table("summary"), run.table("propagator"), run.manifest.fit_window, "Levy walk", run.ref)
+    out.append(ageing_claim(run.table("ergodicity"), run.table("ageing"), run.manifest.fit_window, "Levy walk", run.ref,
+                                 run.table("summary")))
     return out + bout_claims(runs.memo("levy_bouts", lambda: diagnoses(runs.latest("paper_levy_bouts"))),
                              getattr(runs.latest("paper_levy_bouts"), "ref", ""))
 
@@ -179,7 +182,10 @@ def figures(runs) -> list:
     run = runs.latest("paper_levy")
     if run is None:
         return []
-    return [("nu against alpha, 0.4 < E < 0.67 (paper Fig. Levy)", plots.nu_alpha_figure(run.table("summary")))]
+    return [("nu against alpha, 0.4 < E < 0.67 (paper Fig. Levy)", plots.nu_alpha_figure(run.table("summary"))),
+            ("Beyond the paper: the propagator's width exponent gamma against alpha, per group, beside the Levy walk's "
+             "1/(3 - alpha) and the self-similar alpha/2",
+             collapse_figure(run.table("summary"), run.table("propagator"), run.manifest.fit_window))]
 
 
 register(__name__, STUDIES, claims, figures)

@@ -9,7 +9,7 @@ from dashboard import figures as plots
 from engine.paper import ALPHA_MSD_EXAMPLE
 
 from .base import NO_DATA, Claim, combined, fmt, register, verdict
-from .features import ergodicity_claims
+from .features import ageing_claim, ergodicity_claims, propagator_claims
 
 STUDIES = ("paper_msd_example",)
 
@@ -68,8 +68,12 @@ def claims(runs) -> list[Claim]:
     run = runs.latest("paper_msd_example")
     if run is None:
         return [Claim("MSD example", "alpha = 1.85", "no paper_msd_example run", "", NO_DATA)]
-    return msd_example_claims(run.table("summary"), run.ref) + ergodicity_claims(run.table("summary"), "MSD example",
-                                                                                  run.ref)
+    summary = run.table("summary")
+    return (msd_example_claims(summary, run.ref) + ergodicity_claims(summary, "MSD example", run.ref)
+            + propagator_claims(summary, run.table("propagator"), run.manifest.fit_window, "MSD example", run.ref,
+                                run.table("series"), run.manifest.bout_window)
+            + [ageing_claim(run.table("ergodicity"), run.table("ageing"), run.manifest.fit_window, "MSD example", run.ref,
+                             summary)])
 
 
 def moments_figure(msd: pd.DataFrame, estimator: str = "segments"):
@@ -95,7 +99,13 @@ def figures(runs) -> list:
     run = runs.latest("paper_msd_example")
     if run is None:
         return []
-    return [("MSD example: fractional moments S_q(t) (SI Fig. MSD d)", moments_figure(run.table("msd")))]
+    summary, window = run.table("summary"), run.manifest.fit_window
+    alpha = float(summary.alpha.iloc[0]) if len(summary) and "alpha" in summary else np.nan
+    return [("MSD example: fractional moments S_q(t) (SI Fig. MSD d)", moments_figure(run.table("msd"))),
+            ("MSD example, beyond the paper: EAMSD from t = 0 and from later starts against the mean TAMSD (ageing)",
+             plots.ergodicity_figure(run.table("ergodicity"), run.table("ageing"))),
+            ("MSD example, beyond the paper: the propagator and its collapse under mu = 3 - alpha, fronts marked",
+             plots.propagator_figure(run.table("propagator"), alpha, window))]
 
 
 register(__name__, STUDIES, claims, figures)

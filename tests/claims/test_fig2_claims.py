@@ -3,6 +3,7 @@ import re
 
 import numpy as np
 import pandas as pd
+import pytest
 
 from reproduction.claims import AGREES, DISAGREES, NO_DATA
 from reproduction.claims import fig2
@@ -68,3 +69,22 @@ def test_widest_band_finds_the_longest_run_within_tolerance():
     lo, hi = widest_band(centres, slopes, -2.0, 0.3)
     assert lo > 2e-3 and hi < 2e-2 and hi / lo > 5
     assert np.isnan(widest_band(centres, np.full(31, -3.0), -2.0, 0.3)[0])
+
+
+def test_green_kubo_claim_compares_where_alpha_is_one():
+    from reproduction.claims.fig2 import green_kubo_claim, green_kubo_rows
+
+    rng = np.random.default_rng(3)
+    t = np.arange(0, 100_000.5, 0.5)
+    series = pd.concat([pd.DataFrame({"group": g, "trajectory": g, "energy": e, "time": t, "theta": theta})
+                        for g, e, theta in ((0, 1.29, np.concatenate(([0.0], np.cumsum(0.2 * rng.standard_normal(t.size - 1))))),
+                                            (1, 0.02, 0.1 * t))])
+    summary = pd.DataFrame({"group": [0, 1], "alpha": [1.0, 2.0], "D": [0.04, np.nan], "D_lo": [0.038, np.nan],
+                            "D_hi": [0.042, np.nan]})
+    rows = green_kubo_rows(series, summary, (250.0, 2500.0))
+    claim = green_kubo_claim(rows, (250.0, 2500.0))
+    assert claim.verdict == AGREES and "E = 1.29 (alpha 1): D_GK = " in claim.ours and "E = 0.02" in claim.ours
+    brownian = rows[rows.energy > 1].iloc[0]  # steps of variance 0.04 every 0.5: D = 0.04; one series of T = 1e5
+    assert brownian.D_gk_lo <= 0.04 <= brownian.D_gk_hi and brownian.D_gk == pytest.approx(0.04, rel=0.3)
+    assert green_kubo_claim(rows.assign(D=0.4, D_lo=0.39, D_hi=0.41), (250.0, 2500.0)).verdict == DISAGREES
+    assert green_kubo_claim(rows[rows.energy < 1], (250.0, 2500.0)).verdict == NO_DATA
