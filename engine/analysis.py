@@ -76,8 +76,8 @@ def loglog_fit_rows(t: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.n
         y = np.where(good, np.log(np.where(good, values, 1.0)), 0.0)
     w = good.astype(float)
     n = w.sum(axis=1)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xm = (w @ x) / n
+    with np.errstate(divide="ignore", invalid="ignore"):  # row by row reductions, not BLAS: a row's fit does not
+        xm = (w * x[None, :]).sum(axis=1) / n             # depend on the rows beside it (a replay fits one alone)
         ym = y.sum(axis=1) / n
         dx = np.where(good, x[None, :] - xm[:, None], 0.0)
         slope = (dx * (y - ym[:, None] * w)).sum(axis=1) / (dx * dx).sum(axis=1)

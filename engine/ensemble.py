@@ -27,13 +27,8 @@ from .kernels.schedule import resolve_schedule
 from .integration import Integration
 from .model import Parameters
 from .observables import ObserveConfig, Observers, assign_offsets
-from .results import CROSSING_COLUMNS, DIAG_COLUMNS, DIAG_EVERY, STATE_COLUMNS, Checkpoint, EnsembleResult, LaneLayout
-
-
-def default_lanes(arch: str) -> int:
-    """Trajectories per outer-loop iteration: 16 on the CPU (the kernel's SIMD loop over lanes: four
-    AVX2 vectors of doubles, two of floats), 1 on a GPU (one trajectory per thread)."""
-    return 16 if arch == "cpu" else 1
+from .results import (CROSSING_COLUMNS, DIAG_COLUMNS, DIAG_EVERY, STATE_COLUMNS, Checkpoint, EnsembleResult, LaneLayout,
+                      default_lanes)
 
 
 CPU_BLOCK = 512
@@ -85,12 +80,15 @@ class Ensemble:
     block_dim: GPU threads per block.  (On the CPU, Taichi 1.7.4 hands each thread 512 outer iterations
         at a time whatever loop_config says -- measured; :func:`spread_factor` works around it.)
     seed: of the Lyapunov shadow's random direction.
+    shadow: (q, v) of each trajectory's Lyapunov shadow, given instead of drawn (a replayed trajectory
+        keeps the one its run drew for it: engine.orbit_replay).
     """
 
     def __init__(self, params: Parameters, q, v, *, integration: Integration | None = None, dt: float | None = None,
                  integrator: str = "euler", precision: str = "f64", arch: str = "cpu", sample_stride: int = 10,
                  observe: ObserveConfig | Observers | None = None, lanes: int | None = None, threads: int | None = None,
-                 block_dim: int = 128, seed: int = 0, diag_every: int = DIAG_EVERY, schedule: str | None = None):
+                 block_dim: int = 128, seed: int = 0, diag_every: int = DIAG_EVERY, schedule: str | None = None,
+                 shadow: tuple | None = None):
         if integration is None:
             integration = Integration(dt, integrator, precision, arch, sample_stride)
         q = np.asarray(q, dtype=float)
@@ -137,8 +135,10 @@ class Ensemble:
         self._theta.from_numpy(self.layout.to_lanes(theta0[:, None])[:, 0, :].copy())
         self._diag.fill(0.0)
         self._status.fill(0)
+        if shadow is not None:
+            shadow = tuple(self.layout.pad(np.asarray(x, dtype=float).reshape(-1, 3, 2)) for x in shadow)
         start = SimpleNamespace(params=params, q=flat[:, :6].reshape(-1, 3, 2), v=flat[:, 6:].reshape(-1, 3, 2),
-                                theta0=theta0, seed=seed)
+                                theta0=theta0, seed=seed, shadow=shadow)
         self._acc.fill(0.0)
         column = ti.ndarray(ti.f64, shape=(self.n_iter, lanes))
         for k in kernels:  # the columns that do not start at 0, one at a time

@@ -54,7 +54,7 @@ def advance_chunk(spec: ChunkSpec, ckpt: Checkpoint | None, samples: int, n_step
             raise RuntimeError(f"chunk {spec.index}: no state at sample {samples} in this process")
         backend.ensure(spec.integration.arch, spec.integration.precision, threads)
         ens = Ensemble(Parameters(*spec.params), spec.q, spec.v, integration=spec.integration, observe=spec.observe,
-                       seed=spec.seed + spec.index, threads=threads)
+                       seed=spec.seed + spec.index, threads=threads, shadow=spec.shadow)
         if ckpt is not None:
             ens.restore(ckpt)
     ens.advance(n_steps)

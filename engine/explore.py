@@ -76,12 +76,12 @@ moments = [2.0]
     return text, f"orbit at J1/J2 = {x:.3f}, psi1 = {psi:.3f}, E = {energy:g}"
 
 
-def _without_none(value):
+def without_none(value):
     """A study's JSON dump without its None entries (TOML has no null: an absent key is the default)."""
     if isinstance(value, dict):
-        return {k: _without_none(v) for k, v in value.items() if v is not None}
+        return {k: without_none(v) for k, v in value.items() if v is not None}
     if isinstance(value, list):
-        return [_without_none(v) for v in value]
+        return [without_none(v) for v in value]
     return value
 
 
@@ -97,7 +97,7 @@ def refined_map(study: dict, x: str, y: str, x_range, y_range, num: int = 16) ->
     its other axes and every other setting stay.  ValueError if x or y is not one of its axes."""
     if num not in RESOLUTIONS:
         raise ValueError(f"resolution must be one of {', '.join(map(str, RESOLUTIONS))}; got {num!r}")
-    d = copy.deepcopy(_without_none(study))
+    d = copy.deepcopy(without_none(study))
     ini = d.setdefault("initial", {})
     grid = ini.get("grid", [])
     axes = {ax["parameter"] for ax in grid} | ({"energy"} if ini.get("energy") else set())

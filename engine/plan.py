@@ -33,6 +33,7 @@ class ChunkSpec:
     integration: Integration
     observe: ObserveConfig
     seed: int
+    shadow: tuple | None = None  # (q, v) of each trajectory's Lyapunov shadow, given (the explicit family); else drawn
 
 
 @dataclass
@@ -70,8 +71,11 @@ def plan(study: Study, source: str = "<study>") -> Plan:
     check_energies(groups["energy"].to_numpy(), groups["energy_target"].to_numpy(), collision, source,
                    "an initial condition")
     with np.errstate(over="ignore", invalid="ignore"):
-        qq, vv, group, replica = initial.replicas(params, q, v, ini.replicas, ini.perturbation, ini.seed,
-                                                  _angular_momenta(groups))
+        if ini.family == "explicit":  # as given, to the bit: no replicas, no rest frame restored again
+            qq, vv, group, replica = q, v, np.arange(len(groups)), np.zeros(len(groups), dtype=int)
+        else:
+            qq, vv, group, replica = initial.replicas(params, q, v, ini.replicas, ini.perturbation, ini.seed,
+                                                      _angular_momenta(groups))
         energy = model.energy(params, qq, vv)
     check_energies(energy, groups["energy"].to_numpy()[group], collision, source,
                    f"a replica (initial.perturbation = {ini.perturbation:g})", REPLICA_ENERGY_TOLERANCE)
@@ -83,8 +87,10 @@ def plan(study: Study, source: str = "<study>") -> Plan:
                                               for i in range(0, rest.size, study.run.chunk_size)]
     it = study.integrate
     prm = (tuple(params.masses), tuple(params.stiffness), tuple(params.rest_lengths))
+    shadows = explicit_states(ini.shadows) if ini.shadows is not None else None
     chunks = [ChunkSpec(idx, members, qq[members], vv[members], prm, it.integration,
-                        cfg if keep.size and idx == 0 else cfg.replace(series=None), ini.seed)
+                        cfg if keep.size and idx == 0 else cfg.replace(series=None), ini.seed,
+                        None if shadows is None else (shadows[0][members], shadows[1][members]))
               for idx, members in enumerate(spans)]
     return Plan(study, groups, qq, vv, group, replica, energy, chunks, keep)
 
@@ -104,9 +110,11 @@ def _initial_states(study: Study, groups: pd.DataFrame, source: str):
     q = np.empty((len(groups), 3, 2))
     v = np.empty_like(q)
     try:
-        if ini.family in ("microcanonical", "section"):  # no mode amplitudes: the columns stay NaN
+        if ini.family in ("microcanonical", "section", "explicit"):  # no mode amplitudes: the columns stay NaN
             groups[[f"amplitude_{i}" for i in (1, 2, 3)] + [f"phase_{i}" for i in (1, 2, 3)]] = np.nan
-        if ini.family == "microcanonical":
+        if ini.family == "explicit":
+            q[:], v[:] = explicit_states(ini.states)
+        elif ini.family == "microcanonical":
             for (e, L), rows in _cells(target, ang):
                 q[rows], v[rows] = microcanonical.sample(params, e, rows.size, seed=_seed(ini.seed, e, L), angular_momentum=L)
         elif ini.family == "section":
@@ -144,6 +152,13 @@ def _initial_states(study: Study, groups: pd.DataFrame, source: str):
         raise StudyError(f"{source}: [initial]: {e}") from None
     groups["w3_0"] = model.cartesian_to_shape(params, q, v).w[:, 2]
     return q, v
+
+
+def explicit_states(rows) -> tuple[np.ndarray, np.ndarray]:
+    """(q, v), each (N, 3, 2), of the explicit family's rows of 12 numbers (x1 y1 x2 y2 x3 y3, then the
+    velocities)."""
+    a = np.asarray(rows, dtype=float).reshape(-1, 2, 3, 2)
+    return a[:, 0].copy(), a[:, 1].copy()
 
 
 def _angular_momenta(groups: pd.DataFrame) -> np.ndarray:

@@ -79,6 +79,12 @@ STATE_COLUMNS = 12
 """x1, y1, x2, y2, x3, y3, then the six velocity components."""
 
 
+def default_lanes(arch: str) -> int:
+    """Trajectories per outer-loop iteration: 16 on the CPU (the kernel's SIMD loop over lanes: four
+    AVX2 vectors of doubles, two of floats), 1 on a GPU (one trajectory per thread)."""
+    return 16 if arch == "cpu" else 1
+
+
 @dataclass(frozen=True)
 class LaneLayout:
     """N trajectories in device arrays of shape (n_iter, columns, lanes): trajectory i is lane

@@ -109,8 +109,8 @@ class GridAxis(_Strict):
 
 
 class InitialSection(_Strict):
-    quiet_defaults: ClassVar[tuple[str, ...]] = ("angular_momentum",)
-    family: Literal["normal_modes", "shape_modes", "energy_shell", "microcanonical", "section"] = "normal_modes"
+    quiet_defaults: ClassVar[tuple[str, ...]] = ("angular_momentum", "states", "shadows")
+    family: Literal["normal_modes", "shape_modes", "energy_shell", "microcanonical", "section", "explicit"] = "normal_modes"
     amplitudes: list[float] = Field(default=[1.3, 1.3, 1.3], min_length=3, max_length=3)
     phases: list[float] = Field(default=[0.0, math.pi / 8, 0.0], min_length=3, max_length=3)
     energy: list[float] | None = Field(default=None, description="rescale to these exact energies (a sweep)")
@@ -126,11 +126,39 @@ class InitialSection(_Strict):
     angular_momentum: float = Field(default=0.0, description="L of every state (a rigid rotation; normal_modes, "
                                     "shape_modes, microcanonical): docs/physics.md, \"Angular momentum\"")
     grid: list[GridAxis] = Field(default_factory=list, max_length=2)
+    states: list[list[float]] | None = Field(default=None, max_length=10_000, description="explicit: one state per "
+                                             "group, x1 y1 x2 y2 x3 y3 then the six velocity components")
+    shadows: list[list[float]] | None = Field(default=None, max_length=10_000, description="explicit: each state's "
+                                              "Lyapunov shadow, in the same order (default: drawn as for any family)")
 
     @field_validator("amplitudes", "phases", "perturbation", "pair_share", "psi2", "angular_momentum")
     @classmethod
     def _fin(cls, v):
         return _finite(v)
+
+    @field_validator("states", "shadows")
+    @classmethod
+    def _twelve(cls, v):
+        if v is not None:
+            if not v or any(len(row) != 12 for row in v):
+                raise ValueError("each state is 12 numbers: x1 y1 x2 y2 x3 y3, then the six velocity components")
+            _finite([x for row in v for x in row])
+        return v
+
+    @model_validator(mode="after")
+    def _explicit(self):
+        if self.family != "explicit":
+            if self.states is not None or self.shadows is not None:
+                raise ValueError("states and shadows belong to the explicit family")
+            return self
+        if self.states is None:
+            raise ValueError("the explicit family needs states = [[x1, y1, x2, y2, x3, y3, vx1, ...], ...]")
+        if self.shadows is not None and len(self.shadows) != len(self.states):
+            raise ValueError(f"{len(self.shadows)} shadows for {len(self.states)} states: give one per state")
+        if self.replicas != 1 or self.energy is not None or self.grid or self.angular_momentum != 0:
+            raise ValueError("the explicit family runs its states as given: replicas = 1, and no energy, grid or "
+                             "angular_momentum (each state carries its own)")
+        return self
 
     @field_validator("energy")
     @classmethod
@@ -270,6 +298,8 @@ class Study(_Strict):
     def n_groups(self) -> int:
         """How many groups the study has, from the axes' lengths alone (nothing is built)."""
         ini = self.initial
+        if ini.family == "explicit":
+            return len(ini.states)
         return math.prod(pts.size for _, pts in self.axes()) * (ini.states_per_energy if ini.family in RANDOM_FAMILIES else 1)
 
     def energy_targets(self) -> np.ndarray:
@@ -311,7 +341,7 @@ class Study(_Strict):
         base.update({f"phase_{i + 1}": p for i, p in enumerate(ini.phases)})
         axes = self.axes()
         values = np.meshgrid(*[pts for _, pts in axes], indexing="ij") if axes else []  # product order
-        n = values[0].size if axes else 1
+        n = values[0].size if axes else self.n_groups()
         cols = {k: np.full(n, float(v)) for k, v in base.items()}
         cols["energy_target"] = np.full(n, np.nan)
         if self.turns:

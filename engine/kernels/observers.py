@@ -504,7 +504,8 @@ class Lyapunov(Observer):
     def initial_columns(self, start):
         from ..initial import shadow
 
-        qs, vs = shadow(start.params, start.q, start.v, self.d0, seed=start.seed)
+        given = getattr(start, "shadow", None)
+        qs, vs = given if given is not None else shadow(start.params, start.q, start.v, self.d0, seed=start.seed)
         state = np.concatenate([qs.reshape(-1, 6), vs.reshape(-1, 6)], axis=1)
         columns = {c: state[:, c] for c in range(12)}
         columns.update({self.SNAPSHOT + j: np.full(state.shape[0], np.nan) for j in range(len(self.snapshots))})
