@@ -659,15 +659,67 @@ def shape_sphere_figure(series: pd.DataFrame, params=None) -> go.Figure:
     return fig
 
 
+MASS_COLOURS = ("#1f77b4", "#d62728", "#2ca02c")
+"""One colour per mass, in every picture of the masses."""
+
+
 def long_exposure_figure(series: pd.DataFrame) -> go.Figure:
     """All positions of the three masses over the stored times on one picture (paper Fig. 2 a-d)."""
     if series.empty or "x1" not in series:
         return empty_figure("no positions stored with this series")
     fig = go.Figure()
-    for m, colour in zip((1, 2, 3), ("#1f77b4", "#d62728", "#2ca02c")):
+    for m, colour in zip((1, 2, 3), MASS_COLOURS):
         fig.add_trace(go.Scattergl(x=series[f"x{m}"], y=series[f"y{m}"], mode="markers", name=f"mass {m}",
                                    marker=dict(size=2, color=colour, opacity=0.25)))
     fig.update_layout(xaxis_title="x", yaxis_title="y", yaxis_scaleanchor="x", template=TEMPLATE, height=520)
+    return fig
+
+
+ANIMATION_FRAMES = 200
+"""Frames of a triangle animation at most (every k-th stored point of the window shown)."""
+def triangle_animation(series: pd.DataFrame, start: float = 0.0, span: float | None = None) -> go.Figure:
+    """The triangle moving in the lab frame over [start, start + span] of a kept series (x1..y3): the three
+    masses, the springs between them and the orientation line along r1 - r2 (the direction theta1 measures)
+    through the centre of mass, as plotly frames with play / pause and a time slider.  At zero angular
+    momentum the triangle turns only through its shape changes (the "falling cat")."""
+    if series is None or series.empty or "x1" not in series:
+        return empty_figure("no positions stored with this series")
+    one = series.sort_values("time")
+    t = one.time.to_numpy()
+    end = start + span if span else t[-1]
+    window = one[(t >= start) & (t <= end)]
+    if window.empty:
+        return empty_figure(f"no stored point between t = {start:g} and {end:g}")
+    window = window.iloc[:: max(1, -(-len(window) // ANIMATION_FRAMES))]
+    xy = window[[f"{c}{m}" for m in (1, 2, 3) for c in "xy"]].to_numpy().reshape(-1, 3, 2)
+    reach = 1.15 * float(np.abs(xy).max())
+
+    def traces(p):
+        ring = np.vstack([p, p[:1]])
+        direction = (p[0] - p[1]) / max(float(np.hypot(*(p[0] - p[1]))), 1e-300)
+        centre = p.mean(axis=0)
+        line = np.vstack([centre - reach * direction, centre + reach * direction])
+        return [go.Scatter(x=ring[:, 0], y=ring[:, 1], mode="lines", line=dict(color="#888", width=2), name="springs"),
+                go.Scatter(x=line[:, 0], y=line[:, 1], mode="lines", line=dict(color="black", dash="dot", width=1),
+                           name="orientation (r₁ − r₂)"),
+                go.Scatter(x=p[:, 0], y=p[:, 1], mode="markers", marker=dict(size=16, color=list(MASS_COLOURS)),
+                           name="masses 1, 2, 3")]
+
+    times = window.time.to_numpy()
+    frames = [go.Frame(data=traces(p), name=f"{tk:.6g}") for p, tk in zip(xy, times)]
+    step = dict(mode="immediate", frame=dict(duration=0, redraw=False), transition=dict(duration=0))
+    fig = go.Figure(data=traces(xy[0]), frames=frames)
+    fig.update_layout(
+        xaxis=dict(range=[-reach, reach], title="x", zeroline=False), template=TEMPLATE, height=560,
+        yaxis=dict(range=[-reach, reach], title="y", scaleanchor="x", zeroline=False),
+        title=dict(text=f"the triangle in the lab frame, t = {times[0]:.6g} to {times[-1]:.6g} ({len(frames)} frames)",
+                   x=0.5, xanchor="center"), legend=dict(x=1.02, xanchor="left", y=1.0),
+        updatemenus=[dict(type="buttons", direction="left", x=0.0, y=1.12, showactive=False, buttons=[
+            dict(label="▶ play", method="animate", args=[None, dict(step, frame=dict(duration=40, redraw=False),
+                                                                     fromcurrent=True)]),
+            dict(label="❚❚ pause", method="animate", args=[[None], step])])],
+        sliders=[dict(active=0, currentvalue=dict(prefix="t = "), pad=dict(t=40), steps=[
+            dict(label=f.name, method="animate", args=[[f.name], step]) for f in frames])])
     return fig
 
 

@@ -1,5 +1,5 @@
 """Replay one stored trajectory exactly: the study that re-integrates its initial state with a kept series
-(docs/dashboard.md, "Replay an orbit"), and the comparison of the replay with the stored run.  No Taichi
+(docs/dashboard.md, the Replay page), and the comparison of the replay with the stored run.  No Taichi
 here: the dashboard builds the study and queues it (engine.requests); the worker runs it.
 
 The run's plan (engine.plan) is rebuilt from the study its manifest keeps -- the initial states are a

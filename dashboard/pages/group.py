@@ -1,7 +1,8 @@
 """One group (an initial condition and its replicas): the MSD with its fit and window, zeta(q) with its
 bilinear fit, the bout-length distribution with the nu fit, the scan nu(t_min), the bouts' turning
 points over theta(t) where the group kept a series, and the running Lyapunov estimate lambda(t) where
-the run kept it (the paper's Fig. 3 and the SI's MSD figure).  ``/group?run=STUDY/RUN_ID&group=G`` opens a given group."""
+the run kept it (the paper's Fig. 3 and the SI's MSD figure); "replay this orbit" queues the exact replay of
+one of its trajectories (the Replay page).  ``/group?run=STUDY/RUN_ID&group=G`` opens a given group."""
 import dash
 import numpy as np
 import pandas as pd
@@ -9,6 +10,8 @@ from dash import Input, Output, State, callback, dcc, html
 
 from dashboard import components, figures, state
 from dashboard.data import StoreError
+from engine import orbit_replay, requests
+from engine.study import StudyError
 
 dash.register_page(__name__, path="/group", name="MSD and bouts", order=5)
 
@@ -26,6 +29,11 @@ def layout(run=None, group=None, **_):
         html.Div(id="gr-message"),
         html.Pre(id="gr-fit", style={"whiteSpace": "pre-wrap"}),
         html.Div(id="gr-links"),
+        html.Div([html.Button("replay this orbit", id="gr-replay"), html.Label("replica"),
+                  dcc.Input(id="gr-replica", type="number", value=0, min=0, step=1, style={"width": "5em"}),
+                  html.Span(id="gr-replay-message")], className="controls",
+                 title="re-integrate this trajectory's stored initial state with a kept series: the replay equals "
+                       "the stored run to the bit, and shows the triangle moving"),
         html.Div([components.graph("gr-msd", "msd", flex=1), components.graph("gr-zeta", "zeta", flex=1)],
                  style={"display": "flex"}),
         html.Div([components.graph("gr-bouts", "bouts", flex=1), components.graph("gr-scan", "nu_scan", flex=1)],
@@ -121,6 +129,23 @@ def update(group, url, refs):
                               href=f"/diagnostics?run={ref}&group={group}", id="gr-diagnostics-link"))
     links = [x for link in links for x in (link, html.Br())][:-1]
     return (fit_text(row, window), links, *(state.hold(f, [ref], group) for f in figs))
+
+
+@callback(Output("gr-replay-message", "children"), Input("gr-replay", "n_clicks"), State("gr-pick", "value"),
+          State("gr-replica", "value"), State("gr-url", "data"), State("selected-runs", "data"), prevent_initial_call=True)
+def replay(_, group, replica, url, refs):
+    """Queue the replay of (group, replica) (engine.orbit_replay) and link to its page."""
+    try:
+        ref = state.url_run(url, refs)
+        if ref is None or group is None:
+            raise ValueError("choose a group first")
+        text, label = orbit_replay.replay_study(state.data().manifest(ref).study, int(group), int(replica or 0), ref)
+        r = requests.submit(state.data().store.root, text, label=label, origin=orbit_replay.REPLAY_ORIGIN,
+                            extra={"source": ref, "group": int(group), "replica": int(replica or 0)})
+    except (StudyError, StoreError, ValueError) as e:
+        return html.Span(f"not queued: {e}", id="gr-replay-refused", style={"color": "#b2182b"})
+    return html.Span([f"{label}: queued as request {r.id} - ", dcc.Link("follow it", href=f"/replay?request={r.id}",
+                                                                       id="gr-replay-link")], id="gr-replay-queued")
 
 
 def _rows(name):
