@@ -128,6 +128,8 @@ def _parser() -> argparse.ArgumentParser:
     d.add_argument("--host", default="127.0.0.1", help="interface to listen on (default 127.0.0.1)")
     d.add_argument("--port", type=_bounded(1, 65535), default=8050, help="port (default 8050)")
     d.add_argument("--no-worker", action="store_true", help="start no worker: requests wait for `threebody serve`")
+    d.add_argument("--scheduler", metavar="ADDRESS", help="the worker runs each request on this Dask cluster "
+                   "(tcp://host:port) instead of in its own process")
 
     sv = sub.add_parser("serve", help="run the requests queued in the store (the dashboard's worker)",
                         description="Run the store's requests one at a time in this process, Taichi kept "
@@ -135,6 +137,8 @@ def _parser() -> argparse.ArgumentParser:
                         "and resumed by the next worker).")
     store_arg(sv)
     sv.add_argument("--once", action="store_true", help="stop when the queue is empty")
+    sv.add_argument("--scheduler", metavar="ADDRESS", help="run each request on this Dask cluster (tcp://host:port) "
+                    "instead of in this process")
 
     sb = sub.add_parser("submit", help="queue a study file as a request for the worker",
                         description="Validate a study file and queue it in the store for `threebody serve` (or "
@@ -332,7 +336,7 @@ def cmd_dashboard(args) -> int:
             probe.bind((args.host, args.port))
     except (OSError, UnicodeError) as e:
         raise StoreError(f"dashboard: cannot listen on {args.host}:{args.port} ({getattr(e, 'strerror', None) or e})") from None
-    worker = None if args.no_worker else start_worker(args.store)
+    worker = None if args.no_worker else start_worker(args.store, args.scheduler)
     try:
         serve(args.store, host=args.host, port=args.port)
     finally:
@@ -341,10 +345,12 @@ def cmd_dashboard(args) -> int:
     return 0
 
 
-def start_worker(store) -> subprocess.Popen:
-    """``threebody serve STORE`` as a child process (the dashboard's own process never imports Taichi)."""
+def start_worker(store, scheduler: str | None = None) -> subprocess.Popen:
+    """``threebody serve STORE [--scheduler ADDRESS]`` as a child process (the dashboard's own process never
+    imports Taichi)."""
     Path(store).mkdir(parents=True, exist_ok=True)
-    return subprocess.Popen([sys.executable, "-m", "engine.cli", "serve", "--store", str(store)])
+    extra = ["--scheduler", scheduler] if scheduler else []
+    return subprocess.Popen([sys.executable, "-m", "engine.cli", "serve", "--store", str(store), *extra])
 
 
 def stop_worker(worker) -> None:
@@ -359,7 +365,7 @@ def stop_worker(worker) -> None:
 def cmd_serve(args) -> int:
     from .service import serve
 
-    return serve(args.store, once=args.once)
+    return serve(args.store, once=args.once, scheduler=args.scheduler)
 
 
 def cmd_submit(args) -> int:

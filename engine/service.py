@@ -3,7 +3,7 @@ long-lived process that keeps Taichi initialised and its kernels compiled, so a 
 in about a second instead of after a fresh process start (benchmarks/RESULTS.md).
 
 ``threebody serve STORE`` runs it (``threebody dashboard`` starts one beside the app unless told not
-to).  Each request's study is parsed from its stored text and handed to the ordinary runner
+to); with ``--scheduler ADDRESS`` it hands each request's chunks to the user's Dask cluster.  Each request's study is parsed from its stored text and handed to the ordinary runner
 (engine.runner.run) with the request's label; its run is stored like any other.  A cancel asked while
 it runs stops it after the current slice (``interrupted``, resumable); SIGTERM or Ctrl-C does the same
 and puts the request back in the queue to be resumed by the next worker, which also takes back the
@@ -69,8 +69,8 @@ def _ref(run_dir: Path) -> str:
     return f"{run_dir.parent.name}/{run_dir.name}"
 
 
-def run_request(root: Path, request: requests.Request) -> requests.Request:
-    """Run one claimed request to its end state."""
+def run_request(root: Path, request: requests.Request, scheduler: str | None = None) -> requests.Request:
+    """Run one claimed request to its end state (its chunks on the Dask cluster at ``scheduler`` if given)."""
     from . import runner, study as study_mod
     from .store import Store
 
@@ -83,7 +83,7 @@ def run_request(root: Path, request: requests.Request) -> requests.Request:
         text = requests.study_text(root, request.id)
         st = study_mod.parse(study_mod.tomllib.loads(text), source=f"request {request.id}")
         path = runner.run(st, store, source=f"request {request.id}", study_text=text, label=request.label,
-                          progress=False, resume=bool(request.extra.get("resume")), on_start=started,
+                          progress=False, resume=bool(request.extra.get("resume")), on_start=started, scheduler=scheduler,
                           should_stop=lambda: requests.cancel_asked(root, request.id))
     except runner.Interrupted:
         if requests.cancel_asked(root, request.id):
@@ -104,15 +104,18 @@ def run_request(root: Path, request: requests.Request) -> requests.Request:
                            run=_ref(path))
 
 
-def serve(root: str | Path, once: bool = False, poll: float = POLL_S) -> int:
-    """Run requests until stopped (Ctrl-C, SIGTERM) or, with ``once``, until the queue is empty."""
+def serve(root: str | Path, once: bool = False, poll: float = POLL_S, scheduler: str | None = None) -> int:
+    """Run requests until stopped (Ctrl-C, SIGTERM) or, with ``once``, until the queue is empty; with
+    ``scheduler`` (a Dask address) each request's chunks run on that cluster (engine.executors), whose
+    workers keep their kernels compiled between requests as this process does."""
     from . import runner
 
     root = Path(root)
     if not root.is_dir():
         raise StoreError(f"{root}: no such store")
     recover(root)
-    print(f"threebody: serving requests of {root} (pid {os.getpid()})", file=sys.stderr, flush=True)
+    where = f", on the Dask cluster at {scheduler}" if scheduler else ""
+    print(f"threebody: serving requests of {root} (pid {os.getpid()}{where})", file=sys.stderr, flush=True)
     try:
         while True:
             request = next_request(root)
@@ -122,7 +125,7 @@ def serve(root: str | Path, once: bool = False, poll: float = POLL_S) -> int:
                 time.sleep(poll)
                 continue
             try:
-                run_request(root, request)
+                run_request(root, request, scheduler)
             except runner.Interrupted:  # a signal: the request waits for the next worker
                 return 0
     except KeyboardInterrupt:

@@ -26,12 +26,11 @@ duration = 1000.0
 precision = "{precision}"
 [observe.msd]
 segment = 200.0
-[observe.bouts]
 [observe.lyapunov]
 [observe.poincare]
-[observe.ergodicity]
-window = [10.0, 100.0]
-"""
+{more}"""
+MORE = "[observe.bouts]\n[observe.ergodicity]\nwindow = [10.0, 100.0]\n"
+"""The observables the slow cases add (alpha_ta among the compared columns)."""
 
 
 def _run(store, text):
@@ -39,11 +38,13 @@ def _run(store, text):
     return path.parent.name, path.name
 
 
-@pytest.mark.parametrize("precision, extra", [("f64", ""), pytest.param("f32", "", marks=pytest.mark.slow),
-                                              pytest.param("f64", "angular_momentum = 0.4", marks=pytest.mark.slow)])
-def test_a_replay_equals_the_stored_trajectory_to_the_bit(tmp_path, precision, extra):
+@pytest.mark.parametrize("precision, extra, more", [
+    ("f64", "", ""), pytest.param("f64", "", MORE, marks=pytest.mark.slow),
+    pytest.param("f32", "", MORE, marks=pytest.mark.slow),
+    pytest.param("f64", "angular_momentum = 0.4", MORE, marks=pytest.mark.slow)])
+def test_a_replay_equals_the_stored_trajectory_to_the_bit(tmp_path, precision, extra, more):
     store = Store(tmp_path / "store")
-    study, run_id = _run(store, MAP.format(precision=precision, extra=extra))
+    study, run_id = _run(store, MAP.format(precision=precision, extra=extra, more=more))
     text, label = orbit_replay.replay_study(store.manifest(study, run_id).study, 2, 1, f"{study}/{run_id}")
     assert label == "replay of replayed, group 2, replica 1" and 'family = "explicit"' in text
     replay_study, replay_id = _run(store, text)
@@ -51,7 +52,7 @@ def test_a_replay_equals_the_stored_trajectory_to_the_bit(tmp_path, precision, e
     stored = stored[(stored.group == 2) & (stored.replica == 1)].iloc[0]
     replayed = store.read_table(replay_study, replay_id, "trajectories").iloc[0]
     table = orbit_replay.compare(stored, replayed)
-    assert {"theta_final", "lyapunov", "energy_error_max", "alpha_ta"} <= set(table.column)
+    assert {"theta_final", "lyapunov", "energy_error_max"} | ({"alpha_ta"} if more else set()) <= set(table.column)
     if extra:
         assert {"rotation_rate", "rotation_rate_geometric"} <= set(table.column)
     assert table.same.all(), table[~table.same].to_string()
@@ -67,7 +68,7 @@ def test_a_replay_equals_the_stored_trajectory_to_the_bit(tmp_path, precision, e
 
 def test_a_trajectory_the_run_does_not_have_is_refused_and_so_is_a_bad_explicit_study(tmp_path):
     store = Store(tmp_path / "store")
-    study, run_id = _run(store, MAP.format(precision="f64", extra=""))
+    study, run_id = _run(store, MAP.format(precision="f64", extra="", more=""))
     with pytest.raises(ValueError, match="has no trajectory of group 9, replica 0 .4 groups x 3 replicas"):
         orbit_replay.replay_study(store.manifest(study, run_id).study, 9, 0, f"{study}/{run_id}")
     bad = '[study]\nname = "x"\n[initial]\nfamily = "explicit"\nstates = [[1.0, 2.0]]\n'

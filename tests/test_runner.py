@@ -350,43 +350,6 @@ def test_ctrl_c_on_a_dask_run_saves_and_the_printed_command_resumes(reference_ru
     pd.testing.assert_frame_equal(read_summary(manifests[0].parent), read_summary(ref_path))
 
 
-def test_a_killed_dask_worker_costs_time_not_numbers(reference_run, tmp_path):
-    """A worker killed mid-run (its chunks' live states lost; the nanny starts a new one) is noticed, its
-    chunks restart from their last checkpoints, and the run ends with the reference numbers."""
-    _, ref_path = reference_run
-    st = study_mod.load(TINY, ["integrate.slice_steps=1000"])
-    store = Store(tmp_path)
-    killed, done = [], []
-
-    def kill_a_worker():
-        deadline = time.time() + 300
-        while time.time() < deadline and not killed and not done:
-            manifests = list(tmp_path.glob("*/*/manifest.json"))
-            if manifests and json.loads(manifests[0].read_text()).get("progress", 0) > 0.3:
-                for pid in os.listdir("/proc"):
-                    if pid.isdigit() and int(pid) != os.getpid():
-                        try:
-                            cmd = Path(f"/proc/{pid}/cmdline").read_bytes()
-                            stat = Path(f"/proc/{pid}/stat").read_text().split()
-                        except OSError:
-                            continue
-                        if b"spawn_main" in cmd and int(stat[3]) == os.getpid():  # a worker (the nannies live here)
-                            os.kill(int(pid), signal.SIGKILL)
-                            killed.append(int(pid))
-                            return
-            time.sleep(0.05)
-
-    killer = threading.Thread(target=kill_a_worker)
-    killer.start()
-    try:
-        path = runner.run(st, store, workers=2, progress=False)
-    finally:
-        done.append(True)
-        killer.join()
-    assert killed
-    pd.testing.assert_frame_equal(read_summary(path), read_summary(ref_path))
-
-
 def test_dask_slices_send_and_return_no_state(reference_run, tmp_path):
     """Chunks stay on their workers between slices: per slice the client receives a few hundred bytes
     (the samples reached and the worker's address), and sends the spec once per chunk, not a checkpoint

@@ -145,3 +145,20 @@ def test_an_internal_error_fails_the_request_and_the_worker_goes_on(tmp_path, mo
     failed = requests.read(tmp_path, broken.id)
     assert failed.state == "failed" and failed.message.startswith("RuntimeError: something no request can cause (an")
     assert requests.read(tmp_path, fine.id).state == "done" and calls == ["broken", "fine"]
+
+
+def test_a_worker_with_a_scheduler_runs_the_request_on_that_dask_cluster(tmp_path):
+    """`threebody serve --scheduler ADDRESS` (what `threebody dashboard --scheduler` starts): the request's
+    chunks go to the user's Dask cluster (a real LocalCluster of worker processes here), the run is
+    stored as any other and its manifest counts the traffic to the cluster."""
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        r = requests.submit(tmp_path, TINY, label="on the cluster", origin="test")
+        out = subprocess.run([sys.executable, "-m", "engine.cli", "serve", "--store", str(tmp_path), "--once",
+                              "--scheduler", cluster.scheduler_address], cwd=ROOT, capture_output=True, text=True,
+                             timeout=600)
+    assert out.returncode == 0 and "on the Dask cluster at tcp://" in out.stderr, out.stderr
+    done = requests.read(tmp_path, r.id)
+    assert done.state == "done"
+    manifest = Store(tmp_path).manifest(*done.run.split("/"))
+    assert manifest.status == "complete" and manifest.dask_traffic and manifest.dask_traffic["sent"] > 0
