@@ -38,7 +38,7 @@ def replay_study(study: dict, group: int, replica: int, source: str) -> tuple[st
     its manifest keeps it, engine.store.Manifest.study) is ``study``; ``source`` (STUDY/RUN_ID) names it.
     ValueError if the run has no such trajectory."""
     st = study_mod.parse(copy.deepcopy(study), source=source)
-    plan = plan_mod.plan(st, source)
+    plan = plan_mod.plan(st, source, memory_check=False)  # the run was planned (and ran) already; no Taichi here
     hit = np.flatnonzero((plan.group == int(group)) & (plan.replica == int(replica)))
     if not hit.size:
         raise ValueError(f"{source} has no trajectory of group {group}, replica {replica} "

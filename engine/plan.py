@@ -56,13 +56,16 @@ class Plan:
         return self.q.shape[0]
 
 
-def plan(study: Study, source: str = "<study>") -> Plan:
+def plan(study: Study, source: str = "<study>", memory_check: bool = True) -> Plan:
     """Expand the study into initial states and chunks; refuse energies past the collision threshold
-    and studies too large for this machine's memory (StudyError, one line)."""
+    and, with ``memory_check``, studies too large for this machine's memory (StudyError, one line).  The
+    memory check sizes the kernel parts, so it loads Taichi: a plan rebuilt only for its states
+    (engine.orbit_replay, in the dashboard's process) goes without it."""
     params = study.params()
     ini = study.initial
     cfg = study.observe_config()
-    check_memory(study, cfg, study.n_groups(), source)  # from the counts, before the groups or any state is built
+    if memory_check:
+        check_memory(study, cfg, study.n_groups(), source)  # from the counts, before the groups or any state is built
     groups = study.groups()
     with np.errstate(over="ignore", invalid="ignore"):  # absurd amplitudes overflow: refused just below
         q, v = _initial_states(study, groups, source)

@@ -206,10 +206,13 @@ def _module(path: Path) -> str:
 
 def test_the_analysis_layer_does_not_load_taichi():
     """Importing every module of the analysis layer (the files of the tree, dashboard pages aside: Dash
-    registers those itself) and reading a study loads no Taichi."""
+    registers those itself), reading a study and writing the replay of one of its trajectories (what the
+    group page's "replay this orbit" does in the dashboard's process) load no Taichi."""
     modules = [_module(p) for p in _analysis_files() if "pages" not in p.parts]
     code = ("import sys\n" + "".join(f"import {m}\n" for m in modules) +
             "from engine import study\nstudy.load('tests/studies/tiny.toml').observe_config()\n"
+            "from engine import orbit_replay\nraw = study.tomllib.loads(open('tests/studies/tiny.toml').read())\n"
+            "raw['observe']['lyapunov'] = {}\norbit_replay.replay_study(raw, 1, 1, 'tiny/x')\n"
             "print('taichi' in sys.modules)")
     out = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
