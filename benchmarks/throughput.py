@@ -38,6 +38,7 @@ OBSERVER_SETS = {
     "msd q=2": ob.ObserveConfig(msd=ob.MSDConfig(moments=(2.0,))),
     "msd+rotation": ob.ObserveConfig(rotation=ob.RotationConfig()),
     "msd+ergodicity": ob.ObserveConfig(ergodicity=ob.ErgodicityConfig()),
+    "msd+ergodicity+ages": ob.ObserveConfig(ergodicity=ob.ErgodicityConfig(ages=(1e4, 1e5))),
     "msd+bouts+poincare+lyapunov": ob.ObserveConfig(bouts=ob.BoutsConfig(), lyapunov=ob.LyapunovConfig(),
                                                      poincare=ob.PoincareConfig()),
 }
@@ -182,8 +183,9 @@ def main(args) -> int:
                 if args.quick and integ != "euler":
                     continue
                 row[f"engine {prec} {integ} off"] = time_engine(q, v, steps, repeat, integ, prec, "off")
-            for obs in ("msd", "msd q=2", "msd+rotation", "msd+ergodicity", "msd+bouts+poincare+lyapunov"):
-                if (args.quick and obs in ("msd+rotation", "msd+ergodicity", "msd+bouts+poincare+lyapunov")) or \
+            for obs in ("msd", "msd q=2", "msd+rotation", "msd+ergodicity", "msd+ergodicity+ages", "msd+bouts+poincare+lyapunov"):
+                if (args.quick and obs in ("msd+rotation", "msd+ergodicity", "msd+ergodicity+ages",
+                                           "msd+bouts+poincare+lyapunov")) or \
                         (obs == "msd q=2" and prec == "f32"):
                     continue
                 row[f"engine {prec} euler {obs}"] = time_engine(q, v, steps, repeat, "euler", prec, obs)
