@@ -1,7 +1,8 @@
 """Exploring from the Poincare page in headless Chromium, with a real worker on a real store: with
 "a click launches an orbit" on, a click on the section queues the orbit through that point, the worker
 runs it, and its crossings are drawn over the section, coloured by its alpha (on a 0-2 scale) and named by
-its alpha and lambda, crossing the section where it was launched; "clear the orbits" removes them.  Every wait is for the state it asserts."""
+its alpha and lambda, crossing the section where it was launched, and recoloured by log10 lambda on
+request; "clear the orbits" removes them.  Every wait is for the state it asserts."""
 import os
 import subprocess
 import sys
@@ -63,6 +64,13 @@ def test_a_click_on_the_section_launches_an_orbit_drawn_over_it(page):
     cat = Store(page.store).catalogue()
     alpha = Store(page.store).read_table("explore_section", cat[cat.study == "explore_section"].run_id.iloc[0], "summary").alpha[0]
     assert (lowest, highest) == (0, 2) and colour == pytest.approx(alpha)  # coloured by its alpha on the 0-2 scale
+    lam = Store(page.store).read_table("explore_section", cat[cat.study == "explore_section"].run_id.iloc[0],
+                                       "summary").lyapunov[0]
+    page.find_elements(By.CSS_SELECTOR, "#pc-orbit-colour input")[1].click()  # by lambda
+    wait_for(page, """const t = document.querySelector('#pc-graph .js-plotly-plot').data.find(
+        t => (t.name || '').startsWith('orbit at')); return t && t.marker.cmin == -3;""")
+    (_, _, _, lowest, highest, colour), = orbit_traces(page)
+    assert (lowest, highest) == (-3, 0) and colour == pytest.approx(np.log10(lam))  # log10 lambda, one scale
     assert np.min(np.hypot(np.array(x) - 0.3, (np.array(y) - 1.0) / (2 * np.pi))) < 0.05  # it passes where it was seeded
     assert Store(page.store).catalogue().label.str.startswith("orbit at").sum() == 1
     page.find_element(By.ID, "pc-clear").click()

@@ -2,7 +2,7 @@
 and the SI's figure: one small panel per energy, side by side.  With "a click launches an orbit", a
 click on the section queues the orbit through that point (engine.explore.section_orbit, run by the
 worker, engine.service) and its crossings are drawn over the section once it is done, coloured by its
-alpha on one scale (0 to 2) and named by its alpha and Lyapunov exponent; "clear the orbits" removes them from the view (their runs
+alpha on one scale (0 to 2), or by its Lyapunov exponent (log10 lambda, -3 to 0), and named by both; "clear the orbits" removes them from the view (their runs
 stay in the store)."""
 import dash
 import numpy as np
@@ -31,7 +31,11 @@ layout = html.Div([
               html.Div(dcc.Slider(id="pc-duration", min=0, max=len(explore.DURATIONS) - 1, step=1, value=2,
                                   marks={i: f"{d:g}" for i, d in enumerate(explore.DURATIONS)}, allow_direct_input=False),
                        style={"width": "22em", "display": "inline-block", "verticalAlign": "middle"}),
-              html.Button("clear the orbits", id="pc-clear", n_clicks=0)], className="controls"),
+              html.Button("clear the orbits", id="pc-clear", n_clicks=0),
+              html.Span("colour them by", style={"marginLeft": "1.5em"}),
+              dcc.RadioItems(id="pc-orbit-colour", options=[{"label": " α", "value": "alpha"},
+                                                            {"label": " λ", "value": "lyapunov"}],
+                             value="alpha", inline=True)], className="controls"),
     html.Div(id="pc-launched"),
     dcc.Store(id="pc-orbits", data=[]),
     dcc.Store(id="pc-cleared", data="", storage_type="session"),
@@ -117,8 +121,9 @@ def seeds(orbits):
             for o in orbits]
 
 
-def _orbit_points(orbits) -> list[tuple[str, float, object]]:
-    """(name, alpha, crossings) of every explored orbit that is done, named by its alpha and lambda."""
+def _orbit_points(orbits) -> list[tuple[str, dict, object]]:
+    """(name, {"alpha": .., "lyapunov": ..}, crossings) of every explored orbit that is done, named by its
+    alpha and lambda."""
     data, out = state.data(), []
     for o in orbits:
         if o["state"] != "done" or not o["run"]:
@@ -129,27 +134,34 @@ def _orbit_points(orbits) -> list[tuple[str, float, object]]:
             continue
         row = summary.iloc[0] if summary is not None and len(summary) else {}
         alpha, lam = row.get("alpha", np.nan), row.get("lyapunov", np.nan)
-        out.append((f"{o['label'].split(', E =')[0]}: α = {alpha:.2f}, λ = {lam:.2g}", alpha, pts))
+        out.append((f"{o['label'].split(', E =')[0]}: α = {alpha:.2f}, λ = {lam:.2g}", {"alpha": alpha, "lyapunov": lam},
+                    pts))
     return out
 
 
 ORBIT_COLOURS = "Plasma"
-"""Explored orbits are coloured by their alpha on one scale from 0 (no rotation) to 2 (ballistic)."""
+"""Explored orbits are coloured on one scale for all: alpha from 0 (no rotation) to 2 (ballistic), or
+log10 lambda over ORBIT_LOG_LAMBDA."""
+ORBIT_LOG_LAMBDA = (-3.0, 0.0)
+"""log10 lambda from a regular orbit's ln(T)/T floor at the slider's T (1e-3 at T = 1e4) to 1."""
 
 
-def _orbit_trace(name: str, alpha: float, crossings, first: bool) -> go.Scattergl:
-    """One explored orbit's crossings, coloured by its alpha (grey where it has none); the first carries
-    the colour bar."""
+def _orbit_trace(name: str, values: dict, crossings, first: bool, by: str = "alpha") -> go.Scattergl:
+    """One explored orbit's crossings, coloured by its alpha or its lambda (``by``; grey where it has
+    none); the first carries the colour bar."""
+    value = values.get(by, np.nan)
     marker = dict(size=4, color="#888888")
-    if np.isfinite(alpha):
-        marker = dict(size=4, color=np.full(len(crossings), alpha), cmin=0.0, cmax=2.0, colorscale=ORBIT_COLOURS,
-                      showscale=first, colorbar=dict(title=dict(text="α of the orbits", side="right"), x=1.16))
+    if np.isfinite(value) and (by == "alpha" or value > 0):
+        shown, (low, high), title = ((value, (0.0, 2.0), "α of the orbits") if by == "alpha" else
+                                     (np.log10(value), ORBIT_LOG_LAMBDA, "log₁₀ λ of the orbits"))
+        marker = dict(size=4, color=np.full(len(crossings), shown), cmin=low, cmax=high, colorscale=ORBIT_COLOURS,
+                      showscale=first, colorbar=dict(title=dict(text=title, side="right"), x=1.16))
     return go.Scattergl(x=crossings.J1_over_J2, y=crossings.psi1, mode="markers", marker=marker, name=name)
 
 
 @callback(Output("pc-graph", "figure"), Input("pc-energy", "value"), Input("pc-graph", "relayoutData"),
-          Input("selected-runs", "data"), Input("pc-orbits", "data"))
-def update(energy, relayout, refs, orbits):
+          Input("selected-runs", "data"), Input("pc-orbits", "data"), Input("pc-orbit-colour", "value"))
+def update(energy, relayout, refs, orbits, colour_by):
     try:
         points = _points(refs)
     except StoreError as e:
@@ -163,8 +175,8 @@ def update(energy, relayout, refs, orbits):
         yr = (relayout.get("yaxis.range[0]", 0.0), relayout.get("yaxis.range[1]", 2 * np.pi))
     few = pts[pts.trajectory.isin(pts.trajectory.unique()[:3])]
     fig = figures.poincare_figure(pts, few, x_range=xr, y_range=yr)
-    for k, (name, alpha, crossings) in enumerate(_orbit_points(orbits or [])):
-        fig.add_trace(_orbit_trace(name, alpha, crossings, first=k == 0))
+    for k, (name, values, crossings) in enumerate(_orbit_points(orbits or [])):
+        fig.add_trace(_orbit_trace(name, values, crossings, first=k == 0, by=colour_by or "alpha"))
     return state.hold(fig, _refs(refs), energy)
 
 
