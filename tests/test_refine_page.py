@@ -104,3 +104,60 @@ def test_a_region_off_the_runs_axes_or_beyond_the_limits_is_refused(tmp_path):
     (tmp_path / "store").mkdir()
     with pytest.raises(requests.RequestRefused, match="more than a request may ask"):
         requests.submit(tmp_path / "store", text.replace("duration = 300.0", "duration = 3000000.0"))
+
+
+SECTION_GRID = """
+[study]
+name = "section_grid"
+[initial]
+family = "section"
+energy = [0.5]
+replicas = 1
+[[initial.grid]]
+parameter = "J1_over_J2"
+values = [0.2, 0.5, 0.8]
+[[initial.grid]]
+parameter = "psi1"
+values = [0.5, 2.5, 4.5]
+[integrate]
+dt = 0.01
+duration = 300.0
+[observe.msd]
+segment = 60.0
+moments = [2.0]
+[run]
+n_boot = 20
+"""
+
+
+def test_a_box_on_the_atlas_section_map_queues_a_finer_section_grid(tmp_path):
+    """The atlas's alpha map on the section's coordinates takes a box as the phase map does: the region of
+    (J1/J2, psi1) at 16 x 16 points (the default) at the run's energy, drawn over the coarse cells once the worker ran it."""
+    root = tmp_path / "store"
+    store = Store(root)
+    path = runner.run(study_mod.parse(study_mod.tomllib.loads(SECTION_GRID)), store, progress=False)
+    with dashboard_in_chromium(root) as page:
+        page.get(f"{page.base}/atlas?run=section_grid/{path.name}")
+        wait_for(page, "const el = document.querySelector('#at-map .js-plotly-plot'); return el && el.data && el.data[0].z")
+        page.execute_script("""const el = document.querySelector('#at-map .js-plotly-plot');
+            el.emit('plotly_selected', {points: [], range: {x: [0.3, 0.7], y: [1.0, 4.0]}});""")
+        assert "queued as request" in wait_for(page, "const e = document.getElementById('at-map-queued'); return e && e.innerText;")
+        (request,) = requests.all_requests(root)
+        assert request.extra["parent"] == f"section_grid/{path.name}" and request.extra["x"] == "J1_over_J2"
+        worker = subprocess.Popen([sys.executable, "-m", "engine.cli", "serve", "--store", str(root)], cwd=ROOT)
+        try:
+            wait_for(page, "return document.getElementById('at-map-refinements-list').innerText.includes('done')",
+                     timeout=180)
+        finally:
+            worker.terminate()
+            worker.wait(60)
+        finer = store.read_table(*requests.read(root, request.id).run.split("/"), "summary")
+        assert len(finer) == 16 * 16 and finer.energy.round(6).unique().tolist() == [0.5]
+        x = wait_for(page, """const el = document.querySelector('#at-map .js-plotly-plot');
+            const t = el && el.data && el.data.find(t => t.type === 'heatmap' && (t.name || '').startsWith('finer map'));
+            return t && Array.from(t.x._inputArray || t.x);""", timeout=60)
+        assert min(x) == pytest.approx(0.3) and max(x) == pytest.approx(0.7)
+        if os.environ.get("THREEBODY_SCREENSHOTS"):
+            page.execute_script("document.getElementById('at-map').scrollIntoView()")
+            page.save_screenshot(str(Path(os.environ["THREEBODY_SCREENSHOTS"]) / "atlas_section_refined.png"))
+        assert severe_console_errors(page) == []

@@ -1,11 +1,12 @@
 """Atlas: the motion classes of the microcanonical energy shell against E, the distribution of alpha per
 energy, alpha against lambda, the alpha-coloured Poincare section at a chosen energy, and the alpha map
-on the section's own coordinates (docs/atlas.md).  ``/atlas?run=STUDY/RUN_ID`` opens a given run."""
+on the section's own coordinates, where a box queues the region at a finer resolution (dashboard.refine)
+(docs/atlas.md).  ``/atlas?run=STUDY/RUN_ID`` opens a given run."""
 import dash
 from dash import Input, Output, State, callback, dcc, html
 from dash.exceptions import PreventUpdate
 
-from dashboard import components, figures, state
+from dashboard import components, figures, refine, state
 from dashboard.data import StoreError
 from engine import atlas, regimes
 
@@ -39,6 +40,7 @@ def layout(run=None, **_):
         components.graph("at-section", "atlas_section"),
         html.H3("α on the section's coordinates"),
         dcc.Dropdown(id="at-map-run", placeholder="section-grid run", style={"width": "40em"}),
+        *refine.controls("at-map"),
         components.graph("at-map", "atlas_section_map"),
         dcc.Location(id="at-location", refresh=True),
     ])
@@ -118,15 +120,45 @@ def section(ref, energy, colour):
                       [ref], energy, colour)
 
 
-@callback(Output("at-map", "figure"), Input("at-map-run", "value"))
-def section_map(ref):
+SECTION_AXES = ("J1_over_J2", "psi1")
+"""The section map's axes: a box on it refines the section-grid run over these two (dashboard.refine)."""
+
+
+@callback(Output("at-map", "figure"), Input("at-map-run", "value"), Input("at-map-refinements", "data"))
+def section_map(ref, refinements):
     if not ref:
         return figures.empty_figure("no section-grid run in the store: threebody run studies/atlas_section_cpu.toml")
     try:
         summary = state.data().table(ref, "summary")
     except StoreError as e:
         return figures.empty_figure(f"refused: {e}")
-    return state.hold(figures.phase_map_figure(summary, "J1_over_J2", "psi1", "alpha"), [ref])
+    finer = refine.finer(refinements, *SECTION_AXES, "alpha")
+    return state.hold(figures.phase_map_figure(summary, *SECTION_AXES, "alpha", finer=finer), [ref])
+
+
+@callback(Output("at-map-refinements", "data"), Input("poll", "n_intervals"), Input("at-map-refine-message", "children"),
+          Input("at-map-run", "value"), State("at-map-refinements", "data"))
+def map_refinements(_, __, ref, known):
+    """The boxed regions of the section-grid run shown, changed only when one is added or moves on."""
+    now = refine.refinements(ref) if ref else []
+    if now == known:
+        raise PreventUpdate
+    return now
+
+
+@callback(Output("at-map-refinements-list", "children"), Input("at-map-refinements", "data"))
+def map_listing(refinements):
+    return refine.listing(refinements)
+
+
+@callback(Output("at-map-refine-message", "children"), Input("at-map", "selectedData"), State("at-map-run", "value"),
+          State("at-map-resolution", "value"), prevent_initial_call=True)
+def refine_box(selection, ref, num):
+    """A box on the section map queues its region of (J1/J2, psi1) at ``num`` x ``num`` points."""
+    box = (selection or {}).get("range")
+    if not box or not ref:
+        raise PreventUpdate
+    return refine.queue("at-map", ref, *SECTION_AXES, box, num)
 
 
 components.name_exports({"at-fractions": "atlas_fractions", "at-violin": "atlas_alpha",

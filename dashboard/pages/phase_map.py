@@ -1,15 +1,13 @@
 """Phase map: a heatmap of alpha (or its window systematic, K_alpha, D, nu, Lyapunov) over a run's 2-D grid
 of initial conditions.  A box (the toolbar's box select) queues the boxed region at a finer resolution
-(engine.explore.refined_map, run by the worker); its progress is listed and, once done, its cells are
-drawn over the coarse ones."""
+(engine.explore.refined_map, run by the worker; dashboard.refine); its progress is listed and, once
+done, its cells are drawn over the coarse ones."""
 import dash
 from dash import Input, Output, State, callback, dcc, html
 from dash.exceptions import PreventUpdate
 
-from dashboard import components, figures, state
+from dashboard import components, figures, refine, state
 from dashboard.data import StoreError
-from engine import explore, requests
-from engine.study import StudyError
 
 dash.register_page(__name__, path="/phase-map", name="Phase map", order=3)
 
@@ -27,15 +25,8 @@ layout = html.Div([
               dcc.Dropdown(id="pm-value", options=[{"label": figures.symbol(v), "value": v} for v in VALUES],
                            value="alpha", clearable=False, style={"width": "16em"}),
               components.csv_button("pm")], className="controls"),
-    html.Div([html.Label(["box a region to compute it at ",
-                          dcc.Dropdown(id="pm-resolution", options=[{"label": f"{n} x {n}", "value": n}
-                                                                    for n in explore.RESOLUTIONS],
-                                       value=explore.RESOLUTIONS[1], clearable=False, style={"width": "8em"})],
-                         className="inline-control"),
-              html.Span(id="pm-refine-message")], className="controls"),
+    *refine.controls("pm"),
     html.Div(id="pm-message"),
-    html.Ul(id="pm-refinements-list"),
-    dcc.Store(id="pm-refinements", data=[]),
     components.graph("pm-graph", "phase_map"),
     dcc.Location(id="pm-location", refresh=True),
 ])
@@ -76,20 +67,6 @@ def axes(refs):
     return cols, cols, x, y
 
 
-def _finer(refinements, x, y, value) -> list:
-    """(label, summary) of the done refinements of the map shown."""
-    data, out = state.data(), []
-    for r in refinements or []:
-        if r["state"] == "done" and r["run"] and r["x"] == x and r["y"] == y:
-            try:
-                df = data.table(r["run"], "summary", ("group", x, y, value))
-            except StoreError:
-                continue
-            if df is not None:
-                out.append((r["label"], df))
-    return out
-
-
 @callback(Output("pm-graph", "figure"), Output("pm-message", "children"), Input("pm-x", "value"),
           Input("pm-y", "value"), Input("pm-value", "value"), Input("selected-runs", "data"), Input("brushed-groups", "data"),
           Input("pm-refinements", "data"), Input("poll", "n_intervals"), components.watch_drawn("pm-graph"))
@@ -109,7 +86,7 @@ def update(x, y, value, refs, brush, refinements, _, drawn=None):
         msg = f"choose two different axes (both are {x})"
         return figures.empty_figure(msg), msg
     ringed = state.brushed_mask(summary, brush, ref)
-    finer = _finer(refinements, x, y, value)
+    finer = refine.finer(refinements, x, y, value)
     return state.hold(figures.phase_map_figure(summary, x, y, value, ringed, finer), [ref], x, y, value), \
         f"{ref}: click a cell to open its group's MSD and bouts" + \
         (f"; {len(finer)} finer region(s) drawn over it" if finer else "") + \
@@ -134,29 +111,12 @@ def open_group(click, refs):
     return f"/group?run={refs[0]}&group={int(click['points'][0]['customdata'])}"
 
 
-def _refinements(ref) -> list[dict]:
-    """The boxed regions queued from this page for run ``ref``: request id, label, state, run, progress."""
-    data, out = state.data(), []
-    for r in requests.all_requests(data.store.root):
-        if r.origin != explore.REFINE_ORIGIN or r.extra.get("parent") != ref:
-            continue
-        progress = None
-        if r.state == "running" and r.run:
-            try:
-                progress = round(data.manifest(r.run).progress, 2)
-            except StoreError:
-                pass
-        out.append({"id": r.id, "label": r.label, "state": r.state, "run": r.run, "message": r.message,
-                    "x": r.extra.get("x"), "y": r.extra.get("y"), "progress": progress})
-    return out
-
-
 @callback(Output("pm-refinements", "data"), Input("poll", "n_intervals"), Input("pm-refine-message", "children"),
           Input("selected-runs", "data"), State("pm-refinements", "data"))
 def refinements(_, __, refs, known):
     """The refinements of the run shown, changed only when one is added or moves on (polls do not redraw)."""
     refs = state.selected(refs)
-    now = _refinements(refs[0]) if refs else []
+    now = refine.refinements(refs[0]) if refs else []
     if now == known:
         raise PreventUpdate
     return now
@@ -164,24 +124,16 @@ def refinements(_, __, refs, known):
 
 @callback(Output("pm-refinements-list", "children"), Input("pm-refinements", "data"))
 def listing(refinements):
-    return [html.Li([r["label"], f" ({r['state']}", f", {r['progress']:.0%}" if r["progress"] is not None else "",
-                     f": {r['message']}" if r["message"] else "", ")"], className=f"refinement-{r['state']}")
-            for r in refinements]
+    return refine.listing(refinements)
 
 
 @callback(Output("pm-refine-message", "children"), Input("pm-graph", "selectedData"), State("pm-x", "value"),
           State("pm-y", "value"), State("pm-resolution", "value"), State("selected-runs", "data"),
           prevent_initial_call=True)
-def refine(selection, x, y, num, refs):
+def refine_box(selection, x, y, num, refs):
     """A box on the map queues its region at ``num`` x ``num`` points (the run's own study otherwise)."""
     box = (selection or {}).get("range")
     refs = state.selected(refs)
     if not box or not x or not y or not refs:
         raise PreventUpdate
-    try:
-        text, label = explore.refined_map(state.data().manifest(refs[0]).study, x, y, box["x"], box["y"], int(num))
-        r = requests.submit(state.data().store.root, text, label=label, origin=explore.REFINE_ORIGIN,
-                            extra={"parent": refs[0], "x": x, "y": y, "box": [*box["x"], *box["y"]]})
-    except (StudyError, StoreError, ValueError) as e:
-        return html.Span(f"not queued: {e}", id="pm-refused", style={"color": "#b2182b"})
-    return html.Span(f"{label}: queued as request {r.id} (the Jobs page lists it; the worker runs it)", id="pm-queued")
+    return refine.queue("pm", refs[0], x, y, box, num)
