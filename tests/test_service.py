@@ -152,7 +152,7 @@ def test_a_worker_with_a_scheduler_runs_the_request_on_that_dask_cluster(tmp_pat
     chunks go to the user's Dask cluster (a real LocalCluster of worker processes here), the run is
     stored as any other and its manifest counts the traffic to the cluster."""
     distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
         r = requests.submit(tmp_path, TINY, label="on the cluster", origin="test")
         out = subprocess.run([sys.executable, "-m", "engine.cli", "serve", "--store", str(tmp_path), "--once",
                               "--scheduler", cluster.scheduler_address], cwd=ROOT, capture_output=True, text=True,
