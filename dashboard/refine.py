@@ -2,7 +2,8 @@
 atlas's section map): the controls, the request a box queues (engine.explore.refined_map, run by the
 worker), the refinements of a run with their state and progress, and the finished ones to draw over
 the coarse cells.  A page keeps its own callbacks and element ids (``prefix``-...)."""
-from dash import dcc, html
+from dash import Input, Output, State, callback, dcc, html
+from dash.exceptions import PreventUpdate
 
 from dashboard import state
 from dashboard.data import StoreError
@@ -21,6 +22,24 @@ def controls(prefix: str) -> list:
                       html.Span(id=f"{prefix}-refine-message")], className="controls"),
             html.Ul(id=f"{prefix}-refinements-list"),
             dcc.Store(id=f"{prefix}-refinements", data=[])]
+
+
+def register(prefix: str, ref_input: Input, ref_of=lambda value: value) -> None:
+    """The page's two callbacks over its controls: ``PREFIX-refinements`` follows the refinements of the
+    run ``ref_of(ref_input's value)`` (changed only when one is added or moves on, so polls do not
+    redraw), and ``PREFIX-refinements-list`` lists them."""
+    @callback(Output(f"{prefix}-refinements", "data"), Input("poll", "n_intervals"),
+              Input(f"{prefix}-refine-message", "children"), ref_input, State(f"{prefix}-refinements", "data"))
+    def follow(_, __, value, known):
+        ref = ref_of(value)
+        now = refinements(ref) if ref else []
+        if now == known:
+            raise PreventUpdate
+        return now
+
+    @callback(Output(f"{prefix}-refinements-list", "children"), Input(f"{prefix}-refinements", "data"))
+    def show(items):
+        return listing(items)
 
 
 def refinements(ref) -> list[dict]:

@@ -136,19 +136,7 @@ def section_map(ref, refinements):
     return state.hold(figures.phase_map_figure(summary, *SECTION_AXES, "alpha", finer=finer), [ref])
 
 
-@callback(Output("at-map-refinements", "data"), Input("poll", "n_intervals"), Input("at-map-refine-message", "children"),
-          Input("at-map-run", "value"), State("at-map-refinements", "data"))
-def map_refinements(_, __, ref, known):
-    """The boxed regions of the section-grid run shown, changed only when one is added or moves on."""
-    now = refine.refinements(ref) if ref else []
-    if now == known:
-        raise PreventUpdate
-    return now
-
-
-@callback(Output("at-map-refinements-list", "children"), Input("at-map-refinements", "data"))
-def map_listing(refinements):
-    return refine.listing(refinements)
+refine.register("at-map", Input("at-map-run", "value"))
 
 
 @callback(Output("at-map-refine-message", "children"), Input("at-map", "selectedData"), State("at-map-run", "value"),

@@ -111,20 +111,7 @@ def open_group(click, refs):
     return f"/group?run={refs[0]}&group={int(click['points'][0]['customdata'])}"
 
 
-@callback(Output("pm-refinements", "data"), Input("poll", "n_intervals"), Input("pm-refine-message", "children"),
-          Input("selected-runs", "data"), State("pm-refinements", "data"))
-def refinements(_, __, refs, known):
-    """The refinements of the run shown, changed only when one is added or moves on (polls do not redraw)."""
-    refs = state.selected(refs)
-    now = refine.refinements(refs[0]) if refs else []
-    if now == known:
-        raise PreventUpdate
-    return now
-
-
-@callback(Output("pm-refinements-list", "children"), Input("pm-refinements", "data"))
-def listing(refinements):
-    return refine.listing(refinements)
+refine.register("pm", Input("selected-runs", "data"), lambda refs: (state.selected(refs) or [None])[0])
 
 
 @callback(Output("pm-refine-message", "children"), Input("pm-graph", "selectedData"), State("pm-x", "value"),
