@@ -45,13 +45,40 @@ def chord_forces(params: Parameters, x: np.ndarray) -> np.ndarray:
     return f
 
 
-def potential_energy(params: Parameters, x: np.ndarray) -> np.ndarray:
-    return sum(k / 2 * (np.linalg.norm(x[:, i] - x[:, j], axis=-1) - rest) ** 2
-               for (i, j), k, rest in zip(PAIRS, params.stiffness, params.rest_lengths))
+def geodesic_forces(params: Parameters, x: np.ndarray) -> np.ndarray:
+    """-dV_g/dx (N, 3, 3) of springs along the geodesic g_ij = R arccos(x_i . x_j / R^2): dg/dx_i =
+    -R x_j / (R^2 sin(g / R)) (the part along x_i, which the constraint removes, left in), singular where
+    two masses are antipodal."""
+    f = np.zeros_like(x)
+    radius = np.linalg.norm(x[:, 0], axis=-1)[:, None]
+    for (i, j), k, rest in zip(PAIRS, params.stiffness, params.rest_lengths):
+        cos = np.clip(np.sum(x[:, i] * x[:, j], axis=-1, keepdims=True) / radius**2, -1.0, 1.0)
+        angle = np.arccos(cos)
+        pull = k * (radius * angle - rest) / (radius * np.sin(angle))  # -dV/dx_i = pull x_j
+        f[:, i] += pull * x[:, j]
+        f[:, j] += pull * x[:, i]
+    return f
 
 
-def energy(params: Parameters, x: np.ndarray, v: np.ndarray) -> np.ndarray:
-    return 0.5 * np.einsum("i,nij,nij->n", params.masses, v, v) + potential_energy(params, x)
+def chord_distances(x: np.ndarray) -> np.ndarray:
+    """d_ij = |x_i - x_j| for the pairs (1,2), (1,3), (2,3): (N, 3)."""
+    return np.stack([np.linalg.norm(x[:, i] - x[:, j], axis=-1) for i, j in PAIRS], axis=-1)
+
+
+def geodesic_distances(x: np.ndarray) -> np.ndarray:
+    """g_ij = R arccos(x_i . x_j / R^2), (N, 3)."""
+    radius = np.linalg.norm(x[:, 0], axis=-1)[:, None]
+    dots = np.stack([np.sum(x[:, i] * x[:, j], axis=-1) for i, j in PAIRS], axis=-1)
+    return radius * np.arccos(np.clip(dots / radius**2, -1.0, 1.0))
+
+
+def potential_energy(params: Parameters, x: np.ndarray, distances=chord_distances) -> np.ndarray:
+    """V = sum k_ij (d_ij - L_ij)^2 / 2 along ``distances`` (chord by default, or geodesic_distances)."""
+    return np.sum(params.stiffness / 2 * (distances(x) - params.rest_lengths) ** 2, axis=-1)
+
+
+def energy(params: Parameters, x: np.ndarray, v: np.ndarray, distances=chord_distances) -> np.ndarray:
+    return 0.5 * np.einsum("i,nij,nij->n", params.masses, v, v) + potential_energy(params, x, distances)
 
 
 def angular_momentum(params: Parameters, x: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -147,5 +174,6 @@ def orientation_at_pole(x: np.ndarray) -> np.ndarray:
     return np.arctan2(r[:, 1], r[:, 0])
 
 
-__all__ = ["angular_momentum", "chord_forces", "energy", "integrate", "normal_modes", "onto_sphere",
-           "orientation_at_pole", "position", "potential_energy", "rattle_step", "without_angular_momentum"]
+__all__ = ["angular_momentum", "chord_distances", "chord_forces", "energy", "geodesic_distances", "geodesic_forces",
+           "integrate", "normal_modes", "onto_sphere", "orientation_at_pole", "position", "potential_energy",
+           "rattle_step", "without_angular_momentum"]

@@ -79,3 +79,34 @@ def test_a_large_sphere_reproduces_the_planar_kernels_theta1():
     curved = np.unwrap(sphere.orientation_at_pole(xs[:, 0]))
     curved += np.round((planar[0] - curved[1]) / (2 * np.pi)) * 2 * np.pi  # the same branch of theta1
     assert np.abs(curved[1:] - np.array(planar)).max() < 1e-6
+
+
+def test_the_geodesic_springs_are_the_chord_ones_to_order_l_over_r_squared_and_conserve_what_they_should():
+    """g = d (1 + d^2 / (24 R^2) + O(d^4 / R^4)); geodesic_forces is -dV_g/dx along the sphere (central
+    differences at fixed R, 1e-8); RATTLE with them keeps J = 0 to 1e-13 and E within 1e-3 over 5e3 steps."""
+    from engine.model import PAIRS
+
+    radius = 5.0
+    x, v = _state(radius)
+    d, g = sphere.chord_distances(x), sphere.geodesic_distances(x)
+    np.testing.assert_allclose(g, d * (1 + d**2 / (24 * radius**2)), rtol=3 * (d.max() / radius) ** 4)
+
+    def v_g(y):
+        return sum(k / 2 * (radius * np.arccos(np.sum(y[:, i] * y[:, j], -1) / radius**2) - rest) ** 2
+                   for (i, j), k, rest in zip(PAIRS, PRM.stiffness, PRM.rest_lengths))
+
+    numeric = np.zeros_like(x)
+    for i in range(3):
+        for c in range(3):
+            step = np.zeros_like(x)
+            step[0, i, c] = 1e-6
+            numeric[0, i, c] = -(v_g(x + step) - v_g(x - step))[0] / 2e-6
+
+    def tangent(a):
+        return a - np.sum(a * x, axis=-1, keepdims=True) * x / radius**2
+
+    assert np.abs(tangent(sphere.geodesic_forces(PRM, x)) - tangent(numeric)).max() < 1e-8
+    xs, vs = sphere.integrate(PRM, x, v, 0.01, 5000, radius, every=500, force=sphere.geodesic_forces)
+    assert np.abs(np.array([sphere.angular_momentum(PRM, a, b) for a, b in zip(xs, vs)])).max() < 1e-13
+    e = np.array([sphere.energy(PRM, a, b, sphere.geodesic_distances)[0] for a, b in zip(xs, vs)])
+    assert np.abs(e / e[0] - 1).max() < 1e-3
