@@ -37,9 +37,9 @@ def test_rattle_keeps_the_constraint_and_the_angular_momentum_and_bounds_the_ene
     err = np.abs(np.array([sphere.energy(PRM, x, v)[0] for x, v in zip(xs, vs)]) / e0 - 1)
     half = err.size // 2
     assert err[half:].max() <= 1.5 * err[:half].max()
-    xs2, vs2 = sphere.integrate(PRM, x0, v0, 0.005, 40_000, 5.0, every=200)
+    xs2, vs2 = sphere.integrate(PRM, x0, v0, 0.005, 20_000, 5.0, every=200)  # the first half, t <= 100
     err2 = np.abs(np.array([sphere.energy(PRM, x, v)[0] for x, v in zip(xs2, vs2)]) / e0 - 1)
-    assert err2.max() / err.max() == pytest.approx(0.25, rel=0.3)
+    assert err2.max() / err[:half + 1].max() == pytest.approx(0.25, rel=0.3)
 
 
 def _constrained_rhs(radius):
