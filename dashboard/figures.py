@@ -983,8 +983,7 @@ def propagator_figure(rows: pd.DataFrame | None, alpha: float = np.nan, window=N
         return empty_figure("no increment histograms for this group: add [observe.ergodicity] (propagator_lags) "
                             "to the study")
     mu = float(np.clip(3 - alpha, 1, 2)) if np.isfinite(alpha) else 2.0
-    lags = rows.lag.unique()
-    inside = lags[(lags >= window[0]) & (lags <= window[1])] if window else lags
+    inside = propagator.lags_in_window(rows, window)
     gamma, _ = propagator.width_exponent(rows, inside if inside.size >= 2 else None)
     fig = make_subplots(rows=1, cols=2, subplot_titles=(
         "P(Δθ, t)", f"collapsed: t^(1/μ) P, Δθ / t^(1/μ), μ = {mu:.3g}: 1/μ = {1 / mu:.3g}, median |Δθ| ~ t^{gamma:.3g}"))

@@ -5,6 +5,7 @@ A Levy walk's propagator (Zaburdaev, Denisov & Klafter, Rev. Mod. Phys. 87, 483 
 Levy-stable centre whose width grows like t^(1/mu), mu = nu = 3 - alpha, and ballistic fronts at
 |dtheta| = v t.  From one group's histograms at several lags:
 
+* :func:`lags_in_window` -- the lags a fit window holds (the collapse is read there);
 * :func:`width` -- the half-width w_q(t) of the central share q of the increments: P(|dtheta| <= w_q) = q,
   the histogram taken uniform within each bin (so w is exact up to the bin's resolution, 13% relative
   in speed beyond u0 for the default binning, linear inside the bin);
@@ -35,6 +36,13 @@ def _one_lag(rows: pd.DataFrame) -> tuple[np.ndarray, np.ndarray, float]:
     edges = np.append(rows.u_lo.to_numpy(), rows.u_hi.to_numpy()[-1])
     counts = rows["count"].to_numpy(dtype=float)
     return edges, counts, float(counts.sum() + rows.n_outside.iloc[0])
+
+
+def lags_in_window(rows: pd.DataFrame, window) -> np.ndarray:
+    """One group's (or a table's) propagator lags inside the fit ``window`` (time), increasing; all of them
+    if ``window`` is None; none without rows."""
+    lags = np.sort(rows.lag.unique()) if rows is not None and not rows.empty and "lag" in rows else np.zeros(0)
+    return lags[(lags >= window[0]) & (lags <= window[1])] if window else lags
 
 
 def width(rows: pd.DataFrame, q: float = CENTRAL_SHARE) -> float:

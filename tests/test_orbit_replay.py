@@ -7,6 +7,7 @@ import pytest
 
 from engine import orbit_replay, runner
 from engine import study as study_mod
+from engine.results import CROSSING_COLUMNS
 from engine.store import Store
 from engine.study import StudyError
 
@@ -59,7 +60,7 @@ def test_a_replay_equals_the_stored_trajectory_to_the_bit(tmp_path, precision, e
     crossings = store.read_table(study, run_id, "poincare")
     crossings = crossings[(crossings.group == 2) & (crossings.replica == 1)].reset_index(drop=True)
     again = store.read_table(replay_study, replay_id, "poincare")
-    columns = ["time", "w1", "w2", "w3", "p1", "p2", "p3"]
+    columns = list(CROSSING_COLUMNS[1:])  # all but the trajectory index
     assert len(crossings) > 5 and np.array_equal(crossings[columns].to_numpy(), again[columns].to_numpy())
     series = store.read_table(replay_study, replay_id, "series")
     assert series.time.iloc[-1] == 1000.0 and len(series) == 10_000  # every sample point after t = 0

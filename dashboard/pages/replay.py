@@ -12,6 +12,7 @@ from dashboard import components, figures, state
 from dashboard.data import StoreError
 from dashboard.figures import decimate
 from engine import orbit_replay, requests
+from engine.results import CROSSING_COLUMNS
 
 dash.register_page(__name__, path="/replay", name="Replay", order=11)
 
@@ -61,14 +62,15 @@ def status(_, url, done):
     return html.Span([*text, f": run {r.run}", *links], id="rp-finished"), found
 
 
-CROSSING_VALUES = ["time", "w1", "w2", "w3", "p1", "p2", "p3"]
+CROSSING_VALUES = list(CROSSING_COLUMNS[1:])
+"""What a crossing records but its trajectory's index (which differs between the runs)."""
 
 
 def crossings_text(stored, again, done) -> str:
     """Whether the replay crosses the section where the stored trajectory did, every number to the bit."""
     if stored is None or again is None:
         return ""
-    mine = stored[(stored.group == done["group"]) & (stored.replica == done["replica"])]
+    mine = stored[stored.replica == done["replica"]]
     same = len(mine) == len(again) and np.array_equal(mine[CROSSING_VALUES].to_numpy(), again[CROSSING_VALUES].to_numpy())
     return (f"; its {len(again)} Poincare crossings are " + ("the same to the bit" if same else
             f"not the same ({len(mine)} stored)"))
@@ -99,7 +101,7 @@ def replayed(done):
         again = data.table(done["run"], "trajectories").iloc[0]
         series = data.table(done["run"], "series")
         crossings = data.table(done["run"], "poincare")
-        stored_crossings = data.table(done["source"], "poincare") if crossings is not None else None
+        stored_crossings = data.group_rows(done["source"], "poincare", done["group"]) if crossings is not None else None
         msd = data.group_rows(done["run"], "msd", 0)
         window = data.fit_window(done["run"])
     except (StoreError, KeyError, IndexError) as e:

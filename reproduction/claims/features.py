@@ -165,9 +165,10 @@ def propagator_claims(summary: pd.DataFrame, rows: pd.DataFrame, window, topic: 
     paper_1 = "(beyond the paper) the propagator's centre collapses under t^(1/mu), mu = 3 - alpha (Levy walk)"
     crit_1 = f"1 < alpha < {BALLISTIC_FROM:g}: |median of gamma - 1/(3 - alpha)| <= {COLLAPSE_TOLERANCE:g}"
     paper_2 = "(beyond the paper) the propagator has ballistic fronts (side peaks at |dtheta| = v t) at the bout speed"
-    lags = np.sort(rows.lag.unique()) if not rows.empty and "lag" in rows else np.zeros(0)
-    inside = propagator_lags_inside(rows, window)
+    lags = propagator.lags_in_window(rows, None)
+    inside = propagator.lags_in_window(rows, window) if window else np.zeros(0)
     bout_speed, n_bouts = median_bout_speed(series, bout_window, inside[-1] if inside.size else 0.0)
+    all_speed, n_all = median_bout_speed(series, bout_window)
     crit_2 = (f">= {FRONT_SHARE:.0%} of those groups have a side peak at the longest lag in the window"
               + (f"; its median speed within x{FRONT_SPEED_FACTOR:g} of the median speed of the kept bouts longer "
                  "than that lag" if series is not None and not series.empty else ""))
@@ -188,18 +189,11 @@ def propagator_claims(summary: pd.DataFrame, rows: pd.DataFrame, window, topic: 
               + (f", median speed {np.median(speed[peaks]):.3g} rad/t" if peaks.any() else
                  f" (largest contrast over its trough {np.nanmax(contrast):.3g}, {propagator.FRONT_CONTRAST:g} needed)")
               + (f"; median speed of the {n_bouts} kept bouts longer than t: {bout_speed:.3g} (of all "
-                 f"{median_bout_speed(series, bout_window)[1]}: {median_bout_speed(series, bout_window)[0]:.3g})"
-                 if np.isfinite(bout_speed) else ""))
+                 f"{n_all}: {all_speed:.3g})" if np.isfinite(bout_speed) else ""))
     speed_ok = (not np.isfinite(bout_speed) or
                 (peaks.any() and 1 / FRONT_SPEED_FACTOR <= np.median(speed[peaks]) / bout_speed <= FRONT_SPEED_FACTOR))
     return [Claim(topic, paper_1, ours_1, crit_1, verdict(np.isfinite(d[0]) and abs(d[0]) <= COLLAPSE_TOLERANCE), source),
             Claim(topic, paper_2, ours_2, crit_2, verdict(peaks.mean() >= FRONT_SHARE and speed_ok), source)]
-
-
-def propagator_lags_inside(rows: pd.DataFrame, window) -> np.ndarray:
-    """The propagator's lags inside the fit ``window``, increasing."""
-    lags = np.sort(rows.lag.unique()) if not rows.empty and "lag" in rows else np.zeros(0)
-    return lags[(lags >= window[0]) & (lags <= window[1])] if window and lags.size else np.zeros(0)
 
 
 def propagator_shapes(summary: pd.DataFrame, rows: pd.DataFrame, lags: np.ndarray) -> pd.DataFrame:
@@ -219,7 +213,7 @@ def propagator_shapes(summary: pd.DataFrame, rows: pd.DataFrame, lags: np.ndarra
 def collapse_figure(summary: pd.DataFrame, rows: pd.DataFrame, window):
     """The propagator's width exponent gamma of each group against its alpha, beside the Levy walk's
     1/(3 - alpha) and the self-similar alpha/2: the collapse claim at a glance; groups with a front filled."""
-    inside = propagator_lags_inside(rows, window)
+    inside = propagator.lags_in_window(rows, window) if window else np.zeros(0)
     if inside.size < 2 or "alpha" not in summary:
         return plots.empty_figure("no propagator lags in the fit window")
     shapes = propagator_shapes(summary.dropna(subset=["alpha"]), rows, inside)
@@ -272,22 +266,24 @@ def ageing_claim(ergodicity: pd.DataFrame, ageing: pd.DataFrame, window, topic: 
     if off.empty:
         return Claim(topic, paper, f"at t = {lag:g} every group's TAMSD / EAMSD interval holds 1 (or the run did not "
                      f"reach t_a + t = {age + lag:g}): nothing to explain", crit, NO_DATA, source)
+    def spread(ratio) -> float:  # how far from 1, in log: the median |log ratio|
+        return float(np.median(np.abs(np.log(ratio))))
+
     from_0 = at.ratio[off].to_numpy()
     from_age = (aged.tamsd[off] / aged.eamsd[off]).to_numpy()
     m0, ma = median_ci(from_0), median_ci(from_age)
-    closer = np.median(np.abs(np.log(from_age))) < np.median(np.abs(np.log(from_0)))
+    closer = spread(from_age) < spread(from_0)
     ours = (f"{off.size} of {len(at)} groups disagree at t = {lag:g}: TAMSD / EAMSD from t = 0 median {fmt(*m0)} "
-            f"(median |log| {np.median(np.abs(np.log(from_0))):.3g}), "
-            f"from t_a = {age:g} {fmt(*ma)} (median |log| {np.median(np.abs(np.log(from_age))):.3g}); the ages run: " + ", ".join(
+            f"(median |log| {spread(from_0):.3g}), "
+            f"from t_a = {age:g} {fmt(*ma)} (median |log| {spread(from_age):.3g}); the ages run: " + ", ".join(
                 f"t_a = {a:g}: {np.median((d.tamsd / d.eamsd).to_numpy()):.3g}" for a, d in
                 ageing[(ageing.lag == lag) & ageing.group.isin(off)].groupby("age")))
     if summary is not None and "alpha" in summary:
         walks = off.intersection(summary.set_index("group").query(f"alpha < {BALLISTIC_FROM}").index)
         if len(walks):
-            ours += (f"; the {len(walks)} of them with alpha < {BALLISTIC_FROM:g}: from t = 0 "
-                     f"{fmt(*median_ci(at.ratio[walks].to_numpy()))}, from t_a = {age:g} "
-                     f"{fmt(*median_ci((aged.tamsd[walks] / aged.eamsd[walks]).to_numpy()))}, median |log| "
-                     f"{np.median(np.abs(np.log(at.ratio[walks]))):.3g} -> "
-                     f"{np.median(np.abs(np.log(aged.tamsd[walks] / aged.eamsd[walks]))):.3g}")
+            walk_0, walk_age = at.ratio[walks].to_numpy(), (aged.tamsd[walks] / aged.eamsd[walks]).to_numpy()
+            ours += (f"; the {len(walks)} of them with alpha < {BALLISTIC_FROM:g}: from t = 0 {fmt(*median_ci(walk_0))}, "
+                     f"from t_a = {age:g} {fmt(*median_ci(walk_age))}, median |log| {spread(walk_0):.3g} -> "
+                     f"{spread(walk_age):.3g}")
     ok = closer and AGED_AGREES[0] <= ma[0] <= AGED_AGREES[1]
     return Claim(topic, paper, ours, crit, verdict(ok), source)
