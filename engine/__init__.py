@@ -10,8 +10,10 @@ from importlib import import_module
 __version__ = "0.1.0"
 
 _LAZY = {"Ensemble": "ensemble", "EnsembleResult": "results", "Parameters": "model", "measure": "api",
-         "simulate": "api", "FitConfig": "analysis", "Tables": "tables", "ObserveConfig": "observables"}
-_MODULES = ("analysis", "atlas", "initial", "microcanonical", "model", "observables", "regimes", "results", "tails")
+         "measure_sphere": "api", "simulate": "api", "FitConfig": "analysis", "Tables": "tables",
+         "ObserveConfig": "observables", "SphereEnsemble": "sphere_ensemble"}
+_MODULES = ("analysis", "atlas", "initial", "microcanonical", "model", "observables", "regimes", "results", "sphere",
+            "tails")
 __all__ = sorted(_LAZY) + list(_MODULES) + ["__version__"]
 
 

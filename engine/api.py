@@ -16,6 +16,15 @@ With statistics (on-the-fly MSD, moments, bouts, Lyapunov) merged per group of r
 >>> tables = measure(q, v, group=group, replica=replica, dt=0.01, duration=10000.0, observe=cfg)
 >>> round(float(tables.summary.alpha[0]))        # steady rotation: ballistic at lags >> the period
 2
+
+On a sphere of radius R (engine.sphere, docs/physics.md "On a sphere"), the swim and the orientation:
+
+>>> from engine import sphere
+>>> x, v = sphere.normal_modes(prm, [[0.1, 0.1, 0.1]], [[0.0, np.pi / 8, 0.0]], radius=5.0)
+>>> cfg = ob.ObserveConfig(msd=None, swim=ob.SwimConfig(segment=1000.0, window=(50.0, 500.0)))
+>>> tables = measure_sphere(x, v, radius=5.0, dt=0.01, duration=2000.0, observe=cfg)
+>>> bool(tables.swim.msd.max() < 1e-5)            # a small stroke: the centre of mass only quivers
+True
 """
 from __future__ import annotations
 
@@ -28,7 +37,7 @@ from .analysis import FitConfig
 from .ensemble import Ensemble
 from .integration import Integration
 from .model import Parameters
-from .observables import ObserveConfig
+from .observables import ObserveConfig, SwimConfig
 from .observables.base import check_sample_count
 from .observables.poincare import crossings_table
 from .results import EnsembleResult
@@ -73,6 +82,33 @@ def simulate(q, v, *, dt: float, duration: float, integrator: str = "euler", pre
     ens = Ensemble(params, q, v, integration=integration, lanes=lanes, observe=observe)
     _integrate(ens, n_steps, slice_steps, progress)
     return ens.result()
+
+
+def measure_sphere(x, v, *, radius: float, group=None, replica=None, dt: float, duration: float,
+                   observe: ObserveConfig | None = None, fit: FitConfig = FitConfig(), integrator: str = "verlet",
+                   precision: str = "f64", arch: str = "cpu", params: Parameters | None = None,
+                   sample_stride: int = 10, lanes: int | None = None, slice_steps: int | None = None,
+                   progress=None) -> Tables:
+    """:func:`measure` for the spherical model: states (N, 3, 3) on the sphere of ``radius``
+    (engine.sphere_ensemble.SphereEnsemble), observables of the orientation (msd, multitau, bouts,
+    ergodicity) and of the swim (default: the swim alone).  The tables' ``swim`` holds the arc
+    displacement's moments and the summary its ``swim_*`` fits."""
+    from . import sphere
+    from .sphere_ensemble import SphereEnsemble
+
+    params = params or Parameters()
+    observe = observe if observe is not None else ObserveConfig(msd=None, swim=SwimConfig())
+    integration = Integration(dt, integrator, precision, arch, sample_stride)
+    n_steps = steps_for(duration, integration)
+    observe.check_run(duration, integration.sample_dt)
+    x, v = np.asarray(x, float), np.asarray(v, float)
+    n = x.shape[0]
+    group = np.arange(n) if group is None else np.asarray(group)
+    replica = np.zeros(n, int) if replica is None else np.asarray(replica)
+    ens = SphereEnsemble(params, x, v, radius=radius, integration=integration, lanes=lanes, observe=observe)
+    _integrate(ens, n_steps, slice_steps, progress)
+    return group_tables(ens.result(), ens.accumulators(), ens.observers, group, replica,
+                        sphere.energy(params, x, v), fit=fit)
 
 
 def measure(q, v, *, group=None, replica=None, dt: float, duration: float,

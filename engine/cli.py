@@ -280,7 +280,8 @@ def printable(text):
 
 
 SHOW_COLUMNS = ["group", "energy", "alpha", "alpha_lo", "alpha_hi", "alpha_sys", "K_alpha", "D", "D_lo", "D_hi", "nu",
-                "nu_lo", "nu_hi", "nu_gof_p", "lyapunov", "n_trajectories", "n_excluded"]
+                "nu_lo", "nu_hi", "nu_gof_p", "lyapunov", "swim_alpha", "swim_alpha_lo", "swim_alpha_hi", "swim_D",
+                "swim_speed", "n_trajectories", "n_excluded"]
 
 
 def _print_summary(store, study: str, run_id: str, brief: bool = False, all_columns: bool = False,

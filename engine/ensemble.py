@@ -54,7 +54,103 @@ def _positive(name, value, integer=False):
         raise ValueError(f"{name} must be {kind}; got {value!r}")
 
 
-class Ensemble:
+class DeviceEnsemble:
+    """What the two models' ensembles share once built (engine.ensemble.Ensemble in the plane,
+    engine.sphere_ensemble.SphereEnsemble on the sphere): time stepping in kernel launches, the drains,
+    the read-back of the accumulators and checkpoints.  A subclass's constructor allocates the device
+    arrays ``_state``, ``_theta``, ``_diag``, ``_status``, ``_acc``, sets ``layout``, ``n_iter``,
+    ``sample_stride``, ``dt``, ``observers``, ``drains`` (name -> engine.kernels.observers.Drain) and
+    ``_launch(n_blocks, sample0)``, and starts ``samples`` at 0; it defines ``result()``."""
+
+    # ------------------------------------------------------------------ time stepping
+    @property
+    def sample_dt(self) -> float:
+        """Time between two sample points, dt * sample_stride."""
+        return self.dt * self.sample_stride
+
+    @property
+    def steps(self) -> int:
+        return self.samples * self.sample_stride
+
+    @property
+    def time(self) -> float:
+        return self.steps * self.dt
+
+    def advance(self, n_steps: int) -> None:
+        """Integrate every trajectory by n_steps (a multiple of sample_stride) in one kernel launch."""
+        _positive("n_steps", n_steps, integer=True)
+        if n_steps % self.sample_stride:
+            raise ValueError(f"n_steps ({n_steps}) must be a multiple of sample_stride ({self.sample_stride})")
+        blocks = n_steps // self.sample_stride
+        if self.samples + blocks >= 2**31:
+            raise ValueError("more than 2^31 sample points in one ensemble; use a larger sample_stride")
+        per_launch = min((d.launch_limit() for d in self.drains.values() if d.launch_limit() is not None), default=None)
+        while blocks > 0:
+            # launches end at whole multiples of per_launch samples, wherever the call starts: the end of a
+            # launch checks the diagnostics, so this keeps them independent of how a run is sliced
+            todo = blocks if per_launch is None else min(blocks, per_launch - self.samples % per_launch)
+            self._launch(todo, self.samples)
+            self.samples += todo
+            blocks -= todo
+            for drain in self.drains.values():
+                drain.drain()
+
+    def points(self, name: str) -> np.ndarray:
+        """What the draining observable ``name`` (one that is on) recorded so far, its Drain's points:
+        for ``series`` (N, points, 7), theta1 then x1, y1, x2, y2, x3, y3; for ``poincare`` rows
+        (trajectory, time, w1, w2, w3, p1, p2, p3) ordered by trajectory and time."""
+        return self.drains[name].points()
+
+    def dropped(self, name: str) -> int:
+        """Records the draining observable ``name`` did not keep (0 if it is off or drops none)."""
+        drain = self.drains.get(name)
+        return int(drain.dropped or 0) if drain is not None else 0
+
+    # ------------------------------------------------------------------ read-out
+    def accumulators(self) -> np.ndarray:
+        """Observer accumulators, shape (N, n_columns), float64."""
+        return self.layout.from_lanes(self._acc.to_numpy())
+
+    READ_BLOCK = 1 << 26
+    """Bytes of device arrays read back per block by :meth:`copy_into`."""
+
+    def copy_into(self, arrays, trajectories: np.ndarray, columns: np.ndarray | None = None) -> None:
+        """Copy the device state into an engine.results.RunArrays, block by block of iterations (the
+        host never holds a second full copy); ensemble trajectory i is run trajectory trajectories[i]."""
+        import taichi as ti
+
+        from .kernels.layout import build_copy_block
+
+        device = {name: getattr(self, "_" + name) for name in Checkpoint.DEVICE}
+        row_bytes = sum(8 * int(np.prod(a.shape[1:])) for a in device.values())
+        step = max(1, min(self.n_iter, self.READ_BLOCK // row_bytes))
+        staging = {name: ti.ndarray(a.dtype, shape=(step,) + tuple(a.shape[1:])) for name, a in device.items()}
+        for it0 in range(0, self.n_iter, step):
+            b = min(step, self.n_iter - it0)
+            block = {}
+            for name, a in device.items():
+                dst = staging[name] if b == step else ti.ndarray(a.dtype, shape=(b,) + tuple(a.shape[1:]))
+                build_copy_block(a.dtype, len(a.shape))(a, dst, it0)
+                block[name] = dst.to_numpy()
+            arrays.add_block(trajectories, it0, block, columns)
+
+    def checkpoint(self) -> Checkpoint:
+        """Everything needed to continue bit-for-bit: device arrays, the sample counter, and what the
+        host drained."""
+        return Checkpoint(state=self._state.to_numpy(), theta=self._theta.to_numpy(), diag=self._diag.to_numpy(),
+                          status=self._status.to_numpy(), acc=self._acc.to_numpy(), samples=self.samples,
+                          drained={n: d.points() for n, d in self.drains.items()},
+                          dropped={n: d.dropped for n, d in self.drains.items() if d.dropped is not None})
+
+    def restore(self, ckpt: Checkpoint) -> None:
+        for name in Checkpoint.DEVICE:
+            getattr(self, "_" + name).from_numpy(np.ascontiguousarray(getattr(ckpt, name)))
+        self.samples = int(ckpt.samples)
+        for name, drain in self.drains.items():
+            drain.restore(ckpt.drained.get(name), ckpt.dropped.get(name, 0))
+
+
+class Ensemble(DeviceEnsemble):
     """N triangles on the device, with the integrator, precision, arch and sampling fixed at creation.
 
     Parameters
@@ -116,6 +212,9 @@ class Ensemble:
         self.schedule = resolve_schedule(schedule, lanes)
         if not isinstance(observe, Observers):
             observe = (observe if observe is not None else ObserveConfig(msd=None)).build(self.sample_dt, params)
+        if observe["swim"] is not None:
+            raise ValueError("observe.swim measures the swim on a sphere; the planar model's centre of mass stays at "
+                             "rest (engine.sphere_ensemble.SphereEnsemble runs the spherical model)")
         self.observers = observe
         kernels = assign_offsets(self.observers.all(), lanes)
         self.n = q.shape[0]
@@ -159,55 +258,6 @@ class Ensemble:
         self._launch = bind(advance, device, self.sample_stride, self.dt, self.diag_every, self.spread, self.n)
         self.samples = 0
 
-    # ------------------------------------------------------------------ time stepping
-    @property
-    def sample_dt(self) -> float:
-        """Time between two sample points, dt * sample_stride."""
-        return self.dt * self.sample_stride
-
-    @property
-    def steps(self) -> int:
-        return self.samples * self.sample_stride
-
-    @property
-    def time(self) -> float:
-        return self.steps * self.dt
-
-    def advance(self, n_steps: int) -> None:
-        """Integrate every trajectory by n_steps (a multiple of sample_stride) in one kernel launch."""
-        _positive("n_steps", n_steps, integer=True)
-        if n_steps % self.sample_stride:
-            raise ValueError(f"n_steps ({n_steps}) must be a multiple of sample_stride ({self.sample_stride})")
-        blocks = n_steps // self.sample_stride
-        if self.samples + blocks >= 2**31:
-            raise ValueError("more than 2^31 sample points in one ensemble; use a larger sample_stride")
-        per_launch = min((d.launch_limit() for d in self.drains.values() if d.launch_limit() is not None), default=None)
-        while blocks > 0:
-            # launches end at whole multiples of per_launch samples, wherever the call starts: the end of a
-            # launch checks the diagnostics, so this keeps them independent of how a run is sliced
-            todo = blocks if per_launch is None else min(blocks, per_launch - self.samples % per_launch)
-            self._launch(todo, self.samples)
-            self.samples += todo
-            blocks -= todo
-            for drain in self.drains.values():
-                drain.drain()
-
-    def points(self, name: str) -> np.ndarray:
-        """What the draining observable ``name`` (one that is on) recorded so far, its Drain's points:
-        for ``series`` (N, points, 7), theta1 then x1, y1, x2, y2, x3, y3; for ``poincare`` rows
-        (trajectory, time, w1, w2, w3, p1, p2, p3) ordered by trajectory and time."""
-        return self.drains[name].points()
-
-    def dropped(self, name: str) -> int:
-        """Records the draining observable ``name`` did not keep (0 if it is off or drops none)."""
-        drain = self.drains.get(name)
-        return int(drain.dropped or 0) if drain is not None else 0
-
-    # ------------------------------------------------------------------ read-out
-    def accumulators(self) -> np.ndarray:
-        """Observer accumulators, shape (N, n_columns), float64."""
-        return self.layout.from_lanes(self._acc.to_numpy())
-
     def result(self) -> EnsembleResult:
         return EnsembleResult.from_arrays(self.layout.from_lanes(self._state.to_numpy()),
                                           self.layout.from_lanes(self._theta.to_numpy()),
@@ -215,43 +265,5 @@ class Ensemble:
                                           self.layout.from_lanes(self._status.to_numpy()),
                                           self.samples, self.sample_stride, self.dt)
 
-    READ_BLOCK = 1 << 26
-    """Bytes of device arrays read back per block by :meth:`copy_into`."""
 
-    def copy_into(self, arrays, trajectories: np.ndarray, columns: np.ndarray | None = None) -> None:
-        """Copy the device state into an engine.results.RunArrays, block by block of iterations (the
-        host never holds a second full copy); ensemble trajectory i is run trajectory trajectories[i]."""
-        import taichi as ti
-
-        from .kernels.layout import build_copy_block
-
-        device = {name: getattr(self, "_" + name) for name in Checkpoint.DEVICE}
-        row_bytes = sum(8 * int(np.prod(a.shape[1:])) for a in device.values())
-        step = max(1, min(self.n_iter, self.READ_BLOCK // row_bytes))
-        staging = {name: ti.ndarray(a.dtype, shape=(step,) + tuple(a.shape[1:])) for name, a in device.items()}
-        for it0 in range(0, self.n_iter, step):
-            b = min(step, self.n_iter - it0)
-            block = {}
-            for name, a in device.items():
-                dst = staging[name] if b == step else ti.ndarray(a.dtype, shape=(b,) + tuple(a.shape[1:]))
-                build_copy_block(a.dtype, len(a.shape))(a, dst, it0)
-                block[name] = dst.to_numpy()
-            arrays.add_block(trajectories, it0, block, columns)
-
-    def checkpoint(self) -> Checkpoint:
-        """Everything needed to continue bit-for-bit: device arrays, the sample counter, and what the
-        host drained."""
-        return Checkpoint(state=self._state.to_numpy(), theta=self._theta.to_numpy(), diag=self._diag.to_numpy(),
-                          status=self._status.to_numpy(), acc=self._acc.to_numpy(), samples=self.samples,
-                          drained={n: d.points() for n, d in self.drains.items()},
-                          dropped={n: d.dropped for n, d in self.drains.items() if d.dropped is not None})
-
-    def restore(self, ckpt: Checkpoint) -> None:
-        for name in Checkpoint.DEVICE:
-            getattr(self, "_" + name).from_numpy(np.ascontiguousarray(getattr(ckpt, name)))
-        self.samples = int(ckpt.samples)
-        for name, drain in self.drains.items():
-            drain.restore(ckpt.drained.get(name), ckpt.dropped.get(name, 0))
-
-
-__all__ = ["Ensemble", "EnsembleResult", "default_lanes", "spread_factor"]
+__all__ = ["DeviceEnsemble", "Ensemble", "EnsembleResult", "default_lanes", "spread_factor"]

@@ -53,8 +53,14 @@ def advance_chunk(spec: ChunkSpec, ckpt: Checkpoint | None, samples: int, n_step
         if (ckpt.samples if ckpt is not None else 0) != samples:
             raise RuntimeError(f"chunk {spec.index}: no state at sample {samples} in this process")
         backend.ensure(spec.integration.arch, spec.integration.precision, threads)
-        ens = Ensemble(Parameters(*spec.params), spec.q, spec.v, integration=spec.integration, observe=spec.observe,
-                       seed=spec.seed + spec.index, threads=threads, shadow=spec.shadow)
+        if spec.radius is not None:
+            from .sphere_ensemble import SphereEnsemble
+
+            ens = SphereEnsemble(Parameters(*spec.params), spec.q, spec.v, radius=spec.radius,
+                                 integration=spec.integration, observe=spec.observe, threads=threads)
+        else:
+            ens = Ensemble(Parameters(*spec.params), spec.q, spec.v, integration=spec.integration,
+                           observe=spec.observe, seed=spec.seed + spec.index, threads=threads, shadow=spec.shadow)
         if ckpt is not None:
             ens.restore(ckpt)
     ens.advance(n_steps)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from . import initial, microcanonical, model
+from . import initial, microcanonical, model, sphere
 from .groups import unique_rows
 from .integration import Integration
 from .observables import ObserveConfig
@@ -34,6 +34,7 @@ class ChunkSpec:
     observe: ObserveConfig
     seed: int
     shadow: tuple | None = None  # (q, v) of each trajectory's Lyapunov shadow, given (the explicit family); else drawn
+    radius: float | None = None  # the sphere's R (q, v then (n, 3, 3)); None in the plane
 
 
 @dataclass
@@ -67,19 +68,23 @@ def plan(study: Study, source: str = "<study>", memory_check: bool = True) -> Pl
     if memory_check:
         check_memory(study, cfg, study.n_groups(), source)  # from the counts, before the groups or any state is built
     groups = study.groups()
+    radius = study.radius
+    energy_of = model.energy if radius is None else sphere.energy
     with np.errstate(over="ignore", invalid="ignore"):  # absurd amplitudes overflow: refused just below
-        q, v = _initial_states(study, groups, source)
-        groups["energy"] = model.energy(params, q, v)
+        q, v = _initial_states(study, groups, source) if radius is None else _sphere_states(study, groups, source)
+        groups["energy"] = energy_of(params, q, v)
     collision = np.inf if ini.allow_collisions else params.collision_energy
     check_energies(groups["energy"].to_numpy(), groups["energy_target"].to_numpy(), collision, source,
                    "an initial condition")
     with np.errstate(over="ignore", invalid="ignore"):
         if ini.family == "explicit":  # as given, to the bit: no replicas, no rest frame restored again
             qq, vv, group, replica = q, v, np.arange(len(groups)), np.zeros(len(groups), dtype=int)
+        elif radius is not None:
+            qq, vv, group, replica = sphere.replicas(params, q, v, ini.replicas, ini.perturbation, ini.seed, radius)
         else:
             qq, vv, group, replica = initial.replicas(params, q, v, ini.replicas, ini.perturbation, ini.seed,
                                                       _angular_momenta(groups))
-        energy = model.energy(params, qq, vv)
+        energy = energy_of(params, qq, vv)
     check_energies(energy, groups["energy"].to_numpy()[group], collision, source,
                    f"a replica (initial.perturbation = {ini.perturbation:g})", REPLICA_ENERGY_TOLERANCE)
     # chunks: the series-keeping trajectories first (their own chunk), then chunk_size at a time
@@ -93,7 +98,7 @@ def plan(study: Study, source: str = "<study>", memory_check: bool = True) -> Pl
     shadows = explicit_states(ini.shadows) if ini.shadows is not None else None
     chunks = [ChunkSpec(idx, members, qq[members], vv[members], prm, it.integration,
                         cfg if keep.size and idx == 0 else cfg.replace(series=None), ini.seed,
-                        None if shadows is None else (shadows[0][members], shadows[1][members]))
+                        None if shadows is None else (shadows[0][members], shadows[1][members]), radius)
               for idx, members in enumerate(spans)]
     return Plan(study, groups, qq, vv, group, replica, energy, chunks, keep)
 
@@ -155,6 +160,30 @@ def _initial_states(study: Study, groups: pd.DataFrame, source: str):
         raise StudyError(f"{source}: [initial]: {e}") from None
     groups["w3_0"] = model.cartesian_to_shape(params, q, v).w[:, 2]
     return q, v
+
+
+def _sphere_states(study: Study, groups: pd.DataFrame, source: str):
+    """Initial (x, v), each (N, 3, 3), of every group on the sphere (model.geometry = "sphere"): the
+    normal modes carried onto it (engine.sphere.normal_modes) or the exact measure at J = 0 and each
+    target energy (engine.sphere_microcanonical, seeded as the planar sampler is)."""
+    from . import sphere_microcanonical
+
+    params, ini, radius = study.params(), study.initial, study.radius
+    target = groups["energy_target"].to_numpy()
+    try:
+        if ini.family == "microcanonical":
+            groups[[f"amplitude_{i}" for i in (1, 2, 3)] + [f"phase_{i}" for i in (1, 2, 3)]] = np.nan
+            x = np.empty((len(groups), 3, 3))
+            v = np.empty_like(x)
+            for e in np.unique(target):
+                rows = np.flatnonzero(target == e)
+                x[rows], v[rows] = sphere_microcanonical.sample(params, e, rows.size, radius, seed=_seed(ini.seed, e, 0.0))
+            return x, v
+        amps = groups[[f"amplitude_{i}" for i in (1, 2, 3)]].to_numpy()
+        phases = groups[[f"phase_{i}" for i in (1, 2, 3)]].to_numpy()
+        return sphere.normal_modes(params, amps, phases, radius)
+    except ValueError as e:
+        raise StudyError(f"{source}: [initial]: {e}") from None
 
 
 def explicit_states(rows) -> tuple[np.ndarray, np.ndarray]:

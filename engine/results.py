@@ -78,6 +78,13 @@ DIAG_EVERY = 100
 STATE_COLUMNS = 12
 """x1, y1, x2, y2, x3, y3, then the six velocity components."""
 
+SPHERE_DIAG_COLUMNS = ("energy0", "energy_error_max", "angular_momentum_max", "constraint_error_max",
+                       "angular_momentum0_x", "angular_momentum0_y", "angular_momentum0_z")
+"""Diagnostics per trajectory: E at t = 0, the maxima of |E - E0|, |J - J0| (the total angular momentum
+vector about the centre) and ||x_i| - R| over the checks, and J0."""
+SPHERE_STATE_COLUMNS = 18
+"""On the sphere: x1, y1, z1, x2, y2, z2, x3, y3, z3, then the nine velocity components."""
+
 
 def default_lanes(arch: str) -> int:
     """Trajectories per outer-loop iteration: 16 on the CPU (the kernel's SIMD loop over lanes: four
@@ -142,6 +149,11 @@ class EnsembleResult:
     def ok(self) -> np.ndarray:
         return self.status == Status.OK
 
+    def diagnostics(self) -> dict[str, np.ndarray]:
+        """The per-trajectory diagnostics of the trajectories table, by column."""
+        return {"energy_error_max": self.energy_error_max, "angular_momentum_max": self.angular_momentum_max,
+                "linear_momentum_max": self.linear_momentum_max}
+
     @classmethod
     def from_arrays(cls, state: np.ndarray, theta: np.ndarray, diag: np.ndarray, status: np.ndarray,
                     samples: int, sample_stride: int, dt: float) -> "EnsembleResult":
@@ -151,6 +163,45 @@ class EnsembleResult:
         return cls(q=state[:, :6].reshape(-1, 3, 2), v=state[:, 6:].reshape(-1, 3, 2), theta=theta,
                    energy0=diag[:, 0], energy_error_max=diag[:, 1], angular_momentum_max=diag[:, 2],
                    linear_momentum_max=diag[:, 3], status=status, time=steps * dt, steps=steps, samples=samples)
+
+
+@dataclass
+class SphereResult:
+    """Final positions x and velocities v (N, 3, 3), theta (the orientation), the diagnostics and the
+    status of N trajectories on the sphere of ``radius``; ``ok`` as for the plane."""
+
+    x: np.ndarray
+    v: np.ndarray
+    theta: np.ndarray
+    energy0: np.ndarray
+    energy_error_max: np.ndarray
+    angular_momentum_max: np.ndarray
+    constraint_error_max: np.ndarray
+    status: np.ndarray
+    radius: float
+    time: float
+    steps: int
+    samples: int
+
+    @property
+    def ok(self) -> np.ndarray:
+        return self.status == Status.OK
+
+    def diagnostics(self) -> dict[str, np.ndarray]:
+        """The per-trajectory diagnostics of the trajectories table, by column (|J - J0| as
+        angular_momentum_max)."""
+        return {"energy_error_max": self.energy_error_max, "angular_momentum_max": self.angular_momentum_max,
+                "constraint_error_max": self.constraint_error_max}
+
+    @classmethod
+    def from_arrays(cls, state: np.ndarray, theta: np.ndarray, diag: np.ndarray, status: np.ndarray, samples: int,
+                    sample_stride: int, dt: float, radius: float) -> "SphereResult":
+        """From per-trajectory state (N, 18), theta (N,), diagnostics (N, 7: SPHERE_DIAG_COLUMNS) and status."""
+        state = state.astype(np.float64)
+        steps = samples * sample_stride
+        return cls(x=state[:, :9].reshape(-1, 3, 3), v=state[:, 9:].reshape(-1, 3, 3), theta=theta, energy0=diag[:, 0],
+                   energy_error_max=diag[:, 1], angular_momentum_max=diag[:, 2], constraint_error_max=diag[:, 3],
+                   status=status, radius=radius, time=steps * dt, steps=steps, samples=samples)
 
 
 CROSSING_COLUMNS = ("trajectory", "time", "w1", "w2", "w3", "p1", "p2", "p3")
@@ -258,13 +309,14 @@ class DamagedCheckpoint(ValueError):
 class RunArrays:
     """Per-trajectory arrays of a whole run, filled chunk by chunk from checkpoints: ``state`` (N, 12),
     ``theta`` (N,), ``diag`` (N, len(DIAG_COLUMNS)), ``status`` (N,), ``acc`` (N, columns) in the run's standard
-    accumulator layout.  Each chunk is copied lane by lane, so no transposed copy of it is made."""
+    accumulator layout; on a sphere of ``radius`` (not None) the state is (N, 18) and the diagnostics
+    SPHERE_DIAG_COLUMNS.  Each chunk is copied lane by lane, so no transposed copy of it is made."""
 
-    def __init__(self, n: int, n_acc: int):
-        self.n = n
-        self.state = np.zeros((n, STATE_COLUMNS))
+    def __init__(self, n: int, n_acc: int, radius: float | None = None):
+        self.n, self.radius = n, radius
+        self.state = np.zeros((n, STATE_COLUMNS if radius is None else SPHERE_STATE_COLUMNS))
         self.theta = np.zeros(n)
-        self.diag = np.zeros((n, len(DIAG_COLUMNS)))
+        self.diag = np.zeros((n, len(DIAG_COLUMNS if radius is None else SPHERE_DIAG_COLUMNS)))
         self.status = np.zeros(n, dtype=np.int32)
         self.acc = np.zeros((n, max(1, n_acc)))
 
@@ -288,5 +340,8 @@ class RunArrays:
             acc = block["acc"][:k, :, l]
             self.acc[rows] = acc if columns is None else acc[:, columns]
 
-    def result(self, samples: int, sample_stride: int, dt: float) -> EnsembleResult:
+    def result(self, samples: int, sample_stride: int, dt: float) -> "EnsembleResult | SphereResult":
+        if self.radius is not None:
+            return SphereResult.from_arrays(self.state, self.theta, self.diag, self.status, samples, sample_stride, dt,
+                                            self.radius)
         return EnsembleResult.from_arrays(self.state, self.theta, self.diag, self.status, samples, sample_stride, dt)

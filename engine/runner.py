@@ -415,7 +415,7 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
     for spec in prep.chunks:
         columns = spec.observe.build(it.sample_dt, params).standard_columns()
         if arrays is None:  # the device state and this one copy: no checkpoint-sized copy in between
-            arrays = RunArrays(prep.n_trajectories, run_observers.n_columns)
+            arrays = RunArrays(prep.n_trajectories, run_observers.n_columns, study.radius)
         state = ckpts[spec.index]  # read at resume and not advanced since, or else the executor's
         ckpts[spec.index] = None
         if state is None:

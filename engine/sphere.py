@@ -167,6 +167,29 @@ def normal_modes(params: Parameters, amplitudes, phases, radius: float) -> tuple
     return x, without_angular_momentum(params, x, vx)
 
 
+def replicas(params: Parameters, x: np.ndarray, v: np.ndarray, n_replicas: int, perturbation: float, seed: int,
+             radius: float):
+    """engine.initial.replicas on the sphere: replica 0 is the state itself, replica r > 0 has Gaussian
+    perturbations of standard deviation ``perturbation`` added to every component, then the masses put
+    back on the sphere (along the radius), the velocities made tangent and J = 0 restored
+    (:func:`without_angular_momentum`).  Group-major order; returns (x, v, group, replica)."""
+    if n_replicas < 1:
+        raise ValueError(f"replicas must be >= 1; got {n_replicas}")
+    if not np.isfinite(perturbation) or perturbation < 0:
+        raise ValueError(f"perturbation must be finite and >= 0; got {perturbation}")
+    n = x.shape[0]
+    rng = np.random.default_rng(seed)
+    xx, vv = np.repeat(x, n_replicas, axis=0), np.repeat(v, n_replicas, axis=0)
+    replica = np.tile(np.arange(n_replicas), n)
+    kick = replica > 0
+    xx[kick] += perturbation * rng.standard_normal(xx[kick].shape)
+    vv[kick] += perturbation * rng.standard_normal(vv[kick].shape)
+    xk = xx[kick] * (radius / np.linalg.norm(xx[kick], axis=-1, keepdims=True))
+    vk = vv[kick] - np.sum(vv[kick] * xk, axis=-1, keepdims=True) * xk / radius**2
+    xx[kick], vv[kick] = xk, without_angular_momentum(params, xk, vk)
+    return xx, vv, np.repeat(np.arange(n), n_replicas), replica
+
+
 def orientation_at_pole(x: np.ndarray) -> np.ndarray:
     """theta1 seen from the north pole: the angle of r1 - r2 projected on the pole's tangent plane (the
     plane's theta1 in the flat limit, near the pole)."""
@@ -176,4 +199,4 @@ def orientation_at_pole(x: np.ndarray) -> np.ndarray:
 
 __all__ = ["angular_momentum", "chord_distances", "chord_forces", "energy", "geodesic_distances", "geodesic_forces",
            "integrate", "normal_modes", "onto_sphere", "orientation_at_pole", "position", "potential_energy",
-           "rattle_step", "without_angular_momentum"]
+           "rattle_step", "replicas", "without_angular_momentum"]

@@ -27,7 +27,8 @@ from pydantic import BaseModel, ConfigDict
 
 from .errors import StoreError  # noqa: F401 (raised here, re-exported)
 
-TABLES = ("summary", "trajectories", "msd", "bouts", "poincare", "series", "lyapunov_time", "ergodicity", "propagator", "ageing")
+TABLES = ("summary", "trajectories", "msd", "bouts", "poincare", "series", "lyapunov_time", "ergodicity", "propagator", "ageing",
+          "swim")
 RUN_ID = re.compile(r"^\d{8}-\d{6}-[0-9a-f]{6}$")
 NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
 

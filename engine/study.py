@@ -36,9 +36,22 @@ class StudySection(_Strict):
 
 
 class ModelSection(_Strict):
+    quiet_defaults: ClassVar[tuple[str, ...]] = ("geometry", "radius")
     masses: list[float] = Field(default=[1.0, 1.0, 1.0], min_length=3, max_length=3)
     stiffness: list[float] = Field(default=[1.0, 1.0, 1.0], min_length=3, max_length=3)
     rest_lengths: list[float] = Field(default=[2.0, 2.0, 2.0], min_length=3, max_length=3)
+    geometry: Literal["plane", "sphere"] = Field(default="plane", description="the plane, or a sphere of radius "
+                                                 "`radius` (docs/physics.md, \"On a sphere\")")
+    radius: float | None = Field(default=None, gt=0, description="sphere: its radius R")
+
+    @model_validator(mode="after")
+    def _geometry(self):
+        _finite([self.radius])
+        if (self.geometry == "sphere") != (self.radius is not None):
+            raise ValueError("a sphere needs its radius (model.radius = R > 0), and only a sphere has one")
+        if self.geometry == "sphere" and min(self.rest_lengths) <= 0:
+            raise ValueError("the spherical model needs rest lengths > 0")
+        return self
 
     @field_validator("masses", "stiffness")
     @classmethod
@@ -277,6 +290,36 @@ class Study(_Strict):
                             "systematic_scales": list(analysis.SYSTEMATIC_SCALES)},
                 "flags": {"energy_error": ENERGY_LIMIT, "momentum_drift": MOMENTUM_LIMIT}}
 
+    SPHERE_FAMILIES: ClassVar[tuple[str, ...]] = ("normal_modes", "microcanonical")
+    """The initial-condition families of the spherical model: the paper's modes carried onto the sphere
+    (engine.sphere.normal_modes) and the exact measure at J = 0 (engine.sphere_microcanonical)."""
+
+    def _check_sphere(self, axes: dict) -> None:
+        """What the spherical model does not run (ValueError, naming the key)."""
+        from .integration import SPHERE_INTEGRATORS
+        from .observables.swim import PLANAR_ONLY
+
+        ini = self.initial
+        if ini.family not in self.SPHERE_FAMILIES:
+            raise ValueError(f"initial.family = {ini.family!r} is planar; on a sphere: {', '.join(self.SPHERE_FAMILIES)}")
+        if ini.family == "normal_modes" and "energy" in axes:
+            raise ValueError("on a sphere the normal modes are not rescaled to an energy; draw states at energies "
+                             "with family = \"microcanonical\"")
+        if self.turns:
+            raise ValueError("angular_momentum: the spherical model runs at zero total angular momentum J = 0")
+        if self.integrate.integrator not in SPHERE_INTEGRATORS:
+            raise ValueError(f"integrate.integrator = {self.integrate.integrator!r} has no constrained form on the "
+                             f"sphere; use {' or '.join(SPHERE_INTEGRATORS)} (RATTLE)")
+        planar = [name for name in PLANAR_ONLY if getattr(self.observe, name) is not None]
+        if planar:
+            raise ValueError(f"observe.{planar[0]} belongs to the planar model; on a sphere: msd, multitau, bouts, "
+                             "ergodicity (of the orientation) and swim")
+
+    @property
+    def radius(self) -> float | None:
+        """The sphere's radius R, None in the plane."""
+        return self.model.radius
+
     def params(self):
         from .model import Parameters
 
@@ -324,6 +367,11 @@ class Study(_Strict):
             raise ValueError("grid axes J1_over_J2 and psi1 belong to the section family")
         if ini.angular_momentum != 0 and "angular_momentum" in axes:
             raise ValueError("angular_momentum is set both as a number and as a grid axis; give one")
+        if self.model.geometry == "sphere":
+            self._check_sphere(axes)
+        elif self.observe.swim is not None:
+            raise ValueError("observe.swim measures the swim on a sphere (model.geometry = \"sphere\"); in the plane "
+                             "the centre of mass stays at rest")
         if self.turns and ini.family in ("energy_shell", "section"):
             raise ValueError(f"angular_momentum is not available for the {ini.family} family; use microcanonical "
                              "(the exact measure at fixed E and L), normal_modes or shape_modes")

@@ -22,7 +22,8 @@ from .results import EnsembleResult
 class Tables:
     """summary (one row per group), trajectories (one per trajectory), msd (group x lag, both estimators
     when both ran), bouts (group x bin), series (long format: trajectory, time, theta) and poincare
-    (crossings with Birkhoff coordinates; ``poincare_dropped`` counts those that did not fit)."""
+    (crossings with Birkhoff coordinates; ``poincare_dropped`` counts those that did not fit); on the
+    sphere, swim (group x lag: the swimmer's arc-displacement moments, engine.observables.swim)."""
 
     summary: pd.DataFrame
     trajectories: pd.DataFrame
@@ -31,17 +32,15 @@ class Tables:
     series: pd.DataFrame = field(default_factory=pd.DataFrame)
     poincare: pd.DataFrame = field(default_factory=pd.DataFrame)
     poincare_dropped: int = 0
+    swim: pd.DataFrame = field(default_factory=pd.DataFrame)
     warnings: list[str] = field(default_factory=list)
     """Statistics that could not be computed, and why (their columns are NaN)."""
 
 
 def trajectories_table(res: EnsembleResult, group: np.ndarray, replica: np.ndarray, energy: np.ndarray,
                        readouts) -> pd.DataFrame:
-    df = pd.DataFrame({
-        "group": group, "replica": replica, "energy": energy, "energy_error_max": res.energy_error_max,
-        "angular_momentum_max": res.angular_momentum_max, "linear_momentum_max": res.linear_momentum_max,
-        "theta_final": res.theta, "status": res.status,
-    })
+    df = pd.DataFrame({"group": group, "replica": replica, "energy": energy, **res.diagnostics(),
+                       "theta_final": res.theta, "status": res.status})
     for r in readouts:
         for name, values in r.trajectory_columns().items():
             df[name] = values
@@ -100,7 +99,7 @@ class GroupStatistics:
 
     def tables(self) -> Tables:
         return Tables(summary=self.summary, trajectories=self.trajectories, msd=self.table("msd"),
-                      bouts=self.table("bouts"), warnings=self.warnings)
+                      bouts=self.table("bouts"), swim=self.table("swim"), warnings=self.warnings)
 
 
 def group_tables(res: EnsembleResult, acc: np.ndarray, observers: Observers, group: np.ndarray,

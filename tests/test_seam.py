@@ -188,7 +188,7 @@ def test_unknown_or_mistyped_observables_are_refused():
 
 # ----------------------------------------------------------------------------- layering
 
-DEVICE_SIDE = {"kernels", "ensemble", "backend", "runner", "executors", "api", "replay", "cli", "calibration", "service"}
+DEVICE_SIDE = {"kernels", "ensemble", "sphere_ensemble", "backend", "runner", "executors", "api", "replay", "cli", "calibration", "service"}
 """engine's modules that drive Taichi (or import those that do); every other file of engine/, and every
 file of reproduction/ and dashboard/, is the analysis layer."""
 

@@ -14,6 +14,8 @@ observable     records                                                     store
                rotation and drift rates
 ``ergodicity`` each trajectory's TAMSD and displacement from the start:    ergodicity, summary,
                EAMSD, TAMSD/EAMSD, EB, kurtosis, alpha_ta                  trajectories
+``swim``       on the sphere: the swimmer's geodesic displacement moments;  swim, summary
+               swim_alpha, swim_D, the swimming speed
 =============  ==========================================================  ==================
 
 >>> from engine import observables as ob
@@ -41,10 +43,11 @@ from .lyapunov import LyapunovConfig
 from .poincare import PoincareConfig
 from .rotation import RotationConfig
 from .ergodicity import ErgodicityConfig
+from .swim import SwimConfig
 from .moments import DEFAULT_MOMENTS, Moments, moment_column
 
 __all__ = ["REGISTRY", "Observable", "Readout", "ObserveConfig", "Observers", "MSDConfig", "MultiTauConfig",
-           "BoutsConfig", "SeriesConfig", "LyapunovConfig", "PoincareConfig", "RotationConfig", "ErgodicityConfig", "DEFAULT_MOMENTS",
+           "BoutsConfig", "SeriesConfig", "LyapunovConfig", "PoincareConfig", "RotationConfig", "ErgodicityConfig", "SwimConfig", "DEFAULT_MOMENTS",
            "Moments", "moment_column", "assign_offsets", "whole_samples"]
 
 
