@@ -1210,3 +1210,74 @@ def drift_figure(quality: pd.DataFrame) -> go.Figure:
     fig.update_layout(xaxis_title=label("energy"), yaxis_title="largest drift in the group [model units]",
                       yaxis_type="log", template=TEMPLATE)
     return fig
+
+
+def _radius_name(radius: float) -> str:
+    return "plane" if not np.isfinite(radius) else f"R = {radius:g}"
+
+
+def swim_alpha_figure(swim: pd.DataFrame, orientation: pd.DataFrame | None = None) -> go.Figure:
+    """The swim's exponent against energy on spheres of several radii (engine.pooling rows with a
+    ``radius`` column: alpha, its 95% interval widened by alpha_sys), solid; the orientation's alpha at the
+    same radii (and the plane's, radius inf) dotted, on the same axis; 2 (ballistic), 1 (diffusive) and 0
+    (no net swim) marked."""
+    if swim.empty:
+        return empty_figure("no swim on a sphere in the selected runs")
+    fig = go.Figure()
+    parts = [(swim, "swim", "solid", "circle")] + ([(orientation, "orientation", "dot", "x")]
+                                                    if orientation is not None and not orientation.empty else [])
+    for table, what, dash, marker in parts:
+        for k, (radius, g) in enumerate(sorted(table.groupby("radius"), key=lambda kv: kv[0])):
+            g = g.sort_values("energy")
+            sys = g.alpha_sys.fillna(0).to_numpy()
+            colour = LINE_COLOURS[k % len(LINE_COLOURS)] if np.isfinite(radius) else "black"
+            fig.add_trace(go.Scatter(
+                x=g.energy, y=g.alpha, mode="lines+markers", name=f"{what}, {_radius_name(radius)}",
+                line=dict(dash=dash, color=colour), marker=dict(symbol=marker, color=colour),
+                error_y=dict(type="data", symmetric=False, array=g.alpha_hi - g.alpha + sys,
+                             arrayminus=g.alpha - g.alpha_lo + sys, color=colour, thickness=1),
+                hovertemplate=f"{what}, {_radius_name(radius)}: E = %{{x:.3g}}, α = %{{y:.3g}}<extra></extra>"))
+    for y in (2, 1, 0):
+        fig.add_hline(y=y, line_dash="dash", line_color="lightgray")
+    fig.update_layout(xaxis_title=label("energy"), yaxis_title="α (swim: solid; orientation: dotted)",
+                      template=TEMPLATE)
+    return fig
+
+
+def swim_scaling_figure(swim: pd.DataFrame, stroke_energy: float, chaotic_from: float) -> go.Figure:
+    """Log-log against L / R (rest length 2 over the radius): D_window of the swim at every energy from
+    ``chaotic_from`` (left panel, with the slope-4 line of random strokes) and the rms displacement at the
+    fit window's first lag at ``stroke_energy`` (right, with the slope-2 line of the first-order theory);
+    95% bootstrap intervals over the states."""
+    if swim.empty:
+        return empty_figure("no swim on a sphere in the selected runs")
+    fig = make_subplots(rows=1, cols=2, subplot_titles=(f"D_window, E ≥ {chaotic_from:g}",
+                                                        f"rms stroke displacement, E = {stroke_energy:g}"))
+    x_all = 2.0 / swim.radius.to_numpy(float)
+    for k, (e, g) in enumerate(swim[swim.energy >= chaotic_from - 1e-9].groupby("energy")):
+        g = g.sort_values("radius")
+        colour = LINE_COLOURS[k % len(LINE_COLOURS)]
+        fig.add_trace(go.Scatter(x=2.0 / g.radius, y=g.D_window, mode="markers+lines", name=f"E = {e:g}",
+                                 marker=dict(color=colour), line=dict(color=colour),
+                                 error_y=dict(type="data", symmetric=False, array=g.D_window_hi - g.D_window,
+                                              arrayminus=g.D_window - g.D_window_lo)), row=1, col=1)
+    stroke = swim[np.isclose(swim.energy, stroke_energy)].sort_values("radius")
+    if not stroke.empty:
+        rms, lo, hi = (np.sqrt(stroke[c].clip(lower=0)) for c in ("msd_first", "msd_first_lo", "msd_first_hi"))
+        fig.add_trace(go.Scatter(x=2.0 / stroke.radius, y=rms, mode="markers+lines", name=f"strokes, E = {stroke_energy:g}",
+                                 marker=dict(color="black"), line=dict(color="black"),
+                                 error_y=dict(type="data", symmetric=False, array=hi - rms, arrayminus=rms - lo)),
+                      row=1, col=2)
+    x = np.geomspace(x_all.min(), x_all.max(), 10)
+    chaotic = swim[swim.energy >= chaotic_from - 1e-9]
+    for col, slope, table, value in ((1, 4, chaotic, "D_window"), (2, 2, stroke, "msd_first")):
+        if table.empty:
+            continue
+        y0 = table[value].to_numpy(float) if value == "D_window" else np.sqrt(table[value].to_numpy(float))
+        anchor = np.exp(np.mean(np.log(y0) - slope * np.log(2.0 / table.radius.to_numpy(float))))
+        fig.add_trace(go.Scatter(x=x, y=anchor * x**slope, mode="lines", line=dict(dash="dash", color="gray"),
+                                 name=f"slope {slope}"), row=1, col=col)
+    fig.update_xaxes(type="log", title_text="L / R")
+    fig.update_yaxes(type="log")
+    fig.update_layout(template=TEMPLATE)
+    return fig

@@ -73,13 +73,15 @@ class SphereEnsemble(DeviceEnsemble):
         planar = [c.name for c in observe if c.name in PLANAR_ONLY]
         if planar:
             raise ValueError(f"observe.{planar[0]} belongs to the planar model; on the sphere: msd, multitau, "
-                             "bouts, ergodicity (of the orientation) and swim")
+                             "bouts, ergodicity (of the orientation), series and swim")
         self.integration, self.radius, self.params = integration, float(radius), params
         self.arch = backend.ensure(integration.arch, integration.precision, threads)
         import taichi as ti
 
         self.dt, self.sample_stride, self.diag_every = integration.dt, integration.sample_stride, int(diag_every)
         self.observers: Observers = observe.build(self.sample_dt, params)
+        if self.observers["series"] is not None:  # the nine position components of the sphere
+            self.observers.kernels["series"] = self.observers["series"].on_sphere()
         lanes = int(lanes) if lanes is not None else default_lanes(self.arch)
         kernels = assign_offsets(self.observers.all(), lanes)
         self.n = x.shape[0]
@@ -114,7 +116,7 @@ class SphereEnsemble(DeviceEnsemble):
                                                          block_dim)
         initialise(self._state, self._diag, self._prm)
         spread = spread_factor(self.n_iter, ti.lang.impl.current_cfg().cpu_max_num_threads, self.arch)
-        self.drains = {}
+        self.drains = {name: k.drain(self) for name, k in self.observers.kernels.items() if k.needs_drain}
 
         def launch(n_blocks: int, sample0: int) -> None:
             advance(self._state, self._theta, self._diag, self._status, self._acc, self._prm, n_blocks,

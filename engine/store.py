@@ -276,7 +276,13 @@ class Manifest(BaseModel):
         """The run's engine.model.Parameters (the paper's if the manifest records no [model])."""
         from .model import Parameters
 
-        return Parameters(**self.model) if self.model else Parameters()
+        springs = {k: v for k, v in self.model.items() if k in ("masses", "stiffness", "rest_lengths")}
+        return Parameters(**springs)
+
+    @property
+    def radius(self) -> float | None:
+        """The sphere's radius of a run of the spherical model, None in the plane."""
+        return self.model.get("radius")
 
     def to_json(self) -> dict:
         return self.model_dump(mode="json", exclude_none=True)

@@ -313,7 +313,7 @@ class Study(_Strict):
         planar = [name for name in PLANAR_ONLY if getattr(self.observe, name) is not None]
         if planar:
             raise ValueError(f"observe.{planar[0]} belongs to the planar model; on a sphere: msd, multitau, bouts, "
-                             "ergodicity (of the orientation) and swim")
+                             "ergodicity (of the orientation), series and swim")
 
     @property
     def radius(self) -> float | None:

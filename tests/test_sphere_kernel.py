@@ -158,3 +158,17 @@ def test_refusals_name_what_to_do():
     q, u = initial.normal_modes(PRM, AMPLITUDES, PHASES)
     with pytest.raises(ValueError, match="swim on a sphere"):
         Ensemble(PRM, q, u, dt=0.01, observe=ob.ObserveConfig(swim=ob.SwimConfig()))
+
+
+def test_the_series_keeps_the_orientation_and_nine_positions():
+    """On the sphere a kept series holds theta and x1, y1, z1, ..., z3: its last point is the final state."""
+    x, v = states()
+    cfg = ob.ObserveConfig(msd=None, series=ob.SeriesConfig(stride=1.0, capacity=16))
+    ens = SphereEnsemble(PRM, x, v, radius=R, dt=0.01, observe=cfg)
+    ens.advance(5000)
+    points, r = ens.points("series"), ens.result()
+    assert points.shape == (3, 50, 10)
+    assert np.array_equal(points[:, -1, 0], r.theta)
+    assert np.array_equal(points[:, -1, 1:].reshape(3, 3, 3), r.x)
+    table = ob.SeriesConfig(stride=1.0).table(points, ens.sample_dt, np.arange(3), np.zeros(3, int))
+    assert list(table.columns[-9:]) == ["x1", "y1", "z1", "x2", "y2", "z2", "x3", "y3", "z3"]

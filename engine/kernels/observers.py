@@ -553,27 +553,32 @@ class Lyapunov(Observer):
 
 @ti.data_oriented
 class Series(Observer):
-    """A strobed series: every ``stride`` samples theta1 and the six position components
-    (x1, y1, x2, y2, x3, y3) are appended to a per-trajectory buffer of ``capacity`` points; the host
-    drains it after each launch (:class:`SeriesDrain`; launches are limited so it never overflows) and
-    keeps at most ``max_points`` of them (None: all).  Columns: fill count, then capacity x 7 values."""
+    """A strobed series: every ``stride`` samples theta1 and the ``rows`` position components (the
+    plane's six, x1, y1, x2, y2, x3, y3; the sphere's nine, :meth:`on_sphere`) are appended to a
+    per-trajectory buffer of ``capacity`` points; the host drains it after each launch
+    (:class:`SeriesDrain`; launches are limited so it never overflows) and keeps at most ``max_points``
+    of them (None: all).  Columns: fill count, then capacity x (1 + rows) values."""
 
     needs_drain = True
-    width = 7
 
-    def __init__(self, stride: int, capacity: int, max_points: int | None = None):
+    def __init__(self, stride: int, capacity: int, max_points: int | None = None, rows: int = 6):
         if stride < 1 or capacity < 1:
             raise ValueError(f"series stride and capacity must be >= 1; got {stride}, {capacity}")
-        self.stride, self.capacity = int(stride), int(capacity)
+        self.stride, self.capacity, self.rows = int(stride), int(capacity), int(rows)
         self.max_points = None if max_points is None else int(max_points)
+        self.width = 1 + self.rows
         self.n_columns = 1 + self.width * self.capacity
+
+    def on_sphere(self) -> "Series":
+        """The same series of the spherical kernel's nine position components."""
+        return Series(self.stride, self.capacity, self.max_points, rows=9)
 
     def drain(self, ensemble) -> "SeriesDrain":
         return SeriesDrain(self, ensemble)
 
     @property
     def key(self):
-        return ("series", self.stride, self.capacity, self.offset)
+        return ("series", self.stride, self.capacity, self.rows, self.offset)
 
     def initial_columns(self, start):
         return {}
@@ -586,15 +591,15 @@ class Series(Observer):
                 if n < self.capacity:
                     col = self.offset + 1 + self.width * n
                     acc[it, col, l] = th[l]
-                    for r in ti.static(range(6)):
+                    for r in ti.static(range(self.rows)):
                         acc[it, col + 1 + r, l] = ti.cast(q[r, l], ti.f64)
                     acc[it, self.offset, l] = n + 1.0
 
 
 class SeriesDrain(Drain):
     """The kept series on the host: after each launch the filled part of every trajectory's buffer is
-    read back and its count reset; points past ``max_points`` are not kept.  ``points()``: (N, points, 7),
-    theta1 then x1, y1, x2, y2, x3, y3; the drained parts are joined once, in place."""
+    read back and its count reset; points past ``max_points`` are not kept.  ``points()``: (N, points,
+    1 + rows), theta1 then the positions; the drained parts are joined once, in place."""
 
     def __init__(self, kernel: Series, ensemble):
         self.kernel, self.ensemble, self.parts = kernel, ensemble, []

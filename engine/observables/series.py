@@ -1,6 +1,7 @@
 """A strobed series of theta1 and the six position components, kept for chosen trajectories.
 
-Every ``stride`` (time) the kernel appends theta1, x1, y1, x2, y2, x3, y3 to a per-trajectory buffer
+Every ``stride`` (time) the kernel appends theta1, x1, y1, x2, y2, x3, y3 (on the sphere theta, the
+orientation, and x1, y1, z1, ..., z3) to a per-trajectory buffer
 of ``capacity`` points, which the host drains after each launch (engine.ensemble keeps launches short
 enough that it never overflows).  A study keeps the series of the first ``replicas`` replicas (default
 replica 0 alone) of its first ``groups`` groups, up to time ``until`` (None: the whole run); the
@@ -18,8 +19,10 @@ from pydantic import Field
 from .base import Observable, Readout, whole_samples
 
 POSITIONS = ("x1", "y1", "x2", "y2", "x3", "y3")
+SPHERE_POSITIONS = ("x1", "y1", "z1", "x2", "y2", "z2", "x3", "y3", "z3")
+"""The position columns of a series on the sphere (engine.kernels.observers.Series.on_sphere)."""
 WIDTH = 1 + len(POSITIONS)
-"""Values per point: theta1, then the positions."""
+"""Values per point: theta1, then the positions (the plane's; 1 + 9 on the sphere)."""
 
 
 class SeriesConfig(Observable):
@@ -48,7 +51,7 @@ class SeriesConfig(Observable):
 
     def point_bytes(self, duration: float) -> int:
         """Host bytes per kept trajectory over a run of ``duration``: host copy, checkpoint and table."""
-        return int(min(duration, self.until or np.inf) / self.stride) * WIDTH * 8 * 3
+        return int(min(duration, self.until or np.inf) / self.stride) * (1 + len(SPHERE_POSITIONS)) * 8 * 3
 
     def drained_table(self, parts, run, params, sample_dt: float) -> pd.DataFrame | None:
         """The series table of a run from what each chunk drained: ``parts`` [(the chunk's run trajectory
@@ -62,8 +65,9 @@ class SeriesConfig(Observable):
         return None if series is None else self.table(series, sample_dt, run.group, run.replica)
 
     def table(self, series: np.ndarray, sample_dt: float, group: np.ndarray, replica: np.ndarray) -> pd.DataFrame:
-        """The long-format table of ``series`` (N, points, 7): trajectory, group, replica, time, theta and
-        the positions; trajectories that kept none (all NaN) are left out."""
+        """The long-format table of ``series`` (N, points, 7; on the sphere 10): trajectory, group, replica,
+        time, theta and the positions (POSITIONS, or SPHERE_POSITIONS); trajectories that kept none (all
+        NaN) are left out."""
         if not series.size:
             return pd.DataFrame()
         keep = ~np.isnan(series[:, :, 0]).all(axis=1)
@@ -73,6 +77,6 @@ class SeriesConfig(Observable):
         df = pd.DataFrame({"trajectory": np.repeat(idx, m), "group": np.repeat(group[idx], m),
                            "replica": np.repeat(replica[idx], m), "time": np.tile(np.arange(1, m + 1) * step, n),
                            "theta": values[:, :, 0].reshape(-1)})
-        for j, name in enumerate(POSITIONS):
+        for j, name in enumerate(POSITIONS if values.shape[2] == WIDTH else SPHERE_POSITIONS):
             df[name] = values[:, :, 1 + j].reshape(-1)
         return df

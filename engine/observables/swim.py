@@ -38,9 +38,9 @@ SATURATION = (math.pi**2 - 4) / 2
 """<psi^2> of a position uniform on the sphere (rad^2): where the swim MSD saturates."""
 SATURATION_LIMIT = 0.1
 """The share of the saturation the fit window's longest lag may reach before the read-back warns."""
-PLANAR_ONLY = ("lyapunov", "poincare", "series", "rotation")
-"""Observables of the planar model the spherical kernel does not carry (a shadow, a section, planar
-positions, a rigid rotation by L)."""
+PLANAR_ONLY = ("lyapunov", "poincare", "rotation")
+"""Observables of the planar model the spherical kernel does not carry (a shadow, a section, a rigid
+rotation by L)."""
 
 
 class SwimConfig(MSDConfig):

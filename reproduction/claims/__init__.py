@@ -14,10 +14,10 @@ Adding a claim: a module here (its studies, constants, features, ``claims``, ``f
 
 Sources of the claims: main text (regimes, D slope, alpha = 3 - nu, Fig. 2 spectra, eq. constVel),
 SI "Calculating the MSD" (alpha = 1.85), SI "Poincare sections" (fixed points), SI Methods (robustness);
-beyond the paper: angular momentum L != 0 (angular_momentum).
+beyond the paper: angular momentum L != 0 (angular_momentum), the swim on a sphere (sphere).
 """
 from .base import AGREES, DISAGREES, NO_DATA, REGISTRY, Claim, Home, Run, Runs, register  # noqa: F401
 
 from . import (alpha_energy, msd_example, levy, fig2, low_energy, poincare, robustness,  # noqa: F401,E402
                unequal_masses, segment_scan, zero_rest_length, reflections, reflection_strobe, high_energy, atlas,
-               angular_momentum)
+               angular_momentum, sphere)
