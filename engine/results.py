@@ -278,11 +278,14 @@ class Checkpoint:
             raise DamagedCheckpoint(f"{path}: damaged checkpoint (its checksum does not match its contents)")
         return ckpt
 
-    def check_shape(self, n_trajectories: int, n_acc: int, max_samples: int, path="checkpoint") -> None:
+    def check_shape(self, n_trajectories: int, n_acc: int, max_samples: int, path="checkpoint",
+                    sphere: bool = False) -> None:
         """DamagedCheckpoint unless the arrays hold ``n_trajectories`` in one lane layout with ``n_acc``
-        accumulator columns, at no more than ``max_samples`` sample points."""
+        accumulator columns (and the state and diagnostics of the plane, or of the ``sphere``), at no more
+        than ``max_samples`` sample points."""
         n_iter, lanes = self.theta.shape if self.theta.ndim == 2 else (0, 0)
-        want = {"state": (n_iter, STATE_COLUMNS, lanes), "theta": (n_iter, lanes), "diag": (n_iter, len(DIAG_COLUMNS), lanes),
+        rows, diag = (SPHERE_STATE_COLUMNS, SPHERE_DIAG_COLUMNS) if sphere else (STATE_COLUMNS, DIAG_COLUMNS)
+        want = {"state": (n_iter, rows, lanes), "theta": (n_iter, lanes), "diag": (n_iter, len(diag), lanes),
                 "status": (n_iter, lanes), "acc": (n_iter, n_acc, lanes)}
         bad = [f"{k} {getattr(self, k).shape} (expected {v})" for k, v in want.items() if getattr(self, k).shape != v]
         if lanes == 0 or not (n_iter - 1) * lanes < n_trajectories <= n_iter * lanes:

@@ -319,8 +319,9 @@ def _load_checkpoint(path: Path, spec: ChunkSpec, fingerprint: str | None, targe
         return None
     try:
         ckpt = Checkpoint.load(f, checkpoint_owner(fingerprint, spec.index))
-        ckpt.check_shape(len(spec.trajectories), spec.observe.build(spec.integration.sample_dt,
-                                                                    Parameters(*spec.params)).n_columns, target, f)
+        sphere = spec.radius is not None
+        ckpt.check_shape(len(spec.trajectories), spec.observe.build(spec.integration.sample_dt, Parameters(*spec.params),
+                                                                    sphere).n_columns, target, f, sphere)
         return ckpt
     except DamagedCheckpoint as e:
         f.replace(f.with_suffix(".damaged"))
@@ -413,7 +414,7 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
     run_observers = cfg.standard().build(it.sample_dt, params)  # the accumulator layout of the statistics
     arrays, drained, dropped = None, {}, {}
     for spec in prep.chunks:
-        columns = spec.observe.build(it.sample_dt, params).standard_columns()
+        columns = spec.observe.build(it.sample_dt, params, spec.radius is not None).standard_columns()
         if arrays is None:  # the device state and this one copy: no checkpoint-sized copy in between
             arrays = RunArrays(prep.n_trajectories, run_observers.n_columns, study.radius)
         state = ckpts[spec.index]  # read at resume and not advanced since, or else the executor's

@@ -79,9 +79,7 @@ class SphereEnsemble(DeviceEnsemble):
         import taichi as ti
 
         self.dt, self.sample_stride, self.diag_every = integration.dt, integration.sample_stride, int(diag_every)
-        self.observers: Observers = observe.build(self.sample_dt, params)
-        if self.observers["series"] is not None:  # the nine position components of the sphere
-            self.observers.kernels["series"] = self.observers["series"].on_sphere()
+        self.observers: Observers = observe.build(self.sample_dt, params, sphere=True)
         lanes = int(lanes) if lanes is not None else default_lanes(self.arch)
         kernels = assign_offsets(self.observers.all(), lanes)
         self.n = x.shape[0]

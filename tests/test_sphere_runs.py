@@ -39,6 +39,10 @@ moments = [2.0]
 [observe.swim]
 segment = 200.0
 
+[observe.series]
+stride = 10.0
+groups = 2
+
 [run]
 chunk_size = 5
 n_boot = 20
@@ -80,18 +84,27 @@ def test_the_runner_stores_the_kernels_numbers(sphere_study, sphere_run):
     first = swim[swim.group == 0].msd.to_numpy()
     np.testing.assert_allclose(first, s2[prep.group == 0].mean(axis=0), rtol=1e-14)  # a mean: summed in another order
     assert {"swim_alpha", "swim_D", "swim_speed", "swim_saturation", "alpha"} <= set(summary.columns)
+    series = store.read_table("sphere_tiny", path.name, "series")  # the chunk with the series: its own layout
+    assert sorted(series.trajectory.unique()) == [0, 2] and {"z1", "z3"} <= set(series.columns)
+    last = series[series.trajectory == 2].iloc[-1]
+    assert np.array_equal(last[["x1", "y1", "z1", "x2", "y2", "z2", "x3", "y3", "z3"]].to_numpy(float),
+                          res.x[2].reshape(-1))
     assert np.isfinite(summary.swim_alpha).all() and (summary.swim_saturation < 0.1).all()
     manifest = store.manifest("sphere_tiny", path.name)
     assert manifest.status == "complete"
 
 
-def test_a_stopped_sphere_run_resumes_to_the_same_numbers(sphere_study, sphere_run, tmp_path):
+def test_a_stopped_sphere_run_resumes_to_the_same_numbers(sphere_study, sphere_run, tmp_path, capfd):
+    """The stopped run's checkpoint (the sphere's 18 state rows) is taken up, not recomputed, and the
+    resumed run ends with the uninterrupted run's tables."""
     ref_store, ref_path = sphere_run
     store = Store(tmp_path)
     with pytest.raises(runner.Interrupted):
         runner.run(sphere_study, store, progress=False, stop_after_slices=2)
+    assert any(tmp_path.rglob("chunk_*.npz"))
     path = runner.run(sphere_study, store, resume=True, progress=False)
-    for table in ("summary", "trajectories", "swim"):
+    assert "recomputed" not in capfd.readouterr().err
+    for table in ("summary", "trajectories", "swim", "series"):
         pd.testing.assert_frame_equal(store.read_table("sphere_tiny", path.name, table),
                                       ref_store.read_table("sphere_tiny", ref_path.name, table))
 

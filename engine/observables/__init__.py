@@ -98,9 +98,12 @@ class ObserveConfig:
         """Every observable's settings as a run uses them (:meth:`Observable.resolved`), by name."""
         return {cfg.name: cfg.resolved(sample_dt) for cfg in self}
 
-    def build(self, sample_dt: float, params) -> "Observers":
-        """The kernel parts for sample interval ``sample_dt`` (= dt * sample_stride), columns assigned."""
+    def build(self, sample_dt: float, params, sphere: bool = False) -> "Observers":
+        """The kernel parts for sample interval ``sample_dt`` (= dt * sample_stride), columns assigned; on
+        the ``sphere`` the series keeps the nine position components (its one layout difference)."""
         kernels = {c.name: c.build(sample_dt, params) for c in self}
+        if sphere and "series" in kernels:
+            kernels["series"] = kernels["series"].on_sphere()
         assign_offsets(kernels.values(), 1)
         return Observers(self, kernels, sample_dt)
 
