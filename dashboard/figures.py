@@ -1281,3 +1281,93 @@ def swim_scaling_figure(swim: pd.DataFrame, stroke_energy: float, chaotic_from: 
     fig.update_yaxes(type="log")
     fig.update_layout(template=TEMPLATE)
     return fig
+
+
+SPHERE_POSITIONS = ("x1", "y1", "z1", "x2", "y2", "z2", "x3", "y3", "z3")
+
+
+def on_sphere(series: pd.DataFrame) -> bool:
+    """Whether a kept series is of the spherical model (three components per mass)."""
+    return series is not None and "z1" in series
+
+
+def swimmer_path(series: pd.DataFrame, masses=(1.0, 1.0, 1.0)) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Times, the masses' positions (K, 3, 3) and the swimmer's position R n (K, 3) of one trajectory's
+    series on the sphere (n the normalised centre of mass with weights ``masses``), and the radius, |x1|
+    at the first point."""
+    one = series.sort_values("time")
+    x = one[list(SPHERE_POSITIONS)].to_numpy().reshape(-1, 3, 3)
+    radius = float(np.linalg.norm(x[0, 0]))
+    c = np.einsum("i,kij->kj", np.asarray(masses, float), x)
+    return one.time.to_numpy(), x, radius * c / np.linalg.norm(c, axis=1, keepdims=True), radius
+
+
+def swim_path_figure(series: pd.DataFrame, frames: int = 60, masses=(1.0, 1.0, 1.0)) -> go.Figure:
+    """The swimmer's path on its sphere (3-D): R n(t) coloured by time on a translucent sphere, the start
+    and the end marked and the triangle (masses and chords) drawn where it is; play animates the path
+    growing with the triangle carried along it, in ``frames`` steps."""
+    if not on_sphere(series) or series.empty:
+        return empty_figure("no positions on a sphere stored with this series")
+    t, x, path, radius = swimmer_path(series, masses)
+    phi, chi = np.meshgrid(np.linspace(0, 2 * np.pi, 37), np.linspace(0, np.pi, 19))
+    sphere = go.Surface(x=radius * np.sin(chi) * np.cos(phi), y=radius * np.sin(chi) * np.sin(phi),
+                        z=radius * np.cos(chi), opacity=0.15, showscale=False,
+                        colorscale=[[0, "lightgray"], [1, "lightgray"]], hoverinfo="skip", name="sphere")
+
+    def traces(k):
+        ring = np.vstack([x[k], x[k][:1]])
+        return [go.Scatter3d(x=path[: k + 1, 0], y=path[: k + 1, 1], z=path[: k + 1, 2], mode="lines",
+                             line=dict(width=4, color=t[: k + 1], colorscale="Viridis"), name="swimmer R n(t)"),
+                go.Scatter3d(x=ring[:, 0], y=ring[:, 1], z=ring[:, 2], mode="lines+markers",
+                             line=dict(color="#888", width=3), marker=dict(size=4, color=list(MASS_COLOURS) + [MASS_COLOURS[0]]),
+                             name=f"triangle at t = {t[k]:.6g}")]
+
+    marks = go.Scatter3d(x=path[[0, -1], 0], y=path[[0, -1], 1], z=path[[0, -1], 2], mode="markers+text",
+                         text=["start", "end"], marker=dict(size=5, color=["black", "red"]), name="start, end")
+    ks = np.unique(np.linspace(0, len(t) - 1, max(2, frames)).astype(int))
+    fig = go.Figure(data=[sphere, marks, *traces(len(t) - 1)],
+                    frames=[go.Frame(data=traces(k), traces=[2, 3], name=f"{t[k]:.6g}") for k in ks])
+    step = dict(mode="immediate", frame=dict(duration=0, redraw=True), transition=dict(duration=0))
+    fig.update_layout(
+        scene=dict(xaxis_title="x", yaxis_title="y", zaxis_title="z", aspectmode="cube"), template=TEMPLATE,
+        height=560, title=dict(text=f"the swimmer on the sphere of radius {radius:g}, t = 0 to {t[-1]:.6g}", x=0.5),
+        updatemenus=[dict(type="buttons", direction="left", x=0.0, y=1.08, showactive=False, buttons=[
+            dict(label="▶ play", method="animate", args=[None, dict(step, frame=dict(duration=80, redraw=True),
+                                                                     fromcurrent=True)]),
+            dict(label="❚❚ pause", method="animate", args=[[None], step])])],
+        sliders=[dict(active=len(ks) - 1, currentvalue=dict(prefix="t = "), steps=[
+            dict(label=f"{t[k]:.6g}", method="animate", args=[[f"{t[k]:.6g}"], step]) for k in ks])])
+    return fig
+
+
+def swim_displacement_figure(series: pd.DataFrame, masses=(1.0, 1.0, 1.0)) -> go.Figure:
+    """The swimmer's arc-length distance from its start, R psi(n(0), n(t)), against time (log-log: a
+    quiver stays flat, a random walk rises as t^(1/2), a steady swim as t)."""
+    if not on_sphere(series) or series.empty:
+        return empty_figure("no positions on a sphere stored with this series")
+    t, _, path, radius = swimmer_path(series, masses)
+    n = path / radius
+    arc = radius * np.arctan2(np.linalg.norm(np.cross(n[0], n), axis=1), n @ n[0])
+    fig = go.Figure(go.Scatter(x=t, y=arc, mode="lines", name="arc from the start"))
+    fig.add_hline(y=np.pi * radius, line_dash="dash", line_color="lightgray",
+                  annotation_text="π R: the antipode", annotation_position="bottom right")
+    fig.update_layout(xaxis_type="log", yaxis_type="log", xaxis_title="t", yaxis_title="arc from the start, R ψ",
+                      template=TEMPLATE, height=520)
+    return fig
+
+
+def swim_msd_figure(curves: pd.DataFrame, radius: float | None = None) -> go.Figure:
+    """<s^2>(t) of the swim, one curve per energy (``curves``: energy, lag, msd, the mean over the
+    states), log-log, with the saturation R^2 (pi^2 - 4) / 2 of a swimmer spread over the sphere."""
+    if curves is None or curves.empty:
+        return empty_figure("no swim table in the selected runs")
+    fig = go.Figure()
+    for k, (e, g) in enumerate(curves.groupby("energy")):
+        fig.add_trace(go.Scatter(x=g.lag, y=g.msd, mode="lines+markers", name=f"E = {e:g}",
+                                 line=dict(color=LINE_COLOURS[k % len(LINE_COLOURS)])))
+    if radius:
+        fig.add_hline(y=radius**2 * (np.pi**2 - 4) / 2, line_dash="dash", line_color="gray",
+                      annotation_text="saturation R²(π² − 4)/2")
+    fig.update_layout(xaxis_type="log", yaxis_type="log", xaxis_title="lag t", yaxis_title="<s²>(t), swim",
+                      template=TEMPLATE)
+    return fig

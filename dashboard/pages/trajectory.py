@@ -1,7 +1,9 @@
 """A single trajectory: theta(t), the power spectra of theta and of the angular velocity, the path on the
-shape sphere and the long-exposure image of the three masses (paper Fig. 2)."""
+shape sphere and the long-exposure image of the three masses (paper Fig. 2); for a run on a sphere, the
+swimmer's path on it (animated) and its distance from the start in their place."""
 import dash
 from dash import Input, Output, State, callback, dcc, html
+from dash.exceptions import PreventUpdate
 
 from dashboard import components, figures, state
 from dashboard.data import StoreError
@@ -16,6 +18,7 @@ def layout(run=None, group=None, **_):
     return html.Div([
         html.H2("Trajectory"),
         dcc.Store(id="tr-url", data={"run": run, "group": group}),
+        dcc.Store(id="tr-frames"),
         html.Div([dcc.Dropdown(id="tr-pick", placeholder="trajectory with a stored series", style={"width": "30em"}),
                   components.csv_button("tr", "Download this series (CSV)")], className="controls"),
         html.Div(id="tr-message"),
@@ -25,6 +28,24 @@ def layout(run=None, group=None, **_):
         html.Div([components.graph("tr-sphere", "shape_sphere", flex=1),
                   components.graph("tr-exposure", "long_exposure", flex=1)], style={"display": "flex"}),
     ])
+
+
+# Plotly drops a figure's frames when Dash redraws a 3-D graph it already drew (seen on the swimmer's path
+# after any other page was open first): once the graph is drawn, put back the frames it was sent, so that
+# play animates it.
+dash.clientside_callback(
+    """function(figure) {
+        if (!figure || !figure.frames || !figure.frames.length) return window.dash_clientside.no_update;
+        const restore = (tries) => {  // for 10 s, whenever the drawn graph has lost them
+            const gd = document.querySelector('#tr-sphere .js-plotly-plot');
+            if (gd && gd._fullLayout && gd._transitionData && !gd._transitionData._frames.length)
+                Plotly.addFrames(gd, figure.frames);
+            if (tries > 0) setTimeout(() => restore(tries - 1), 200);
+        };
+        restore(50);
+        return window.dash_clientside.no_update;
+    }""",
+    Output("tr-frames", "data"), Input("tr-sphere", "figure"))
 
 
 def _ref(url, refs):
@@ -64,6 +85,8 @@ def _one(url, refs, traj):
 @callback(*[Output(g, "figure") for g in GRAPHS], Output("tr-nyquist", "children"), Input("tr-pick", "value"),
           Input("tr-url", "data"), Input("selected-runs", "data"))
 def update(traj, url, refs):
+    if dash.ctx.triggered_id == "selected-runs" and url and url.get("run"):
+        raise PreventUpdate  # the URL names the run: a new selection changes nothing (and a redraw drops the frames)
     try:
         one, ref = _one(url, refs, traj)
     except StoreError as e:
@@ -73,8 +96,13 @@ def update(traj, url, refs):
         msg = figures.empty_figure("no theta series stored for this run")
         return msg, msg, msg, msg, ""
     small = decimate(one)
-    figs = (figures.theta_figure(small), figures.spectrum_figure(one),
-            figures.shape_sphere_figure(small, state.data().params(ref)), figures.long_exposure_figure(small))
+    params = state.data().params(ref)
+    if figures.on_sphere(one):
+        pictures = (figures.swim_path_figure(small, masses=params.masses),
+                    figures.swim_displacement_figure(one, masses=params.masses))
+    else:
+        pictures = (figures.shape_sphere_figure(small, params), figures.long_exposure_figure(small))
+    figs = (figures.theta_figure(small), figures.spectrum_figure(one), *pictures)
     return (*(state.hold(f, [ref], traj) for f in figs), figures.nyquist_warning(one) or "")
 
 
