@@ -1,13 +1,16 @@
 #!/usr/bin/env bash
-# GPU check, under 5 minutes on one NVIDIA H100: correctness against the CPU on 1e3 trajectories, then
-# throughput at 1e6 trajectories in f64 and f32 (symplectic Euler, MSD and moments on), and the JAX peer
+# GPU check, under 5 minutes on one NVIDIA H100: correctness against the CPU on 1e3 trajectories (the
+# planar kernel and the sphere's), then throughput at 1e6 trajectories in f64 and f32 (symplectic Euler,
+# MSD and moments on; the spherical kernel with the swim), and the JAX peer
 # (benchmarks/peers.py) on the same GPU where a CUDA-enabled jaxlib is installed.
 # Usage: bash benchmarks/gpu_check.sh [cuda|vulkan]   (vulkan runs the correctness part on Mesa lavapipe)
 set -euo pipefail
 ARCH=${1:-cuda}
 PY=${PYTHON:-python}
-for prec in f64 f32; do
-  $PY -m benchmarks.gpucheck --arch "$ARCH" --precision "$prec" --n 1000 --duration 20
+for model in plane sphere; do
+  for prec in f64 f32; do
+    $PY -m benchmarks.gpucheck --arch "$ARCH" --precision "$prec" --n 1000 --duration 20 --model "$model"
+  done
 done
 if [ "$ARCH" = "cuda" ]; then
   $PY - <<'PY'
@@ -23,6 +26,18 @@ for prec in ("f64", "f32"):
         t = time.perf_counter(); ens.advance(10_000); ens.result(); el = time.perf_counter() - t
         print(json.dumps({"arch": "cuda", "precision": prec, "observers": name, "N": 1_000_000,
                           "steps_per_s": 1e6 * 10_000 / el}))
+# the spherical kernel (RATTLE, swim observable on) at 1e6 microcanonical states at J = 0, R = 5
+from engine import sphere_microcanonical
+from engine.sphere_ensemble import SphereEnsemble
+x, u = sphere_microcanonical.sample(prm, 1.0, 1_000_000, 5.0, seed=1)
+for prec in ("f64", "f32"):
+    ens = SphereEnsemble(prm, x, u, radius=5.0, dt=0.01, arch="cuda", precision=prec,
+                         observe=ob.ObserveConfig(msd=ob.MSDConfig(moments=(2.0,)), swim=ob.SwimConfig()))
+    ens.advance(100)
+    ens.result()
+    t = time.perf_counter(); ens.advance(10_000); ens.result(); el = time.perf_counter() - t
+    print(json.dumps({"arch": "cuda", "model": "sphere", "precision": prec, "observers": "msd q=2 + swim",
+                      "N": 1_000_000, "steps_per_s": 1e6 * 10_000 / el}))
 PY
   # the JAX peer on the same GPU, where a CUDA-enabled jaxlib is installed (pip install .[gpu])
   $PY - <<'PY'

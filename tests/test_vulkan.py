@@ -30,8 +30,10 @@ def vulkan():
 
 @pytest.mark.vulkan
 @pytest.mark.parametrize("precision", ["f64", "f32"])
-def test_vulkan_matches_cpu(vulkan, precision):
+@pytest.mark.parametrize("model", ["plane", "sphere"])
+def test_vulkan_matches_cpu(vulkan, precision, model):
+    """The planar kernel and the sphere's (RATTLE) on the GPU code path, against the CPU."""
     out = subprocess.run([sys.executable, "-m", "benchmarks.gpucheck", "--arch", "vulkan", "--precision", precision,
-                          "--n", "64", "--duration", "20"], capture_output=True, text=True, timeout=600)
+                          "--n", "64", "--duration", "20", "--model", model], capture_output=True, text=True, timeout=600)
     report = json.loads(out.stdout.strip().splitlines()[-1])
     assert out.returncode == 0 and report["ok"], report
