@@ -111,12 +111,11 @@ def make_sphere_model(real):
 
 
 def make_rattle(acceleration):
-    """``step(h, inv_h, q, v, a, l, p)``: one RATTLE step of size h (and its reciprocal, formed once per
-    sub-step outside the lane loop: one division fewer per mass) on lane l of the local (9, lanes) arrays
+    """``step(h, q, v, a, l, p)``: one RATTLE step of size h on lane l of the local (9, lanes) arrays
     (positions, velocities, cached acceleration), in place (module docstring)."""
 
     @ti.func
-    def step(h, inv_h, q: ti.template(), v: ti.template(), a: ti.template(), l, p):
+    def step(h, q: ti.template(), v: ti.template(), a: ti.template(), l, p):
         x = column(q, l)
         kick = column(v, l) + 0.5 * h * column(a, l)
         d = h * kick
@@ -129,7 +128,7 @@ def make_rattle(acceleration):
             k = (xx - r2) + 2.0 * xd + dd
             c = -k / (b + ti.sqrt(b * b - xx * k))
             for r in ti.static(range(3)):
-                kick[3 * m + r] += (c * inv_h) * x[3 * m + r]
+                kick[3 * m + r] += (c / h) * x[3 * m + r]
         xn = x + h * kick
         an = acceleration(xn, p)
         u = kick + 0.5 * h * an
@@ -266,9 +265,8 @@ def build_sphere_kernels(lanes: int, integrator: str, precision: str, observers:
                     for _ in range(stride):
                         for j in ti.static(range(len(coefficients))):
                             h = ti.cast(coefficients[j], real) * dt
-                            inv_h = 1.0 / h
                             for l in range(lanes):
-                                step(h, inv_h, q, v, a, l, p)
+                                step(h, q, v, a, l, p)
                     k = sample0 + b + 1
                     for l in range(lanes):
                         n, e = swimmer(column(q, l), p)
