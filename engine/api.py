@@ -84,6 +84,12 @@ def simulate(q, v, *, dt: float, duration: float, integrator: str = "euler", pre
     return ens.result()
 
 
+def _labels(n: int, group, replica) -> tuple[np.ndarray, np.ndarray]:
+    """The group and replica of n trajectories: as given, or one group of one replica each."""
+    return (np.arange(n) if group is None else np.asarray(group),
+            np.zeros(n, int) if replica is None else np.asarray(replica))
+
+
 def measure_sphere(x, v, *, radius: float, group=None, replica=None, dt: float, duration: float,
                    observe: ObserveConfig | None = None, fit: FitConfig = FitConfig(), integrator: str = "verlet",
                    precision: str = "f64", arch: str = "cpu", params: Parameters | None = None,
@@ -102,9 +108,7 @@ def measure_sphere(x, v, *, radius: float, group=None, replica=None, dt: float, 
     n_steps = steps_for(duration, integration)
     observe.check_run(duration, integration.sample_dt)
     x, v = np.asarray(x, float), np.asarray(v, float)
-    n = x.shape[0]
-    group = np.arange(n) if group is None else np.asarray(group)
-    replica = np.zeros(n, int) if replica is None else np.asarray(replica)
+    group, replica = _labels(x.shape[0], group, replica)
     ens = SphereEnsemble(params, x, v, radius=radius, integration=integration, lanes=lanes, observe=observe)
     _integrate(ens, n_steps, slice_steps, progress)
     return group_tables(ens.result(), ens.accumulators(), ens.observers, group, replica,
@@ -128,9 +132,7 @@ def measure(q, v, *, group=None, replica=None, dt: float, duration: float,
     n_steps = steps_for(duration, integration)
     observe.check_run(duration, integration.sample_dt)  # before integrating: no run is lost to its fits
     q, v = np.asarray(q, float), np.asarray(v, float)
-    n = q.shape[0]
-    group = np.arange(n) if group is None else np.asarray(group)
-    replica = np.zeros(n, int) if replica is None else np.asarray(replica)
+    group, replica = _labels(q.shape[0], group, replica)
     ens = Ensemble(params, q, v, integration=integration, lanes=lanes, observe=observe, seed=seed)
     _integrate(ens, n_steps, slice_steps, progress)
     energy = model.energy(params, q, v)

@@ -355,6 +355,17 @@ def replicas(params: Parameters, q: np.ndarray, v: np.ndarray, n_replicas: int, 
 
     Output order is group-major: index = group * n_replicas + replica.  Returns (q, v, group, replica).
     """
+    qq, vv, group, replica = perturbed_copies(q, v, n_replicas, perturbation, seed)
+    ang = np.broadcast_to(np.asarray(angular_momentum, dtype=float).reshape(-1), (q.shape[0],))
+    qq, vv = _finish(params, qq, vv, L=np.repeat(ang, n_replicas))
+    return qq, vv, group, replica
+
+
+def perturbed_copies(q: np.ndarray, v: np.ndarray, n_replicas: int, perturbation: float, seed: int):
+    """Each state n_replicas times, group-major; replica r > 0 with Gaussian kicks of standard deviation
+    ``perturbation`` on every component (positions first, then velocities, from ``seed``), nothing
+    restored: the part of :func:`replicas` the plane and the sphere (engine.sphere.replicas) share.
+    Returns (q, v, group, replica)."""
     if n_replicas < 1:
         raise ValueError(f"replicas must be >= 1; got {n_replicas}")
     if not np.isfinite(perturbation) or perturbation < 0:
@@ -367,8 +378,6 @@ def replicas(params: Parameters, q: np.ndarray, v: np.ndarray, n_replicas: int, 
     kick = replica > 0
     qq[kick] += perturbation * rng.standard_normal(qq[kick].shape)
     vv[kick] += perturbation * rng.standard_normal(vv[kick].shape)
-    ang = np.broadcast_to(np.asarray(angular_momentum, dtype=float).reshape(-1), (n,))
-    qq, vv = _finish(params, qq, vv, L=np.repeat(ang, n_replicas))
     return qq, vv, np.repeat(np.arange(n), n_replicas), replica
 
 

@@ -173,21 +173,12 @@ def replicas(params: Parameters, x: np.ndarray, v: np.ndarray, n_replicas: int, 
     perturbations of standard deviation ``perturbation`` added to every component, then the masses put
     back on the sphere (along the radius), the velocities made tangent and J = 0 restored
     (:func:`without_angular_momentum`).  Group-major order; returns (x, v, group, replica)."""
-    if n_replicas < 1:
-        raise ValueError(f"replicas must be >= 1; got {n_replicas}")
-    if not np.isfinite(perturbation) or perturbation < 0:
-        raise ValueError(f"perturbation must be finite and >= 0; got {perturbation}")
-    n = x.shape[0]
-    rng = np.random.default_rng(seed)
-    xx, vv = np.repeat(x, n_replicas, axis=0), np.repeat(v, n_replicas, axis=0)
-    replica = np.tile(np.arange(n_replicas), n)
+    xx, vv, group, replica = initial.perturbed_copies(x, v, n_replicas, perturbation, seed)
     kick = replica > 0
-    xx[kick] += perturbation * rng.standard_normal(xx[kick].shape)
-    vv[kick] += perturbation * rng.standard_normal(vv[kick].shape)
     xk = xx[kick] * (radius / np.linalg.norm(xx[kick], axis=-1, keepdims=True))
     vk = vv[kick] - np.sum(vv[kick] * xk, axis=-1, keepdims=True) * xk / radius**2
     xx[kick], vv[kick] = xk, without_angular_momentum(params, xk, vk)
-    return xx, vv, np.repeat(np.arange(n), n_replicas), replica
+    return xx, vv, group, replica
 
 
 def orientation_at_pole(x: np.ndarray) -> np.ndarray:

@@ -338,7 +338,7 @@ def test_f32_runs_close_to_f64(shell_states):
     assert np.all(b.energy_error_max < 0.02)
 
 
-@pytest.mark.parametrize("energy", [0.6, 1.2])
+@pytest.mark.parametrize("energy", [0.6, pytest.param(1.2, marks=pytest.mark.slow)])
 def test_f32_keeps_zero_momenta_over_long_runs(energy):
     """In f32, L and P random-walk with round-off (|L| ~ 1e-4 after 2.5e7 steps without a correction,
     1e-2 after 2e8); the projection at every diagnostics point keeps both below 1e-5, and the energy

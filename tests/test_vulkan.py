@@ -29,8 +29,8 @@ def vulkan():
 
 
 @pytest.mark.vulkan
-@pytest.mark.parametrize("precision", ["f64", "f32"])
-@pytest.mark.parametrize("model", ["plane", "sphere"])
+@pytest.mark.parametrize("model, precision", [("plane", "f64"), ("plane", "f32"), ("sphere", "f64"),
+                                              pytest.param("sphere", "f32", marks=pytest.mark.slow)])
 def test_vulkan_matches_cpu(vulkan, precision, model):
     """The planar kernel and the sphere's (RATTLE) on the GPU code path, against the CPU."""
     out = subprocess.run([sys.executable, "-m", "benchmarks.gpucheck", "--arch", "vulkan", "--precision", precision,

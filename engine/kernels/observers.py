@@ -116,12 +116,18 @@ class SegmentMoments(Observer):
         return {0: start.theta0}
 
     @ti.func
-    def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
+    def lag_at(self, k):
+        """Sample point k's place in its segment and the index of the lag it closes (-1: none)."""
         pos = k % self.segment
         j = -1
         for jj in ti.static(range(self.n_lags)):
             if pos == self.lags[jj]:
                 j = jj
+        return pos, j
+
+    @ti.func
+    def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
+        pos, j = self.lag_at(k)
         if j >= 0:
             for l in range(self.lanes):
                 self.accumulate_moments(acc, it, l, self.offset + 1 + j * self.nq, th[l] - acc[it, self.offset, l])

@@ -40,11 +40,7 @@ class SwimMoments(SegmentMoments):
 
     @ti.func
     def sample(self, acc: ti.template(), it, k, th: ti.template(), q: ti.template()):
-        pos = k % self.segment
-        j = -1
-        for jj in ti.static(range(self.n_lags)):
-            if pos == self.lags[jj]:
-                j = jj
+        pos, j = self.lag_at(k)
         if j >= 0:
             for l in range(self.lanes):
                 n = self.position(q, l)
