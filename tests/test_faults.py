@@ -66,7 +66,8 @@ def test_a_result_left_on_a_dead_worker_is_not_waited_for_forever():
         ex.close()
 
 
-@pytest.mark.parametrize("n_killed", [1, pytest.param(2, marks=pytest.mark.slow)])  # two: on purpose (-m slow)
+@pytest.mark.slow  # 40 s and more: on purpose (-m slow); the Dask runs of test_runner and test_faults' SIGTERM case stay
+@pytest.mark.parametrize("n_killed", [1, 2])
 def test_lost_workers_are_counted_once_and_cost_time_not_numbers(reference, tmp_path, capfd, n_killed):
     """Workers killed mid-run (the nannies start new ones): each chunk whose progress was on a killed
     worker is restarted from its last checkpoint, once (a resubmission that fails while the cluster
