@@ -16,10 +16,10 @@ import numbers
 from dataclasses import dataclass
 
 INTEGRATORS = ("euler", "verlet", "yoshida4")
+"""Symplectic Euler (the paper's), velocity Verlet, Yoshida's fourth order (engine.kernels.integrators)."""
 SPHERE_INTEGRATORS = ("verlet", "yoshida4")
 """The integrators of the spherical model: RATTLE (the constrained velocity Verlet) and Yoshida's
 fourth-order composition of it; symplectic Euler has no constrained form there (engine.kernels.sphere)."""
-"""Symplectic Euler (the paper's), velocity Verlet, Yoshida's fourth order (engine.kernels.integrators)."""
 PRECISIONS = ("f64", "f32")
 ARCHES = ("cpu", "cuda", "vulkan", "auto")
 """Taichi's arches the engine runs on (engine.backend); ``auto`` takes the first GPU it finds."""
