@@ -21,6 +21,7 @@ from engine.analysis import spectra
 from engine.observables.bouts import turning_points
 from engine.observables.moments import zeta_columns
 from engine.observables.rotation import geometric_column
+from engine.observables.series import SPHERE_POSITIONS
 from engine.paper import (ALPHA_MSD_EXAMPLE, D_SLOPE, MSD_EXAMPLE_ENERGY, OMEGA_DEGENERATE, OMEGA_STRETCH, REGIME_HIGH,
                           REGIME_LOW)
 from engine.results import ENERGY_LIMIT, MOMENTUM_LIMIT
@@ -1281,9 +1282,6 @@ def swim_scaling_figure(swim: pd.DataFrame, stroke_energy: float, chaotic_from: 
     fig.update_yaxes(type="log")
     fig.update_layout(template=TEMPLATE)
     return fig
-
-
-SPHERE_POSITIONS = ("x1", "y1", "z1", "x2", "y2", "z2", "x3", "y3", "z3")
 
 
 def on_sphere(series: pd.DataFrame) -> bool:

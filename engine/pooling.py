@@ -38,7 +38,10 @@ def pool_by_energy(summary: pd.DataFrame, rows: pd.DataFrame, window, n_boot: in
     """Per energy of ``summary`` (group -> energy): the groups' number ``n``, the pooled fit's alpha,
     alpha_lo, alpha_hi, alpha_sys and K_alpha, ``D_window`` and ``msd_first`` with ``_lo``/``_hi``, and in
     the columns ``D_boot`` and ``msd_first_boot`` their bootstrap replicates (arrays).  ``rows`` has
-    group, lag, count and msd; groups without rows (none of their trajectories good) are left out."""
+    group, lag, count and msd (of the msd table, only its ``segments`` estimator's rows: the one that
+    fits the summary); groups without rows (none of their trajectories good) are left out."""
+    if "estimator" in rows:
+        rows = rows[rows.estimator == "segments"]
     energy = summary.set_index("group").energy.round(9)
     out = []
     for e, groups in energy.groupby(energy):

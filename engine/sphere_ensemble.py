@@ -29,7 +29,7 @@ from .ensemble import DeviceEnsemble, spread_factor
 from .integration import Integration
 from .model import Parameters
 from .observables import ObserveConfig, Observers, assign_offsets
-from .observables.swim import PLANAR_ONLY
+from .observables.swim import refuse_planar_only
 from .results import SPHERE_DIAG_COLUMNS, SPHERE_STATE_COLUMNS, LaneLayout, SphereResult, default_lanes
 
 RELATIVE_TOLERANCE = 1e-9
@@ -70,10 +70,7 @@ class SphereEnsemble(DeviceEnsemble):
         x, v = np.asarray(x, float), np.asarray(v, float)
         check_on_sphere(x, v, radius)
         observe = observe if observe is not None else ObserveConfig(msd=None)
-        planar = [c.name for c in observe if c.name in PLANAR_ONLY]
-        if planar:
-            raise ValueError(f"observe.{planar[0]} belongs to the planar model; on the sphere: msd, multitau, "
-                             "bouts, ergodicity (of the orientation), series and swim")
+        refuse_planar_only(c.name for c in observe)
         self.integration, self.radius, self.params = integration, float(radius), params
         self.arch = backend.ensure(integration.arch, integration.precision, threads)
         import taichi as ti

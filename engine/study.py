@@ -297,7 +297,7 @@ class Study(_Strict):
     def _check_sphere(self, axes: dict) -> None:
         """What the spherical model does not run (ValueError, naming the key)."""
         from .integration import SPHERE_INTEGRATORS
-        from .observables.swim import PLANAR_ONLY
+        from .observables.swim import refuse_planar_only
 
         ini = self.initial
         if ini.family not in self.SPHERE_FAMILIES:
@@ -310,10 +310,7 @@ class Study(_Strict):
         if self.integrate.integrator not in SPHERE_INTEGRATORS:
             raise ValueError(f"integrate.integrator = {self.integrate.integrator!r} has no constrained form on the "
                              f"sphere; use {' or '.join(SPHERE_INTEGRATORS)} (RATTLE)")
-        planar = [name for name in PLANAR_ONLY if getattr(self.observe, name) is not None]
-        if planar:
-            raise ValueError(f"observe.{planar[0]} belongs to the planar model; on a sphere: msd, multitau, bouts, "
-                             "ergodicity (of the orientation), series and swim")
+        refuse_planar_only(name for name in type(self.observe).model_fields if getattr(self.observe, name) is not None)
 
     @property
     def radius(self) -> float | None:

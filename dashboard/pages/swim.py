@@ -37,7 +37,7 @@ def _pooled(ref):
     window = tuple(manifest.observable("swim")["fit_window"])
     pooled = pool_by_energy(summary, swim, window, N_BOOT).assign(radius=manifest.radius)
     msd, msd_cfg = data.table(ref, "msd"), manifest.observable("msd")
-    orientation = (pool_by_energy(summary, msd[msd.estimator == "segments"], tuple(msd_cfg["fit_window"]), N_BOOT)
+    orientation = (pool_by_energy(summary, msd, tuple(msd_cfg["fit_window"]), N_BOOT)
                    .assign(radius=manifest.radius) if msd is not None and msd_cfg else pd.DataFrame())
     energy = summary.set_index("group").energy.round(9)  # one curve per energy, as engine.pooling pools them
     curves = swim.assign(energy=energy.reindex(swim.group).to_numpy()).groupby(["energy", "lag"], as_index=False).msd.mean()

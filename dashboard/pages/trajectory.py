@@ -3,7 +3,6 @@ shape sphere and the long-exposure image of the three masses (paper Fig. 2); for
 swimmer's path on it (animated) and its distance from the start in their place."""
 import dash
 from dash import Input, Output, State, callback, dcc, html
-from dash.exceptions import PreventUpdate
 
 from dashboard import components, figures, state
 from dashboard.data import StoreError
@@ -85,8 +84,6 @@ def _one(url, refs, traj):
 @callback(*[Output(g, "figure") for g in GRAPHS], Output("tr-nyquist", "children"), Input("tr-pick", "value"),
           Input("tr-url", "data"), Input("selected-runs", "data"))
 def update(traj, url, refs):
-    if dash.ctx.triggered_id == "selected-runs" and url and url.get("run"):
-        raise PreventUpdate  # the URL names the run: a new selection changes nothing (and a redraw drops the frames)
     try:
         one, ref = _one(url, refs, traj)
     except StoreError as e:

@@ -57,7 +57,7 @@ from .angles import chord_within, clearance2, turn_from_tangent, turn_tangent
 from .diagnostics import make_diagnostics
 from .forces import make_acceleration
 from .integrators import make_phases, second_difference_bound, substeps
-from .layout import column, set_column, store, stored
+from .layout import column, make_load_params, set_column, store, stored
 from .schedule import make_schedule
 
 UNDERSAMPLED = 2
@@ -104,12 +104,7 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
     points_t = ti.types.ndarray(dtype=ti.f64, ndim=2)
     counter_t = ti.types.ndarray(dtype=ti.i32, ndim=1)
 
-    @ti.func
-    def load_prm(prm: ti.template()):
-        p = ti.Vector.zero(real, 9)
-        for i in ti.static(range(9)):
-            p[i] = ti.cast(prm[i], real)
-        return p
+    load_prm = make_load_params(real, 9)
 
     @ti.kernel
     def initialise(state: state_t, diag: f64_3, prm: prm_t):

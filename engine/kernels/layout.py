@@ -21,6 +21,20 @@ def set_column(m: ti.template(), l, x):
         m[r, l] = x[r]
 
 
+def make_load_params(real, size: int):
+    """``load(prm)``: the first ``size`` entries of the f64 parameter array as a vector in precision
+    ``real`` (called per outer iteration: locals the compiler keeps in registers)."""
+
+    @ti.func
+    def load(prm: ti.template()):
+        p = ti.Vector.zero(real, size)
+        for i in ti.static(range(size)):
+            p[i] = ti.cast(prm[i], real)
+        return p
+
+    return load
+
+
 @ti.func
 def stored(state: ti.template(), it, l):
     """Trajectory l of the device state: positions and velocities as 6-vectors."""

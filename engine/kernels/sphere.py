@@ -41,7 +41,7 @@ from .angles import turn_angle
 from .diagnostics import INACCURATE_ENERGY, MOMENTUM_DRIFT, NON_FINITE
 from ..integration import SPHERE_INTEGRATORS
 from .integrators import substeps
-from .layout import column, set_column
+from .layout import column, make_load_params, set_column
 from ..results import ENERGY_LIMIT, MOMENTUM_LIMIT
 
 UNDERSAMPLED = 2
@@ -187,12 +187,7 @@ def build_sphere_kernels(lanes: int, integrator: str, precision: str, observers:
     i32_2 = ti.types.ndarray(dtype=ti.i32, ndim=2)
     prm_t = ti.types.ndarray(dtype=ti.f64, ndim=1)
 
-    @ti.func
-    def load_prm(prm: ti.template()):
-        p = ti.Vector.zero(real, PRM_SIZE)
-        for i in ti.static(range(PRM_SIZE)):
-            p[i] = ti.cast(prm[i], real)
-        return p
+    load_prm = make_load_params(real, PRM_SIZE)
 
     @ti.func
     def stored(state: ti.template(), it, l):

@@ -43,6 +43,14 @@ PLANAR_ONLY = ("lyapunov", "poincare", "rotation")
 rotation by L)."""
 
 
+def refuse_planar_only(names) -> None:
+    """ValueError, naming the first, if any of the observables ``names`` is planar-only."""
+    planar = [name for name in names if name in PLANAR_ONLY]
+    if planar:
+        raise ValueError(f"observe.{planar[0]} belongs to the planar model; on a sphere: msd, multitau, bouts, "
+                         "ergodicity (of the orientation), series and swim")
+
+
 class SwimConfig(MSDConfig):
     """The keys of the msd observable, for the swimmer's arc displacement; moments q = 1, 2, 4 by
     default (the speed, the MSD, the kurtosis) and no bilinear fit of zeta(q)."""
@@ -108,4 +116,4 @@ class SwimReadout(MomentsReadout):
         return out | extra
 
 
-__all__ = ["PLANAR_ONLY", "SATURATION", "SATURATION_LIMIT", "SwimConfig", "SwimReadout"]
+__all__ = ["PLANAR_ONLY", "SATURATION", "refuse_planar_only", "SATURATION_LIMIT", "SwimConfig", "SwimReadout"]

@@ -161,7 +161,18 @@ def bounded_claim(found: dict) -> Claim:
                     lambda lo, hi: hi < BOUNDED_BELOW)
 
 
-def _slope_claim(found: dict, paper: str, expected: float, energies, quantity: str) -> Claim:
+def _rms_first(row) -> tuple[float, np.ndarray]:
+    """The rms displacement at the window's first lag, and its bootstrap replicates."""
+    return np.sqrt(row.msd_first), np.sqrt(np.clip(row.msd_first_boot, 0, None))
+
+
+def _d_window(row) -> tuple[float, np.ndarray]:
+    return row.D_window, row.D_boot
+
+
+def _slope_claim(found: dict, paper: str, expected: float, energies, quantity: str, value) -> Claim:
+    """The log-log slope against L / R of ``value(row)`` (the number and its bootstrap replicates), named
+    ``quantity`` in the criterion, at each of ``energies``."""
     crit = (f"{'E = ' + format(energies[0], 'g') if len(energies) == 1 else 'every E >= ' + format(CHAOTIC_FROM, 'g')}: "
             f"the log-log slope of {quantity} against L / R over R = {', '.join(map(str, RADII))} has a 95% "
             f"interval meeting {expected:g} +- {SLOPE_TOLERANCE:g}")
@@ -177,12 +188,9 @@ def _slope_claim(found: dict, paper: str, expected: float, energies, quantity: s
                 continue
             row = row.iloc[0]
             x.append(2.0 / r)
-            if quantity.startswith("the rms"):
-                y.append(np.sqrt(row.msd_first))
-                boot.append(np.sqrt(np.clip(row.msd_first_boot, 0, None)))
-            else:
-                y.append(row.D_window)
-                boot.append(row.D_boot)
+            number, replicates = value(row)
+            y.append(number)
+            boot.append(replicates)
         if len(x) < 3:
             continue
         slope, lo, hi = scaling_slope(x, y, boot)
@@ -196,13 +204,13 @@ def _slope_claim(found: dict, paper: str, expected: float, energies, quantity: s
 
 def stroke_claim(found: dict) -> Claim:
     return _slope_claim(found, "(first-order theory) the strokes displace the swimmer by O(L (L/R)^2)", 2.0,
-                        [STROKE_ENERGY], "the rms displacement at the window's first lag")
+                        [STROKE_ENERGY], "the rms displacement at the window's first lag", _rms_first)
 
 
 def coefficient_claim(found: dict) -> Claim:
     energies = sorted({float(e) for r in _radii(found) for e in found[r][0].energy if e >= CHAOTIC_FROM - 1e-9})
     return _slope_claim(found, "(random strokes) the swim's diffusion coefficient scales as (L/R)^4", 4.0,
-                        energies, "D_window")
+                        energies, "D_window", _d_window)
 
 
 def orientation_claim(found: dict) -> Claim:
