@@ -8,19 +8,14 @@ groups, no scan of all trajectories per group).  Work on many groups goes in sli
 """
 from __future__ import annotations
 
-import os
-from concurrent.futures import ThreadPoolExecutor
-
 import numpy as np
 import pandas as pd
+
+from . import rowblocks
 
 GROUP_BLOCK = 1 << 13
 """Groups per slice of per-group work: small enough for the fits' temporaries to stay in cache (8192
 groups fit 2.5x faster per group than 2e5 at once, measured), large enough to amortise NumPy's calls."""
-
-FIT_THREADS = os.cpu_count() or 1
-"""Threads that work on slices of groups at once (NumPy releases the GIL in its array loops)."""
-
 
 def unique_rows(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``np.unique(values, axis=0, return_inverse=True)`` for a 2-D float array, by hashing instead of a
@@ -65,14 +60,10 @@ class Groups:
         return [slice(a, min(a + block, len(self))) for a in range(0, len(self), block)]
 
     def each_slice(self, work) -> list:
-        """``work(sel)`` for every slice of groups, on FIT_THREADS threads; results in slice order.  Each
-        slice's work is independent of the others (disjoint groups), so the results do not depend on
-        the threads."""
-        slices = self.slices()
-        if FIT_THREADS <= 1 or len(slices) <= 1:
-            return [work(sel) for sel in slices]
-        with ThreadPoolExecutor(min(FIT_THREADS, len(slices))) as pool:
-            return list(pool.map(work, slices))
+        """``work(sel)`` for every slice of groups, on all cores (engine.rowblocks.each); results in slice
+        order.  Each slice's work is independent of the others (disjoint groups), so the results do not
+        depend on the threads."""
+        return rowblocks.each(work, self.slices())
 
     def sum(self, values: np.ndarray, sel: slice = slice(None)) -> np.ndarray:
         """Per-group sum over the good trajectories of ``values`` (N, ...) for the groups in ``sel`` ->

@@ -17,12 +17,13 @@ docs/physics.md, "Angular momentum"); :func:`check_rest_frame` asserts it.
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
-from . import fixed_order, model
+from . import fixed_order, model, rowblocks
 from .groups import unique_rows
 from .model import Parameters
 
@@ -82,12 +83,32 @@ def check_rest_frame(params: Parameters, q: np.ndarray, v: np.ndarray, tol: floa
 
 
 def _finish(params: Parameters, q: np.ndarray, v: np.ndarray, check: bool = True, L=0.0):
-    q, v = model.to_rest_frame(params, q, v, L)
-    if check:
-        check_rest_frame(params, q, v, L=L)
-    return q, v
+    """The rest frame with angular momentum L restored (and, with ``check``, asserted), in row blocks."""
+    L = np.asarray(L, dtype=float)
+
+    def block(rows):
+        L_rows = L if L.ndim == 0 else L[rows]
+        qb, vb = model.to_rest_frame(params, q[rows], v[rows], L_rows)
+        if check:
+            check_rest_frame(params, qb, vb, L=L_rows)
+        return qb, vb
+    return rowblocks.map_rows(block, q.shape[0])
 
 
+def _in_row_blocks(builder):
+    """A family's builder applied in blocks of rows on all cores (engine.rowblocks): the same states,
+    to the bit, 2-5x sooner for 10^6 of them."""
+    @functools.wraps(builder)
+    def in_blocks(params: Parameters, amplitudes, phases, check: bool = True, angular_momentum=0.0):
+        a, ph = _broadcast(amplitudes, phases)
+        ang = np.asarray(angular_momentum, dtype=float)
+        ang = ang if ang.ndim == 0 else np.broadcast_to(ang.reshape(-1), (a.shape[0],))
+        return rowblocks.map_rows(lambda rows: builder(params, a[rows], ph[rows], check,
+                                                       ang if ang.ndim == 0 else ang[rows]), a.shape[0])
+    return in_blocks
+
+
+@_in_row_blocks
 def normal_modes(params: Parameters, amplitudes, phases, check: bool = True, angular_momentum=0.0):
     """The paper's initial conditions: u_l(t) = A_l cos(omega_l t + phi_l) for l = 1..3, u4..u6 = 0.
 
@@ -112,6 +133,7 @@ def normal_modes(params: Parameters, amplitudes, phases, check: bool = True, ang
     return _finish(params, model.equilibrium_positions(params) + to_xy(dr), to_xy(dv), check, angular_momentum)
 
 
+@_in_row_blocks
 def shape_modes(params: Parameters, amplitudes, phases, check: bool = True, angular_momentum=0.0):
     """dw_l = A_l cos(omega_l t + phi_l) about w_eq at t = 0, p = w'/(2w), theta1 = 0, and the rigid
     rotation carrying ``angular_momentum`` (L / I added to theta1', its energy L^2 / (2 I) in E).
@@ -144,7 +166,6 @@ SCAN_BUDGET = 4_000_000
 """Energy evaluations of the scan along the amplitude rays at most (K points per distinct ray)."""
 SCAN_POINTS = (16, 256)
 """Scan points per ray, at least and at most."""
-ROW_BLOCK = 1 << 16
 
 
 @dataclass
@@ -158,8 +179,14 @@ class Rescaled:
 
 def _energies(params, builder, a, ph, s, L) -> np.ndarray:
     """Exact energy of builder(s a, ph) at angular momentum L per row; inf where the family cannot build
-    the state (a family raises for the whole batch, so a failing batch is split until the failing rows
-    are found)."""
+    the state.  In blocks of rows on all cores (engine.rowblocks)."""
+    return rowblocks.map_rows(lambda rows: _block_energies(params, builder, a[rows], ph[rows], s[rows], L[rows]),
+                              s.size)
+
+
+def _block_energies(params, builder, a, ph, s, L) -> np.ndarray:
+    """:func:`_energies` of one block (a family raises for the whole block, so a failing block is split
+    until the failing rows are found)."""
     try:
         q, v = builder(params, a * s[:, None], ph, check=False, angular_momentum=L)  # trial states: checked at the end
         return model.energy(params, q, v)
@@ -167,8 +194,8 @@ def _energies(params, builder, a, ph, s, L) -> np.ndarray:
         if s.size == 1:
             return np.full(1, np.inf)
         h = s.size // 2
-        return np.concatenate([_energies(params, builder, a[:h], ph[:h], s[:h], L[:h]),
-                               _energies(params, builder, a[h:], ph[h:], s[h:], L[h:])])
+        return np.concatenate([_block_energies(params, builder, a[:h], ph[:h], s[:h], L[:h]),
+                               _block_energies(params, builder, a[h:], ph[h:], s[h:], L[h:])])
 
 
 def rescale_to_energy(params: Parameters, builder: Builder | str, amplitudes, phases, energies,
@@ -237,15 +264,14 @@ def rescale_to_energy(params: Parameters, builder: Builder | str, amplitudes, ph
     peaks = np.zeros_like(scan, dtype=np.int64)  # maxima of E(s) at or below each scan point
     peaks[:, 1:-1] = (scan[:, 1:-1] > scan[:, :-2]) & (scan[:, 1:-1] > scan[:, 2:])
     peaks = np.cumsum(peaks, axis=1)
-    lo, hi, e_lo, e_hi, branch = (np.empty(n) for _ in range(5))
-    for b in range(0, n, ROW_BLOCK):
-        rows = slice(b, min(n, b + ROW_BLOCK))
+    def brackets(rows):
         r = ray[rows]
         k = np.argmax(running[r] >= e_target[rows, None], axis=1)  # first scan point that reaches E
-        lo[rows] = np.where(k > 0, grid[r, np.maximum(k - 1, 0)], 0.0)
-        e_lo[rows] = np.where(k > 0, scan[r, np.maximum(k - 1, 0)], e_rest[r])
-        hi[rows], e_hi[rows] = grid[r, k], scan[r, k]
-        branch[rows] = np.where(k > 0, peaks[r, np.maximum(k - 1, 0)], 0)
+        below = np.maximum(k - 1, 0)
+        return (np.where(k > 0, grid[r, below], 0.0), grid[r, k], np.where(k > 0, scan[r, below], e_rest[r]),
+                scan[r, k], np.where(k > 0, peaks[r, below], 0))
+
+    lo, hi, e_lo, e_hi, branch = rowblocks.map_rows(brackets, n)
     s, e_s = _illinois(lambda idx, x: _energies(params, builder, a[idx], ph[idx], x, ang[idx]), e_target, lo, hi,
                        e_lo, e_hi)
     q, v = builder(params, a * s[:, None], ph, angular_momentum=ang)
@@ -390,14 +416,19 @@ def shadow(params: Parameters, q: np.ndarray, v: np.ndarray, distance: float, se
     taken off, v scaled by sqrt((E - V - L^2 / (2 I)) / T_shape), and put back (scaling keeps P zero)."""
     rng = np.random.default_rng(seed)
     dq, dv = rng.standard_normal(q.shape), rng.standard_normal(v.shape)
-    norm = np.sqrt(np.sum(dq**2, axis=(1, 2)) + np.sum(dv**2, axis=(1, 2)))[:, None, None]
-    ang = nominal_angular_momentum(params, q, v)
-    qs, vs = _finish(params, q + distance * dq / norm, v + distance * dv / norm)
-    kinetic = model.kinetic_energy(params, vs)
-    target = model.energy(params, q, v) - model.potential_energy(params, qs)
-    if np.any(ang != 0):
-        target = target - ang**2 / (2 * model.moment_of_inertia(params, qs))
-    vs = vs * np.sqrt(np.clip(target, 0, None) / np.where(kinetic > 0, kinetic, 1.0))[:, None, None]
-    if np.any(ang != 0):
-        qs, vs = model.to_rest_frame(params, qs, vs, ang)
-    return qs, vs
+    ang = rowblocks.map_rows(lambda rows: nominal_angular_momentum(params, q[rows], v[rows]), q.shape[0])
+    turning = bool(np.any(ang != 0))
+
+    def block(rows):  # the rest per row, in row blocks on all cores (engine.rowblocks): the same bits
+        qr, vr, dqr, dvr = q[rows], v[rows], dq[rows], dv[rows]
+        norm = np.sqrt(np.sum(dqr**2, axis=(1, 2)) + np.sum(dvr**2, axis=(1, 2)))[:, None, None]
+        qs, vs = _finish(params, qr + distance * dqr / norm, vr + distance * dvr / norm)
+        kinetic = model.kinetic_energy(params, vs)
+        target = model.energy(params, qr, vr) - model.potential_energy(params, qs)
+        if turning:
+            target = target - ang[rows]**2 / (2 * model.moment_of_inertia(params, qs))
+        vs = vs * np.sqrt(np.clip(target, 0, None) / np.where(kinetic > 0, kinetic, 1.0))[:, None, None]
+        if turning:
+            qs, vs = model.to_rest_frame(params, qs, vs, ang[rows])
+        return qs, vs
+    return rowblocks.map_rows(block, q.shape[0])

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from . import initial, microcanonical, model, sphere
+from . import initial, microcanonical, model, rowblocks, sphere
 from .groups import unique_rows
 from .integration import Integration
 from .observables import ObserveConfig
@@ -69,7 +69,10 @@ def plan(study: Study, source: str = "<study>", memory_check: bool = True) -> Pl
         check_memory(study, cfg, study.n_groups(), source)  # from the counts, before the groups or any state is built
     groups = study.groups()
     radius = study.radius
-    energy_of = model.energy if radius is None else sphere.energy
+    model_energy = model.energy if radius is None else sphere.energy
+
+    def energy_of(params, q, v):  # in row blocks on all cores: the same bits
+        return rowblocks.map_rows(lambda rows: model_energy(params, q[rows], v[rows]), q.shape[0])
     with np.errstate(over="ignore", invalid="ignore"):  # absurd amplitudes overflow: refused just below
         q, v = _initial_states(study, groups, source) if radius is None else _sphere_states(study, groups, source)
         groups["energy"] = energy_of(params, q, v)
@@ -90,7 +93,9 @@ def plan(study: Study, source: str = "<study>", memory_check: bool = True) -> Pl
     # chunks: the series-keeping trajectories first (their own chunk), then chunk_size at a time
     series_groups, series_replicas = (cfg.series.groups, cfg.series.replicas) if cfg.series else (0, 0)
     keep = np.flatnonzero((replica < series_replicas) & (group < series_groups))
-    rest = np.setdiff1d(np.arange(qq.shape[0]), keep)
+    rest = np.ones(qq.shape[0], bool)
+    rest[keep] = False
+    rest = np.flatnonzero(rest)
     spans = ([keep] if keep.size else []) + [rest[i: i + study.run.chunk_size]
                                               for i in range(0, rest.size, study.run.chunk_size)]
     it = study.integrate
@@ -158,7 +163,7 @@ def _initial_states(study: Study, groups: pd.DataFrame, source: str):
                 groups["branch_changed"] = branch_changed(np.hstack([amps, phases]), target, groups["branch"].to_numpy())
     except ValueError as e:
         raise StudyError(f"{source}: [initial]: {e}") from None
-    groups["w3_0"] = model.cartesian_to_shape(params, q, v).w[:, 2]
+    groups["w3_0"] = rowblocks.map_rows(lambda rows: model.cartesian_to_shape(params, q[rows], v[rows]).w[:, 2], len(q))
     return q, v
 
 

@@ -330,10 +330,27 @@ which decodes only the row groups whose statistics can hold it, so a million-row
 trajectories table is not decoded whole for one group page (benchmarks/row_groups.py)."""
 
 
+DICTIONARY_SHARE = 0.01
+"""A column is dictionary-encoded when its first part has at most this share of distinct values."""
+
+
+def dictionary_columns(df: pd.DataFrame) -> list[str]:
+    """The columns worth Parquet's dictionary encoding: categoricals and strings, and columns with few
+    distinct values in ``df`` (a table's first part).  Arrow tries a dictionary on every column by
+    default and gives up only when it overflows, so on columns of distinct floats (an msd column) or
+    ids (``group``, 33 rows each in an msd table) it hashes every value for little: writing the msd rows
+    of 10^5 groups took 0.62-0.74 s that way and 0.37-0.40 s (and 20% fewer bytes) with the dictionary
+    kept to the columns that repeat (benchmarks/RESULTS.md)."""
+    limit = DICTIONARY_SHARE * len(df)
+    return [name for name in df.columns
+            if isinstance(df[name].dtype, pd.CategoricalDtype) or df[name].dtype == object or df[name].nunique() <= limit]
+
+
 def atomic_write_parquet(path: Path, parts) -> None:
     """Write a DataFrame, or an iterable of DataFrames with one schema (a part of at most
     :data:`ROW_GROUP_ROWS` rows is one row group, a larger one is split; a large table never needs to be
-    in memory at once), to ``path`` atomically."""
+    in memory at once), to ``path`` atomically; zstd, with the dictionary encoding of
+    :func:`dictionary_columns` of the first part."""
     parts = [parts] if isinstance(parts, pd.DataFrame) else parts
     with _atomic(path) as tmp:
         writer = None
@@ -341,7 +358,8 @@ def atomic_write_parquet(path: Path, parts) -> None:
             for df in parts:
                 table = pa.Table.from_pandas(df, preserve_index=False)
                 if writer is None:
-                    writer = pq.ParquetWriter(tmp, table.schema, compression="zstd")
+                    writer = pq.ParquetWriter(tmp, table.schema, compression="zstd",
+                                              use_dictionary=dictionary_columns(df))
                 writer.write_table(table.cast(writer.schema), row_group_size=ROW_GROUP_ROWS)
             if writer is None:
                 raise StoreError(f"{path.name}: nothing to write")

@@ -130,3 +130,31 @@ def test_branch_changes_are_flagged_per_ray():
     branch = np.array([0, 1, 1, 1, 0])
     assert branch_changed(ray, energy, branch).tolist() == [False, True, False, False, False]
     assert not branch_changed(ray, np.full(5, np.nan), branch).any()
+
+
+def test_row_blocks_give_the_bits_of_one_call(rng, paper, monkeypatch):
+    """engine.rowblocks: the builders, the exact-energy rescale (scan, brackets and Illinois steps over
+    blocks of rows on threads), the replicas and the Lyapunov shadows give the same bits in blocks of 64
+    rows as in one block, at L = 0 and L != 0; rows of shape_modes that cannot be built are found inside
+    their block (inf energy at the same rows)."""
+    from engine import rowblocks
+
+    a, ph = random_modes(rng, 100, 0.4)
+    ang = np.where(rng.uniform(size=100) < 0.5, 0.2, 0.0)
+    energies = rng.uniform(0.3, 1.4, 100)
+    scales = np.linspace(0.5, 12.0, 100)
+
+    def everything():
+        q, v = initial.normal_modes(paper, a, ph, angular_momentum=ang)
+        qs, vs, scaled = initial.rescale_to_energy(paper, "normal_modes", a, ph, energies, angular_momentum=ang)
+        qr, vr, _, _ = initial.replicas(paper, qs, vs, 3, seed=2, angular_momentum=ang)
+        shadow = initial.shadow(paper, qr, vr, 1e-6, seed=5)
+        shape = initial._energies(paper, initial.shape_modes, a, ph, scales, ang)
+        return q, v, qs, vs, scaled, qr, vr, *shadow, shape
+
+    monkeypatch.setattr(rowblocks, "ROW_BLOCK", 1 << 20)
+    whole = everything()
+    assert np.isinf(whole[-1]).any() and np.isfinite(whole[-1]).any()
+    monkeypatch.setattr(rowblocks, "ROW_BLOCK", 64)
+    for one, blocked in zip(whole, everything()):
+        assert one.tobytes() == blocked.tobytes()

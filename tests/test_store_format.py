@@ -1,0 +1,27 @@
+"""The Parquet files of the store (engine.store.atomic_write_parquet): row groups of at most
+ROW_GROUP_ROWS rows, dictionary encoding only where values repeat, and the data read back unchanged."""
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+
+from engine.store import ROW_GROUP_ROWS, atomic_write_parquet, dictionary_columns
+
+
+def test_dictionary_only_on_columns_that_repeat(tmp_path):
+    """An msd-like table in parts: the estimator (categorical), the lag (33 values) and the count are
+    dictionary-encoded; the group ids (a few thousand per row group) and the msd floats (all distinct)
+    are not, which is what makes the write fast (benchmarks/RESULTS.md); every value reads back."""
+    rng = np.random.default_rng(1)
+    n = 5000 * 33
+    df = pd.DataFrame({"group": np.repeat(np.arange(5000), 33), "estimator": pd.Categorical(["segment"] * n),
+                       "lag": np.tile(np.arange(1.0, 34.0), 5000), "count": np.tile(np.arange(33, 0, -1), 5000),
+                       "msd": rng.random(n)})
+    parts = [df.iloc[i:i + ROW_GROUP_ROWS] for i in range(0, n, ROW_GROUP_ROWS)]
+    assert dictionary_columns(parts[0]) == ["estimator", "lag", "count"]
+    atomic_write_parquet(tmp_path / "msd.parquet", parts)
+    meta = pq.ParquetFile(tmp_path / "msd.parquet").metadata
+    assert meta.num_row_groups == len(parts)
+    encodings = {meta.schema.column(i).name: meta.row_group(0).column(i).encodings for i in range(meta.num_columns)}
+    assert all("RLE_DICTIONARY" in encodings[c] for c in ("estimator", "lag", "count"))
+    assert all("RLE_DICTIONARY" not in encodings[c] for c in ("group", "msd"))
+    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "msd.parquet"), df)
