@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # GPU check, under 5 minutes on one NVIDIA H100: correctness against the CPU on 1e3 trajectories (the
-# planar kernel and the sphere's), then throughput at 1e6 trajectories in f64 and f32 (symplectic Euler,
-# MSD and moments on; the spherical kernel with the swim), and the JAX peer
+# planar kernel and the sphere's, and the planar kernel with the rsqrt force), then throughput at 1e6
+# trajectories in f64 and f32 (symplectic Euler, MSD and moments on, with each form of the force; the
+# spherical kernel with the swim), and the JAX peer
 # (benchmarks/peers.py) on the same GPU where a CUDA-enabled jaxlib is installed.
 # Usage: bash benchmarks/gpu_check.sh [cuda|vulkan]   (vulkan runs the correctness part on Mesa lavapipe)
 set -euo pipefail
@@ -12,20 +13,25 @@ for model in plane sphere; do
     $PY -m benchmarks.gpucheck --arch "$ARCH" --precision "$prec" --n 1000 --duration 20 --model "$model"
   done
 done
+for prec in f64 f32; do
+  $PY -m benchmarks.gpucheck --arch "$ARCH" --precision "$prec" --n 1000 --duration 20 --force rsqrt
+done
 if [ "$ARCH" = "cuda" ]; then
   $PY - <<'PY'
 import json, time
 from engine import Ensemble, Parameters, initial, observables as ob
+from engine.integration import Integration
 prm = Parameters()
 q, v, _, _ = initial.energy_shell(prm, 0.5, 1_000_000, seed=1)
 for prec in ("f64", "f32"):
-    for name, cfg in (("off", ob.ObserveConfig(msd=None)), ("msd", ob.ObserveConfig())):
-        ens = Ensemble(prm, q, v, dt=0.01, arch="cuda", precision=prec, observe=cfg)
-        ens.advance(100)
-        ens.result()  # synchronise
-        t = time.perf_counter(); ens.advance(10_000); ens.result(); el = time.perf_counter() - t
-        print(json.dumps({"arch": "cuda", "precision": prec, "observers": name, "N": 1_000_000,
-                          "steps_per_s": 1e6 * 10_000 / el}))
+    for force in ("divide", "rsqrt"):
+        for name, cfg in (("off", ob.ObserveConfig(msd=None)), ("msd", ob.ObserveConfig())):
+            ens = Ensemble(prm, q, v, integration=Integration(0.01, "euler", prec, "cuda", force=force), observe=cfg)
+            ens.advance(100)
+            ens.result()  # synchronise
+            t = time.perf_counter(); ens.advance(10_000); ens.result(); el = time.perf_counter() - t
+            print(json.dumps({"arch": "cuda", "precision": prec, "force": force, "observers": name, "N": 1_000_000,
+                              "steps_per_s": 1e6 * 10_000 / el}))
 # the spherical kernel (RATTLE, swim observable on) at 1e6 microcanonical states at J = 0, R = 5
 from engine import sphere_microcanonical
 from engine.sphere_ensemble import SphereEnsemble

@@ -10,7 +10,9 @@ theta1 and the segment MSD at q = 2 (``jax f64 euler msd q=2``), beside the engi
 (``engine f64 euler msd q=2``: moments = [2.0]), the work of a map.
 The rows without a schedule are what a user gets (on the CPU, the schedule measured faster on this
 machine, engine.calibration); the "pipelined" and "sequential" rows name the lane schedule
-(engine.kernels.schedule), the two alternatives measured beside each other.
+(engine.kernels.schedule), the two alternatives measured beside each other; the "rsqrt" rows compute the
+springs' L / r without a division (engine.kernels.forces, ``integrate.force``) beside the default's
+division.
 Each timing is warmed up first and repeated; the median is reported.
 """
 from __future__ import annotations
@@ -28,6 +30,7 @@ import time
 import numpy as np
 
 from engine import Ensemble, Parameters, initial
+from engine.integration import Integration
 from engine import observables as ob
 
 from .peers import jax_euler_factory, numba_euler_factory, numpy_euler
@@ -69,10 +72,10 @@ def time_jax(peer, q, v, steps, repeat) -> dict:
 
 
 def time_engine(q, v, steps, repeat, integrator="euler", precision="f64", observers="off", threads=None,
-                schedule=None):
+                schedule=None, force="divide"):
     prm = Parameters()
-    ens = Ensemble(prm, q, v, dt=0.01, integrator=integrator, precision=precision, observe=OBSERVER_SETS[observers],
-                   threads=threads, schedule=schedule)
+    ens = Ensemble(prm, q, v, integration=Integration(0.01, integrator, precision, force=force),
+                   observe=OBSERVER_SETS[observers], threads=threads, schedule=schedule)
     ens.advance(10)  # compile + warm-up
     t = _median_time(lambda: ens.advance(steps), repeat)
     return q.shape[0] * steps / t
@@ -193,6 +196,9 @@ def main(args) -> int:
                 for schedule in ("pipelined", "sequential"):
                     row[f"engine {prec} euler {obs} {schedule}"] = time_engine(q, v, steps, repeat, "euler", prec, obs,
                                                                                schedule=schedule)
+                if not args.quick:  # the force without the divider, beside the division
+                    row[f"engine {prec} euler {obs} rsqrt"] = time_engine(q, v, steps, repeat, "euler", prec, obs,
+                                                                          force="rsqrt")
         np_steps = max(10, min(steps, int(2e7 / n)))
         row["numpy f64 euler"] = n * np_steps / _median_time(lambda: numpy_euler(q, v, 0.01, np_steps), repeat)
         if numba_run is not None:

@@ -69,15 +69,16 @@ def _integrate(ens: Ensemble, n_steps: int, slice_steps: int | None, progress) -
 def simulate(q, v, *, dt: float, duration: float, integrator: str = "euler", precision: str = "f64",
              arch: str = "cpu", params: Parameters | None = None, sample_stride: int = 10,
              lanes: int | None = None, slice_steps: int | None = None, observe: ObserveConfig | None = None,
-             progress=None) -> EnsembleResult:
+             progress=None, force: str = "divide") -> EnsembleResult:
     """Integrate the states (q, v) for ``duration`` with time step ``dt`` and return an EnsembleResult.
 
     The run is split into time slices of ``slice_steps`` steps (default: one slice) over the same device
-    state; ``progress(ensemble)`` is called after each slice.  See :class:`engine.ensemble.Ensemble` for
-    every other parameter.
+    state; ``progress(ensemble)`` is called after each slice; ``force`` is the form of the springs' L / r
+    (engine.kernels.forces: divide, rsqrt or auto).  See :class:`engine.ensemble.Ensemble` for every
+    other parameter.
     """
     params = params or Parameters()
-    integration = Integration(dt, integrator, precision, arch, sample_stride)
+    integration = Integration(dt, integrator, precision, arch, sample_stride, force)
     n_steps = steps_for(duration, integration)
     ens = Ensemble(params, q, v, integration=integration, lanes=lanes, observe=observe)
     _integrate(ens, n_steps, slice_steps, progress)
@@ -94,7 +95,7 @@ def measure_sphere(x, v, *, radius: float, group=None, replica=None, dt: float, 
                    observe: ObserveConfig | None = None, fit: FitConfig = FitConfig(), integrator: str = "verlet",
                    precision: str = "f64", arch: str = "cpu", params: Parameters | None = None,
                    sample_stride: int = 10, lanes: int | None = None, slice_steps: int | None = None,
-                   progress=None) -> Tables:
+                   progress=None, force: str = "divide") -> Tables:
     """:func:`measure` for the spherical model: states (N, 3, 3) on the sphere of ``radius``
     (engine.sphere_ensemble.SphereEnsemble), observables of the orientation (msd, multitau, bouts,
     ergodicity) and of the swim (default: the swim alone).  The tables' ``swim`` holds the arc
@@ -104,7 +105,7 @@ def measure_sphere(x, v, *, radius: float, group=None, replica=None, dt: float, 
 
     params = params or Parameters()
     observe = observe if observe is not None else ObserveConfig(msd=None, swim=SwimConfig())
-    integration = Integration(dt, integrator, precision, arch, sample_stride)
+    integration = Integration(dt, integrator, precision, arch, sample_stride, force)
     n_steps = steps_for(duration, integration)
     observe.check_run(duration, integration.sample_dt)
     x, v = np.asarray(x, float), np.asarray(v, float)
@@ -119,16 +120,16 @@ def measure(q, v, *, group=None, replica=None, dt: float, duration: float,
             observe: ObserveConfig | None = None, fit: FitConfig = FitConfig(),
             integrator: str = "euler", precision: str = "f64", arch: str = "cpu", params: Parameters | None = None,
             sample_stride: int = 10, lanes: int | None = None, slice_steps: int | None = None, seed: int = 0,
-            progress=None) -> Tables:
+            progress=None, force: str = "divide") -> Tables:
     """Integrate with the observables of ``observe`` (default: the MSD) and return the per-group tables
     (engine.tables.Tables: summary with alpha, D, zeta(q), nu, Lyapunov; msd; bouts; series; poincare).
 
     ``group`` and ``replica`` (from engine.initial.replicas) default to one group per trajectory.  A
-    series is kept for every trajectory.
+    series is kept for every trajectory.  ``force`` as for :func:`simulate`.
     """
     params = params or Parameters()
     observe = observe if observe is not None else ObserveConfig()
-    integration = Integration(dt, integrator, precision, arch, sample_stride)
+    integration = Integration(dt, integrator, precision, arch, sample_stride, force)
     n_steps = steps_for(duration, integration)
     observe.check_run(duration, integration.sample_dt)  # before integrating: no run is lost to its fits
     q, v = np.asarray(q, float), np.asarray(v, float)

@@ -1,4 +1,5 @@
-"""Which lane schedule (engine.kernels.schedule) is faster on this CPU: measured once, then cached.
+"""Which lane schedule (engine.kernels.schedule) and which form of the force (engine.kernels.forces) are
+faster on this machine: measured once, then cached.
 
 The two schedules give the same numbers to the bit, but not the same speed, and which one wins depends
 on the CPU: on the 2-core AMD EPYC of 2026-12-15 interleaving the lanes (``pipelined``) took the bare f64
@@ -11,9 +12,17 @@ lane count and thread count, and keeps the answer in ``schedules.json`` under th
 (``$THREEBODY_CACHE``, else ``$XDG_CACHE_HOME/threebody``, else ``~/.cache/threebody``), keyed by the
 machine and the code (:func:`machine_key`).  Delete the file to measure
 again (after moving the cache between machines, say); ``threebody bench`` always times both.
+
+The force's two forms differ at round-off, so unlike the schedule the choice changes the numbers: it is
+made only where a study asks for ``integrate.force = "auto"`` (:func:`fastest_force`, when the run is
+planned, on the study's arch), and the run records it (engine.store.Manifest.force), so that its chunks,
+a resume and a replay use the same form wherever they run.  On the Intel Xeon of the issue that asked
+for it the reciprocal square root was 1.16x faster; on this project's AMD EPYC the division is
+(benchmarks/RESULTS.md).
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import time
@@ -22,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from . import machine
+from .integration import FORCES, Integration
 from .store import atomic_write_json
 
 CALIBRATION_TRAJECTORIES = 1 << 14
@@ -69,8 +79,24 @@ def _write(path: Path, table: dict) -> None:
 
 def measure(precision: str, integrator: str, lanes: int, threads: int | None) -> dict[str, float]:
     """Bare steps/s of each schedule on this machine (the same initial states for both)."""
-    from .ensemble import Ensemble
     from .kernels.schedule import SCHEDULES
+
+    return _time({schedule: dict(integration=Integration(0.01, integrator, precision), lanes=lanes,
+                                 threads=threads, schedule=schedule) for schedule in SCHEDULES})
+
+
+def measure_forces(integration: Integration, threads: int | None) -> dict[str, float]:
+    """Bare steps/s of each form of the force with ``integration``'s integrator, precision and arch on
+    this machine (each with its fastest schedule on the CPU)."""
+    return _time({force: dict(integration=dataclasses.replace(integration, dt=0.01, sample_stride=10, force=force),
+                              threads=threads) for force in FORCES})
+
+
+def _time(variants: dict[str, dict]) -> dict[str, float]:
+    """Steps/s of the planar kernel built with each variant's engine.ensemble.Ensemble arguments: the
+    same :data:`CALIBRATION_TRAJECTORIES` states, no observers, best of :data:`CALIBRATION_REPEATS`
+    launches of :data:`CALIBRATION_STEPS` steps after a warm-up launch that compiles."""
+    from .ensemble import Ensemble
     from .model import Parameters
     from . import initial
 
@@ -80,16 +106,15 @@ def measure(precision: str, integrator: str, lanes: int, threads: int | None) ->
     phases[:, 1] = np.linspace(0.0, np.pi, CALIBRATION_TRAJECTORIES)
     q, v = initial.normal_modes(params, amplitude, phases)
     speed = {}
-    for schedule in SCHEDULES:
-        ens = Ensemble(params, q, v, dt=0.01, integrator=integrator, precision=precision, lanes=lanes,
-                       threads=threads, schedule=schedule)
+    for name, kwargs in variants.items():
+        ens = Ensemble(params, q, v, **kwargs)
         ens.advance(10)  # compile and warm up
         best = np.inf
         for _ in range(CALIBRATION_REPEATS):
             t = time.perf_counter()
             ens.advance(CALIBRATION_STEPS)
             best = min(best, time.perf_counter() - t)
-        speed[schedule] = CALIBRATION_TRAJECTORIES * CALIBRATION_STEPS / best
+        speed[name] = CALIBRATION_TRAJECTORIES * CALIBRATION_STEPS / best
     return speed
 
 
@@ -109,5 +134,23 @@ def fastest_schedule(precision: str, integrator: str, lanes: int, threads: int |
     choice = max(speed, key=speed.get)
     table = _read(path)
     table[key] = {"schedule": choice, "steps_per_s": speed, "measured": time.strftime("%Y-%m-%dT%H:%M:%S")}
+    _write(path, table)
+    return choice
+
+
+def fastest_force(integration: Integration, threads: int | None = None) -> str:
+    """The form of the force (engine.kernels.forces: ``divide`` or ``rsqrt``) measured faster on this
+    machine for ``integration``'s integrator, precision and arch (on the planar kernel, also for the
+    sphere's); measured the first time (two kernel compilations, about two seconds), then cached."""
+    path = cache_file()
+    key = (f"{machine_key()}|force|{integration.arch}|{integration.precision}|{integration.integrator}"
+           f"|threads={threads or 'all'}")
+    known = _read(path).get(key)
+    if isinstance(known, dict) and known.get("force") in FORCES:
+        return known["force"]
+    speed = measure_forces(integration, threads)
+    choice = max(speed, key=speed.get)
+    table = _read(path)
+    table[key] = {"force": choice, "steps_per_s": speed, "measured": time.strftime("%Y-%m-%dT%H:%M:%S")}
     _write(path, table)
     return choice

@@ -157,8 +157,9 @@ class Ensemble(DeviceEnsemble):
     ----------
     params: masses, springs, rest lengths.
     q, v: initial positions and velocities, shape (N, 3, 2).
-    integration: dt, integrator, precision, arch and sample stride in one (engine.integration.Integration),
-        or else given one by one: dt (time step); integrator ``euler`` (the paper's), ``verlet`` or
+    integration: dt, integrator, precision, arch, sample stride and the force's form in one
+        (engine.integration.Integration; its force ``auto`` is resolved here, by
+        engine.calibration.fastest_force), or else given one by one (the force then ``divide``): dt (time step); integrator ``euler`` (the paper's), ``verlet`` or
         ``yoshida4``; precision ``f64`` or ``f32`` (state and arithmetic; accumulators are always f64);
         arch ``cpu``, ``cuda``, ``vulkan`` or ``auto``; sample_stride, the steps between sample points
         (theta unwrap, observers).
@@ -193,8 +194,8 @@ class Ensemble(DeviceEnsemble):
             raise ValueError(f"q and v must both have shape (N, 3, 2); got {q.shape} and {v.shape}")
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
             raise ValueError("initial positions and velocities must be finite")
-        self.integration = integration
         self.arch = backend.ensure(integration.arch, integration.precision, threads)
+        self.integration = integration = integration.with_force(threads=threads)
         import taichi as ti
 
         self.params, self.dt, self.integrator = params, integration.dt, integration.integrator
@@ -250,7 +251,8 @@ class Ensemble(DeviceEnsemble):
         self._counter.fill(0)
         self.drains = {name: k.drain(self) for name, k in self.observers.kernels.items() if k.needs_drain}
         """The host sides of the observers that drain (engine.kernels.observers.Drain), by name."""
-        initialise, advance = build_kernels(lanes, integrator, precision, kernels, block_dim, self.schedule)
+        initialise, advance = build_kernels(lanes, integrator, precision, kernels, block_dim, self.schedule,
+                                            integration.force)
         initialise(self._state, self._diag, self._prm)
         self.spread = spread_factor(self.n_iter, ti.lang.impl.current_cfg().cpu_max_num_threads, self.arch)
         device = SimpleNamespace(state=self._state, theta=self._theta, diag=self._diag, status=self._status, acc=self._acc,

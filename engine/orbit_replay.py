@@ -33,12 +33,15 @@ REPLAY_POINTS = 100_000
 """Points of the replay's kept series at most: every sample point up to this many, else every k-th."""
 
 
-def replay_study(study: dict, group: int, replica: int, source: str) -> tuple[str, str]:
+def replay_study(study: dict, group: int, replica: int, source: str, force: str | None = None) -> tuple[str, str]:
     """(study TOML, label) of the replay of trajectory (``group``, ``replica``) of the run whose study (as
-    its manifest keeps it, engine.store.Manifest.study) is ``study``; ``source`` (STUDY/RUN_ID) names it.
-    ValueError if the run has no such trajectory."""
+    its manifest keeps it, engine.store.Manifest.study) is ``study``; ``source`` (STUDY/RUN_ID) names it,
+    ``force`` is the form of the force the run recorded (engine.store.Manifest.force), which the replay
+    states where the study asked for ``auto``.  ValueError if the run has no such trajectory."""
     st = study_mod.parse(copy.deepcopy(study), source=source)
-    plan = plan_mod.plan(st, source, memory_check=False)  # the run was planned (and ran) already; no Taichi here
+    if st.integrate.force == "auto" and force is None:
+        raise ValueError(f"{source} asked for integrate.force = \"auto\"; replaying it needs the form its manifest records")
+    plan = plan_mod.plan(st, source, memory_check=False, force=force)  # planned (and run) already; no Taichi here
     hit = np.flatnonzero((plan.group == int(group)) & (plan.replica == int(replica)))
     if not hit.size:
         raise ValueError(f"{source} has no trajectory of group {group}, replica {replica} "
@@ -56,6 +59,7 @@ def replay_study(study: dict, group: int, replica: int, source: str) -> tuple[st
                                 seed=chunk.seed + chunk.index)
         ini["shadows"] = [_numbers(qs[j], vs[j])]
     d["initial"] = ini
+    d.setdefault("integrate", {})["force"] = plan.integration.force  # auto as the run resolved it
     if cfg.rotation is not None:  # on by itself at L != 0 (engine.study.Study.observe_config): stated, the states carry L
         d.setdefault("observe", {})["rotation"] = without_none(cfg.rotation.model_dump(mode="json"))
     it = st.integrate

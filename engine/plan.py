@@ -51,17 +51,23 @@ class Plan:
     energy: np.ndarray
     chunks: list[ChunkSpec]
     series_trajectories: np.ndarray
+    integration: Integration
+    """The study's integration, its force resolved (``auto``: engine.integration.Integration.with_force)."""
 
     @property
     def n_trajectories(self) -> int:
         return self.q.shape[0]
 
 
-def plan(study: Study, source: str = "<study>", memory_check: bool = True) -> Plan:
+def plan(study: Study, source: str = "<study>", memory_check: bool = True, force: str | None = None) -> Plan:
     """Expand the study into initial states and chunks; refuse energies past the collision threshold
     and, with ``memory_check``, studies too large for this machine's memory (StudyError, one line).  The
     memory check sizes the kernel parts, so it loads Taichi: a plan rebuilt only for its states
-    (engine.orbit_replay, in the dashboard's process) goes without it."""
+    (engine.orbit_replay, in the dashboard's process) goes without it.
+
+    ``integrate.force = "auto"`` is resolved here, once for every chunk: to ``force`` where given (the
+    form a run recorded: a resume, a replay), else to the form measured faster on this machine
+    (engine.calibration.fastest_force, which loads Taichi)."""
     params = study.params()
     ini = study.initial
     cfg = study.observe_config()
@@ -98,14 +104,14 @@ def plan(study: Study, source: str = "<study>", memory_check: bool = True) -> Pl
     rest = np.flatnonzero(rest)
     spans = ([keep] if keep.size else []) + [rest[i: i + study.run.chunk_size]
                                               for i in range(0, rest.size, study.run.chunk_size)]
-    it = study.integrate
+    integration = study.integrate.integration.with_force(force)
     prm = (tuple(params.masses), tuple(params.stiffness), tuple(params.rest_lengths))
     shadows = explicit_states(ini.shadows) if ini.shadows is not None else None
-    chunks = [ChunkSpec(idx, members, qq[members], vv[members], prm, it.integration,
+    chunks = [ChunkSpec(idx, members, qq[members], vv[members], prm, integration,
                         cfg if keep.size and idx == 0 else cfg.replace(series=None), ini.seed,
                         None if shadows is None else (shadows[0][members], shadows[1][members]), radius)
               for idx, members in enumerate(spans)]
-    return Plan(study, groups, qq, vv, group, replica, energy, chunks, keep)
+    return Plan(study, groups, qq, vv, group, replica, energy, chunks, keep, integration)
 
 
 def _initial_states(study: Study, groups: pd.DataFrame, source: str):

@@ -113,7 +113,8 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
     ``stop_after_slices`` stops after that many slices as if interrupted (for tests of resume).
     """
     t_start = time.time()
-    prep = plan(study, source)
+    resumed = _resumable(store, study) if resume else None  # (run id, directory, manifest)
+    prep = plan(study, source, force=resumed[2].force if resumed else None)  # a resume keeps the run's force
     it = study.integrate
     if not (workers or scheduler):  # an unavailable arch or precision fails before anything is stored
         from . import backend
@@ -127,8 +128,8 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
         _restore_signals(previous)
         raise
     try:
-        if resume:
-            _, path, manifest = _resumable(store, study)
+        if resumed:
+            _, path, manifest = resumed
             lock = _lock(path)
         else:
             path, manifest, lock = _create_run(store, study, prep, label, overrides, study_text)
@@ -172,7 +173,8 @@ def _create_run(store: Store, study: Study, prep: Plan, label, overrides, study_
             schema_version=SCHEMA_VERSION, fits=study.fit_settings(),
             study_name=study.study.name, run_id=run_id, fingerprint=study.fingerprint(),
             study=study.model_dump(mode="json"), versions=_versions(), arch=it.arch, precision=it.precision,
-            integrator=it.integrator, dt=it.dt, duration=it.duration, n_groups=int(len(prep.groups)),
+            integrator=it.integrator, force=prep.integration.force, dt=it.dt, duration=it.duration,
+            n_groups=int(len(prep.groups)),
             n_trajectories=int(prep.n_trajectories), n_chunks=len(prep.chunks), status="running", progress=0.0,
             started=time.strftime("%Y-%m-%dT%H:%M:%S"), wall_s=0.0, label=label,
             overrides=list(overrides) if overrides else None, owner=OWNER)

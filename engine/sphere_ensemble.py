@@ -71,8 +71,9 @@ class SphereEnsemble(DeviceEnsemble):
         check_on_sphere(x, v, radius)
         observe = observe if observe is not None else ObserveConfig(msd=None)
         refuse_planar_only(c.name for c in observe)
-        self.integration, self.radius, self.params = integration, float(radius), params
         self.arch = backend.ensure(integration.arch, integration.precision, threads)
+        integration = integration.with_force(threads=threads)
+        self.integration, self.radius, self.params = integration, float(radius), params
         import taichi as ti
 
         self.dt, self.sample_stride, self.diag_every = integration.dt, integration.sample_stride, int(diag_every)
@@ -108,7 +109,7 @@ class SphereEnsemble(DeviceEnsemble):
         self._prm.from_numpy(np.concatenate([1.0 / params.masses, params.stiffness, params.rest_lengths,
                                              [self.radius**2, 1.0 / self.radius**2]]))
         initialise, advance = build_sphere_kernels(lanes, integration.integrator, integration.precision, kernels,
-                                                         block_dim)
+                                                   block_dim, integration.force)
         initialise(self._state, self._diag, self._prm)
         spread = spread_factor(self.n_iter, ti.lang.impl.current_cfg().cpu_max_num_threads, self.arch)
         self.drains = {name: k.drain(self) for name, k in self.observers.kernels.items() if k.needs_drain}

@@ -189,6 +189,9 @@ class Manifest(BaseModel):
     warnings: list[str] = []
     dask_traffic: dict | None = None
     """Pickled bytes the client sent to and received from Dask workers, and the slices run there."""
+    force: str | None = None
+    """The form of the springs' L / r the run integrated with (engine.kernels.forces), its study's
+    ``integrate.force`` resolved; None in runs from before the setting, which divided."""
     fits: dict | None = None
     """The resolved settings the fits used (engine.study.Study.fit_settings): per observable (the MSD's
     segment, lags, fit window and systematic windows; the bouts' smoothing window and cutoff rule), the

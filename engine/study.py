@@ -22,7 +22,7 @@ except ModuleNotFoundError:  # Python 3.10
     import tomli as tomllib
 
 from .errors import StudyError  # noqa: F401 (raised here, re-exported)
-from .integration import ARCHES, INTEGRATORS, PRECISIONS, Integration
+from .integration import ARCHES, FORCE_SETTINGS, INTEGRATORS, PRECISIONS, Integration
 from .observables import REGISTRY, MSDConfig, ObserveConfig, RotationConfig
 from .observables.base import Strict as _Strict
 from .observables.base import check_sample_count
@@ -184,6 +184,7 @@ class InitialSection(_Strict):
 
 
 class IntegrateSection(_Strict):
+    quiet_defaults: ClassVar[tuple[str, ...]] = ("force",)
     dt: float = Field(default=0.01, gt=0)
     duration: float = Field(default=1e4, gt=0)
     integrator: Literal[INTEGRATORS] = "euler"
@@ -191,6 +192,8 @@ class IntegrateSection(_Strict):
     arch: Literal[ARCHES] = "cpu"
     sample_stride: int = Field(default=10, ge=1, le=10**6)
     slice_steps: int | None = Field(default=None, ge=1, le=2**40, description="steps per time slice (checkpoint); auto")
+    force: Literal[FORCE_SETTINGS] = Field(default="divide", description="the springs' L / r: divide, rsqrt (no "
+                                           "division), or auto (the faster here, measured; recorded in the manifest)")
 
     @field_validator("dt", "duration")
     @classmethod
@@ -219,7 +222,7 @@ class IntegrateSection(_Strict):
 
     @property
     def integration(self) -> Integration:
-        return Integration(self.dt, self.integrator, self.precision, self.arch, self.sample_stride)
+        return Integration(self.dt, self.integrator, self.precision, self.arch, self.sample_stride, self.force)
 
 
 def _observe_field(name: str, cls):

@@ -29,11 +29,15 @@ def vulkan():
 
 
 @pytest.mark.vulkan
-@pytest.mark.parametrize("model, precision", [("plane", "f64"), ("plane", "f32"), ("sphere", "f64"),
-                                              pytest.param("sphere", "f32", marks=pytest.mark.slow)])
-def test_vulkan_matches_cpu(vulkan, precision, model):
-    """The planar kernel and the sphere's (RATTLE) on the GPU code path, against the CPU."""
+@pytest.mark.parametrize("model, precision, force", [("plane", "f64", "divide"), ("plane", "f32", "divide"),
+                                                     ("sphere", "f64", "divide"),
+                                                     pytest.param("sphere", "f32", "divide", marks=pytest.mark.slow),
+                                                     pytest.param("plane", "f64", "rsqrt", marks=pytest.mark.slow)])
+def test_vulkan_matches_cpu(vulkan, precision, model, force):
+    """The planar kernel and the sphere's (RATTLE) on the GPU code path, against the CPU (and the rsqrt
+    form of the force: with -m slow)."""
     out = subprocess.run([sys.executable, "-m", "benchmarks.gpucheck", "--arch", "vulkan", "--precision", precision,
-                          "--n", "64", "--duration", "20", "--model", model], capture_output=True, text=True, timeout=600)
+                          "--n", "64", "--duration", "20", "--model", model, "--force", force],
+                         capture_output=True, text=True, timeout=600)
     report = json.loads(out.stdout.strip().splitlines()[-1])
     assert out.returncode == 0 and report["ok"], report

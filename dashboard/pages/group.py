@@ -139,7 +139,8 @@ def replay(_, group, replica, url, refs):
         ref = state.url_run(url, refs)
         if ref is None or group is None:
             raise ValueError("choose a group first")
-        text, label = orbit_replay.replay_study(state.data().manifest(ref).study, int(group), int(replica or 0), ref)
+        manifest = state.data().manifest(ref)
+        text, label = orbit_replay.replay_study(manifest.study, int(group), int(replica or 0), ref, manifest.force)
         r = requests.submit(state.data().store.root, text, label=label, origin=orbit_replay.REPLAY_ORIGIN,
                             extra={"source": ref, "group": int(group), "replica": int(replica or 0)})
     except (StudyError, StoreError, ValueError) as e:

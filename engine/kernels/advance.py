@@ -68,7 +68,7 @@ _cache: dict = {}
 
 
 def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple = (), block_dim: int = 128,
-                  schedule: str | None = None):
+                  schedule: str | None = None, force: str = "divide"):
     """Compile (or fetch) the ``initialise`` and ``advance`` kernels for one static configuration.
 
     ``observers`` is a tuple of bound observers (engine.kernels.observers, engine.kernels.poincare) with
@@ -76,13 +76,14 @@ def build_kernels(lanes: int, integrator: str, precision: str, observers: tuple 
     At most one has a shadow trajectory (``has_shadow``: Lyapunov) and at most one records crossings
     (``records_crossings``: Poincare); their hooks are inlined where the loop below calls them.
     ``schedule`` orders the lanes' steps (engine.kernels.schedule); None takes the default for ``lanes``.
+    ``force`` is the form of the springs' L / r (engine.kernels.forces: ``divide`` or ``rsqrt``).
     """
-    key = (lanes, integrator, precision, tuple(o.key for o in observers), block_dim, schedule,
+    key = (lanes, integrator, precision, tuple(o.key for o in observers), block_dim, schedule, force,
            backend.program_key())
     if key in _cache:
         return _cache[key]
     real = ti.f64 if precision == "f64" else ti.f32
-    spring_factors, acceleration_from, acceleration, potential = make_acceleration(real)
+    spring_factors, acceleration_from, acceleration, potential = make_acceleration(real, force)
     size, prepare, complete = make_phases(integrator, spring_factors, acceleration_from)
     kappa = second_difference_bound(integrator)
     energy, momenta, check_diagnostics, project_momenta = make_diagnostics(real, potential, lanes)

@@ -15,15 +15,53 @@ The force is computed in two parts, so that the ensemble kernel can schedule the
 
 ``acceleration(x, prm)`` is the two in sequence.  The kernel calls these inside a runtime loop over the
 lanes of an outer-loop iteration, which LLVM vectorises across trajectories.
+
+The ratio L_ij / r_ij has two forms (engine.integration.FORCES, the study's ``integrate.force``):
+
+* ``divide``: L / sqrt(r^2), a square root and a division (the default, and the only form before the
+  setting existed);
+* ``rsqrt``: L y with y = 1/sqrt(r^2) from an f32 reciprocal square root refined by
+  :data:`NEWTON_STEPS` Newton steps y <- y (3/2 - r^2 y^2 / 2) in the working precision: no division,
+  and a square root only in f32.  The f32 seed has a relative error of at most ~1e-7 (~4e-4 where the
+  hardware's approximate instruction is used), each step squares it, so two steps reach the working
+  precision's round-off; the two forms differ at round-off, so the chaos takes their trajectories apart
+  at the Lyapunov rate, as for any change of rounding.
+
+Which is faster depends on the CPU (on an Intel Xeon with AVX-512 rsqrt was 1.16x faster with the
+pipelined schedule, on an AMD EPYC the division won: benchmarks/RESULTS.md); ``auto`` measures both on
+the machine (engine.calibration.fastest_force).
 """
 import taichi as ti
 
 PAIRS = ((0, 1), (0, 2), (1, 2))
+NEWTON_STEPS = 2
 
 
-def make_acceleration(real):
+def make_length_ratio(real, force: str):
+    """``ratio(L, r2) -> L / sqrt(r2)`` in precision ``real``, in the form ``force`` (module docstring)."""
+    if force not in ("divide", "rsqrt"):
+        raise ValueError(f"force must be divide or rsqrt here (auto is resolved before a kernel is built); got {force!r}")
+
+    @ti.func
+    def ratio(length, r2):
+        out = ti.cast(0.0, real)
+        if ti.static(force == "divide"):
+            out = length / ti.sqrt(r2)
+        else:
+            y = ti.cast(ti.rsqrt(ti.cast(r2, ti.f32)), real)
+            for _ in ti.static(range(NEWTON_STEPS)):
+                y = y * (1.5 - 0.5 * r2 * y * y)
+            out = length * y
+        return out
+
+    return ratio
+
+
+def make_acceleration(real, force: str = "divide"):
     """Return ``spring_factors(x, prm) -> w``, ``acceleration_from(x, w, prm) -> a``,
-    ``acceleration(x, prm) -> a`` and ``potential(x, prm) -> V`` in precision ``real``."""
+    ``acceleration(x, prm) -> a`` and ``potential(x, prm) -> V`` in precision ``real``, the ratio L / r
+    in the form ``force``."""
+    ratio = make_length_ratio(real, force)
 
     @ti.func
     def separation(x, p: ti.template()):
@@ -35,7 +73,7 @@ def make_acceleration(real):
         w = ti.Vector.zero(real, 3)
         for p in ti.static(range(3)):
             dx, dy = separation(x, p)
-            w[p] = prm[3 + p] * (prm[6 + p] / ti.sqrt(dx * dx + dy * dy) - 1.0)
+            w[p] = prm[3 + p] * (ratio(prm[6 + p], dx * dx + dy * dy) - 1.0)
         return w
 
     @ti.func

@@ -39,6 +39,7 @@ import taichi as ti
 from .. import backend
 from .angles import turn_angle
 from .diagnostics import INACCURATE_ENERGY, MOMENTUM_DRIFT, NON_FINITE
+from .forces import make_length_ratio
 from ..integration import SPHERE_INTEGRATORS
 from .integrators import substeps
 from .layout import column, make_load_params, set_column
@@ -55,9 +56,11 @@ near 1e-16 R in f64 and 1e-7 R in f32: the drift multiplier re-solves the constr
 _cache: dict = {}
 
 
-def make_sphere_model(real):
-    """``acceleration(x, p)`` (9-vectors) of the chord springs, ``potential(x, p)``, ``energy(x, u, p)``
-    and ``angular_momentum(x, u, p)`` (a 3-vector in f64)."""
+def make_sphere_model(real, force: str = "divide"):
+    """``acceleration(x, p)`` (9-vectors) of the chord springs (the ratio L / r in the form ``force``,
+    engine.kernels.forces), ``potential(x, p)``, ``energy(x, u, p)`` and ``angular_momentum(x, u, p)``
+    (a 3-vector in f64)."""
+    ratio = make_length_ratio(real, force)
 
     @ti.func
     def acceleration(x, p):
@@ -67,7 +70,7 @@ def make_sphere_model(real):
             dx = x[3 * i] - x[3 * j]
             dy = x[3 * i + 1] - x[3 * j + 1]
             dz = x[3 * i + 2] - x[3 * j + 2]
-            w = p[3 + s] * (p[6 + s] / ti.sqrt(dx * dx + dy * dy + dz * dz) - 1.0)
+            w = p[3 + s] * (ratio(p[6 + s], dx * dx + dy * dy + dz * dz) - 1.0)
             a[3 * i] += w * dx
             a[3 * i + 1] += w * dy
             a[3 * i + 2] += w * dz
@@ -165,20 +168,21 @@ def transported_turn(n_p, e_p, n, e):
     return turn_angle(e_t.dot(e_t), 0.0, e.dot(e_t), n.cross(e_t).dot(e))
 
 
-def build_sphere_kernels(lanes: int, integrator: str, precision: str, observers: tuple = (), block_dim: int = 128):
+def build_sphere_kernels(lanes: int, integrator: str, precision: str, observers: tuple = (), block_dim: int = 128,
+                         force: str = "divide"):
     """Compile (or fetch) ``initialise`` and ``advance`` of the spherical model for one static
     configuration; ``observers`` as for engine.kernels.advance.build_kernels (theta observers and
-    SwimMoments: no shadow, no crossings)."""
+    SwimMoments: no shadow, no crossings), ``force`` the form of the springs' L / r (engine.kernels.forces)."""
     if integrator not in SPHERE_INTEGRATORS:
         raise ValueError(f"integrator {integrator!r} has no constrained form on the sphere; choose one of "
                          f"{', '.join(SPHERE_INTEGRATORS)} (RATTLE and its fourth-order composition)")
     if any(o.has_shadow or o.records_crossings for o in observers):
         raise ValueError("the Lyapunov shadow and the Poincare section are planar observers")
-    key = (lanes, integrator, precision, tuple(o.key for o in observers), block_dim, backend.program_key())
+    key = (lanes, integrator, precision, tuple(o.key for o in observers), block_dim, force, backend.program_key())
     if key in _cache:
         return _cache[key]
     real = ti.f64 if precision == "f64" else ti.f32
-    acceleration, potential, energy, angular_momentum = make_sphere_model(real)
+    acceleration, potential, energy, angular_momentum = make_sphere_model(real, force)
     step = make_rattle(acceleration)
     coefficients = substeps(integrator)
     state_t = ti.types.ndarray(dtype=real, ndim=3)
