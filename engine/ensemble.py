@@ -28,7 +28,7 @@ from .integration import Integration
 from .model import Parameters
 from .observables import ObserveConfig, Observers, assign_offsets
 from .results import (CROSSING_COLUMNS, DIAG_COLUMNS, DIAG_EVERY, STATE_COLUMNS, Checkpoint, EnsembleResult, LaneLayout,
-                      default_lanes)
+                      block_iterations, default_lanes)
 
 
 CPU_BLOCK = 512
@@ -111,19 +111,16 @@ class DeviceEnsemble:
         """Observer accumulators, shape (N, n_columns), float64."""
         return self.layout.from_lanes(self._acc.to_numpy())
 
-    READ_BLOCK = 1 << 26
-    """Bytes of device arrays read back per block by :meth:`copy_into`."""
-
     def copy_into(self, arrays, trajectories: np.ndarray, columns: np.ndarray | None = None) -> None:
-        """Copy the device state into an engine.results.RunArrays, block by block of iterations (the
+        """Copy the device state into an engine.results.RunArrays, block by block of iterations
+        (engine.results.COPY_BLOCK_BYTES each; the
         host never holds a second full copy); ensemble trajectory i is run trajectory trajectories[i]."""
         import taichi as ti
 
         from .kernels.layout import build_copy_block
 
         device = {name: getattr(self, "_" + name) for name in Checkpoint.DEVICE}
-        row_bytes = sum(8 * int(np.prod(a.shape[1:])) for a in device.values())
-        step = max(1, min(self.n_iter, self.READ_BLOCK // row_bytes))
+        step = min(self.n_iter, block_iterations(device))
         staging = {name: ti.ndarray(a.dtype, shape=(step,) + tuple(a.shape[1:])) for name, a in device.items()}
         for it0 in range(0, self.n_iter, step):
             b = min(step, self.n_iter - it0)

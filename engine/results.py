@@ -300,6 +300,17 @@ class Checkpoint:
         return self.theta.shape[1]
 
 
+COPY_BLOCK_BYTES = 1 << 26
+"""Bytes of device state copied to the run's per-trajectory arrays at a time (engine.results.RunArrays)."""
+
+
+def block_iterations(device: dict) -> int:
+    """Outer-loop iterations of the lane layout per copy block: :data:`COPY_BLOCK_BYTES` of the arrays in
+    ``device`` (name -> array or Taichi ndarray, first axis the iterations), at least one."""
+    row_bytes = sum(8 * int(np.prod(a.shape[1:])) for a in device.values())
+    return max(1, COPY_BLOCK_BYTES // row_bytes)
+
+
 def checkpoint_owner(fingerprint: str | None, chunk: int) -> str:
     """The identity a chunk's checkpoint is written for: the study's fingerprint and the chunk index."""
     return f"study {fingerprint}, chunk {chunk}"
@@ -313,7 +324,8 @@ class RunArrays:
     """Per-trajectory arrays of a whole run, filled chunk by chunk from checkpoints: ``state`` (N, 12),
     ``theta`` (N,), ``diag`` (N, len(DIAG_COLUMNS)), ``status`` (N,), ``acc`` (N, columns) in the run's standard
     accumulator layout; on a sphere of ``radius`` (not None) the state is (N, 18) and the diagnostics
-    SPHERE_DIAG_COLUMNS.  Each chunk is copied lane by lane, so no transposed copy of it is made."""
+    SPHERE_DIAG_COLUMNS.  A chunk is copied block by block (engine.ensemble.DeviceEnsemble.copy_into), so at
+    most one block of it is held transposed."""
 
     def __init__(self, n: int, n_acc: int, radius: float | None = None):
         self.n, self.radius = n, radius
@@ -324,24 +336,28 @@ class RunArrays:
         self.acc = np.zeros((n, max(1, n_acc)))
 
     def add(self, trajectories: np.ndarray, ckpt: Checkpoint, columns: np.ndarray | None = None) -> None:
-        """Copy a chunk holding run trajectories ``trajectories`` (in its order); ``columns`` picks and
-        orders its accumulator columns (None: all)."""
-        self.add_block(trajectories, 0, {k: getattr(ckpt, k) for k in Checkpoint.DEVICE}, columns)
+        """Copy a chunk holding run trajectories ``trajectories`` (in its order) from its checkpoint, in
+        blocks of :data:`COPY_BLOCK_BYTES`; ``columns`` picks and orders its accumulator columns (None: all)."""
+        device = {k: getattr(ckpt, k) for k in Checkpoint.DEVICE}
+        step = block_iterations(device)
+        for it0 in range(0, device["theta"].shape[0], step):
+            self.add_block(trajectories, it0, {k: a[it0:it0 + step] for k, a in device.items()}, columns)
 
     def add_block(self, trajectories: np.ndarray, it0: int, block: dict, columns: np.ndarray | None = None) -> None:
         """Copy iterations it0 .. it0 + b of a chunk's device arrays in the lane layout (``block``: state,
         theta, diag, status, acc, each (b, ..., lanes)); chunk trajectory i = it * lanes + l is run
-        trajectory ``trajectories[i]``."""
+        trajectory ``trajectories[i]``.  Each array of the block is put in trajectory order (one copy of
+        the block) and written at once, as a slice where the trajectories are consecutive (a chunk of a
+        run without a kept series: 10^6 rows in 0.2 s instead of 2.5 s scattered lane by lane)."""
         b, lanes = block["theta"].shape
-        for l in range(lanes):
-            rows = trajectories[it0 * lanes + l:(it0 + b) * lanes:lanes]
-            k = rows.size
-            self.state[rows] = block["state"][:k, :, l]
-            self.theta[rows] = block["theta"][:k, l]
-            self.diag[rows] = block["diag"][:k, :, l]
-            self.status[rows] = block["status"][:k, l]
-            acc = block["acc"][:k, :, l]
-            self.acc[rows] = acc if columns is None else acc[:, columns]
+        rows = trajectories[it0 * lanes:(it0 + b) * lanes]
+        k = rows.size
+        if k and rows[-1] - rows[0] == k - 1 and np.all(np.diff(rows) == 1):
+            rows = slice(int(rows[0]), int(rows[0]) + k)
+        for name in ("state", "theta", "diag", "status", "acc"):
+            part = block[name]
+            part = (part.reshape(b * lanes) if part.ndim == 2 else part.transpose(0, 2, 1).reshape(b * lanes, -1))[:k]
+            getattr(self, name)[rows] = part if name != "acc" or columns is None else part[:, columns]
 
     def result(self, samples: int, sample_stride: int, dt: float) -> "EnsembleResult | SphereResult":
         if self.radius is not None:

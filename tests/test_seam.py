@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from engine import Parameters, initial, measure, observables as ob, runner, study as study_mod
+from engine import Parameters, initial, measure, observables as ob, results, runner, study as study_mod
 from engine.results import DIAG_COLUMNS, Checkpoint, RunArrays, Status
 from engine.store import Manifest, Store
 
@@ -271,7 +271,7 @@ def test_status_flags_match_the_kernel_bits_and_carry_messages():
     assert "NaN" in Status.describe(3) and "sample_stride" in Status.describe(3)
 
 
-def test_checkpoint_round_trip(tmp_path):
+def test_checkpoint_round_trip(tmp_path, monkeypatch):
     rng = np.random.default_rng(0)
     ck = Checkpoint(state=rng.random((2, 12, 16)).astype(np.float32), theta=rng.random((2, 16)),
                     diag=rng.random((2, len(DIAG_COLUMNS), 16)), status=np.zeros((2, 16), np.int32),
@@ -295,6 +295,14 @@ def test_checkpoint_round_trip(tmp_path):
     np.testing.assert_array_equal(run.state[34], ck.state[1, :, 1])  # chunk trajectory 17 = iteration 1, lane 1
     np.testing.assert_array_equal(run.acc[34], ck.acc[1, [4, 0, 1], 1])
     assert not run.state[35].any()
+    for block_bytes in (1 << 26, 1):  # consecutive trajectories (copied as a slice), in one block and one iteration at a time
+        monkeypatch.setattr(results, "COPY_BLOCK_BYTES", block_bytes)
+        again = RunArrays(40, 3)
+        again.add(np.arange(20) + 5, back, columns=np.array([4, 0, 1]))
+        np.testing.assert_array_equal(again.state[5:25], run.state[members])
+        np.testing.assert_array_equal(again.acc[5:25], run.acc[members])
+        np.testing.assert_array_equal(again.status[5:25], run.status[members])
+        assert not again.state[:5].any() and not again.state[25:].any()
     old = dict(np.load(path))
     old["diag"] = old["diag"][:, :4]  # a checkpoint of the version before L0 and P0
     np.savez(tmp_path / "old.npz", **old)
