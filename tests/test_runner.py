@@ -350,6 +350,7 @@ def test_ctrl_c_on_a_dask_run_saves_and_the_printed_command_resumes(reference_ru
     pd.testing.assert_frame_equal(read_summary(manifests[0].parent), read_summary(ref_path))
 
 
+@pytest.mark.slow  # 26 s; the Dask runs' numbers are checked in the default suite (test_dask_local_cluster_gives_the_same_summary)
 def test_dask_slices_send_and_return_no_state(reference_run, tmp_path):
     """Chunks stay on their workers between slices: per slice the client receives a few hundred bytes
     (the samples reached and the worker's address), and sends the spec once per chunk, not a checkpoint
