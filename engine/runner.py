@@ -24,6 +24,7 @@ and the checkpoint bytes written; ``wall_s`` is the whole run (summed over resum
 from __future__ import annotations
 
 import contextlib
+import gc
 import os
 import queue
 import shutil
@@ -405,6 +406,12 @@ def _resumable(store: Store, study: Study):
                      f"{store.root}")
 
 
+COLLECT_BYTES = 1 << 26
+"""Device bytes of a chunk above which its release is followed by a garbage collection (Taichi's arrays of
+a released ensemble are freed only by one: 0.54 GB of the 1e6-cell map's peak; a collection costs tens of
+milliseconds, too much to pay after each of many small chunks)."""
+
+
 def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifest: Manifest, clock: _Clock,
             wall) -> None:
     """Gather every chunk's final state into per-trajectory arrays (one chunk in memory at a time),
@@ -431,6 +438,8 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
             points = {name: d.points() for name, d in state.drains.items()}
             lost = {name: d.dropped for name, d in state.drains.items() if d.dropped is not None}
         del state
+        if len(spec.trajectories) * run_observers.bytes_per_trajectory() >= COLLECT_BYTES:
+            gc.collect()  # the released ensemble's Taichi arrays sit in reference cycles: freed before the fits
         for name, pts in points.items():  # what the observables that drain kept, chunk by chunk
             drained.setdefault(name, []).append((spec.trajectories, pts))
         for name, n in lost.items():

@@ -47,8 +47,11 @@ def trajectories_table(res: EnsembleResult, group: np.ndarray, replica: np.ndarr
     return df
 
 
-ROW_BLOCK = 1 << 16
-"""Groups per part of a streamed table (one Parquet row group each: fewer, larger parts write faster)."""
+ROW_BLOCK = 1 << 13
+"""Groups per part of a streamed table (split into Parquet row groups of at most engine.store.ROW_GROUP_ROWS
+rows).  A table has several rows per group (the msd table one per lag), so a part of 8192 groups (270 000
+msd rows at 33 lags) keeps the parts in flight between the fits and the writer small: the 1e6-cell map's
+peak memory fell from 2.24 to 1.88 GB against parts of 65536 groups, in the same time (benchmarks/RESULTS.md)."""
 
 
 class GroupStatistics:
