@@ -84,7 +84,8 @@ def queue(prefix: str, ref: str, x: str, y: str, box: dict, num: int) -> html.Sp
     """Queue the region ``box`` (Plotly's selection range) of run ``ref``'s map over (x, y) at num x num
     points; the message says the request or why it was refused (``PREFIX-queued``, ``PREFIX-refused``)."""
     try:
-        text, label = explore.refined_map(state.data().manifest(ref).study, x, y, box["x"], box["y"], int(num))
+        manifest = state.data().manifest(ref)
+        text, label = explore.refined_map(manifest.study, x, y, box["x"], box["y"], int(num), manifest.force)
         r = requests.submit(state.data().store.root, text, label=label, origin=explore.REFINE_ORIGIN,
                             extra={"parent": ref, "x": x, "y": y, "box": [*box["x"], *box["y"]]})
     except (StudyError, StoreError, ValueError) as e:

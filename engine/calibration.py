@@ -141,7 +141,9 @@ def fastest_schedule(precision: str, integrator: str, lanes: int, threads: int |
 def fastest_force(integration: Integration, threads: int | None = None) -> str:
     """The form of the force (engine.kernels.forces: ``divide`` or ``rsqrt``) measured faster on this
     machine for ``integration``'s integrator, precision and arch (on the planar kernel, also for the
-    sphere's); measured the first time (two kernel compilations, about two seconds), then cached."""
+    sphere's); measured the first time (two kernel compilations, about two seconds), then cached, keyed
+    by the CPU (:func:`machine_key`) and the arch but not the GPU model: delete the cache after changing
+    GPUs."""
     path = cache_file()
     key = (f"{machine_key()}|force|{integration.arch}|{integration.precision}|{integration.integrator}"
            f"|threads={threads or 'all'}")

@@ -120,7 +120,7 @@ class DeviceEnsemble:
         from .kernels.layout import build_copy_block
 
         device = {name: getattr(self, "_" + name) for name in Checkpoint.DEVICE}
-        step = min(self.n_iter, block_iterations(device))
+        step = max(1, min(self.n_iter, block_iterations(device)))
         staging = {name: ti.ndarray(a.dtype, shape=(step,) + tuple(a.shape[1:])) for name, a in device.items()}
         for it0 in range(0, self.n_iter, step):
             b = min(step, self.n_iter - it0)

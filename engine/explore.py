@@ -90,11 +90,14 @@ def grid_parameter(column: str) -> str:
     return "energy" if column == "energy_target" else column
 
 
-def refined_map(study: dict, x: str, y: str, x_range, y_range, num: int = 16) -> tuple[str, str]:
+def refined_map(study: dict, x: str, y: str, x_range, y_range, num: int = 16,
+                force: str | None = None) -> tuple[str, str]:
     """(study TOML, label) of the region x_range x y_range of a map over summary columns ``x`` and ``y``,
     ``num`` points per axis (both ends included), from ``study``, the run's study as its manifest keeps
     it (engine.store.Manifest.study).  The two axes replace the study's own (an energy list among them);
-    its other axes and every other setting stay.  ValueError if x or y is not one of its axes."""
+    its other axes and every other setting stay, and a study's ``integrate.force = "auto"`` becomes
+    ``force``, the form the run recorded (engine.store.Manifest.force), so the finer map integrates as its
+    parent did.  ValueError if x or y is not one of its axes."""
     if num not in RESOLUTIONS:
         raise ValueError(f"resolution must be one of {', '.join(map(str, RESOLUTIONS))}; got {num!r}")
     d = copy.deepcopy(without_none(study))
@@ -108,6 +111,8 @@ def refined_map(study: dict, x: str, y: str, x_range, y_range, num: int = 16) ->
                          "own two map axes")
     if "energy" in (px, py):
         ini.pop("energy", None)
+    if d.get("integrate", {}).get("force") == "auto" and force is not None:
+        d["integrate"]["force"] = force
     ini["grid"] = [ax for ax in grid if ax["parameter"] not in (px, py)] + [
         {"parameter": p, "start": float(min(r)), "stop": float(max(r)), "num": int(num)}
         for p, r in ((px, x_range), (py, y_range))]

@@ -115,6 +115,10 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
     """
     t_start = time.time()
     resumed = _resumable(store, study) if resume else None  # (run id, directory, manifest)
+    if scheduler and study.integrate.force == "auto" and not (resumed and resumed[2].force):
+        raise StudyError(f"{source}: [integrate]: force = \"auto\" is measured on the machine that plans the run, "
+                         "not on the cluster's workers; with --scheduler name the form (--set integrate.force=divide "
+                         "or rsqrt; threebody bench on a worker's machine times both)")
     prep = plan(study, source, force=resumed[2].force if resumed else None)  # a resume keeps the run's force
     it = study.integrate
     if not (workers or scheduler):  # an unavailable arch or precision fails before anything is stored

@@ -215,9 +215,10 @@ class Manifest(BaseModel):
 
     @property
     def variant(self) -> str:
-        """``integrator dt=DT precision``: the run's integration in a legend or a sentence."""
+        """``integrator dt=DT precision`` (and the force's form where it is not the division): the run's
+        integration in a legend or a sentence."""
         integrator, dt, precision = self.integration
-        return f"{integrator} dt={dt:g} {precision}"
+        return f"{integrator} dt={dt:g} {precision}" + (f" force={self.force}" if self.force not in (None, "divide") else "")
 
     def observable(self, name: str) -> dict | None:
         """The settings the run used for observable ``name``, None if it was off: the resolved ones it
@@ -346,7 +347,8 @@ def dictionary_columns(df: pd.DataFrame) -> list[str]:
     kept to the columns that repeat (benchmarks/RESULTS.md)."""
     limit = DICTIONARY_SHARE * len(df)
     return [name for name in df.columns
-            if isinstance(df[name].dtype, pd.CategoricalDtype) or df[name].dtype == object or df[name].nunique() <= limit]
+            if isinstance(df[name].dtype, pd.CategoricalDtype) or pd.api.types.is_string_dtype(df[name].dtype)
+            or df[name].nunique() <= limit]
 
 
 def atomic_write_parquet(path: Path, parts) -> None:

@@ -51,7 +51,8 @@ ROW_BLOCK = 1 << 13
 """Groups per part of a streamed table (split into Parquet row groups of at most engine.store.ROW_GROUP_ROWS
 rows).  A table has several rows per group (the msd table one per lag), so a part of 8192 groups (270 000
 msd rows at 33 lags) keeps the parts in flight between the fits and the writer small: the 1e6-cell map's
-peak memory fell from 2.24 to 1.88 GB against parts of 65536 groups, in the same time (benchmarks/RESULTS.md)."""
+peak memory (T = 40) fell from 2.24 to 1.88 GB against parts of 65536 groups, in the same time, and to 1.93
+GB from 2.76 GB together with the collection of the released ensemble (benchmarks/RESULTS.md)."""
 
 
 class GroupStatistics:

@@ -123,3 +123,20 @@ def test_the_setting_is_checked_and_left_out_where_it_is_the_default():
     assert study_mod.load(TINY, ["integrate.force=rsqrt"]).fingerprint() != plain.fingerprint()
     with pytest.raises(study_mod.StudyError, match="force"):
         study_mod.load(TINY, ["integrate.force=fast"])
+
+
+def test_auto_is_refused_for_a_cluster_and_a_finer_map_keeps_the_recorded_form(tmp_path):
+    """``auto`` measures the machine that plans, so a run on a Dask scheduler must name the form (one line,
+    nothing stored); a finer map of an ``auto`` run (engine.explore.refined_map) states the form its
+    parent recorded."""
+    from engine import explore
+
+    with pytest.raises(study_mod.StudyError, match="with --scheduler name the form"):
+        runner.run(study_mod.load(TINY, ["integrate.force=auto"]), Store(tmp_path), scheduler="tcp://127.0.0.1:9",
+                   progress=False)
+    assert not any(tmp_path.rglob("manifest.json"))
+    parent = study_mod.load(Path(__file__).parents[1] / "studies" / "phase_map_cpu.toml",
+                            ["integrate.force=auto"]).model_dump(mode="json")
+    axes = [ax["parameter"] for ax in parent["initial"]["grid"]]
+    text, _ = explore.refined_map(parent, axes[0], axes[1], [0.5, 0.6], [0.1, 0.2], 8, force="rsqrt")
+    assert study_mod.parse(study_mod.tomllib.loads(text)).integrate.force == "rsqrt"

@@ -158,3 +158,19 @@ def test_row_blocks_give_the_bits_of_one_call(rng, paper, monkeypatch):
     monkeypatch.setattr(rowblocks, "ROW_BLOCK", 64)
     for one, blocked in zip(whole, everything()):
         assert one.tobytes() == blocked.tobytes()
+
+
+def test_row_blocks_keep_the_callers_floating_point_error_handling():
+    """np.errstate is per thread: the blocks run under the caller's (an overflow the plan refuses anyway
+    is not printed from the threads)."""
+    import warnings
+
+    from engine import rowblocks
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with np.errstate(over="ignore"):
+            out = rowblocks.map_rows(lambda rows: np.exp(np.full(rows.stop - rows.start, 1000.0)), 4096, block=64)
+    assert np.isinf(out).all()
+    with pytest.warns(RuntimeWarning, match="overflow"), np.errstate(over="warn"):
+        rowblocks.map_rows(lambda rows: np.exp(np.full(rows.stop - rows.start, 1000.0)), 4096, block=64)

@@ -22,10 +22,13 @@ The ratio L_ij / r_ij has two forms (engine.integration.FORCES, the study's ``in
   setting existed);
 * ``rsqrt``: L y with y = 1/sqrt(r^2) from an f32 reciprocal square root refined by
   :data:`NEWTON_STEPS` Newton steps y <- y (3/2 - r^2 y^2 / 2) in the working precision: no division,
-  and a square root only in f32.  The f32 seed has a relative error of at most ~1e-7 (~4e-4 where the
-  hardware's approximate instruction is used), each step squares it, so two steps reach the working
-  precision's round-off; the two forms differ at round-off, so the chaos takes their trajectories apart
-  at the Lyapunov rate, as for any change of rounding.
+  and a square root only in f32.  A step takes a relative error e to about 1.5 e^2.  From a seed as
+  good as f32 (e <= 6e-8) two steps reach the working precision's round-off: measured on the AMD EPYC
+  over 10^6 values of r^2 in [0.5, 40], L / r within 1.9 ulp in f64 and 0.9 ulp in f32.  Where the
+  hardware seeds with a 12-bit estimate (e ~ 4e-4) two steps leave ~1e-13 in f64.  The seed's bits are
+  the hardware's, so unlike the correctly rounded division this form can round differently on another
+  CPU or GPU type.  The two forms differ at round-off, so the chaos takes their trajectories apart at
+  the Lyapunov rate, as for any change of rounding.
 
 Which is faster depends on the CPU (on an Intel Xeon with AVX-512 rsqrt was 1.16x faster with the
 pipelined schedule, on an AMD EPYC the division won: benchmarks/RESULTS.md); ``auto`` measures both on
@@ -50,7 +53,7 @@ def make_length_ratio(real, force: str):
         else:
             y = ti.cast(ti.rsqrt(ti.cast(r2, ti.f32)), real)
             for _ in ti.static(range(NEWTON_STEPS)):
-                y = y * (1.5 - 0.5 * r2 * y * y)
+                y = y * (ti.cast(1.5, real) - ti.cast(0.5, real) * r2 * y * y)
             out = length * y
         return out
 
