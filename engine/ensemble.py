@@ -23,6 +23,7 @@ import numpy as np
 from . import backend
 from .kernels.advance import bind, build_kernels
 from .kernels.layout import build_set_column
+from .kernels.readback import host_view, to_host
 from .kernels.schedule import resolve_schedule
 from .integration import Integration
 from .model import Parameters
@@ -109,18 +110,25 @@ class DeviceEnsemble:
     # ------------------------------------------------------------------ read-out
     def accumulators(self) -> np.ndarray:
         """Observer accumulators, shape (N, n_columns), float64."""
-        return self.layout.from_lanes(self._acc.to_numpy())
+        return self.layout.from_lanes(to_host(self._acc))
 
     def copy_into(self, arrays, trajectories: np.ndarray, columns: np.ndarray | None = None) -> None:
         """Copy the device state into an engine.results.RunArrays, block by block of iterations
-        (engine.results.COPY_BLOCK_BYTES each; the
-        host never holds a second full copy); ensemble trajectory i is run trajectory trajectories[i]."""
+        (engine.results.COPY_BLOCK_BYTES each; the host never holds a second full copy); ensemble
+        trajectory i is run trajectory trajectories[i].  On the CPU the blocks are read in place
+        (engine.kernels.readback.host_view: 1e6 trajectories in 0.3 s instead of 2.7 s through staging
+        arrays); on a GPU each block is copied to a staging array on the device and read back."""
         import taichi as ti
 
         from .kernels.layout import build_copy_block
 
         device = {name: getattr(self, "_" + name) for name in Checkpoint.DEVICE}
         step = max(1, min(self.n_iter, block_iterations(device)))
+        views = {name: host_view(a) for name, a in device.items()}
+        if all(v is not None for v in views.values()):
+            for it0 in range(0, self.n_iter, step):
+                arrays.add_block(trajectories, it0, {name: v[it0:it0 + step] for name, v in views.items()}, columns)
+            return
         staging = {name: ti.ndarray(a.dtype, shape=(step,) + tuple(a.shape[1:])) for name, a in device.items()}
         for it0 in range(0, self.n_iter, step):
             b = min(step, self.n_iter - it0)
@@ -134,8 +142,8 @@ class DeviceEnsemble:
     def checkpoint(self) -> Checkpoint:
         """Everything needed to continue bit-for-bit: device arrays, the sample counter, and what the
         host drained."""
-        return Checkpoint(state=self._state.to_numpy(), theta=self._theta.to_numpy(), diag=self._diag.to_numpy(),
-                          status=self._status.to_numpy(), acc=self._acc.to_numpy(), samples=self.samples,
+        return Checkpoint(state=to_host(self._state), theta=to_host(self._theta), diag=to_host(self._diag),
+                          status=to_host(self._status), acc=to_host(self._acc), samples=self.samples,
                           drained={n: d.points() for n, d in self.drains.items()},
                           dropped={n: d.dropped for n, d in self.drains.items() if d.dropped is not None})
 
@@ -258,10 +266,10 @@ class Ensemble(DeviceEnsemble):
         self.samples = 0
 
     def result(self) -> EnsembleResult:
-        return EnsembleResult.from_arrays(self.layout.from_lanes(self._state.to_numpy()),
-                                          self.layout.from_lanes(self._theta.to_numpy()),
-                                          self.layout.from_lanes(self._diag.to_numpy()),
-                                          self.layout.from_lanes(self._status.to_numpy()),
+        return EnsembleResult.from_arrays(self.layout.from_lanes(to_host(self._state)),
+                                          self.layout.from_lanes(to_host(self._theta)),
+                                          self.layout.from_lanes(to_host(self._diag)),
+                                          self.layout.from_lanes(to_host(self._status)),
                                           self.samples, self.sample_stride, self.dt)
 
 

@@ -26,6 +26,7 @@ import numpy as np
 
 from . import backend
 from .ensemble import DeviceEnsemble, spread_factor
+from .kernels.readback import to_host
 from .integration import Integration
 from .model import Parameters
 from .observables import ObserveConfig, Observers, assign_offsets
@@ -122,10 +123,10 @@ class SphereEnsemble(DeviceEnsemble):
         self.samples = 0
 
     def result(self) -> SphereResult:
-        return SphereResult.from_arrays(self.layout.from_lanes(self._state.to_numpy()),
-                                        self.layout.from_lanes(self._theta.to_numpy()),
-                                        self.layout.from_lanes(self._diag.to_numpy()),
-                                        self.layout.from_lanes(self._status.to_numpy()),
+        return SphereResult.from_arrays(self.layout.from_lanes(to_host(self._state)),
+                                        self.layout.from_lanes(to_host(self._theta)),
+                                        self.layout.from_lanes(to_host(self._diag)),
+                                        self.layout.from_lanes(to_host(self._status)),
                                         self.samples, self.sample_stride, self.dt, self.radius)
 
     def readouts(self) -> dict:

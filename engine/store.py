@@ -335,20 +335,24 @@ trajectories table is not decoded whole for one group page (benchmarks/row_group
 
 
 DICTIONARY_SHARE = 0.01
-"""A column is dictionary-encoded when its first part has at most this share of distinct values."""
+"""A column is dictionary-encoded when its first row group has at most this share of distinct values."""
 
 
 def dictionary_columns(df: pd.DataFrame) -> list[str]:
     """The columns worth Parquet's dictionary encoding: categoricals and strings, and columns with few
-    distinct values in ``df`` (a table's first part).  Arrow tries a dictionary on every column by
-    default and gives up only when it overflows, so on columns of distinct floats (an msd column) or
+    distinct values in the first row group of ``df`` (a table's first part; a dictionary is kept per
+    row group, so what repeats within one is what it saves).  Arrow tries a dictionary on every column
+    by default and gives up only when it overflows, so on columns of distinct floats (an msd column) or
     ids (``group``, 33 rows each in an msd table) it hashes every value for little: writing the msd rows
     of 10^5 groups took 0.62-0.74 s that way and 0.37-0.40 s (and 20% fewer bytes) with the dictionary
-    kept to the columns that repeat (benchmarks/RESULTS.md)."""
-    limit = DICTIONARY_SHARE * len(df)
+    kept to the columns that repeat.  Counting the distinct values of the first row group only, not of
+    the whole part, keeps the choice itself cheap: on a 10^6-row summary of 35 columns it took 1.85 s
+    counted over every row (benchmarks/RESULTS.md)."""
+    head = df.iloc[:ROW_GROUP_ROWS]
+    limit = DICTIONARY_SHARE * len(head)
     return [name for name in df.columns
             if isinstance(df[name].dtype, pd.CategoricalDtype) or pd.api.types.is_string_dtype(df[name].dtype)
-            or df[name].nunique() <= limit]
+            or head[name].nunique() <= limit]
 
 
 def atomic_write_parquet(path: Path, parts) -> None:

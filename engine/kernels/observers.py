@@ -21,6 +21,8 @@ import math
 import numpy as np
 import taichi as ti
 
+from .readback import to_host
+
 
 class Drain:
     """The host side of an observer that records more than fits the device between launches (a kept
@@ -615,7 +617,7 @@ class SeriesDrain(Drain):
 
     def drain(self):
         ens, k = self.ensemble, self.kernel
-        acc = ens._acc.to_numpy()
+        acc = to_host(ens._acc)
         n = int(acc[:, k.offset, :].max())
         if n:
             values = acc[:, k.offset + 1: k.offset + 1 + k.width * n, :]

@@ -1,0 +1,42 @@
+"""Reading device arrays back to the host.
+
+On the CPU arch a Taichi ndarray lives in this process's memory, so the host can read it in place: a
+NumPy view of the array's own buffer costs nothing, and a copy of it runs at memory speed (a 376 MB
+accumulator array in 0.08 s on the 2-core EPYC, against 0.5 s through Taichi's ``to_numpy``, which
+copies element by element in a kernel; benchmarks/RESULTS.md).  On a GPU the memory is the device's:
+there :func:`host_view` answers None and :func:`to_host` is ``to_numpy``.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+class _Buffer:
+    """The array interface of an ndarray's memory; it holds the ndarray, so a view keeps it alive."""
+
+    def __init__(self, a, address: int, dtype: np.dtype):
+        self.owner = a
+        self.__array_interface__ = {"shape": tuple(a.shape), "typestr": dtype.str, "data": (address, False),
+                                    "version": 3}
+
+
+def host_view(a) -> np.ndarray | None:
+    """A writable NumPy view of Taichi ndarray ``a``'s memory where it is host memory (the CPU arch),
+    else None.  The launches queued before are finished first; a launch after the view is taken
+    changes what it shows."""
+    import taichi as ti
+    from taichi.lang import impl
+    from taichi.lang.util import to_numpy_type
+
+    if impl.current_cfg().arch not in (ti.x64, ti.arm64) or tuple(a.element_shape):
+        return None
+    runtime = impl.get_runtime()
+    runtime.sync()
+    address = runtime.prog.get_ndarray_data_ptr_as_int(a.arr)
+    return np.asarray(_Buffer(a, address, np.dtype(to_numpy_type(a.dtype))))
+
+
+def to_host(a) -> np.ndarray:
+    """A NumPy copy of Taichi ndarray ``a`` (of its view on the CPU, else ``to_numpy``)."""
+    view = host_view(a)
+    return view.copy() if view is not None else a.to_numpy()

@@ -1,0 +1,60 @@
+"""Reading the device state back to the host (engine.kernels.readback): on the CPU in place, through a
+view of each ndarray's own memory; elsewhere through staging arrays.  Both paths hand the fits the same
+bits as a checkpoint does."""
+import numpy as np
+import pytest
+
+from engine import Ensemble, Parameters, backend, initial, results
+from engine.kernels import readback
+from engine.observables import MSDConfig, ObserveConfig
+from engine.results import Checkpoint, RunArrays
+
+
+@pytest.mark.parametrize("dtype", ["f64", "f32", "i32"])
+def test_a_host_view_is_the_arrays_memory(dtype):
+    """The view equals to_numpy, follows later writes (it is the memory, not a copy), keeps the ndarray
+    alive when the last other reference goes, and to_host is a copy that does not follow."""
+    import taichi as ti
+
+    backend.ensure("cpu", "f64")
+    t, np_type = {"f64": (ti.f64, np.float64), "f32": (ti.f32, np.float32), "i32": (ti.i32, np.int32)}[dtype]
+    a = ti.ndarray(t, shape=(5, 3, 4))
+    values = np.arange(60, dtype=np_type).reshape(5, 3, 4)
+    a.from_numpy(values)
+    view, copy = readback.host_view(a), readback.to_host(a)
+    assert view.dtype == np_type and view.shape == (5, 3, 4)
+    np.testing.assert_array_equal(view, a.to_numpy())
+    a.from_numpy(values + 1)
+    np.testing.assert_array_equal(view, values + 1)
+    np.testing.assert_array_equal(copy, values)
+    del a
+    np.testing.assert_array_equal(view, values + 1)
+
+
+def _ensemble():
+    prm = Parameters()
+    q, v, _, _ = initial.energy_shell(prm, 0.4, 53, seed=2)  # 53 trajectories: the last iteration is padded
+    ens = Ensemble(prm, q, v, dt=0.01, sample_stride=5, observe=ObserveConfig(msd=MSDConfig(segment=1.0)), lanes=4)
+    ens.advance(400)
+    return ens
+
+
+@pytest.mark.parametrize("block_bytes", [1 << 26, 1])
+def test_copy_into_gives_the_checkpoints_bits_in_place_and_through_staging(monkeypatch, block_bytes):
+    """copy_into on the CPU (views) and through staging arrays (the GPU path, forced here) fill a run's
+    arrays exactly as the chunk's checkpoint does, in one block or one iteration at a time, with the
+    chunk's trajectories scattered over the run and its accumulator columns picked."""
+    monkeypatch.setattr(results, "COPY_BLOCK_BYTES", block_bytes)
+    ens = _ensemble()
+    members = np.arange(ens.n) * 2 + 1
+    columns = np.arange(ens.observers.n_columns)[::-1].copy()
+    reference = RunArrays(2 * ens.n + 1, columns.size)
+    reference.add(members, ens.checkpoint(), columns)
+    for views in (True, False):
+        if not views:
+            monkeypatch.setattr("engine.ensemble.host_view", lambda a: None)
+        got = RunArrays(2 * ens.n + 1, columns.size)
+        ens.copy_into(got, members, columns)
+        for name in Checkpoint.DEVICE:
+            np.testing.assert_array_equal(getattr(got, name), getattr(reference, name), err_msg=f"{name}, views={views}")
+    assert reference.state[members].any() and not reference.state[0].any()
