@@ -28,11 +28,12 @@ def test_dictionary_only_on_columns_that_repeat(tmp_path):
 
 
 def test_the_dictionary_is_chosen_on_the_first_row_group():
-    """The distinct values are counted in the first row group only (a dictionary is kept per row group):
-    a column sorted by a grid parameter, a few values per row group but many over the table, gets one;
-    a column whose first row group is all distinct does not, whatever follows."""
+    """The distinct values are counted in the first row group only (a dictionary is kept per row group,
+    and counting a whole million-row part cost more than the write): a column that repeats there gets
+    one whatever follows, and a column distinct there does not, whatever follows."""
     n = 4 * ROW_GROUP_ROWS
-    df = pd.DataFrame({"energy": np.repeat(np.linspace(0.05, 1.5, 4000), n // 4000 + 1)[:n],
-                       "distinct_first": np.concatenate([np.arange(ROW_GROUP_ROWS, dtype=float), np.zeros(n - ROW_GROUP_ROWS)])})
-    assert df["energy"].nunique() > 0.01 * n
-    assert dictionary_columns(df) == ["energy"]
+    first, rest = np.arange(ROW_GROUP_ROWS, dtype=float), np.arange(n - ROW_GROUP_ROWS, dtype=float)
+    df = pd.DataFrame({"repeats_first": np.concatenate([np.zeros(ROW_GROUP_ROWS), rest]),
+                       "distinct_first": np.concatenate([first, np.zeros(n - ROW_GROUP_ROWS)])})
+    assert df["repeats_first"].nunique() > 0.01 * n and df["distinct_first"].nunique() > 0.01 * n
+    assert dictionary_columns(df) == ["repeats_first"]
