@@ -355,20 +355,35 @@ def dictionary_columns(df: pd.DataFrame) -> list[str]:
             or head[name].nunique() <= limit]
 
 
+KEY_COLUMNS = ("group", "trajectory")
+"""The columns a table is read by with a filter (the dashboard reads one group's rows: ``group == g``): the
+only ones whose per-page minima and maxima are written.  Statistics on every other column were a fifth of
+the time of writing the msd rows and serve no read of ours."""
+
+
+def encodings(df: pd.DataFrame) -> dict:
+    """The ParquetWriter settings of a table whose first part is ``df``: zstd; the dictionary encoding of
+    :func:`dictionary_columns`; the other float columns byte-stream split (the bytes of each position
+    together, which zstd compresses ~10% better, and sooner); statistics on :data:`KEY_COLUMNS` only."""
+    dictionary = dictionary_columns(df)
+    split = {name: "BYTE_STREAM_SPLIT" for name in df.columns
+             if name not in dictionary and pd.api.types.is_float_dtype(df[name].dtype)}
+    return {"compression": "zstd", "use_dictionary": dictionary, "column_encoding": split or None,
+            "write_statistics": [c for c in KEY_COLUMNS if c in df.columns]}
+
+
 def atomic_write_parquet(path: Path, parts) -> None:
     """Write a DataFrame, or an iterable of DataFrames with one schema (a part of at most
     :data:`ROW_GROUP_ROWS` rows is one row group, a larger one is split; a large table never needs to be
-    in memory at once), to ``path`` atomically; zstd, with the dictionary encoding of
-    :func:`dictionary_columns` of the first part."""
+    in memory at once), to ``path`` atomically, with the :func:`encodings` of the first part."""
     parts = [parts] if isinstance(parts, pd.DataFrame) else parts
     with _atomic(path) as tmp:
         writer = None
         try:
             for df in parts:
-                table = pa.Table.from_pandas(df, preserve_index=False)
+                table = pa.Table.from_pandas(df, preserve_index=False, nthreads=1)  # a part is small: threads cost more
                 if writer is None:
-                    writer = pq.ParquetWriter(tmp, table.schema, compression="zstd",
-                                              use_dictionary=dictionary_columns(df))
+                    writer = pq.ParquetWriter(tmp, table.schema, **encodings(df))
                 writer.write_table(table.cast(writer.schema), row_group_size=ROW_GROUP_ROWS)
             if writer is None:
                 raise StoreError(f"{path.name}: nothing to write")

@@ -75,7 +75,7 @@ class GroupStatistics:
                    "n_excluded": (groups.size - groups.n_ok).astype(np.int64)}
         for r in self.readouts:
             summary.update(r.group_summary(groups, fit, summary))
-        self.summary = pd.DataFrame(summary)
+        self.summary = pd.DataFrame(summary, copy=False)  # fresh arrays, not copied into 2-D blocks
         self.warnings = [line for r in self.readouts for line in r.warnings()]
         if params is not None and len(self.summary):
             self.summary = self.summary.merge(params, left_on="group", right_index=True, how="left")

@@ -1,5 +1,6 @@
 """The Parquet files of the store (engine.store.atomic_write_parquet): row groups of at most
-ROW_GROUP_ROWS rows, dictionary encoding only where values repeat, and the data read back unchanged."""
+ROW_GROUP_ROWS rows, dictionary encoding only where values repeat, the other floats byte-stream split,
+statistics on the key columns only, and the data read back unchanged."""
 import numpy as np
 import pandas as pd
 import pyarrow.parquet as pq
@@ -24,6 +25,11 @@ def test_dictionary_only_on_columns_that_repeat(tmp_path):
     encodings = {meta.schema.column(i).name: meta.row_group(0).column(i).encodings for i in range(meta.num_columns)}
     assert all("RLE_DICTIONARY" in encodings[c] for c in ("estimator", "lag", "count"))
     assert all("RLE_DICTIONARY" not in encodings[c] for c in ("group", "msd"))
+    assert "BYTE_STREAM_SPLIT" in encodings["msd"]  # the float column, its bytes split by position
+    stats = {meta.schema.column(i).name: meta.row_group(1).column(i).is_stats_set for i in range(meta.num_columns)}
+    assert stats == {"group": True, "estimator": False, "lag": False, "count": False, "msd": False}
+    one = pq.read_table(tmp_path / "msd.parquet", filters=[("group", "==", 4000)])  # what the dashboard reads
+    assert one.num_rows == 33 and set(one.column("group").to_pylist()) == {4000}
     pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "msd.parquet"), df)
 
 

@@ -122,17 +122,17 @@ class MomentsReadout(Readout):
         ids, n_ok = groups.ids[sel][has], groups.n_ok[sel][has]
         mean = self.means(groups, sel)[has]
         rows = ids.size * n_lags
-        df = pd.DataFrame({"group": np.repeat(ids.astype(np.int64), n_lags),
-                           "estimator": pd.Categorical.from_codes(
-                               np.full(rows, ESTIMATORS.index(self.estimator), np.int8), ESTIMATORS),
-                           "lag": np.tile(m.lags, ids.size), "count": (n_ok[:, None] * m.counts[None, :]).reshape(-1)})
+        columns = {"group": np.repeat(ids.astype(np.int64), n_lags),
+                   "estimator": pd.Categorical.from_codes(np.full(rows, ESTIMATORS.index(self.estimator), np.int8),
+                                                          ESTIMATORS),
+                   "lag": np.tile(m.lags, ids.size), "count": (n_ok[:, None] * m.counts[None, :]).reshape(-1)}
         for j, q in enumerate(m.moments if self.rows == "moments" else ()):
-            df[moment_column(q)] = mean[:, :, j].reshape(-1)
+            columns[moment_column(q)] = mean[:, :, j].reshape(-1)
         if 2.0 in m.moments:
-            df["msd"] = mean[:, :, list(m.moments).index(2.0)].reshape(-1)
+            columns["msd"] = mean[:, :, list(m.moments).index(2.0)].reshape(-1)
             if groups.n_ok.size and groups.n_ok.max() >= 2:  # a run with replicas: the MSD's standard error over them
-                df["msd_se"] = self.standard_errors(groups, sel, list(m.moments).index(2.0))[has].reshape(-1)
-        return df
+                columns["msd_se"] = self.standard_errors(groups, sel, list(m.moments).index(2.0))[has].reshape(-1)
+        return pd.DataFrame(columns, copy=False)  # the columns as they are: no copy into 2-D blocks
 
     def standard_errors(self, groups, sel: slice, j: int) -> np.ndarray:
         """Standard error of S_q(lag) (q = moments[j]) over each group's good trajectories, (g, n_lags):
