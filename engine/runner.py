@@ -18,7 +18,8 @@ where a chunk's ensemble stays on its worker.  Chunks are the tasks, results com
 only this process writes the store.
 
 The manifest records the wall time of each phase (``phases``: plan, integrate, checkpoint, fit, store;
-fit and store overlap while the row tables are written, each counted for the time it was busy)
+fit and store overlap while the row tables are written, each counted for the time it was busy; the
+summary and trajectories tables are written beside the row tables, in a thread of their own)
 and the checkpoint bytes written; ``wall_s`` is the whole run (summed over resumed sessions).
 """
 from __future__ import annotations
@@ -33,6 +34,7 @@ import socket
 import sys
 import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -457,14 +459,16 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
     manifest.warnings = manifest.warnings + stats.warnings
     for line in manifest.warnings:
         print(f"threebody: warning: {manifest.ref}: {line}", file=sys.stderr)
-    store.write_table(path, "summary", stats.summary)
-    store.write_table(path, "trajectories", stats.trajectories)
     waited = 0.0
-    for name in stats.tables_with_rows():  # rows are fitted slice by slice of groups while the last is written
-        rows = Ahead(_timed(stats.rows(name), clock))
-        with contextlib.closing(iter(rows)) as parts:  # a failed write stops the producer at once
-            store.write_table(path, name, parts, allow_empty=True)
-        waited += rows.waited
+    with ThreadPoolExecutor(1, thread_name_prefix="store-whole") as beside:  # Parquet encoding releases the GIL
+        whole = beside.submit(lambda: [store.write_table(path, name, getattr(stats, name))
+                                       for name in ("summary", "trajectories")])
+        for name in stats.tables_with_rows():  # rows are fitted slice by slice of groups while the last is written
+            rows = Ahead(_timed(stats.rows(name), clock))
+            with contextlib.closing(iter(rows)) as parts:  # a failed write stops the producer at once
+                store.write_table(path, name, parts, allow_empty=True)
+            waited += rows.waited
+        whole.result()
     for c in (c for c in cfg if c.drains):
         table = c.drained_table(drained.get(c.name, []), prep, params, it.sample_dt)
         if table is not None:
