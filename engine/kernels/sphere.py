@@ -255,12 +255,13 @@ def build_sphere_kernels(lanes: int, integrator: str, precision: str, observers:
                     set_column(q, l, x)
                     set_column(v, l, u)
                     set_column(a, l, acceleration(x, p))
-                    n, e = swimmer(x, p)
-                    set_column(n_p, l, n)
-                    set_column(e_p, l, e)
                     th[l] = theta[it, l]
                     flags[l] = status[it, l]
                 for b in range(n_blocks):
+                    for l in range(lanes):  # the swimmer where the block starts, evaluated here in every block rather
+                        n, e = swimmer(column(q, l), p)  # than carried from the last: a launch that starts at this block
+                        set_column(n_p, l, n)  # runs the same code, so slicing cannot change theta (under Taichi's
+                        set_column(e_p, l, e)  # fast math, the same formula compiled at another site can round apart)
                     for _ in range(stride):
                         for j in ti.static(range(len(coefficients))):
                             h = ti.cast(coefficients[j], real) * dt
@@ -272,8 +273,6 @@ def build_sphere_kernels(lanes: int, integrator: str, precision: str, observers:
                         turn = transported_turn(column(n_p, l), column(e_p, l), n, e)
                         flags[l] |= ti.select(ti.abs(turn) > 0.5 * math.pi, UNDERSAMPLED, 0)
                         th[l] += turn
-                        set_column(n_p, l, n)
-                        set_column(e_p, l, e)
                     if k % diag_every == 0 or b == n_blocks - 1:
                         for l in range(lanes):
                             x, u = column(q, l), column(v, l)
