@@ -468,6 +468,8 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
             with contextlib.closing(iter(rows)) as parts:  # a failed write stops the producer at once
                 store.write_table(path, name, parts, allow_empty=True)
             waited += rows.waited
+            if whole.done() and whole.exception() is not None:  # a failed whole table stops the run here
+                raise whole.exception()
         whole.result()
     for c in (c for c in cfg if c.drains):
         table = c.drained_table(drained.get(c.name, []), prep, params, it.sample_dt)

@@ -273,3 +273,15 @@ def test_what_a_map_asks_of_the_msd_costs_less_and_keeps_alpha():
     assert "zeta_slope_low" not in straight.summary and np.array_equal(straight.summary["zeta_4"], full.summary["zeta_4"])
     assert "rows" not in ob.MSDConfig().model_dump() and "bilinear" not in ob.MSDConfig().model_dump()
     assert ob.MSDConfig(rows="msd").model_dump()["rows"] == "msd"
+
+
+def test_the_msd_rows_hold_each_column_in_its_own_memory():
+    """The msd rows are built without copies (pd.DataFrame(copy=False)); where the MSD is also an S_q row
+    (moments = [2.0], rows = "moments") the two columns are equal but separate, so an edit of one leaves
+    the other alone."""
+    theta = levy_walks([1.5] * 6, 2000, np.random.default_rng(3))
+    rows = _tables_of(ob.MSDConfig(segment=100.0, window=(1.0, 40.0), moments=(2.0,)), theta, np.repeat(np.arange(2), 3)).msd
+    s2, msd = rows["S_2"].to_numpy(), rows["msd"].to_numpy()
+    assert np.array_equal(s2, msd) and not np.shares_memory(s2, msd)
+    rows.loc[0, "msd"] = -1.0
+    assert rows.loc[0, "S_2"] == s2[0] != -1.0

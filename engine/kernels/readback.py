@@ -23,7 +23,9 @@ class _Buffer:
 def host_view(a) -> np.ndarray | None:
     """A writable NumPy view of Taichi ndarray ``a``'s memory where it is host memory (the CPU arch),
     else None.  The launches queued before are finished first; a launch after the view is taken
-    changes what it shows."""
+    changes what it shows.  The view keeps ``a`` alive but not the Taichi program: it is valid until
+    Taichi is re-initialised (engine.backend.ensure with another configuration frees every ndarray), so
+    callers copy what they keep."""
     import taichi as ti
     from taichi.lang import impl
     from taichi.lang.util import to_numpy_type

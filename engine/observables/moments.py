@@ -129,7 +129,8 @@ class MomentsReadout(Readout):
         for j, q in enumerate(m.moments if self.rows == "moments" else ()):
             columns[moment_column(q)] = mean[:, :, j].reshape(-1)
         if 2.0 in m.moments:
-            columns["msd"] = mean[:, :, list(m.moments).index(2.0)].reshape(-1)
+            msd = mean[:, :, list(m.moments).index(2.0)].reshape(-1)
+            columns["msd"] = msd.copy() if moment_column(2.0) in columns else msd  # no two columns on one buffer
             if groups.n_ok.size and groups.n_ok.max() >= 2:  # a run with replicas: the MSD's standard error over them
                 columns["msd_se"] = self.standard_errors(groups, sel, list(m.moments).index(2.0))[has].reshape(-1)
         return pd.DataFrame(columns, copy=False)  # the columns as they are: no copy into 2-D blocks
