@@ -118,24 +118,35 @@ def _time(variants: dict[str, dict]) -> dict[str, float]:
     return speed
 
 
+def _cached(key: str, field: str, allowed) -> str | None:
+    """The choice ``field`` the cache keeps under ``key``, if it is one of ``allowed``."""
+    known = _read(cache_file()).get(key)
+    return known[field] if isinstance(known, dict) and known.get(field) in allowed else None
+
+
+def _keep_fastest(key: str, field: str, speed: dict[str, float]) -> str:
+    """The fastest of ``speed`` (name -> steps/s), written to the cache under ``key`` with the timings."""
+    choice = max(speed, key=speed.get)
+    path = cache_file()
+    table = _read(path)
+    table[key] = {field: choice, "steps_per_s": speed, "measured": time.strftime("%Y-%m-%dT%H:%M:%S")}
+    _write(path, table)
+    return choice
+
+
 def fastest_schedule(precision: str, integrator: str, lanes: int, threads: int | None, n_trajectories: int) -> str:
     """The schedule measured faster on this machine for these settings (cached), measuring it first for
     an ensemble of at least :data:`WORTH_CALIBRATING` trajectories; ``pipelined`` for a smaller one
     before any measurement."""
-    path, key = cache_file(), f"{machine_key()}|{precision}|{integrator}|lanes={lanes}|threads={threads or 'all'}"
     from .kernels.schedule import SCHEDULES
 
-    known = _read(path).get(key)
-    if isinstance(known, dict) and known.get("schedule") in SCHEDULES:
-        return known["schedule"]
+    key = f"{machine_key()}|{precision}|{integrator}|lanes={lanes}|threads={threads or 'all'}"
+    known = _cached(key, "schedule", SCHEDULES)
+    if known is not None:
+        return known
     if n_trajectories < WORTH_CALIBRATING:
         return "pipelined"
-    speed = measure(precision, integrator, lanes, threads)
-    choice = max(speed, key=speed.get)
-    table = _read(path)
-    table[key] = {"schedule": choice, "steps_per_s": speed, "measured": time.strftime("%Y-%m-%dT%H:%M:%S")}
-    _write(path, table)
-    return choice
+    return _keep_fastest(key, "schedule", measure(precision, integrator, lanes, threads))
 
 
 def fastest_force(integration: Integration, threads: int | None = None) -> str:
@@ -144,15 +155,7 @@ def fastest_force(integration: Integration, threads: int | None = None) -> str:
     sphere's); measured the first time (two kernel compilations, about two seconds), then cached, keyed
     by the CPU (:func:`machine_key`) and the arch but not the GPU model: delete the cache after changing
     GPUs."""
-    path = cache_file()
     key = (f"{machine_key()}|force|{integration.arch}|{integration.precision}|{integration.integrator}"
            f"|threads={threads or 'all'}")
-    known = _read(path).get(key)
-    if isinstance(known, dict) and known.get("force") in FORCES:
-        return known["force"]
-    speed = measure_forces(integration, threads)
-    choice = max(speed, key=speed.get)
-    table = _read(path)
-    table[key] = {"force": choice, "steps_per_s": speed, "measured": time.strftime("%Y-%m-%dT%H:%M:%S")}
-    _write(path, table)
-    return choice
+    known = _cached(key, "force", FORCES)
+    return known if known is not None else _keep_fastest(key, "force", measure_forces(integration, threads))

@@ -117,7 +117,8 @@ class DeviceEnsemble:
         (engine.results.COPY_BLOCK_BYTES each; the host never holds a second full copy); ensemble
         trajectory i is run trajectory trajectories[i].  On the CPU the blocks are read in place
         (engine.kernels.readback.host_view: 1e6 trajectories in 0.5 s instead of 2.7 s through staging
-        arrays, on the 2-core EPYC); on a GPU each block is copied to a staging array on the device and read back."""
+        arrays, on the 2-core EPYC); on a GPU each block is copied to a staging array on the device and
+        read back."""
         import taichi as ti
 
         from .kernels.layout import build_copy_block

@@ -357,14 +357,16 @@ def dictionary_columns(df: pd.DataFrame) -> list[str]:
 
 KEY_COLUMNS = ("group", "trajectory")
 """The columns a table is read by with a filter (the dashboard reads one group's rows: ``group == g``): the
-only ones whose minima and maxima per row group are written (what a filter prunes row groups by).  Statistics on every other column were a fifth of
-the time of writing the msd rows and serve no read of ours."""
+only ones whose minima and maxima per row group are written (what a filter prunes row groups by).
+Statistics on every other column were a fifth of the time of writing the msd rows and serve no read of
+ours."""
 
 
 def encodings(df: pd.DataFrame) -> dict:
     """The ParquetWriter settings of a table whose first part is ``df``: zstd; the dictionary encoding of
     :func:`dictionary_columns`; the other float columns byte-stream split (the bytes of each position
-    together, which zstd compresses ~10% better, and sooner); statistics (per row group) on :data:`KEY_COLUMNS` only."""
+    together, which zstd compresses ~10% better, and sooner); statistics (per row group) on
+    :data:`KEY_COLUMNS` only."""
     dictionary = dictionary_columns(df)
     split = {name: "BYTE_STREAM_SPLIT" for name in df.columns
              if name not in dictionary and pd.api.types.is_float_dtype(df[name].dtype)}

@@ -258,10 +258,13 @@ def build_sphere_kernels(lanes: int, integrator: str, precision: str, observers:
                     th[l] = theta[it, l]
                     flags[l] = status[it, l]
                 for b in range(n_blocks):
-                    for l in range(lanes):  # the swimmer where the block starts, evaluated here in every block rather
-                        n, e = swimmer(column(q, l), p)  # than carried from the last: a launch that starts at this block
-                        set_column(n_p, l, n)  # runs the same code, so slicing cannot change theta (under Taichi's
-                        set_column(e_p, l, e)  # fast math, the same formula compiled at another site can round apart)
+                    # The swimmer where the block starts, evaluated here in every block rather than carried from
+                    # the last: a launch that starts at this block runs the same code, so slicing cannot change
+                    # theta (under Taichi's fast math the same formula compiled at another site can round apart).
+                    for l in range(lanes):
+                        n, e = swimmer(column(q, l), p)
+                        set_column(n_p, l, n)
+                        set_column(e_p, l, e)
                     for _ in range(stride):
                         for j in ti.static(range(len(coefficients))):
                             h = ti.cast(coefficients[j], real) * dt
