@@ -125,8 +125,8 @@ class DeviceEnsemble:
 
         device = {name: getattr(self, "_" + name) for name in Checkpoint.DEVICE}
         step = max(1, min(self.n_iter, block_iterations(device)))
-        views = {name: host_view(a) for name, a in device.items()}
-        if all(v is not None for v in views.values()):
+        views = self.host_arrays()
+        if views is not None:
             for it0 in range(0, self.n_iter, step):
                 arrays.add_block(trajectories, it0, {name: v[it0:it0 + step] for name, v in views.items()}, columns)
             return
@@ -139,6 +139,13 @@ class DeviceEnsemble:
                 build_copy_block(a.dtype, len(a.shape))(a, dst, it0)
                 block[name] = dst.to_numpy()
             arrays.add_block(trajectories, it0, block, columns)
+
+    def host_arrays(self) -> dict | None:
+        """The device arrays (the names of Checkpoint.DEVICE, in the lane layout) as NumPy views of their
+        own memory where that is host memory (the CPU arch: engine.kernels.readback.host_view), else None.
+        A view keeps its array alive; writing to it writes the device state."""
+        views = {name: host_view(getattr(self, "_" + name)) for name in Checkpoint.DEVICE}
+        return views if all(v is not None for v in views.values()) else None
 
     def checkpoint(self) -> Checkpoint:
         """Everything needed to continue bit-for-bit: device arrays, the sample counter, and what the
@@ -230,7 +237,7 @@ class Ensemble(DeviceEnsemble):
         real = ti.f64 if precision == "f64" else ti.f32
         flat = self.layout.pad(np.concatenate([q.reshape(-1, 6), v.reshape(-1, 6)], axis=1))
         self._state = ti.ndarray(real, shape=(self.n_iter, STATE_COLUMNS, lanes))
-        self._state.from_numpy(self.layout.to_lanes(flat).astype(np.float64 if precision == "f64" else np.float32))
+        self._state.from_numpy(self.layout.to_lanes(flat).astype(np.float64 if precision == "f64" else np.float32, copy=False))
         self._theta = ti.ndarray(ti.f64, shape=(self.n_iter, lanes))
         self._diag = ti.ndarray(ti.f64, shape=(self.n_iter, len(DIAG_COLUMNS), lanes))
         self._status = ti.ndarray(ti.i32, shape=(self.n_iter, lanes))

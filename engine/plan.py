@@ -107,11 +107,19 @@ def plan(study: Study, source: str = "<study>", memory_check: bool = True, force
     integration = study.integrate.integration.with_force(force)
     prm = (tuple(params.masses), tuple(params.stiffness), tuple(params.rest_lengths))
     shadows = explicit_states(ini.shadows) if ini.shadows is not None else None
-    chunks = [ChunkSpec(idx, members, qq[members], vv[members], prm, integration,
+    chunks = [ChunkSpec(idx, members, qq[rows], vv[rows], prm, integration,
                         cfg if keep.size and idx == 0 else cfg.replace(series=None), ini.seed,
-                        None if shadows is None else (shadows[0][members], shadows[1][members]), radius)
-              for idx, members in enumerate(spans)]
+                        None if shadows is None else (shadows[0][rows], shadows[1][rows]), radius)
+              for idx, members in enumerate(spans) for rows in [_as_slice(members)]]
     return Plan(study, groups, qq, vv, group, replica, energy, chunks, keep, integration)
+
+
+def _as_slice(members: np.ndarray):
+    """``members`` (sorted indices) as a slice where they are consecutive, so that a chunk's states are a
+    view of the run's, not a copy (the 1e6-cell map: 96 MB), else as they are."""
+    if members.size and members[-1] - members[0] == members.size - 1:
+        return slice(int(members[0]), int(members[-1]) + 1)
+    return members
 
 
 def _initial_states(study: Study, groups: pd.DataFrame, source: str):

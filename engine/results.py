@@ -158,7 +158,7 @@ class EnsembleResult:
     def from_arrays(cls, state: np.ndarray, theta: np.ndarray, diag: np.ndarray, status: np.ndarray,
                     samples: int, sample_stride: int, dt: float) -> "EnsembleResult":
         """From per-trajectory state (N, 12), theta (N,), diagnostics (N, 4) and status (N,)."""
-        state = state.astype(np.float64)
+        state = state.astype(np.float64, copy=False)
         steps = samples * sample_stride
         return cls(q=state[:, :6].reshape(-1, 3, 2), v=state[:, 6:].reshape(-1, 3, 2), theta=theta,
                    energy0=diag[:, 0], energy_error_max=diag[:, 1], angular_momentum_max=diag[:, 2],
@@ -197,7 +197,7 @@ class SphereResult:
     def from_arrays(cls, state: np.ndarray, theta: np.ndarray, diag: np.ndarray, status: np.ndarray, samples: int,
                     sample_stride: int, dt: float, radius: float) -> "SphereResult":
         """From per-trajectory state (N, 18), theta (N,), diagnostics (N, 7: SPHERE_DIAG_COLUMNS) and status."""
-        state = state.astype(np.float64)
+        state = state.astype(np.float64, copy=False)
         steps = samples * sample_stride
         return cls(x=state[:, :9].reshape(-1, 3, 3), v=state[:, 9:].reshape(-1, 3, 3), theta=theta, energy0=diag[:, 0],
                    energy_error_max=diag[:, 1], angular_momentum_max=diag[:, 2], constraint_error_max=diag[:, 3],
@@ -359,8 +359,42 @@ class RunArrays:
             part = (part.reshape(b * lanes) if part.ndim == 2 else part.transpose(0, 2, 1).reshape(b * lanes, -1))[:k]
             getattr(self, name)[rows] = part if name != "acc" or columns is None else part[:, columns]
 
+    @classmethod
+    def adopt(cls, device: dict, n: int, radius: float | None = None) -> "RunArrays | None":
+        """A whole run's arrays made of its device state without a copy: ``device`` (name -> array in the
+        lane layout, the names of Checkpoint.DEVICE) holds the run's n trajectories in run order and the
+        run's accumulator layout; each array's memory is re-laid in trajectory order
+        (:func:`in_trajectory_order`) and taken over, so ``device`` must not be read in the lane layout
+        again.  The state keeps the run's precision (``result`` gives f64).  None, with nothing changed,
+        where an array is not writable C-contiguous memory (a read-only buffer a cluster sent)."""
+        if not all(a.flags.c_contiguous and a.flags.writeable for a in device.values()):
+            return None
+        arrays = cls.__new__(cls)
+        arrays.n, arrays.radius = n, radius
+        for name in Checkpoint.DEVICE:
+            setattr(arrays, name, in_trajectory_order(device[name], n))
+        return arrays
+
     def result(self, samples: int, sample_stride: int, dt: float) -> "EnsembleResult | SphereResult":
         if self.radius is not None:
             return SphereResult.from_arrays(self.state, self.theta, self.diag, self.status, samples, sample_stride, dt,
                                             self.radius)
         return EnsembleResult.from_arrays(self.state, self.theta, self.diag, self.status, samples, sample_stride, dt)
+
+
+def in_trajectory_order(a: np.ndarray, n: int) -> np.ndarray:
+    """Re-lay a lane-layout array in its own memory as rows of trajectories, and return the (n, c)
+    view ((n,) for an (n_iter, lanes) array, already in trajectory order): iteration it's (c, lanes)
+    block becomes lanes rows of c, so trajectory i = it * lanes + l is row i.  ``a`` (n_iter, c, lanes)
+    must be C-contiguous and writable; it is not in the lane layout afterwards.  The work goes
+    :data:`COPY_BLOCK_BYTES` of iterations at a time, so one block is the only temporary (the 1e6-cell
+    map's 540 MB in ~0.3 s on the 2-core EPYC, against a second 540 MB for a copy)."""
+    if a.ndim == 2:
+        return a.reshape(-1)[:n]
+    n_iter, c, lanes = a.shape
+    rows = a.reshape(n_iter, c * lanes)  # a view: ``a`` is C-contiguous
+    step = max(1, COPY_BLOCK_BYTES // max(1, rows.itemsize * c * lanes))
+    for it0 in range(0, n_iter, step):
+        block = rows[it0:it0 + step]
+        block[...] = np.ascontiguousarray(block.reshape(-1, c, lanes).transpose(0, 2, 1)).reshape(block.shape)
+    return a.reshape(n_iter * lanes, c)[:n]

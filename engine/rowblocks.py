@@ -40,12 +40,21 @@ def each(work, pieces: list) -> list:
 def map_rows(work, n: int, block: int | None = None):
     """``work(rows)`` for consecutive slices ``rows`` of at most ``block`` (default :data:`ROW_BLOCK`) of
     n rows, the outputs (an array, or a tuple of arrays, with one leading entry per row) joined along
-    their first axis as if ``work(slice(0, n))`` had been called once."""
+    their first axis as if ``work(slice(0, n))`` had been called once.  Each block's output is written
+    into the whole output as soon as it is made (the first block sets the arrays' dtypes and trailing
+    shapes), so the blocks' outputs are never held all at once beside their join."""
     block = block or ROW_BLOCK
     pieces = [slice(a, min(a + block, n)) for a in range(0, n, block)] or [slice(0, 0)]
+    first = work(pieces[0])
     if len(pieces) == 1:
-        return work(pieces[0])
-    parts = each(work, pieces)
-    if isinstance(parts[0], tuple):
-        return tuple(np.concatenate(column) for column in zip(*parts))
-    return np.concatenate(parts)
+        return first
+    one = not isinstance(first, tuple)
+    outputs = tuple(np.empty((n,) + part.shape[1:], part.dtype) for part in ((first,) if one else first))
+
+    def put(rows, parts):
+        for out, part in zip(outputs, (parts,) if one else parts):
+            out[rows] = part
+
+    put(pieces[0], first)
+    each(lambda rows: put(rows, work(rows)), pieces[1:])
+    return outputs[0] if one else outputs

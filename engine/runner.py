@@ -418,6 +418,50 @@ a released ensemble are freed only by one: 0.54 GB of the 1e6-cell map's peak; a
 milliseconds, too much to pay after each of many small chunks)."""
 
 
+def _gather(prep: Plan, executor, ckpts: dict, path: Path, run_observers) -> tuple[RunArrays, dict, dict]:
+    """Every chunk's final state as one engine.results.RunArrays in the accumulator layout of
+    ``run_observers`` (one chunk's device state in memory at a time, each released once copied), with
+    what the draining observables kept (name -> [(trajectories, points)], chunk by chunk) and how many
+    records they dropped (name -> count).  A run of one chunk in run order needs no copy: its device
+    memory (on the CPU arch, or a checkpoint's arrays) is re-laid in trajectory order and becomes the
+    run arrays (the 1e6-cell map: 0.54 GB less at the peak)."""
+    it, params = prep.study.integrate, prep.study.params()
+    arrays, drained, dropped = None, {}, {}
+    for spec in prep.chunks:
+        columns = spec.observe.build(it.sample_dt, params, spec.radius is not None).standard_columns()
+        state = ckpts[spec.index]  # read at resume and not advanced since, or else the executor's
+        ckpts[spec.index] = None
+        if state is None:
+            state = executor.final(spec, str(path))
+        live = not isinstance(state, Checkpoint)
+        adopted = None
+        if _holds_the_run(prep, spec, columns, run_observers.n_columns):  # its memory becomes the run arrays
+            device = state.host_arrays() if live else {k: getattr(state, k) for k in Checkpoint.DEVICE}
+            adopted = RunArrays.adopt(device, prep.n_trajectories, prep.study.radius) if device is not None else None
+        if adopted is not None:
+            arrays = adopted
+        else:  # copied block by block: the device state and this one copy, no checkpoint-sized copy between
+            if arrays is None:
+                arrays = RunArrays(prep.n_trajectories, run_observers.n_columns, prep.study.radius)
+            if live:
+                state.copy_into(arrays, spec.trajectories, columns)
+            else:
+                arrays.add(spec.trajectories, state, columns)
+        if live:
+            points = {name: d.points() for name, d in state.drains.items()}
+            lost = {name: d.dropped for name, d in state.drains.items() if d.dropped is not None}
+        else:
+            points, lost = state.drained, state.dropped
+        del state
+        if adopted is None and len(spec.trajectories) * run_observers.bytes_per_trajectory() >= COLLECT_BYTES:
+            gc.collect()  # the released ensemble's Taichi arrays sit in reference cycles: freed before the fits
+        for name, pts in points.items():  # what the observables that drain kept, chunk by chunk
+            drained.setdefault(name, []).append((spec.trajectories, pts))
+        for name, n in lost.items():
+            dropped[name] = dropped.get(name, 0) + int(n)
+    return arrays, drained, dropped
+
+
 def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifest: Manifest, clock: _Clock,
             wall) -> None:
     """Gather every chunk's final state into per-trajectory arrays (one chunk in memory at a time),
@@ -427,29 +471,7 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
     cfg = study.observe_config()
     params = study.params()
     run_observers = cfg.standard().build(it.sample_dt, params)  # the accumulator layout of the statistics
-    arrays, drained, dropped = None, {}, {}
-    for spec in prep.chunks:
-        columns = spec.observe.build(it.sample_dt, params, spec.radius is not None).standard_columns()
-        if arrays is None:  # the device state and this one copy: no checkpoint-sized copy in between
-            arrays = RunArrays(prep.n_trajectories, run_observers.n_columns, study.radius)
-        state = ckpts[spec.index]  # read at resume and not advanced since, or else the executor's
-        ckpts[spec.index] = None
-        if state is None:
-            state = executor.final(spec, str(path))
-        if isinstance(state, Checkpoint):
-            arrays.add(spec.trajectories, state, columns)
-            points, lost = state.drained, state.dropped
-        else:  # a live ensemble, read back block by block
-            state.copy_into(arrays, spec.trajectories, columns)
-            points = {name: d.points() for name, d in state.drains.items()}
-            lost = {name: d.dropped for name, d in state.drains.items() if d.dropped is not None}
-        del state
-        if len(spec.trajectories) * run_observers.bytes_per_trajectory() >= COLLECT_BYTES:
-            gc.collect()  # the released ensemble's Taichi arrays sit in reference cycles: freed before the fits
-        for name, pts in points.items():  # what the observables that drain kept, chunk by chunk
-            drained.setdefault(name, []).append((spec.trajectories, pts))
-        for name, n in lost.items():
-            dropped[name] = dropped.get(name, 0) + int(n)
+    arrays, drained, dropped = _gather(prep, executor, ckpts, path, run_observers)
     res = arrays.result(it.n_steps // it.sample_stride, it.sample_stride, it.dt)
     stats = GroupStatistics(res, arrays.acc, run_observers, prep.group, prep.replica, prep.energy,
                             params=prep.groups.drop(columns=["energy"]),
@@ -483,6 +505,15 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
     manifest.phases, manifest.wall_s = clock.spent, wall()
     store.write_manifest(path, manifest)
     shutil.rmtree(path / "chunks", ignore_errors=True)  # the tables are written: checkpoints are spent
+
+
+def _holds_the_run(prep: Plan, spec: ChunkSpec, columns: np.ndarray, n_columns: int) -> bool:
+    """Whether chunk ``spec`` is the whole run as the fits read it: every trajectory in run order and the
+    run's accumulator layout (no draining observable's columns), so that its device memory, re-laid in
+    trajectory order, can be the run arrays (engine.results.RunArrays.adopt) instead of a copy."""
+    n = prep.n_trajectories
+    return (len(prep.chunks) == 1 and spec.trajectories.size == n and np.array_equal(spec.trajectories, np.arange(n))
+            and np.array_equal(columns, np.arange(n_columns)))
 
 
 def excluded_warning(status: np.ndarray) -> tuple[int, list[str]]:

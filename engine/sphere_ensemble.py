@@ -87,7 +87,7 @@ class SphereEnsemble(DeviceEnsemble):
         real = ti.f64 if integration.precision == "f64" else ti.f32
         flat = self.layout.pad(np.concatenate([x.reshape(-1, 9), v.reshape(-1, 9)], axis=1))
         self._state = ti.ndarray(real, shape=(self.n_iter, SPHERE_STATE_COLUMNS, lanes))
-        self._state.from_numpy(self.layout.to_lanes(flat).astype(np.float64 if real == ti.f64 else np.float32))
+        self._state.from_numpy(self.layout.to_lanes(flat).astype(np.float64 if real == ti.f64 else np.float32, copy=False))
         xs = flat[:, :9].reshape(-1, 3, 3)
         from .sphere import orientation_at_pole, position
 
