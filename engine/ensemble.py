@@ -22,13 +22,12 @@ import numpy as np
 
 from . import backend
 from .kernels.advance import bind, build_kernels
-from .kernels.layout import build_set_column
-from .kernels.readback import host_view, to_host
+from .kernels.readback import fill, from_host, host_view, to_host
 from .kernels.schedule import resolve_schedule
 from .integration import Integration
 from .model import Parameters
 from .observables import ObserveConfig, Observers, assign_offsets
-from .results import (CROSSING_COLUMNS, DIAG_COLUMNS, DIAG_EVERY, STATE_COLUMNS, Checkpoint, EnsembleResult, LaneLayout,
+from .results import (CROSSING_COLUMNS, DIAG_COLUMNS, DIAG_EVERY, Checkpoint, EnsembleResult, LaneLayout,
                       block_iterations, default_lanes)
 
 
@@ -140,6 +139,38 @@ class DeviceEnsemble:
                 block[name] = dst.to_numpy()
             arrays.add_block(trajectories, it0, block, columns)
 
+    def _allocate(self, flat: np.ndarray, real, theta0: np.ndarray, n_diag: int, kernels, start) -> None:
+        """The device arrays of a new ensemble: ``_state`` (n_iter, columns, lanes) in precision ``real``
+        from the padded per-trajectory state ``flat`` (padded, columns), ``_theta`` from ``theta0``
+        (padded,), ``_diag`` (n_diag columns), ``_status`` and ``_acc`` zero but the accumulator columns the
+        kernel parts start elsewhere (``initial_columns(start)``).  On the CPU arch they are written in
+        place (engine.kernels.readback), elsewhere through Taichi's copies and a column kernel."""
+        import taichi as ti
+
+        from .kernels.layout import build_set_column
+
+        lanes, n_iter = self.lanes, self.n_iter
+        self._state = ti.ndarray(real, shape=(n_iter, flat.shape[1], lanes))
+        from_host(self._state, self.layout.to_lanes(flat).astype(np.float64 if real == ti.f64 else np.float32, copy=False))
+        self._theta = ti.ndarray(ti.f64, shape=(n_iter, lanes))
+        from_host(self._theta, theta0.reshape(n_iter, lanes))  # one column: trajectory it * lanes + l is [it, l]
+        self._diag = ti.ndarray(ti.f64, shape=(n_iter, n_diag, lanes))
+        fill(self._diag, 0.0)
+        self._status = ti.ndarray(ti.i32, shape=(n_iter, lanes))
+        fill(self._status, 0)
+        self._acc = ti.ndarray(ti.f64, shape=(n_iter, max(1, self.observers.n_columns), lanes))
+        fill(self._acc, 0.0)
+        acc, column = host_view(self._acc), None
+        for k in kernels:  # the columns that do not start at 0, one at a time
+            for c, values in k.initial_columns(start).items():
+                values = np.asarray(values, float).reshape(n_iter, lanes)
+                if acc is not None:
+                    acc[:, k.offset + c, :] = values
+                    continue
+                column = column if column is not None else ti.ndarray(ti.f64, shape=(n_iter, lanes))
+                column.from_numpy(np.ascontiguousarray(values))
+                build_set_column()(self._acc, k.offset + c, column)
+
     def host_arrays(self) -> dict | None:
         """The device arrays (the names of Checkpoint.DEVICE, in the lane layout) as NumPy views of their
         own memory where that is host memory (the CPU arch: engine.kernels.readback.host_view), else None.
@@ -157,7 +188,7 @@ class DeviceEnsemble:
 
     def restore(self, ckpt: Checkpoint) -> None:
         for name in Checkpoint.DEVICE:
-            getattr(self, "_" + name).from_numpy(np.ascontiguousarray(getattr(ckpt, name)))
+            from_host(getattr(self, "_" + name), getattr(ckpt, name))
         self.samples = int(ckpt.samples)
         for name, drain in self.drains.items():
             drain.restore(ckpt.drained.get(name), ckpt.dropped.get(name, 0))
@@ -236,32 +267,18 @@ class Ensemble(DeviceEnsemble):
         self.lanes, self.n_iter = lanes, self.layout.n_iter
         real = ti.f64 if precision == "f64" else ti.f32
         flat = self.layout.pad(np.concatenate([q.reshape(-1, 6), v.reshape(-1, 6)], axis=1))
-        self._state = ti.ndarray(real, shape=(self.n_iter, STATE_COLUMNS, lanes))
-        self._state.from_numpy(self.layout.to_lanes(flat).astype(np.float64 if precision == "f64" else np.float32, copy=False))
-        self._theta = ti.ndarray(ti.f64, shape=(self.n_iter, lanes))
-        self._diag = ti.ndarray(ti.f64, shape=(self.n_iter, len(DIAG_COLUMNS), lanes))
-        self._status = ti.ndarray(ti.i32, shape=(self.n_iter, lanes))
-        self._acc = ti.ndarray(ti.f64, shape=(self.n_iter, max(1, self.observers.n_columns), lanes))
-        self._prm = ti.ndarray(ti.f64, shape=(9,))
-        self._prm.from_numpy(np.concatenate([1.0 / params.masses, params.stiffness, params.rest_lengths]))
         theta0 = np.arctan2(flat[:, 1] - flat[:, 3], flat[:, 0] - flat[:, 2])
-        self._theta.from_numpy(self.layout.to_lanes(theta0[:, None])[:, 0, :].copy())
-        self._diag.fill(0.0)
-        self._status.fill(0)
         if shadow is not None:
             shadow = tuple(self.layout.pad(np.asarray(x, dtype=float).reshape(-1, 3, 2)) for x in shadow)
         start = SimpleNamespace(params=params, q=flat[:, :6].reshape(-1, 3, 2), v=flat[:, 6:].reshape(-1, 3, 2),
                                 theta0=theta0, seed=seed, shadow=shadow)
-        self._acc.fill(0.0)
-        column = ti.ndarray(ti.f64, shape=(self.n_iter, lanes))
-        for k in kernels:  # the columns that do not start at 0, one at a time
-            for c, values in k.initial_columns(start).items():
-                column.from_numpy(self.layout.to_lanes(np.asarray(values, float)[:, None])[:, 0, :].copy())
-                build_set_column()(self._acc, k.offset + c, column)
+        self._allocate(flat, real, theta0, len(DIAG_COLUMNS), kernels, start)
+        self._prm = ti.ndarray(ti.f64, shape=(9,))
+        self._prm.from_numpy(np.concatenate([1.0 / params.masses, params.stiffness, params.rest_lengths]))
         crossings = self.observers["poincare"]  # the kernel always takes a crossing buffer and its counter
         self._points = ti.ndarray(ti.f64, shape=(crossings.capacity if crossings else 1, len(CROSSING_COLUMNS)))
         self._counter = ti.ndarray(ti.i32, shape=(2,))
-        self._counter.fill(0)
+        fill(self._counter, 0)
         self.drains = {name: k.drain(self) for name, k in self.observers.kernels.items() if k.needs_drain}
         """The host sides of the observers that drain (engine.kernels.observers.Drain), by name."""
         initialise, advance = build_kernels(lanes, integrator, precision, kernels, block_dim, self.schedule,

@@ -31,7 +31,7 @@ from .integration import Integration
 from .model import Parameters
 from .observables import ObserveConfig, Observers, assign_offsets
 from .observables.swim import refuse_planar_only
-from .results import SPHERE_DIAG_COLUMNS, SPHERE_STATE_COLUMNS, LaneLayout, SphereResult, default_lanes
+from .results import SPHERE_DIAG_COLUMNS, LaneLayout, SphereResult, default_lanes
 
 RELATIVE_TOLERANCE = 1e-9
 """How far from |x_i| = R and from tangency the initial states may be, relative to R and |v|."""
@@ -62,7 +62,6 @@ class SphereEnsemble(DeviceEnsemble):
                  sample_stride: int = 10, observe: ObserveConfig | None = None, lanes: int | None = None,
                  threads: int | None = None, block_dim: int = 128, diag_every: int = 100):
         from .kernels.sphere import build_sphere_kernels
-        from .kernels.layout import build_set_column
 
         if integration is None:
             integration = Integration(dt, integrator, precision, arch, sample_stride)
@@ -86,26 +85,12 @@ class SphereEnsemble(DeviceEnsemble):
         self.lanes, self.n_iter = lanes, self.layout.n_iter
         real = ti.f64 if integration.precision == "f64" else ti.f32
         flat = self.layout.pad(np.concatenate([x.reshape(-1, 9), v.reshape(-1, 9)], axis=1))
-        self._state = ti.ndarray(real, shape=(self.n_iter, SPHERE_STATE_COLUMNS, lanes))
-        self._state.from_numpy(self.layout.to_lanes(flat).astype(np.float64 if real == ti.f64 else np.float32, copy=False))
         xs = flat[:, :9].reshape(-1, 3, 3)
         from .sphere import orientation_at_pole, position
 
         theta0 = orientation_at_pole(xs)
-        self._theta = ti.ndarray(ti.f64, shape=(self.n_iter, lanes))
-        self._theta.from_numpy(self.layout.to_lanes(theta0[:, None])[:, 0, :].copy())
-        self._diag = ti.ndarray(ti.f64, shape=(self.n_iter, len(SPHERE_DIAG_COLUMNS), lanes))
-        self._diag.fill(0.0)
-        self._status = ti.ndarray(ti.i32, shape=(self.n_iter, lanes))
-        self._status.fill(0)
-        self._acc = ti.ndarray(ti.f64, shape=(self.n_iter, max(1, self.observers.n_columns), lanes))
-        self._acc.fill(0.0)
         start = SimpleNamespace(params=params, theta0=theta0, swimmer=position(params, xs))
-        column = ti.ndarray(ti.f64, shape=(self.n_iter, lanes))
-        for k in kernels:
-            for c, values in k.initial_columns(start).items():
-                column.from_numpy(self.layout.to_lanes(np.asarray(values, float)[:, None])[:, 0, :].copy())
-                build_set_column()(self._acc, k.offset + c, column)
+        self._allocate(flat, real, theta0, len(SPHERE_DIAG_COLUMNS), kernels, start)
         self._prm = ti.ndarray(ti.f64, shape=(11,))
         self._prm.from_numpy(np.concatenate([1.0 / params.masses, params.stiffness, params.rest_lengths,
                                              [self.radius**2, 1.0 / self.radius**2]]))

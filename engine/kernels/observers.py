@@ -21,7 +21,7 @@ import math
 import numpy as np
 import taichi as ti
 
-from .readback import to_host
+from .readback import host_view
 
 
 class Drain:
@@ -616,14 +616,18 @@ class SeriesDrain(Drain):
         return self.kernel.stride * self.kernel.capacity
 
     def drain(self):
+        """Read the points of the last launch and reset the counts: on the CPU arch in the accumulators'
+        own memory (no copy of the whole array there and back), elsewhere through a host copy."""
         ens, k = self.ensemble, self.kernel
-        acc = to_host(ens._acc)
+        view = host_view(ens._acc)
+        acc = view if view is not None else ens._acc.to_numpy()
         n = int(acc[:, k.offset, :].max())
         if n:
             values = acc[:, k.offset + 1: k.offset + 1 + k.width * n, :]
-            self.parts.append(ens.layout.from_lanes(values).reshape(ens.n, n, k.width))
+            self.parts.append(ens.layout.from_lanes(values).reshape(ens.n, n, k.width).copy())  # not a view of acc
         acc[:, k.offset, :] = 0.0
-        ens._acc.from_numpy(acc)
+        if view is None:
+            ens._acc.from_numpy(acc)
         if k.max_points is not None:
             kept = self.points()
             self.parts = [kept[:, : k.max_points]]

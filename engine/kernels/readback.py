@@ -1,10 +1,11 @@
-"""Reading device arrays back to the host.
+"""Moving device arrays to and from the host.
 
-On the CPU arch a Taichi ndarray lives in this process's memory, so the host can read it in place: a
-NumPy view of the array's own buffer costs nothing, and a copy of it runs at memory speed (a 376 MB
-accumulator array in 0.08 s on the 2-core EPYC, against 0.5 s through Taichi's ``to_numpy``, which
-copies element by element in a kernel; benchmarks/RESULTS.md).  On a GPU the memory is the device's:
-there :func:`host_view` answers None and :func:`to_host` is ``to_numpy``.
+On the CPU arch a Taichi ndarray lives in this process's memory, so the host can read and write it in
+place: a NumPy view of the array's own buffer costs nothing, and a copy into or out of it runs at memory
+speed (a 376 MB accumulator array read in 0.08 s on the 2-core EPYC, against 0.5 s through Taichi's
+``to_numpy``, which copies element by element in a kernel; written in 0.03 s against 0.5 s through
+``from_numpy``, zeroed in 0.02 s against 0.45 s through ``fill``; benchmarks/RESULTS.md).  On a GPU the
+memory is the device's: there :func:`host_view` answers None and the others use Taichi's copies.
 """
 from __future__ import annotations
 
@@ -42,3 +43,22 @@ def to_host(a) -> np.ndarray:
     """A NumPy copy of Taichi ndarray ``a`` (of its view on the CPU, else ``to_numpy``)."""
     view = host_view(a)
     return view.copy() if view is not None else a.to_numpy()
+
+
+def from_host(a, values: np.ndarray) -> None:
+    """Write ``values`` (``a``'s shape, cast to its dtype) into Taichi ndarray ``a``: in place where its
+    memory is the host's, else through ``from_numpy``."""
+    view = host_view(a)
+    if view is not None:
+        view[...] = values
+    else:
+        a.from_numpy(np.ascontiguousarray(values))
+
+
+def fill(a, value) -> None:
+    """Set every element of Taichi ndarray ``a`` to ``value`` (in place on the CPU arch)."""
+    view = host_view(a)
+    if view is not None:
+        view.fill(value)
+    else:
+        a.fill(value)
