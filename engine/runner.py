@@ -413,9 +413,10 @@ def _resumable(store: Store, study: Study):
 
 
 COLLECT_BYTES = 1 << 26
-"""Device bytes of a chunk above which its release is followed by a garbage collection (Taichi's arrays of
-a released ensemble are freed only by one: 0.54 GB of the 1e6-cell map's peak; a collection costs tens of
-milliseconds, too much to pay after each of many small chunks)."""
+"""Device bytes of released chunks after which a garbage collection runs (Taichi's arrays of a released
+ensemble are freed only by one: 0.54 GB of the 1e6-cell map's peak; a collection costs tens of
+milliseconds, too much to pay after each of many small chunks, so the bytes of several small ones are
+counted together)."""
 
 
 def _gather(prep: Plan, executor, ckpts: dict, path: Path, run_observers) -> tuple[RunArrays, dict, dict]:
@@ -426,7 +427,7 @@ def _gather(prep: Plan, executor, ckpts: dict, path: Path, run_observers) -> tup
     memory (on the CPU arch, or a checkpoint's arrays) is re-laid in trajectory order and becomes the
     run arrays (the 1e6-cell map: 0.54 GB less at the peak)."""
     it, params = prep.study.integrate, prep.study.params()
-    arrays, drained, dropped = None, {}, {}
+    arrays, drained, dropped, released = None, {}, {}, 0
     for spec in prep.chunks:
         columns = spec.observe.build(it.sample_dt, params, spec.radius is not None).standard_columns()
         state = ckpts[spec.index]  # read at resume and not advanced since, or else the executor's
@@ -453,8 +454,11 @@ def _gather(prep: Plan, executor, ckpts: dict, path: Path, run_observers) -> tup
         else:
             points, lost = state.drained, state.dropped
         del state
-        if adopted is None and len(spec.trajectories) * run_observers.bytes_per_trajectory() >= COLLECT_BYTES:
-            gc.collect()  # the released ensemble's Taichi arrays sit in reference cycles: freed before the fits
+        if adopted is None:
+            released += len(spec.trajectories) * run_observers.bytes_per_trajectory()
+        if released >= COLLECT_BYTES:
+            gc.collect()  # the released ensembles' Taichi arrays sit in reference cycles: freed as the copy grows
+            released = 0
         for name, pts in points.items():  # what the observables that drain kept, chunk by chunk
             drained.setdefault(name, []).append((spec.trajectories, pts))
         for name, n in lost.items():
