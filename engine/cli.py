@@ -292,7 +292,8 @@ def _print_summary(store, study: str, run_id: str, brief: bool = False, all_colu
     if table == "summary" and not all_columns and path.exists():  # only the columns shown are read (a 1e6-row
         from .store import read_schema_names                        # summary: 0.5 GB less at the run's end)
 
-        columns = [c for c in SHOW_COLUMNS if c in set(read_schema_names(path))]
+        names = set(read_schema_names(path))
+        columns = [c for c in SHOW_COLUMNS if c in names]
     df = store.read_table(study, run_id, table, columns)
     with pd.option_context("display.max_rows", 40 if brief else 10_000, "display.width", 160,
                            "display.max_columns", None, "display.float_format", "{:.4g}".format):

@@ -42,7 +42,8 @@ def map_rows(work, n: int, block: int | None = None):
     n rows, the outputs (an array, or a tuple of arrays, with one leading entry per row) joined along
     their first axis as if ``work(slice(0, n))`` had been called once.  Each block's output is written
     into the whole output as soon as it is made (the first block sets the arrays' dtypes and trailing
-    shapes), so the blocks' outputs are never held all at once beside their join."""
+    shapes, which every block must give: ValueError otherwise), so the blocks' outputs are never held all
+    at once beside their join."""
     block = block or ROW_BLOCK
     pieces = [slice(a, min(a + block, n)) for a in range(0, n, block)] or [slice(0, 0)]
     first = work(pieces[0])
@@ -53,6 +54,9 @@ def map_rows(work, n: int, block: int | None = None):
 
     def put(rows, parts):
         for out, part in zip(outputs, (parts,) if one else parts):
+            if part.dtype != out.dtype or part.shape != (rows.stop - rows.start,) + out.shape[1:]:
+                raise ValueError(f"map_rows: rows {rows.start}..{rows.stop} gave {part.dtype} {part.shape}, the first "
+                                 f"block {out.dtype} (rows,) + {out.shape[1:]}: every block must give the same kind")
             out[rows] = part
 
     put(pieces[0], first)

@@ -421,7 +421,8 @@ counted together)."""
 
 def _gather(prep: Plan, executor, ckpts: dict, path: Path, run_observers) -> tuple[RunArrays, dict, dict]:
     """Every chunk's final state as one engine.results.RunArrays in the accumulator layout of
-    ``run_observers`` (one chunk's device state in memory at a time, each released once copied), with
+    ``run_observers`` (chunk by chunk, each released once copied and collected with the next
+    COLLECT_BYTES of released ones), with
     what the draining observables kept (name -> [(trajectories, points)], chunk by chunk) and how many
     records they dropped (name -> count).  A run of one chunk in run order needs no copy: its device
     memory (on the CPU arch, or a checkpoint's arrays) is re-laid in trajectory order and becomes the
@@ -429,14 +430,15 @@ def _gather(prep: Plan, executor, ckpts: dict, path: Path, run_observers) -> tup
     it, params = prep.study.integrate, prep.study.params()
     arrays, drained, dropped, released = None, {}, {}, 0
     for spec in prep.chunks:
-        columns = spec.observe.build(it.sample_dt, params, spec.radius is not None).standard_columns()
+        chunk_observers = spec.observe.build(it.sample_dt, params, spec.radius is not None)
+        columns = chunk_observers.standard_columns()
         state = ckpts[spec.index]  # read at resume and not advanced since, or else the executor's
         ckpts[spec.index] = None
         if state is None:
             state = executor.final(spec, str(path))
         live = not isinstance(state, Checkpoint)
         adopted = None
-        if _holds_the_run(prep, spec, columns, run_observers.n_columns):  # its memory becomes the run arrays
+        if _holds_the_run(prep, spec, chunk_observers.n_columns, columns, run_observers.n_columns):
             device = state.host_arrays() if live else {k: getattr(state, k) for k in Checkpoint.DEVICE}
             adopted = RunArrays.adopt(device, prep.n_trajectories, prep.study.radius) if device is not None else None
         if adopted is not None:
@@ -511,13 +513,15 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
     shutil.rmtree(path / "chunks", ignore_errors=True)  # the tables are written: checkpoints are spent
 
 
-def _holds_the_run(prep: Plan, spec: ChunkSpec, columns: np.ndarray, n_columns: int) -> bool:
-    """Whether chunk ``spec`` is the whole run as the fits read it: every trajectory in run order and the
-    run's accumulator layout (no draining observable's columns), so that its device memory, re-laid in
-    trajectory order, can be the run arrays (engine.results.RunArrays.adopt) instead of a copy."""
+def _holds_the_run(prep: Plan, spec: ChunkSpec, chunk_columns: int, columns: np.ndarray, n_columns: int) -> bool:
+    """Whether chunk ``spec`` is the whole run as the fits read it: every trajectory in run order, and its
+    ``chunk_columns`` accumulator columns exactly the run's layout (``columns``, the chunk's picked for the
+    run, are 0 .. n_columns - 1 in order, and there are no others: no kept series' buffer), so that its
+    device memory, re-laid in trajectory order, can be the run arrays (engine.results.RunArrays.adopt)
+    instead of a copy."""
     n = prep.n_trajectories
     return (len(prep.chunks) == 1 and spec.trajectories.size == n and np.array_equal(spec.trajectories, np.arange(n))
-            and np.array_equal(columns, np.arange(n_columns)))
+            and chunk_columns == n_columns and np.array_equal(columns, np.arange(n_columns)))
 
 
 def excluded_warning(status: np.ndarray) -> tuple[int, list[str]]:

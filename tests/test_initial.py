@@ -174,3 +174,18 @@ def test_row_blocks_keep_the_callers_floating_point_error_handling():
     assert np.isinf(out).all()
     with pytest.warns(RuntimeWarning, match="overflow"), np.errstate(over="warn"):
         rowblocks.map_rows(lambda rows: np.exp(np.full(rows.stop - rows.start, 1000.0)), 4096, block=64)
+
+
+def test_row_blocks_refuse_blocks_that_differ_from_the_first():
+    """map_rows writes each block into arrays the first block shaped: a block of another dtype or
+    trailing shape is an error, not a silent cast or broadcast (np.concatenate promoted or raised)."""
+    from engine import rowblocks
+
+    with pytest.raises(ValueError, match="every block must give the same kind"):
+        rowblocks.map_rows(lambda rows: np.zeros(rows.stop - rows.start, np.int64 if rows.start else np.float64), 256,
+                           block=64)
+    with pytest.raises(ValueError, match="every block must give the same kind"):
+        rowblocks.map_rows(lambda rows: np.zeros((rows.stop - rows.start, 1 if rows.start else 3)), 256, block=64)
+    out = rowblocks.map_rows(lambda rows: (np.arange(rows.start, rows.stop), np.ones((rows.stop - rows.start, 2))), 200,
+                             block=64)
+    assert out[0].tolist() == list(range(200)) and out[1].shape == (200, 2)

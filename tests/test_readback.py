@@ -31,6 +31,22 @@ def test_a_host_view_is_the_arrays_memory(dtype):
     np.testing.assert_array_equal(view, values + 1)
 
 
+def test_writes_to_a_device_array_need_its_shape():
+    """from_host writes in place on the CPU and never broadcasts (as from_numpy refuses another shape)."""
+    import taichi as ti
+
+    backend.ensure("cpu", "f64")
+    a = ti.ndarray(ti.f64, shape=(4, 3))
+    readback.from_host(a, np.arange(12.0).reshape(4, 3))
+    np.testing.assert_array_equal(a.to_numpy(), np.arange(12.0).reshape(4, 3))
+    readback.fill(a, 2.5)
+    assert (a.to_numpy() == 2.5).all()
+    for wrong in (np.zeros((1, 3)), np.zeros(12), np.zeros((4, 3, 1))):
+        with pytest.raises(ValueError, match="cannot write an array of shape"):
+            readback.from_host(a, wrong)
+    assert (a.to_numpy() == 2.5).all()
+
+
 def _ensemble():
     prm = Parameters()
     q, v, _, _ = initial.energy_shell(prm, 0.4, 53, seed=2)  # 53 trajectories: the last iteration is padded

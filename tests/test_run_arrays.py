@@ -6,6 +6,7 @@ import pandas as pd
 import pytest
 
 from engine import Ensemble, Parameters, initial, results, runner, study as study_mod
+from engine.kernels import readback
 from engine.observables import LyapunovConfig, MSDConfig, ObserveConfig
 from engine.results import Checkpoint, LaneLayout, RunArrays, in_trajectory_order
 from engine.store import Store
@@ -96,6 +97,13 @@ n_boot = 20
 """
 
 
+def _from_the_device(a: np.ndarray) -> bool:
+    """Whether ``a`` is a view of a Taichi ndarray's memory (engine.kernels.readback.host_view)."""
+    while isinstance(a, np.ndarray):
+        a = a.base
+    return isinstance(a, readback._Buffer)
+
+
 def test_a_one_chunk_run_adopts_its_device_memory_and_stores_what_a_copy_gives(tmp_path, monkeypatch):
     """A run of one chunk in run order is fitted from its own device memory (adopt is called and
     succeeds), and every table it stores equals, to the bit, that of the same run fitted from a copy."""
@@ -104,14 +112,14 @@ def test_a_one_chunk_run_adopts_its_device_memory_and_stores_what_a_copy_gives(t
     study = study_mod.load(path)
     adopt, adopted = RunArrays.adopt, []
 
-    def spy(*args, **kwargs):
-        arrays = adopt(*args, **kwargs)
-        adopted.append(arrays is not None)
+    def spy(device, *args, **kwargs):
+        arrays = adopt(device, *args, **kwargs)
+        adopted.append((arrays is not None, _from_the_device(device["acc"])))
         return arrays
 
     monkeypatch.setattr(RunArrays, "adopt", spy)
     first = runner.run(study, Store(tmp_path / "a"), progress=False)
-    assert adopted == [True]
+    assert adopted == [(True, True)]  # the live ensemble's own memory
     monkeypatch.setattr(RunArrays, "adopt", lambda *a, **k: None)
     second = runner.run(study, Store(tmp_path / "b"), progress=False)
     for name in ("summary", "trajectories", "msd", "bouts"):
@@ -120,16 +128,67 @@ def test_a_one_chunk_run_adopts_its_device_memory_and_stores_what_a_copy_gives(t
 
 
 def test_only_a_whole_run_in_order_is_adopted(tmp_path):
-    """Several chunks, or a chunk whose columns are not the run's layout, are copied."""
+    """Several chunks, a chunk whose columns are not the run's layout, or one that also carries a kept
+    series' buffer, are copied."""
     from engine.plan import plan
 
     path = tmp_path / "one_chunk.toml"
     path.write_text(STUDY)
     study = study_mod.load(path)
     prep = plan(study)
-    n_columns = study.observe_config().standard().build(study.integrate.sample_dt, study.params()).n_columns
-    assert runner._holds_the_run(prep, prep.chunks[0], np.arange(n_columns), n_columns)
-    assert not runner._holds_the_run(prep, prep.chunks[0], np.arange(n_columns)[::-1], n_columns)
+    n = study.observe_config().standard().build(study.integrate.sample_dt, study.params()).n_columns
+    assert runner._holds_the_run(prep, prep.chunks[0], n, np.arange(n), n)
+    assert not runner._holds_the_run(prep, prep.chunks[0], n, np.arange(n)[::-1], n)
+    assert not runner._holds_the_run(prep, prep.chunks[0], n + 5, np.arange(n), n)
     several = plan(study_mod.load(path, ["run.chunk_size=4"]))
     assert len(several.chunks) == 3
-    assert not runner._holds_the_run(several, several.chunks[0], np.arange(n_columns), n_columns)
+    assert not runner._holds_the_run(several, several.chunks[0], n, np.arange(n), n)
+
+
+def test_a_run_that_keeps_every_series_is_copied_and_stores_the_same(tmp_path, monkeypatch):
+    """Every trajectory keeping its series makes one chunk whose accumulators also hold the series
+    buffer (with no observable after the series in column order, its run columns are 0 .. n - 1): not
+    the run's layout, so it is copied (adopt is never asked), and every series is stored whole."""
+    path = tmp_path / "kept.toml"
+    path.write_text(STUDY.replace("[observe.bouts]\n[observe.lyapunov]\n", "")
+                    + "[observe.series]\nstride = 1.0\ngroups = 3\nreplicas = 3\n")
+    study = study_mod.load(path)
+    asked = []
+    monkeypatch.setattr(RunArrays, "adopt", lambda *a, **k: asked.append(1))
+    stored = runner.run(study, Store(tmp_path / "a"), progress=False)
+    assert not asked
+    series = pd.read_parquet(stored / "series.parquet")
+    assert series.trajectory.nunique() == 9 and len(series) == 9 * 200
+
+
+def test_a_resume_adopts_the_final_checkpoint_and_stores_what_a_straight_run_does(tmp_path, monkeypatch):
+    """A run whose fits failed after its final checkpoint was written resumes without integrating: its
+    one chunk's checkpoint, read from disk, is adopted (not copied), and the tables equal a straight
+    run's to the bit."""
+    path = tmp_path / "one_chunk.toml"
+    path.write_text(STUDY + "checkpoint_every = 0.001\n")  # the integration is saved before the fits
+    study = study_mod.load(path)
+    straight = runner.run(study, Store(tmp_path / "straight"), progress=False)
+    store = Store(tmp_path / "store")
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("the fits failed")
+
+    with monkeypatch.context() as m:
+        m.setattr(runner, "GroupStatistics", broken)
+        with pytest.raises(RuntimeError, match="the fits failed"):
+            runner.run(study, store, progress=False)
+    assert list((store.root / "one_chunk").glob("*/chunks/chunk_00000.npz"))
+    adopt, adopted = RunArrays.adopt, []
+
+    def spy(device, *args, **kwargs):
+        arrays = adopt(device, *args, **kwargs)
+        adopted.append((arrays is not None, _from_the_device(device["acc"])))
+        return arrays
+
+    monkeypatch.setattr(RunArrays, "adopt", spy)
+    resumed = runner.run(study, store, resume=True, progress=False)
+    assert adopted == [(True, False)]  # adopted, and not the live device's memory: the checkpoint's arrays
+    for name in ("summary", "trajectories", "msd", "bouts"):
+        pd.testing.assert_frame_equal(pd.read_parquet(resumed / f"{name}.parquet"),
+                                      pd.read_parquet(straight / f"{name}.parquet"), check_exact=True, obj=name)

@@ -624,7 +624,8 @@ class SeriesDrain(Drain):
         n = int(acc[:, k.offset, :].max())
         if n:
             values = acc[:, k.offset + 1: k.offset + 1 + k.width * n, :]
-            self.parts.append(ens.layout.from_lanes(values).reshape(ens.n, n, k.width).copy())  # not a view of acc
+            part = ens.layout.from_lanes(values).reshape(ens.n, n, k.width)
+            self.parts.append(part.copy() if np.may_share_memory(part, acc) else part)  # never a view of the device
         acc[:, k.offset, :] = 0.0
         if view is None:
             ens._acc.from_numpy(acc)

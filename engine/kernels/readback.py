@@ -47,7 +47,9 @@ def to_host(a) -> np.ndarray:
 
 def from_host(a, values: np.ndarray) -> None:
     """Write ``values`` (``a``'s shape, cast to its dtype) into Taichi ndarray ``a``: in place where its
-    memory is the host's, else through ``from_numpy``."""
+    memory is the host's, else through ``from_numpy``.  ValueError for another shape (never broadcast)."""
+    if tuple(np.shape(values)) != tuple(a.shape):
+        raise ValueError(f"cannot write an array of shape {np.shape(values)} into a device array of shape {tuple(a.shape)}")
     view = host_view(a)
     if view is not None:
         view[...] = values
