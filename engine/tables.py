@@ -40,7 +40,7 @@ class Tables:
 def trajectories_table(res: EnsembleResult, group: np.ndarray, replica: np.ndarray, energy: np.ndarray,
                        readouts) -> pd.DataFrame:
     df = pd.DataFrame({"group": group, "replica": replica, "energy": energy, **res.diagnostics(),
-                       "theta_final": res.theta, "status": res.status})
+                       "theta_final": res.theta, "status": res.status}, copy=False)  # the arrays as they are
     for r in readouts:
         for name, values in r.trajectory_columns().items():
             df[name] = values
