@@ -387,8 +387,8 @@ def in_trajectory_order(a: np.ndarray, n: int) -> np.ndarray:
     view ((n,) for an (n_iter, lanes) array, already in trajectory order): iteration it's (c, lanes)
     block becomes lanes rows of c, so trajectory i = it * lanes + l is row i.  ``a`` (n_iter, c, lanes)
     must be C-contiguous and writable; it is not in the lane layout afterwards.  The work goes
-    :data:`COPY_BLOCK_BYTES` of iterations at a time, so one block is the only temporary (the 1e6-cell
-    map's 540 MB in ~0.3 s on the 2-core EPYC, against a second 540 MB for a copy)."""
+    :data:`COPY_BLOCK_BYTES` of iterations at a time, so one block is the only temporary (432 MB in 0.36 s
+    on the 2-core EPYC, where a copy needs a second 432 MB)."""
     if a.ndim == 2:
         return a.reshape(-1)[:n]
     n_iter, c, lanes = a.shape
