@@ -437,10 +437,16 @@ def _gather(prep: Plan, executor, ckpts: dict, path: Path, run_observers) -> tup
         if state is None:
             state = executor.final(spec, str(path))
         live = not isinstance(state, Checkpoint)
-        adopted = None
-        if _holds_the_run(prep, spec, chunk_observers.n_columns, columns, run_observers.n_columns):
-            device = state.host_arrays() if live else {k: getattr(state, k) for k in Checkpoint.DEVICE}
-            adopted = RunArrays.adopt(device, prep.n_trajectories, prep.study.radius) if device is not None else None
+        if live:  # its arrays as views of their own memory (None on a GPU), what its drains kept
+            device = state.host_arrays()
+            points = {name: d.points() for name, d in state.drains.items()}
+            lost = {name: d.dropped for name, d in state.drains.items() if d.dropped is not None}
+        else:
+            device = {k: getattr(state, k) for k in Checkpoint.DEVICE}
+            points, lost = state.drained, state.dropped
+        adopted = None  # the chunk's memory becomes the run arrays where it holds the whole run
+        if device is not None and _holds_the_run(prep, spec, chunk_observers.n_columns, columns, run_observers.n_columns):
+            adopted = RunArrays.adopt(device, prep.n_trajectories, prep.study.radius)
         if adopted is not None:
             arrays = adopted
         else:  # copied block by block: the device state and this one copy, no checkpoint-sized copy between
@@ -450,12 +456,7 @@ def _gather(prep: Plan, executor, ckpts: dict, path: Path, run_observers) -> tup
                 state.copy_into(arrays, spec.trajectories, columns)
             else:
                 arrays.add(spec.trajectories, state, columns)
-        if live:
-            points = {name: d.points() for name, d in state.drains.items()}
-            lost = {name: d.dropped for name, d in state.drains.items() if d.dropped is not None}
-        else:
-            points, lost = state.drained, state.dropped
-        del state
+        del state, device  # the views hold the ensemble's arrays: released with it
         if adopted is None:
             released += len(spec.trajectories) * run_observers.bytes_per_trajectory()
         if released >= COLLECT_BYTES:
@@ -470,8 +471,8 @@ def _gather(prep: Plan, executor, ckpts: dict, path: Path, run_observers) -> tup
 
 def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifest: Manifest, clock: _Clock,
             wall) -> None:
-    """Gather every chunk's final state into per-trajectory arrays (one chunk in memory at a time),
-    compute the tables and stream them to the store."""
+    """Gather every chunk's final state into per-trajectory arrays (:func:`_gather`), compute the tables
+    and stream them to the store."""
     study, it = prep.study, prep.study.integrate
     t = time.time()
     cfg = study.observe_config()

@@ -104,27 +104,37 @@ def _from_the_device(a: np.ndarray) -> bool:
     return isinstance(a, readback._Buffer)
 
 
+def _spy_on_adopt(monkeypatch) -> list:
+    """Record, for every RunArrays.adopt call, (adopted, from the live device's memory)."""
+    adopt, calls = RunArrays.adopt, []
+
+    def spy(device, *args, **kwargs):
+        arrays = adopt(device, *args, **kwargs)
+        calls.append((arrays is not None, _from_the_device(device["acc"])))
+        return arrays
+
+    monkeypatch.setattr(RunArrays, "adopt", spy)
+    return calls
+
+
+def _assert_same_tables(run, other):
+    for name in ("summary", "trajectories", "msd", "bouts"):
+        pd.testing.assert_frame_equal(pd.read_parquet(run / f"{name}.parquet"), pd.read_parquet(other / f"{name}.parquet"),
+                                      check_exact=True, obj=name)
+
+
 def test_a_one_chunk_run_adopts_its_device_memory_and_stores_what_a_copy_gives(tmp_path, monkeypatch):
     """A run of one chunk in run order is fitted from its own device memory (adopt is called and
     succeeds), and every table it stores equals, to the bit, that of the same run fitted from a copy."""
     path = tmp_path / "one_chunk.toml"
     path.write_text(STUDY)
     study = study_mod.load(path)
-    adopt, adopted = RunArrays.adopt, []
-
-    def spy(device, *args, **kwargs):
-        arrays = adopt(device, *args, **kwargs)
-        adopted.append((arrays is not None, _from_the_device(device["acc"])))
-        return arrays
-
-    monkeypatch.setattr(RunArrays, "adopt", spy)
+    adopted = _spy_on_adopt(monkeypatch)
     first = runner.run(study, Store(tmp_path / "a"), progress=False)
     assert adopted == [(True, True)]  # the live ensemble's own memory
     monkeypatch.setattr(RunArrays, "adopt", lambda *a, **k: None)
     second = runner.run(study, Store(tmp_path / "b"), progress=False)
-    for name in ("summary", "trajectories", "msd", "bouts"):
-        pd.testing.assert_frame_equal(pd.read_parquet(first / f"{name}.parquet"),
-                                      pd.read_parquet(second / f"{name}.parquet"), check_exact=True, obj=name)
+    _assert_same_tables(first, second)
 
 
 def test_only_a_whole_run_in_order_is_adopted(tmp_path):
@@ -179,16 +189,7 @@ def test_a_resume_adopts_the_final_checkpoint_and_stores_what_a_straight_run_doe
         with pytest.raises(RuntimeError, match="the fits failed"):
             runner.run(study, store, progress=False)
     assert list((store.root / "one_chunk").glob("*/chunks/chunk_00000.npz"))
-    adopt, adopted = RunArrays.adopt, []
-
-    def spy(device, *args, **kwargs):
-        arrays = adopt(device, *args, **kwargs)
-        adopted.append((arrays is not None, _from_the_device(device["acc"])))
-        return arrays
-
-    monkeypatch.setattr(RunArrays, "adopt", spy)
+    adopted = _spy_on_adopt(monkeypatch)
     resumed = runner.run(study, store, resume=True, progress=False)
     assert adopted == [(True, False)]  # adopted, and not the live device's memory: the checkpoint's arrays
-    for name in ("summary", "trajectories", "msd", "bouts"):
-        pd.testing.assert_frame_equal(pd.read_parquet(resumed / f"{name}.parquet"),
-                                      pd.read_parquet(straight / f"{name}.parquet"), check_exact=True, obj=name)
+    _assert_same_tables(resumed, straight)
