@@ -33,6 +33,7 @@ amplitudes = [1.3, 1.3, 1.3]
 phases = [0.0, 0.0, 0.0]
 replicas = 1
 seed = 3
+energy_along_ray = "closed_form"
 
 [[initial.grid]]
 parameter = "energy"

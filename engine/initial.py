@@ -23,7 +23,7 @@ from typing import Callable
 
 import numpy as np
 
-from . import fixed_order, model, rowblocks
+from . import fixed_order, model, ray_energy, rowblocks
 from .groups import unique_rows
 from .model import Parameters
 
@@ -118,6 +118,13 @@ def normal_modes(params: Parameters, amplitudes, phases, check: bool = True, ang
     L^2 / (2 I) counts in E.  ``check`` asserts the rest frame (the exact-energy search skips it for
     its trial states).
     """
+    dr, dv = mode_displacements(params, amplitudes, phases)
+    return _finish(params, model.equilibrium_positions(params) + dr, dv, check, angular_momentum)
+
+
+def mode_displacements(params: Parameters, amplitudes, phases) -> tuple[np.ndarray, np.ndarray]:
+    """The displacements dr = B^-1 u(0) and velocities dv = B^-1 u'(0), each (N, 3, 2), of the Cartesian
+    modes u_l = A_l cos(omega_l t + phi_l), l = 1..3 (:func:`normal_modes` before its rest-frame step)."""
     a, ph = _broadcast(amplitudes, phases)
     modes = model.normal_modes(params)
     binv_t = fixed_order.inverse(modes.B).T
@@ -130,7 +137,7 @@ def normal_modes(params: Parameters, amplitudes, phases, check: bool = True, ang
     def to_xy(flat):
         return np.stack([flat[:, :3], flat[:, 3:]], axis=-1)
 
-    return _finish(params, model.equilibrium_positions(params) + to_xy(dr), to_xy(dv), check, angular_momentum)
+    return to_xy(dr), to_xy(dv)
 
 
 @_in_row_blocks
@@ -166,6 +173,10 @@ SCAN_BUDGET = 4_000_000
 """Energy evaluations of the scan along the amplitude rays at most (K points per distinct ray)."""
 SCAN_POINTS = (16, 256)
 """Scan points per ray, at least and at most."""
+REFINE_BLOCK = 1 << 17
+"""Rows refined together: few enough that the refinement's arrays stay in cache, many enough that the
+tail of rows still open costs few calls (10^6 map cells: 7.5 s built, 2.5 s closed form, against 9.6 and
+3.1 s in one block)."""
 
 
 @dataclass
@@ -198,8 +209,14 @@ def _block_energies(params, builder, a, ph, s, L) -> np.ndarray:
                                _block_energies(params, builder, a[h:], ph[h:], s[h:], L[h:])])
 
 
+ENERGY_ALONG_RAY = ("built", "closed_form")
+"""How :func:`rescale_to_energy` evaluates E(s): by building each trial state, or (normal_modes only) by
+engine.ray_energy's closed form."""
+
+
 def rescale_to_energy(params: Parameters, builder: Builder | str, amplitudes, phases, energies,
-                      max_scale: float = 1e3, return_info: bool = False, angular_momentum=0.0):
+                      max_scale: float = 1e3, return_info: bool = False, angular_momentum=0.0,
+                      energy_along_ray: str = "built"):
     """Scale each amplitude vector by the *smallest* s > 0 at which the exact energy of builder(s A, phi)
     equals E.
 
@@ -218,6 +235,13 @@ def rescale_to_energy(params: Parameters, builder: Builder | str, amplitudes, ph
     has a little less, 0.1226 against 0.125 at L = 1, which this family does not reach; the microcanonical
     family samples every state).  The rays are then the distinct (amplitude direction, phases, L).
 
+    ``energy_along_ray`` says how E(s) is evaluated in the scan and the refinement: ``"built"`` builds
+    every trial state and takes its energy (the bits of every stored paper study); ``"closed_form"``
+    (normal_modes only) evaluates engine.ray_energy's E(s) from sixteen numbers per ray, ten times
+    sooner a trial.  The two agree to round-off, so the scales found can differ in their last bits (and a
+    chaotic trajectory then in its details); the states returned are built either way, so E is hit to
+    round-off either way.
+
     Returns (q, v, scaled_amplitudes), and with ``return_info`` also a :class:`Rescaled`.
     """
     builder = family(builder) if isinstance(builder, str) else builder
@@ -233,10 +257,12 @@ def rescale_to_energy(params: Parameters, builder: Builder | str, amplitudes, ph
         raise ValueError("cannot rescale an all-zero amplitude vector to an energy")
     rays, ray = unique_rows(np.concatenate([a, ph, ang[:, None]], axis=1))
     ra, rp, rl = rays[:, :3], rays[:, 3:6], rays[:, 6]
+    along = _energy_along_rays(params, builder, ra, rp, rl, energy_along_ray)
+    every_ray = np.arange(rays.shape[0])
     e_rest = np.zeros(rays.shape[0])  # E(0): the equilibrium triangle's rotational energy L^2 / (2 I)
     turning = rl != 0
     if turning.any():
-        e_rest[turning] = _energies(params, builder, ra[turning], rp[turning], np.zeros(turning.sum()), rl[turning])
+        e_rest[turning] = along(every_ray[turning], np.zeros(turning.sum()))
         low = e_target <= e_rest[ray]
         if low.any():
             i = int(np.flatnonzero(low)[0])
@@ -248,7 +274,7 @@ def rescale_to_energy(params: Parameters, builder: Builder | str, amplitudes, ph
     np.maximum.at(need, ray, e_target)
     hi_ray = np.ones(rays.shape[0])
     for _ in range(60):
-        below = _energies(params, builder, ra, rp, hi_ray, rl) < need
+        below = along(every_ray, hi_ray) < need
         if not below.any():
             break
         hi_ray = np.where(below, hi_ray * 2, hi_ray)
@@ -258,58 +284,89 @@ def rescale_to_energy(params: Parameters, builder: Builder | str, amplitudes, ph
         raise ValueError(f"rescale_to_energy: energies {e_target.max():.3g} need amplitude scale {hi_ray.max():.3g}")
     k_points = int(np.clip(SCAN_BUDGET // rays.shape[0], *SCAN_POINTS))
     grid = hi_ray[:, None] * (np.arange(1, k_points + 1) / k_points)  # (rays, K)
-    scan = _energies(params, builder, np.repeat(ra, k_points, axis=0), np.repeat(rp, k_points, axis=0),
-                     grid.reshape(-1), np.repeat(rl, k_points)).reshape(grid.shape)
+    scan = along(np.repeat(every_ray, k_points), grid.reshape(-1)).reshape(grid.shape)
     running = np.maximum.accumulate(scan, axis=1)
     peaks = np.zeros_like(scan, dtype=np.int64)  # maxima of E(s) at or below each scan point
     peaks[:, 1:-1] = (scan[:, 1:-1] > scan[:, :-2]) & (scan[:, 1:-1] > scan[:, 2:])
     peaks = np.cumsum(peaks, axis=1)
-    def brackets(rows):
-        r = ray[rows]
-        k = np.argmax(running[r] >= e_target[rows, None], axis=1)  # first scan point that reaches E
+    def bracket_and_refine(rows):
+        """A block's brackets from the scan, refined to round-off, and its branches.  Each row's refinement
+        is its own, so blocks give the bits of one loop over all rows, sooner (their arrays stay in cache)."""
+        r, target = ray[rows], e_target[rows]
+        k = _first_reaching(running, r, target)  # first scan point that reaches E
         below = np.maximum(k - 1, 0)
-        return (np.where(k > 0, grid[r, below], 0.0), grid[r, k], np.where(k > 0, scan[r, below], e_rest[r]),
-                scan[r, k], np.where(k > 0, peaks[r, below], 0))
+        lo, hi = np.where(k > 0, grid[r, below], 0.0), grid[r, k]
+        e_lo, e_hi = np.where(k > 0, scan[r, below], e_rest[r]), scan[r, k]
+        return _illinois(lambda i, x: along(r[i], x), target, lo, hi, e_lo, e_hi), np.where(k > 0, peaks[r, below], 0)
 
-    lo, hi, e_lo, e_hi, branch = rowblocks.map_rows(brackets, n)
-    s, e_s = _illinois(lambda idx, x: _energies(params, builder, a[idx], ph[idx], x, ang[idx]), e_target, lo, hi,
-                       e_lo, e_hi)
+    s, branch = rowblocks.map_rows(bracket_and_refine, n, block=REFINE_BLOCK)
     q, v = builder(params, a * s[:, None], ph, angular_momentum=ang)
     out = (q, v, a * s[:, None])
     return out + (Rescaled(scale=s, branch=branch.astype(np.int64)),) if return_info else out
 
 
-def _illinois(energy_of, target, lo, hi, e_lo, e_hi, iterations: int = 100):
-    """Refine brackets E(lo) < target <= E(hi) by the Illinois method to round-off; returns the end
-    closer in energy and its energy.  ``energy_of(rows, s)`` evaluates the rows given."""
-    lo, hi, e_lo, e_hi = lo.copy(), hi.copy(), e_lo.copy(), e_hi.copy()
-    f_lo, f_hi = e_lo - target, e_hi - target  # Illinois weights these; e_lo, e_hi stay true
-    side = np.zeros(lo.size, np.int8)
-    active = np.flatnonzero(hi - lo > 0)
+def _energy_along_rays(params: Parameters, builder: Builder, amplitudes, phases, angular_momentum, how: str):
+    """``along(k, s)``: the exact energy of ray k[i] (rows of amplitudes, phases, angular_momentum) at
+    scale s[i], by building the states or in closed form (:func:`rescale_to_energy`)."""
+    if how == "built":
+        return lambda k, s: _energies(params, builder, amplitudes[k], phases[k], s, angular_momentum[k])
+    if how != "closed_form":
+        raise ValueError(f"energy_along_ray must be one of {', '.join(ENERGY_ALONG_RAY)}; got {how!r}")
+    if builder is not normal_modes:
+        raise ValueError("energy_along_ray = 'closed_form' is the normal_modes family's (its states are linear in "
+                         "the amplitude scale); use 'built' for this family")
+    coeffs = ray_energy.coefficients(params, amplitudes, phases, angular_momentum)
+    return lambda k, s: ray_energy.energies(params, coeffs, k, s)
+
+
+def _illinois(energy_of, target, lo, hi, e_lo, e_hi, iterations: int = 100) -> np.ndarray:
+    """Refine brackets E(lo) < target <= E(hi) by the Illinois method to round-off; returns the end closer
+    in energy.  ``energy_of(rows, s)`` evaluates the rows given.  Each row's steps depend on that row alone;
+    the rows still open are kept packed (a row leaves when its bracket cannot shrink), so an iteration
+    costs what its open rows do."""
+    scale = np.empty_like(lo)
+
+    def settle(rows, l, h, el, eh, t):
+        scale[rows] = np.where(np.abs(eh - t) <= np.abs(el - t), h, l)
+
+    shut = ~(hi - lo > 0)
+    settle(shut, lo[shut], hi[shut], e_lo[shut], e_hi[shut], target[shut])
+    rows, l, h, el, eh, t = (arr[~shut] for arr in (np.arange(lo.size), lo, hi, e_lo, e_hi, target))
+    fl, fh = el - t, eh - t  # Illinois weights these; el, eh stay true
+    side = np.zeros(rows.size, np.int8)  # which end the last step moved: 1 upper, -1 lower
     for _ in range(iterations):
-        if not active.size:
+        if not rows.size:
             break
-        l, h, fl, fh = lo[active], hi[active], f_lo[active], f_hi[active]
         with np.errstate(invalid="ignore", divide="ignore"):
             x = (l * fh - h * fl) / (fh - fl)
         x = np.where((x > l) & (x < h), x, 0.5 * (l + h))
-        e = energy_of(active, x)
-        f = e - target[active]
+        e = energy_of(rows, x)
+        f = e - t
         up = f >= 0  # x becomes the upper end
-        for arr, new in ((hi, np.where(up, x, h)), (lo, np.where(up, l, x)), (e_hi, np.where(up, e, e_hi[active])),
-                         (e_lo, np.where(up, e_lo[active], e))):
-            arr[active] = new
-        f_hi[active] = np.where(up, f, np.where(side[active] == -1, 0.5 * fh, fh))
-        f_lo[active] = np.where(up, np.where(side[active] == 1, 0.5 * fl, fl), f)
-        side[active] = np.where(up, 1, -1)
-        mid = 0.5 * (lo[active] + hi[active])
-        done = (f == 0) | (mid <= lo[active]) | (mid >= hi[active])
-        active = active[~done]
-    closer = np.abs(e_hi - target) <= np.abs(e_lo - target)
-    return np.where(closer, hi, lo), np.where(closer, e_hi, e_lo)
+        fh, fl = np.where(up, f, np.where(side == -1, 0.5 * fh, fh)), np.where(up, np.where(side == 1, 0.5 * fl, fl), f)
+        h, l, eh, el = np.where(up, x, h), np.where(up, l, x), np.where(up, e, eh), np.where(up, el, e)
+        side = np.where(up, 1, -1).astype(np.int8)
+        mid = 0.5 * (l + h)
+        done = (f == 0) | (mid <= l) | (mid >= h)
+        if done.any():
+            settle(rows[done], l[done], h[done], el[done], eh[done], t[done])
+            rows, l, h, el, eh, t, fl, fh, side = (arr[~done] for arr in (rows, l, h, el, eh, t, fl, fh, side))
+    settle(rows, l, h, el, eh, t)
+    return scale
 
 
-def energy_shell(params: Parameters, energy: float, n: int, seed: int = 0):
+def _first_reaching(running: np.ndarray, r: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """For each row, the first index k of the non-decreasing row ``running[r]`` with running[r, k] >= target
+    (which the last entry is), by bisection: log2 K gathers per row instead of all K."""
+    lo, hi = np.zeros(r.size, np.int64), np.full(r.size, running.shape[1] - 1)
+    while np.any(lo < hi):
+        mid = (lo + hi) // 2
+        reached = running[r, mid] >= target
+        hi, lo = np.where(reached, mid, hi), np.where(reached, lo, mid + 1)
+    return lo
+
+
+def energy_shell(params: Parameters, energy: float, n: int, seed: int = 0, energy_along_ray: str = "built"):
     """n random states with exact energy E, P = 0, L = 0 (the paper's "random initial conditions").
 
     Sampling measure: the microcanonical measure of the *linearised* system, pushed radially onto the
@@ -317,7 +374,8 @@ def energy_shell(params: Parameters, energy: float, n: int, seed: int = 0):
     on the simplex of mode energies (Dirichlet(1, 1, 1)), since dp dq = dI dphi.  We draw those in the
     Cartesian normal-mode coordinates of :func:`normal_modes`, then :func:`rescale_to_energy` moves each
     state along its amplitude ray to the exact energy; the measure is exact as E -> 0 and a documented
-    approximation above.  Returns (q, v, amplitudes, phases).
+    approximation above.  ``energy_along_ray`` is :func:`rescale_to_energy`'s.  Returns (q, v,
+    amplitudes, phases).
     """
     if n < 1:
         raise ValueError(f"n must be >= 1; got {n}")
@@ -332,7 +390,8 @@ def energy_shell(params: Parameters, energy: float, n: int, seed: int = 0):
     shares = rng.dirichlet(np.ones(3), size=n)
     phases = rng.uniform(0, 2 * np.pi, size=(n, 3))
     amplitudes = np.sqrt(shares * energy / unit_energy)
-    q, v, amplitudes = rescale_to_energy(params, normal_modes, amplitudes, phases, np.full(n, energy))
+    q, v, amplitudes = rescale_to_energy(params, normal_modes, amplitudes, phases, np.full(n, energy),
+                                         energy_along_ray=energy_along_ray)
     return q, v, amplitudes, phases
 
 

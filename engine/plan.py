@@ -155,7 +155,8 @@ def _initial_states(study: Study, groups: pd.DataFrame, source: str):
         elif ini.family == "energy_shell":
             for e in np.unique(target):
                 rows = np.flatnonzero(target == e)
-                qq, vv, a, ph = initial.energy_shell(params, e, rows.size, seed=ini.seed + int(1e6 * e))
+                qq, vv, a, ph = initial.energy_shell(params, e, rows.size, seed=ini.seed + int(1e6 * e),
+                                                     energy_along_ray=ini.energy_along_ray)
                 q[rows], v[rows] = qq, vv
                 amps[rows], phases[rows] = a, ph
             groups[[f"amplitude_{i}" for i in (1, 2, 3)]] = amps
@@ -168,7 +169,7 @@ def _initial_states(study: Study, groups: pd.DataFrame, source: str):
             if rescale.any():
                 q[rescale], v[rescale], scaled, found = initial.rescale_to_energy(
                     params, ini.family, amps[rescale], phases[rescale], target[rescale], return_info=True,
-                    angular_momentum=ang[rescale])
+                    angular_momentum=ang[rescale], energy_along_ray=ini.energy_along_ray)
                 for i in range(3):
                     groups.loc[rescale, f"amplitude_{i + 1}"] = scaled[:, i]
                 groups["amplitude_scale"], groups["branch"] = np.nan, np.nan

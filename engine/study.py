@@ -122,7 +122,7 @@ class GridAxis(_Strict):
 
 
 class InitialSection(_Strict):
-    quiet_defaults: ClassVar[tuple[str, ...]] = ("angular_momentum", "states", "shadows")
+    quiet_defaults: ClassVar[tuple[str, ...]] = ("angular_momentum", "states", "shadows", "energy_along_ray")
     family: Literal["normal_modes", "shape_modes", "energy_shell", "microcanonical", "section", "explicit"] = "normal_modes"
     amplitudes: list[float] = Field(default=[1.3, 1.3, 1.3], min_length=3, max_length=3)
     phases: list[float] = Field(default=[0.0, math.pi / 8, 0.0], min_length=3, max_length=3)
@@ -138,6 +138,11 @@ class InitialSection(_Strict):
     psi2: float = Field(default=0.0, description="section: the fixed angle psi2")
     angular_momentum: float = Field(default=0.0, description="L of every state (a rigid rotation; normal_modes, "
                                     "shape_modes, microcanonical): docs/physics.md, \"Angular momentum\"")
+    energy_along_ray: Literal["built", "closed_form"] = Field(
+        default="built", description="normal_modes, energy_shell: how the exact-energy rescale evaluates E(s) "
+        "along an amplitude ray: by building each trial state (the paper studies' bits), or in closed form "
+        "(about 3x sooner a plan; the same energies to round-off, the scales a few units in the last place "
+        "apart): docs/physics.md, \"Initial conditions\"")
     grid: list[GridAxis] = Field(default_factory=list, max_length=2)
     states: list[list[float]] | None = Field(default=None, max_length=10_000, description="explicit: one state per "
                                              "group, x1 y1 x2 y2 x3 y3 then the six velocity components")
@@ -160,6 +165,10 @@ class InitialSection(_Strict):
 
     @model_validator(mode="after")
     def _explicit(self):
+        if self.energy_along_ray == "closed_form" and self.family not in ("normal_modes", "energy_shell"):
+            raise ValueError(f"energy_along_ray = \"closed_form\" is the normal_modes and energy_shell families' "
+                             f"(their states are linear in the amplitude scale); family {self.family!r} has no "
+                             "amplitude rays to rescale")
         if self.family != "explicit":
             if self.states is not None or self.shadows is not None:
                 raise ValueError("states and shadows belong to the explicit family")
