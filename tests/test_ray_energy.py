@@ -45,7 +45,7 @@ def test_closed_form_rescale_finds_the_built_roots(rng, paper):
     runs = {how: initial.rescale_to_energy(paper, "normal_modes", a, ph, energies, return_info=True,
                                            angular_momentum=ang, energy_along_ray=how)
             for how in initial.ENERGY_ALONG_RAY}
-    (qb, vb, _, built), (qc, vc, scaled, closed) = runs["built"], runs["closed_form"]
+    built, (qc, vc, scaled, closed) = runs["built"][3], runs["closed_form"]
     assert set(built.branch.tolist()) == {0, 1}
     np.testing.assert_array_equal(closed.branch, built.branch)
     np.testing.assert_allclose(closed.scale, built.scale, rtol=1e-12, atol=0)
@@ -57,7 +57,7 @@ def test_closed_form_rescale_finds_the_built_roots(rng, paper):
 
 def test_energy_shell_takes_the_closed_form_too(paper):
     q, v, a, ph = initial.energy_shell(paper, 0.4, 300, seed=3, energy_along_ray="closed_form")
-    qb, vb, ab, phb = initial.energy_shell(paper, 0.4, 300, seed=3)
+    _, _, ab, phb = initial.energy_shell(paper, 0.4, 300, seed=3)
     np.testing.assert_array_equal(ph, phb)  # the same draws
     np.testing.assert_allclose(a, ab, rtol=1e-12, atol=0)
     np.testing.assert_allclose(model.energy(paper, q, v), 0.4, rtol=1e-14, atol=0)
