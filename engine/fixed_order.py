@@ -24,6 +24,21 @@ def matmul(x: np.ndarray, m: np.ndarray) -> np.ndarray:
     return out
 
 
+def weighted_sum(weights, columns: np.ndarray) -> np.ndarray:
+    """sum_i weights[i] columns[:, i] over the three masses, in index order."""
+    return weights[0] * columns[:, 0] + weights[1] * columns[:, 1] + weights[2] * columns[:, 2]
+
+
+def dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """x . y of planar vectors (..., 2)."""
+    return x[..., 0] * y[..., 0] + x[..., 1] * y[..., 1]
+
+
+def cross(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """The z component of x x y of planar vectors (..., 2)."""
+    return x[..., 0] * y[..., 1] - x[..., 1] * y[..., 0]
+
+
 def inverse(m: np.ndarray) -> np.ndarray:
     """The inverse of a small square matrix by Gauss-Jordan elimination with partial pivoting, in
     Python floats (no LAPACK).  ValueError if it is singular to working precision."""

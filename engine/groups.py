@@ -25,10 +25,13 @@ def unique_rows(values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     column, re-factorised after each so they stay below the row count; sorted factorisation keeps the
     lexicographic order.  For finite rows it is np.unique's answer (tested); -0.0 counts as 0.0 (np.unique
     returns -0.0 where such a row came first) and NaN as one value (np.unique keeps NaN rows apart).  A million rows
-    of six columns take ~0.3 s, against ~5 s for np.unique's row sort."""
+    of six columns take ~0.3 s, against ~5 s for np.unique's row sort; a column of one value orders nothing
+    and is skipped (a map's rays: 7 columns, 6 of them constant)."""
     values = np.asarray(values, dtype=float) + 0.0  # -0.0 + 0.0 is 0.0
     code = np.zeros(values.shape[0], np.int64)
     for column in values.T:
+        if column.size and np.all(column == column[0]):
+            continue
         c, distinct = pd.factorize(column, sort=True, use_na_sentinel=False)
         code, _ = pd.factorize(code * len(distinct) + c, sort=True)
     first = np.full(code.max() + 1 if code.size else 0, values.shape[0], np.int64)

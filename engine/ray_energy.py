@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import model, rowblocks
+from . import fixed_order, model, rowblocks
 from .model import PAIRS, Parameters
 
 N_COEFFICIENTS = 16
@@ -36,23 +36,7 @@ N_COEFFICIENTS = 16
 
 def _about_centre(params: Parameters, x: np.ndarray) -> np.ndarray:
     """x (n, 3, 2) less its mass-weighted centre, summed over the masses in index order."""
-    m = params.masses
-    centre = (m[0] * x[:, 0] + m[1] * x[:, 1] + m[2] * x[:, 2]) / params.total_mass
-    return x - centre[:, None]
-
-
-def _weighted_sum(params: Parameters, per_mass: np.ndarray) -> np.ndarray:
-    """sum_i m_i per_mass[:, i] in index order."""
-    m = params.masses
-    return m[0] * per_mass[:, 0] + m[1] * per_mass[:, 1] + m[2] * per_mass[:, 2]
-
-
-def _dot(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    return x[..., 0] * y[..., 0] + x[..., 1] * y[..., 1]
-
-
-def _cross(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    return x[..., 0] * y[..., 1] - x[..., 1] * y[..., 0]
+    return x - (fixed_order.weighted_sum(params.masses, x) / params.total_mass)[:, None]
 
 
 def coefficients(params: Parameters, amplitudes: np.ndarray, phases: np.ndarray,
@@ -69,17 +53,18 @@ def _coefficients(params: Parameters, amplitudes, phases, angular_momentum) -> n
     d, v = mode_displacements(params, amplitudes, phases)
     d, v = _about_centre(params, d), _about_centre(params, v)
     eq = np.broadcast_to(_about_centre(params, model.equilibrium_positions(params)), d.shape)
+    m, dot, cross = params.masses, fixed_order.dot, fixed_order.cross
     out = np.empty((d.shape[0], N_COEFFICIENTS))
-    out[:, 0] = 0.5 * _weighted_sum(params, _dot(v, v))
-    out[:, 1] = _weighted_sum(params, _cross(eq, v))
-    out[:, 2] = _weighted_sum(params, _cross(d, v))
-    out[:, 3] = _weighted_sum(params, _dot(eq, eq))
-    out[:, 4] = _weighted_sum(params, _dot(eq, d))
-    out[:, 5] = _weighted_sum(params, _dot(d, d))
+    out[:, 0] = 0.5 * fixed_order.weighted_sum(m, dot(v, v))
+    out[:, 1] = fixed_order.weighted_sum(m, cross(eq, v))
+    out[:, 2] = fixed_order.weighted_sum(m, cross(d, v))
+    out[:, 3] = fixed_order.weighted_sum(m, dot(eq, eq))
+    out[:, 4] = fixed_order.weighted_sum(m, dot(eq, d))
+    out[:, 5] = fixed_order.weighted_sum(m, dot(d, d))
     out[:, 6] = angular_momentum * angular_momentum
     for p, (i, j) in enumerate(PAIRS):
         e, dd = eq[:, i] - eq[:, j], d[:, i] - d[:, j]
-        out[:, 7 + 3 * p], out[:, 8 + 3 * p], out[:, 9 + 3 * p] = _dot(e, e), _dot(e, dd), _dot(dd, dd)
+        out[:, 7 + 3 * p], out[:, 8 + 3 * p], out[:, 9 + 3 * p] = dot(e, e), dot(e, dd), dot(dd, dd)
     return out
 
 

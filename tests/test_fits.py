@@ -233,6 +233,7 @@ def test_unique_rows_is_numpys_row_unique():
     rng = np.random.default_rng(0)
     base = rng.normal(size=(300, 6)).round(1)  # rounding makes rows share leading columns
     base[::7, 2], base[3::11, 1] = -0.0, 0.0
+    base[:, 4] = 0.5  # a constant column (skipped)
     values = base[rng.integers(0, base.shape[0], 20_000)]
     rows, inverse = unique_rows(values)
     expected, expected_inverse = np.unique(values, axis=0, return_inverse=True)
@@ -240,6 +241,8 @@ def test_unique_rows_is_numpys_row_unique():
     assert np.array_equal(rows[inverse], values)
     empty_rows, empty_inverse = unique_rows(np.empty((0, 6)))
     assert empty_rows.shape == (0, 6) and empty_inverse.size == 0
+    one_rows, one_inverse = unique_rows(np.full((5, 3), 2.0))  # every column constant: one row
+    assert one_rows.tolist() == [[2.0, 2.0, 2.0]] and one_inverse.tolist() == [0] * 5
 
 
 def _tables_of(msd: "ob.MSDConfig", theta: np.ndarray, group: np.ndarray):
