@@ -180,8 +180,27 @@ def _parser() -> argparse.ArgumentParser:
     return ap
 
 
+def without_numpy_hugepages() -> None:
+    """Turn off NumPy's advice that the kernel back its large arrays with transparent huge pages, in the
+    process ``threebody`` owns, unless ``NUMPY_MADVISE_HUGEPAGE`` says what to do.
+
+    Where the kernel's THP defrag setting is ``madvise`` (a common default), that advice makes the first
+    touch of fresh memory wait for the kernel to compact memory into huge pages: on the project's 2-core
+    VM a first 160 MB array took 0.02-1.8 s with it (0.07 s without), and a 10^6-cell map's plan, fits and
+    store 9.5-11.4 s with it against 7.7-9.3 s without, five interleaved runs each (benchmarks/hugepages.py;
+    benchmarks/RESULTS.md, "Transparent huge pages").  It changes no number, only when memory is ready."""
+    if "NUMPY_MADVISE_HUGEPAGE" in os.environ:
+        return
+    try:
+        from numpy._core import multiarray
+    except ImportError:  # NumPy 1.x
+        from numpy.core import multiarray
+    getattr(multiarray, "_set_madvise_hugepage", lambda enabled: None)(False)
+
+
 def main(argv=None) -> int:
     os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")  # no banner on stdout (Dask workers inherit it)
+    without_numpy_hugepages()
     args = _parser().parse_args(argv)
     from .errors import BackendError, RunError, StoreError, StudyError
 

@@ -223,3 +223,30 @@ def test_the_report_escapes_stored_strings_and_keeps_other_documents(store, tmp_
     with pytest.raises(StoreError, match="no <!-- report:begin -->"):
         report.write_markdown(report.Report(runs=[run]), doc)
     assert doc.read_text() == "my notes, no markers\n"
+
+
+def test_threebody_turns_off_numpys_hugepage_advice_unless_told(tmp_path, monkeypatch):
+    """``threebody`` turns off NumPy's transparent-huge-page advice in its own process (the first touch of
+    fresh memory then does not wait for compaction), and leaves it as NUMPY_MADVISE_HUGEPAGE says where
+    that is set."""
+    from numpy._core import multiarray
+
+    from engine import cli
+
+    before = multiarray._get_madvise_hugepage()
+    try:
+        multiarray._set_madvise_hugepage(True)
+        monkeypatch.setenv("NUMPY_MADVISE_HUGEPAGE", "1")
+        cli.without_numpy_hugepages()
+        assert multiarray._get_madvise_hugepage()
+        monkeypatch.delenv("NUMPY_MADVISE_HUGEPAGE")
+        cli.without_numpy_hugepages()
+        assert not multiarray._get_madvise_hugepage()
+    finally:
+        multiarray._set_madvise_hugepage(before)
+    probe = ("import sys; from engine import cli; from numpy._core import multiarray; "
+             "cli.main(['list', '--store', sys.argv[1]]); print('advice', multiarray._get_madvise_hugepage())")
+    env = {k: v for k, v in os.environ.items() if k != "NUMPY_MADVISE_HUGEPAGE"}
+    out = subprocess.run([sys.executable, "-c", probe, str(tmp_path)], capture_output=True, text=True, env=env,
+                         cwd=Path(__file__).parents[1], timeout=120)
+    assert out.stdout.strip().splitlines()[-1] == "advice False", out.stderr[-2000:]

@@ -189,3 +189,23 @@ def test_row_blocks_refuse_blocks_that_differ_from_the_first():
     out = rowblocks.map_rows(lambda rows: (np.arange(rows.start, rows.stop), np.ones((rows.stop - rows.start, 2))), 200,
                              block=64)
     assert out[0].tolist() == list(range(200)) and out[1].shape == (200, 2)
+
+
+def test_rest_frame_check_catches_each_residual(rng, paper):
+    """check_rest_frame passes built states (at L = 0.3) and states moved by round-off, and raises for a
+    centre of mass, a momentum or an angular momentum off by 1e-9 in one state of fifty (the tolerance:
+    1e-12 of the scales 1 + sum m |r| ~ 7, 1 + sum m |v| ~ 1.5)."""
+    a, ph = random_modes(rng, 50, 0.5)
+    q, v = initial.normal_modes(paper, a, ph, angular_momentum=0.3)
+    initial.check_rest_frame(paper, q, v, L=0.3)
+    initial.check_rest_frame(paper, q + 1e-15, v - 1e-15, L=0.3)
+    with pytest.raises(AssertionError, match="not in the rest frame"):
+        initial.check_rest_frame(paper, q, v, L=0.3 + 1e-9)
+    rotated = v.copy()
+    rotated[7] += 1e-9 * np.stack([-q[7, :, 1], q[7, :, 0]], axis=-1)  # a rigid rotation: L + 1e-9 I
+    moved, pushed = q.copy(), v.copy()
+    moved[7] += 1e-9
+    pushed[7] += 1e-9
+    for qq, vv in ((moved, v), (q, pushed), (q, rotated)):
+        with pytest.raises(AssertionError, match="not in the rest frame"):
+            initial.check_rest_frame(paper, qq, vv, L=0.3)
