@@ -182,7 +182,8 @@ def _parser() -> argparse.ArgumentParser:
 
 def without_numpy_hugepages() -> None:
     """Turn off NumPy's advice that the kernel back its large arrays with transparent huge pages, in the
-    process ``threebody`` owns, unless ``NUMPY_MADVISE_HUGEPAGE`` says what to do.
+    process ``threebody`` owns, unless ``NUMPY_MADVISE_HUGEPAGE`` says what to do (:func:`main` then sets
+    the variable to 0 for the processes it starts, which read it when they import NumPy).
 
     Where the kernel's THP defrag setting is ``madvise`` (a common default), that advice makes the first
     touch of fresh memory wait for the kernel to compact memory into huge pages: on the project's 2-core
@@ -201,6 +202,7 @@ def without_numpy_hugepages() -> None:
 def main(argv=None) -> int:
     os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "False")  # no banner on stdout (Dask workers inherit it)
     without_numpy_hugepages()
+    os.environ.setdefault("NUMPY_MADVISE_HUGEPAGE", "0")  # and the processes it starts (a local Dask cluster's workers)
     args = _parser().parse_args(argv)
     from .errors import BackendError, RunError, StoreError, StudyError
 

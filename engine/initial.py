@@ -49,7 +49,10 @@ def _broadcast(amplitudes, phases):
 
 
 def _scales(params: Parameters, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """1 + sum m |r| and 1 + sum m |v| per state: the scales the rest-frame tolerance is relative to."""
+    """1 + sum m |r| and 1 + sum m |v| per state: the scales the rest-frame tolerance is relative to.  Summed
+    in index order (fixed_order), which rounds a quarter of them one ulp apart from the einsum they were
+    before: a threshold set 1e-12 of them (:func:`nominal_angular_momentum`) can decide differently only
+    for an L within an ulp of it."""
     m = params.masses
     return (fixed_order.weighted_sum(m, np.sqrt(fixed_order.dot(q, q))) + 1.0,
             fixed_order.weighted_sum(m, np.sqrt(fixed_order.dot(v, v))) + 1.0)
@@ -327,8 +330,8 @@ def _energy_along_rays(params: Parameters, builder: Builder, amplitudes, phases,
 def _illinois(energy_of, target, lo, hi, e_lo, e_hi, iterations: int = 100) -> np.ndarray:
     """Refine brackets E(lo) < target <= E(hi) by the Illinois method to round-off; returns the end closer
     in energy.  ``energy_of(rows, s)`` evaluates the rows given.  Each row's steps depend on that row alone;
-    the rows still open are kept packed (a row leaves when its bracket cannot shrink), so an iteration
-    costs what its open rows do."""
+    the rows still open are kept packed (a row leaves when its bracket cannot shrink or it hits E exactly),
+    so an iteration costs what its open rows do."""
     scale = np.empty_like(lo)
 
     def settle(rows, l, h, el, eh, t):

@@ -76,7 +76,8 @@ def energies(params: Parameters, coeffs: np.ndarray, ray: np.ndarray, s: np.ndar
         inertia = c[:, 3] + x * (2.0 * c[:, 4] + x * c[:, 5])
         e = x * x * c[:, 0] + (c[:, 6] - ang * ang) / (2.0 * inertia)
         for p in range(3):
-            r = np.sqrt(c[:, 7 + 3 * p] + x * (2.0 * c[:, 8 + 3 * p] + x * c[:, 9 + 3 * p]))
+            squared = c[:, 7 + 3 * p] + x * (2.0 * c[:, 8 + 3 * p] + x * c[:, 9 + 3 * p])
+            r = np.sqrt(np.maximum(squared, 0.0))  # within round-off of a collapsed edge it can dip below 0
             stretch = r - params.rest_lengths[p]
             e = e + 0.5 * params.stiffness[p] * (stretch * stretch)
         return e

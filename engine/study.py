@@ -141,8 +141,8 @@ class InitialSection(_Strict):
     energy_along_ray: Literal["built", "closed_form"] = Field(
         default="built", description="normal_modes, energy_shell: how the exact-energy rescale evaluates E(s) "
         "along an amplitude ray: by building each trial state (the paper studies' bits), or in closed form "
-        "(about 3x sooner a plan; the same energies to round-off, the scales a few units in the last place "
-        "apart): docs/physics.md, \"Initial conditions\"")
+        "(the rescale of 10^6 map cells 6.2 -> 1.9 s; the same energies to round-off, the scales a few units in "
+        "the last place apart): docs/physics.md, \"Initial conditions\"")
     grid: list[GridAxis] = Field(default_factory=list, max_length=2)
     states: list[list[float]] | None = Field(default=None, max_length=10_000, description="explicit: one state per "
                                              "group, x1 y1 x2 y2 x3 y3 then the six velocity components")
@@ -165,10 +165,15 @@ class InitialSection(_Strict):
 
     @model_validator(mode="after")
     def _explicit(self):
-        if self.energy_along_ray == "closed_form" and self.family not in ("normal_modes", "energy_shell"):
-            raise ValueError(f"energy_along_ray = \"closed_form\" is the normal_modes and energy_shell families' "
-                             f"(their states are linear in the amplitude scale); family {self.family!r} has no "
-                             "amplitude rays to rescale")
+        if self.energy_along_ray == "closed_form":
+            if self.family not in ("normal_modes", "energy_shell"):
+                raise ValueError(f"energy_along_ray = \"closed_form\" is for the normal_modes and energy_shell "
+                                 "families, whose states are linear in the amplitude scale; family "
+                                 f"{self.family!r} is not")
+            if self.family == "normal_modes" and self.energy is None and not any(
+                    ax.parameter == "energy" for ax in self.grid):
+                raise ValueError("energy_along_ray = \"closed_form\" changes only the rescale to exact energies, "
+                                 "and this study asks for none (no initial.energy, no energy grid axis)")
         if self.family != "explicit":
             if self.states is not None or self.shadows is not None:
                 raise ValueError("states and shadows belong to the explicit family")

@@ -227,8 +227,9 @@ def test_the_report_escapes_stored_strings_and_keeps_other_documents(store, tmp_
 
 def test_threebody_turns_off_numpys_hugepage_advice_unless_told(tmp_path, monkeypatch):
     """``threebody`` turns off NumPy's transparent-huge-page advice in its own process (the first touch of
-    fresh memory then does not wait for compaction), and leaves it as NUMPY_MADVISE_HUGEPAGE says where
-    that is set."""
+    fresh memory then does not wait for compaction) and in the processes it starts (the variable set for
+    them: a local Dask cluster's workers), and leaves it as NUMPY_MADVISE_HUGEPAGE says where that is set.
+    The in-process half sets the advice on first, so it tests the switch wherever NumPy's default is off."""
     from numpy._core import multiarray
 
     from engine import cli
@@ -244,9 +245,10 @@ def test_threebody_turns_off_numpys_hugepage_advice_unless_told(tmp_path, monkey
         assert not multiarray._get_madvise_hugepage()
     finally:
         multiarray._set_madvise_hugepage(before)
-    probe = ("import sys; from engine import cli; from numpy._core import multiarray; "
-             "cli.main(['list', '--store', sys.argv[1]]); print('advice', multiarray._get_madvise_hugepage())")
+    probe = ("import os, sys; from engine import cli; from numpy._core import multiarray; "
+             "cli.main(['list', '--store', sys.argv[1]]); "
+             "print('advice', multiarray._get_madvise_hugepage(), os.environ['NUMPY_MADVISE_HUGEPAGE'])")
     env = {k: v for k, v in os.environ.items() if k != "NUMPY_MADVISE_HUGEPAGE"}
     out = subprocess.run([sys.executable, "-c", probe, str(tmp_path)], capture_output=True, text=True, env=env,
                          cwd=Path(__file__).parents[1], timeout=120)
-    assert out.stdout.strip().splitlines()[-1] == "advice False", out.stderr[-2000:]
+    assert out.stdout.strip().splitlines()[-1] == "advice False 0", out.stderr[-2000:]  # off, and for its children

@@ -134,7 +134,7 @@ def test_branch_changes_are_flagged_per_ray():
 
 def test_row_blocks_give_the_bits_of_one_call(rng, paper, monkeypatch):
     """engine.rowblocks: the builders, the exact-energy rescale (scan, brackets and Illinois steps over
-    blocks of rows on threads), the replicas and the Lyapunov shadows give the same bits in blocks of 64
+    blocks of rows on threads, the refinement in blocks of initial.REFINE_BLOCK rows), the replicas and the Lyapunov shadows give the same bits in blocks of 64
     rows as in one block, at L = 0 and L != 0; rows of shape_modes that cannot be built are found inside
     their block (inf energy at the same rows)."""
     from engine import rowblocks
@@ -156,6 +156,7 @@ def test_row_blocks_give_the_bits_of_one_call(rng, paper, monkeypatch):
     whole = everything()
     assert np.isinf(whole[-1]).any() and np.isfinite(whole[-1]).any()
     monkeypatch.setattr(rowblocks, "ROW_BLOCK", 64)
+    monkeypatch.setattr(initial, "REFINE_BLOCK", 48)  # the refinement over several blocks too
     for one, blocked in zip(whole, everything()):
         assert one.tobytes() == blocked.tobytes()
 

@@ -68,9 +68,11 @@ def test_closed_form_is_refused_where_states_are_not_linear_in_the_scale(paper):
         initial.rescale_to_energy(paper, "shape_modes", [[1, 1, 1]], [[0, 0.3, 0]], [0.3], energy_along_ray="closed_form")
     with pytest.raises(ValueError, match="must be one of built, closed_form"):
         initial.rescale_to_energy(paper, "normal_modes", [[1, 1, 1]], [[0, 0.3, 0]], [0.3], energy_along_ray="fast")
-    with pytest.raises(study.StudyError, match="no amplitude rays to rescale"):
+    with pytest.raises(study.StudyError, match="family 'microcanonical' is not"):
         study.parse({"study": {"name": "m"}, "initial": {"family": "microcanonical", "energy": [0.3],
                                                         "energy_along_ray": "closed_form"}})
+    with pytest.raises(study.StudyError, match="this study asks for none"):  # a setting that would do nothing
+        study.parse({"study": {"name": "m"}, "initial": {"energy_along_ray": "closed_form"}})
 
 
 def test_a_study_plans_with_the_closed_form_and_keeps_its_default_fingerprint():
@@ -88,3 +90,14 @@ def test_a_study_plans_with_the_closed_form_and_keeps_its_default_fingerprint():
     pb, pc = plan(built).groups, plan(closed).groups
     np.testing.assert_allclose(pc.amplitude_scale, pb.amplitude_scale, rtol=1e-12, atol=0)
     assert pc.branch.tolist() == pb.branch.tolist()
+
+
+def test_closed_form_stays_finite_at_a_collapsed_edge(paper):
+    """Along the pure u1 ray the edge vectors shrink along themselves, so r_p(s)^2 = a + 2 s b + s^2 c
+    reaches 0 at one scale, where its round-off can fall below 0: the energy there is that of the
+    collapsed springs, finite, not NaN (which would break the scan's running maximum)."""
+    c = ray_energy.coefficients(paper, np.array([[1.0, 0.0, 0.0]]), np.zeros((1, 3)), np.zeros(1))
+    collapse = -c[0, 8] / c[0, 9]  # where a + 2 s b + s^2 c is smallest: 0 for parallel vectors
+    s = collapse * (1 + np.linspace(-1e-13, 1e-13, 101))
+    e = ray_energy.energies(paper, c, np.zeros(s.size, np.int64), s)
+    assert np.all(np.isfinite(e))
