@@ -77,12 +77,11 @@ def check_rest_frame(params: Parameters, q: np.ndarray, v: np.ndarray, tol: floa
     The residuals come from the coordinates' columns in a few elementwise operations (5-8x sooner than
     engine.model's einsums over 10^6 states); L about the centre of mass as sum m r x v - (M R) x P / M.
     """
-    m, cross = params.masses, fixed_order.cross
+    m, dot, cross = params.masses, fixed_order.dot, fixed_order.cross
     scale_q, scale_v = _scales(params, q, v)
-    weighted = np.stack([fixed_order.weighted_sum(m, x) for x in (q, v)], axis=-2)  # M R and P, (n, 2, 2)
-    com, mom = np.sqrt(fixed_order.dot(weighted, weighted)).T
-    ang = np.abs(fixed_order.weighted_sum(m, cross(q, v)) - cross(weighted[:, 0], weighted[:, 1]) / params.total_mass
-                 - np.asarray(L, dtype=float))
+    mr, p = fixed_order.weighted_sum(m, q), fixed_order.weighted_sum(m, v)  # M R and P, each (n, 2)
+    com, mom = np.sqrt(dot(mr, mr)), np.sqrt(dot(p, p))
+    ang = np.abs(fixed_order.weighted_sum(m, cross(q, v)) - cross(mr, p) / params.total_mass - np.asarray(L, dtype=float))
     if np.any(com > tol * scale_q) or np.any(mom > tol * scale_v) or np.any(ang > tol * scale_q * scale_v):
         raise AssertionError(
             f"initial state not in the rest frame: max |R| M = {com.max():.3g}, |P| = {mom.max():.3g}, "

@@ -26,6 +26,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import fixed_order
+
 PAIRS = ((0, 1), (0, 2), (1, 2))
 """Mass index pairs of the three springs, in the order (1,2), (1,3), (2,3)."""
 
@@ -124,10 +126,6 @@ class Parameters:
 # ----------------------------------------------------------------------------- conserved quantities
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-
-
 def pair_distances(q: np.ndarray) -> np.ndarray:
     """Distances ``r_ij``, shape (N, 3), pairs ordered (1,2), (1,3), (2,3)."""
     return np.stack([np.linalg.norm(q[:, i] - q[:, j], axis=-1) for i, j in PAIRS], axis=-1)
@@ -161,7 +159,7 @@ def angular_momentum(params: Parameters, q: np.ndarray, v: np.ndarray) -> np.nda
     """``L = sum_i m_i (r_i - R) x (v_i - V)`` about the centre of mass, shape (N,)."""
     dq = q - centre_of_mass(params, q)[:, None]
     dv = v - centre_of_mass(params, v)[:, None]
-    return np.einsum("i,ni->n", params.masses, _cross(dq, dv))
+    return np.einsum("i,ni->n", params.masses, fixed_order.cross(dq, dv))
 
 
 def moment_of_inertia(params: Parameters, q: np.ndarray) -> np.ndarray:
@@ -224,7 +222,7 @@ def jacobi_to_shape(rho1: np.ndarray, rho2: np.ndarray) -> np.ndarray:
         [
             0.5 * (np.sum(rho1**2, -1) - np.sum(rho2**2, -1)),
             np.sum(rho1 * rho2, -1),
-            -_cross(rho1, rho2),
+            -fixed_order.cross(rho1, rho2),
         ],
         axis=-1,
     )
@@ -236,7 +234,7 @@ def shape_velocity(rho1, rho2, rho1_dot, rho2_dot) -> np.ndarray:
         [
             np.sum(rho1 * rho1_dot, -1) - np.sum(rho2 * rho2_dot, -1),
             np.sum(rho1_dot * rho2, -1) + np.sum(rho1 * rho2_dot, -1),
-            -(_cross(rho1_dot, rho2) + _cross(rho1, rho2_dot)),
+            -(fixed_order.cross(rho1_dot, rho2) + fixed_order.cross(rho1, rho2_dot)),
         ],
         axis=-1,
     )
@@ -263,7 +261,7 @@ def cartesian_to_shape(params: Parameters, q: np.ndarray, v: np.ndarray) -> Shap
     wn = np.linalg.norm(w, axis=-1)
     r12 = q[:, 0] - q[:, 1]
     theta1 = np.arctan2(r12[:, 1], r12[:, 0])
-    ang = _cross(rho1, rho1_dot) + _cross(rho2, rho2_dot)
+    ang = fixed_order.cross(rho1, rho1_dot) + fixed_order.cross(rho2, rho2_dot)
     return ShapeState(w=w, p=w_dot / (2 * wn[:, None]), theta1=theta1, angular_momentum=ang)
 
 

@@ -164,16 +164,19 @@ class InitialSection(_Strict):
         return v
 
     @model_validator(mode="after")
+    def _closed_form_rescales(self):
+        if self.energy_along_ray != "closed_form":
+            return self
+        if self.family not in ("normal_modes", "energy_shell"):
+            raise ValueError(f"energy_along_ray = \"closed_form\" is for the normal_modes and energy_shell "
+                             f"families, whose states are linear in the amplitude scale; family {self.family!r} is not")
+        if self.family == "normal_modes" and self.energy is None and not any(ax.parameter == "energy" for ax in self.grid):
+            raise ValueError("energy_along_ray = \"closed_form\" changes only the rescale to exact energies, "
+                             "and this study asks for none (no initial.energy, no energy grid axis)")
+        return self
+
+    @model_validator(mode="after")
     def _explicit(self):
-        if self.energy_along_ray == "closed_form":
-            if self.family not in ("normal_modes", "energy_shell"):
-                raise ValueError(f"energy_along_ray = \"closed_form\" is for the normal_modes and energy_shell "
-                                 "families, whose states are linear in the amplitude scale; family "
-                                 f"{self.family!r} is not")
-            if self.family == "normal_modes" and self.energy is None and not any(
-                    ax.parameter == "energy" for ax in self.grid):
-                raise ValueError("energy_along_ray = \"closed_form\" changes only the rescale to exact energies, "
-                                 "and this study asks for none (no initial.energy, no energy grid axis)")
         if self.family != "explicit":
             if self.states is not None or self.shadows is not None:
                 raise ValueError("states and shadows belong to the explicit family")
