@@ -19,7 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
 DEFAULT_WINDOW_FRACTION = (1 / 20, 1 / 2)
 """Default fit window of the segment estimator, as fractions of the segment d: [d/20, d/2] (for the
@@ -294,6 +293,8 @@ def spectra(theta: np.ndarray, sample_dt: float, nperseg: int | None = None):
     ``nperseg`` None: :func:`welch_length`.
 
     Returns (omega, P_theta, P_velocity); omega = 2 pi f."""
+    from scipy import signal  # here, not at import: SciPy's signal module is 70 MB of a run's resident memory
+
     theta = np.asarray(theta, float)
     nperseg = min(nperseg or welch_length(theta.size), theta.size)
     f, p_theta = signal.welch(theta - theta.mean(), fs=1 / sample_dt, nperseg=nperseg)
@@ -378,6 +379,8 @@ def line_splitting(theta: np.ndarray, sample_dt: float, centre: float, half_widt
     inside centre (1 -+ half_width); the strongest, and the strongest of those at least ``min_separation``
     bins from it.  The beat: the velocity band-passed to that band (FFT mask), its Hilbert envelope, and
     the period of the envelope's periodogram maximum above the lowest four bins (the slow drift)."""
+    from scipy import signal  # as in spectra
+
     vel = np.diff(np.asarray(theta, float)) / sample_dt
     vel = vel - vel.mean()
     n = vel.size

@@ -23,7 +23,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import special
 
 NU_BOUNDS = (0.05, 10.0)
 NU_ITERATIONS = 60
@@ -227,6 +226,8 @@ def gof_rows(edges: np.ndarray, counts: np.ndarray, scan: NuScan, n_samples: int
 def _lognormal_nll(mu, log_s, lo, hi, n, t0):
     """Negative log-likelihood of the binned log-normal tail above t0 (mu, log sigma in log-time units,
     log t relative to log t0), rows (R,); and the per-bin log-probabilities (R, n_bins)."""
+    from scipy import special  # here, not at import: a run that fits no bouts leaves SciPy unloaded (26 MB)
+
     s = np.exp(log_s)[:, None]
     z_lo = (np.log(np.maximum(lo[None, :] / t0[:, None], 1e-300)) - mu[:, None]) / s
     z_hi = (np.log(np.where(np.isfinite(hi), hi, 1.0)[None, :] / t0[:, None]) - mu[:, None]) / s
@@ -246,6 +247,8 @@ def lognormal_lr_rows(edges: np.ndarray, counts: np.ndarray, fit: NuFit, iterati
     a finite-difference gradient and Hessian per group (vectorised).  R = sum_i n_i (log P_i^PL - log
     P_i^LN) over the tail bins; p = erfc(|R| / sqrt(2 n s^2)) with s^2 the variance of the per-bout
     log ratio (Clauset et al. 2009, sec. 5.1).  Returns (R, p); NaN for groups without a fit."""
+    from scipy import special  # as in _lognormal_nll
+
     lo, hi = _bins(edges)
     counts = np.atleast_2d(np.asarray(counts, float))
     g = counts.shape[0]

@@ -3,6 +3,7 @@ edges (runs without a manifest or under another name, control characters, tempor
 and strings from the store in the report's HTML."""
 import json
 import os
+import platform
 import resource
 import subprocess
 import sys
@@ -252,3 +253,25 @@ def test_threebody_turns_off_numpys_hugepage_advice_unless_told(tmp_path, monkey
     out = subprocess.run([sys.executable, "-c", probe, str(tmp_path)], capture_output=True, text=True, env=env,
                          cwd=Path(__file__).parents[1], timeout=120)
     assert out.stdout.strip().splitlines()[-1] == "advice False 0", out.stderr[-2000:]  # off, and for its children
+
+
+def test_a_map_run_leaves_scipy_unloaded_and_trims_the_heap(tmp_path):
+    """A map's run (the end-to-end bench's study, 100 cells: the MSD and lambda) imports no SciPy (its
+    signal and special modules were 63 MB of every run's resident memory; the spectra and the bouts'
+    log-normal test import them where they are used), and the heap trim between phases is glibc's where
+    there is one, a no-op elsewhere."""
+    from benchmarks.end_to_end import REQUESTS, STUDY
+
+    study = tmp_path / "map.toml"
+    study.write_text(STUDY.format(n=100, ne=10, np_=10, msd_request=REQUESTS["map"]).replace("duration = 200.0",
+                                                                                               "duration = 40.0"))
+    probe = ("import sys; from engine import cli, heap; "
+             "cli.main(['run', sys.argv[1], '--store', sys.argv[2], '--quiet']); "
+             "print('scipy', sorted(m for m in sys.modules if m == 'scipy' or m.startswith('scipy.'))[:3]); "
+             "print('trim', heap._malloc_trim() is not None, type(heap.release_free_memory()).__name__)")
+    root = Path(__file__).parents[1]
+    out = subprocess.run([sys.executable, "-c", probe, str(study), str(tmp_path / "store")],
+                         capture_output=True, text=True, cwd=root, timeout=600)
+    assert out.returncode == 0, out.stderr
+    assert "scipy []" in out.stdout
+    assert f"trim {platform.libc_ver()[0] == 'glibc'} bool" in out.stdout
