@@ -31,6 +31,10 @@ from .results import (CROSSING_COLUMNS, DIAG_COLUMNS, DIAG_EVERY, Checkpoint, En
                       block_iterations, default_lanes)
 
 
+STATE_BLOCK = 4096
+"""Lane rows of the initial state laid out at a time on the CPU arch (4096 x 16 lanes x 12 columns of f64:
+6 MB, where the whole state's lane-ordered copy was 96 MB of a 10^6-cell map's peak)."""
+
 CPU_BLOCK = 512
 """Outer iterations Taichi 1.7.4's CPU runtime hands a thread at a time (measured; see spread_factor)."""
 
@@ -139,37 +143,49 @@ class DeviceEnsemble:
                 block[name] = dst.to_numpy()
             arrays.add_block(trajectories, it0, block, columns)
 
-    def _allocate(self, flat: np.ndarray, real, theta0: np.ndarray, n_diag: int, kernels, start) -> None:
+    def _allocate(self, parts: tuple, real, theta0: np.ndarray, n_diag: int, kernels, start) -> None:
         """The device arrays of a new ensemble: ``_state`` (n_iter, columns, lanes) in precision ``real``
-        from the padded per-trajectory state ``flat`` (padded, columns), ``_theta`` from ``theta0``
-        (padded,), ``_diag`` (n_diag columns), ``_status`` and ``_acc`` zero but the accumulator columns the
-        kernel parts start elsewhere (``initial_columns(start)``).  On the CPU arch they are written in
-        place (engine.kernels.readback), elsewhere through Taichi's copies and a column kernel."""
+        from the padded per-trajectory arrays ``parts`` ((padded, c_i) each, their columns side by side),
+        ``_theta`` from ``theta0`` (padded,), ``_diag`` (n_diag columns), ``_status`` and ``_acc`` zero but
+        the accumulator columns the kernel parts start elsewhere (``initial_columns(start)``).  On the CPU
+        arch they are written in place (engine.kernels.readback), the state :data:`STATE_BLOCK` lane rows
+        at a time; elsewhere through Taichi's copies and a column kernel.
+
+        The order bounds the host memory of a large ensemble: no whole copy of the state is made on the
+        CPU, and the initial columns (the Lyapunov shadows, drawn with their temporaries) are computed
+        before the accumulators, the largest array, exist."""
         import taichi as ti
 
         from .kernels.layout import build_set_column
 
         lanes, n_iter = self.lanes, self.n_iter
-        self._state = ti.ndarray(real, shape=(n_iter, flat.shape[1], lanes))
-        from_host(self._state, self.layout.to_lanes(flat).astype(np.float64 if real == ti.f64 else np.float32, copy=False))
+        self._state = ti.ndarray(real, shape=(n_iter, sum(p.shape[1] for p in parts), lanes))
+        state = host_view(self._state)
+        if state is None:
+            from_host(self._state, self.layout.to_lanes(np.concatenate(parts, axis=1)).astype(
+                np.float64 if real == ti.f64 else np.float32, copy=False))
+        else:  # cast to the state's precision on assignment, as astype does
+            for a in range(0, n_iter, STATE_BLOCK):
+                rows = slice(a * lanes, min(n_iter, a + STATE_BLOCK) * lanes)
+                state[a: a + STATE_BLOCK] = self.layout.to_lanes(np.concatenate([p[rows] for p in parts], axis=1))
         self._theta = ti.ndarray(ti.f64, shape=(n_iter, lanes))
         from_host(self._theta, theta0.reshape(n_iter, lanes))  # one column: trajectory it * lanes + l is [it, l]
         self._diag = ti.ndarray(ti.f64, shape=(n_iter, n_diag, lanes))
         fill(self._diag, 0.0)
         self._status = ti.ndarray(ti.i32, shape=(n_iter, lanes))
         fill(self._status, 0)
+        initial = [(k.offset + c, values) for k in kernels for c, values in k.initial_columns(start).items()]
         self._acc = ti.ndarray(ti.f64, shape=(n_iter, max(1, self.observers.n_columns), lanes))
         fill(self._acc, 0.0)
         acc, column = host_view(self._acc), None
-        for k in kernels:  # the columns that do not start at 0, one at a time
-            for c, values in k.initial_columns(start).items():
-                values = np.asarray(values, float).reshape(n_iter, lanes)
-                if acc is not None:
-                    acc[:, k.offset + c, :] = values
-                    continue
-                column = column if column is not None else ti.ndarray(ti.f64, shape=(n_iter, lanes))
-                column.from_numpy(np.ascontiguousarray(values))
-                build_set_column()(self._acc, k.offset + c, column)
+        for c, values in initial:  # the columns that do not start at 0, one at a time
+            values = np.asarray(values, float).reshape(n_iter, lanes)
+            if acc is not None:
+                acc[:, c, :] = values
+                continue
+            column = column if column is not None else ti.ndarray(ti.f64, shape=(n_iter, lanes))
+            column.from_numpy(np.ascontiguousarray(values))
+            build_set_column()(self._acc, c, column)
 
     def host_arrays(self) -> dict | None:
         """The device arrays (the names of Checkpoint.DEVICE, in the lane layout) as NumPy views of their
@@ -266,13 +282,12 @@ class Ensemble(DeviceEnsemble):
         self.layout = LaneLayout(self.n, lanes)
         self.lanes, self.n_iter = lanes, self.layout.n_iter
         real = ti.f64 if precision == "f64" else ti.f32
-        flat = self.layout.pad(np.concatenate([q.reshape(-1, 6), v.reshape(-1, 6)], axis=1))
-        theta0 = np.arctan2(flat[:, 1] - flat[:, 3], flat[:, 0] - flat[:, 2])
+        q, v = self.layout.pad(q), self.layout.pad(v)  # the arrays themselves where N fills the lanes
+        theta0 = np.arctan2(q[:, 0, 1] - q[:, 1, 1], q[:, 0, 0] - q[:, 1, 0])
         if shadow is not None:
             shadow = tuple(self.layout.pad(np.asarray(x, dtype=float).reshape(-1, 3, 2)) for x in shadow)
-        start = SimpleNamespace(params=params, q=flat[:, :6].reshape(-1, 3, 2), v=flat[:, 6:].reshape(-1, 3, 2),
-                                theta0=theta0, seed=seed, shadow=shadow)
-        self._allocate(flat, real, theta0, len(DIAG_COLUMNS), kernels, start)
+        start = SimpleNamespace(params=params, q=q, v=v, theta0=theta0, seed=seed, shadow=shadow)
+        self._allocate((q.reshape(-1, 6), v.reshape(-1, 6)), real, theta0, len(DIAG_COLUMNS), kernels, start)
         self._prm = ti.ndarray(ti.f64, shape=(9,))
         self._prm.from_numpy(np.concatenate([1.0 / params.masses, params.stiffness, params.rest_lengths]))
         crossings = self.observers["poincare"]  # the kernel always takes a crossing buffer and its counter

@@ -114,9 +114,9 @@ class LaneLayout:
         return np.concatenate([per_traj, np.repeat(per_traj[:1], extra, axis=0)]) if extra else per_traj
 
     def to_lanes(self, per_traj: np.ndarray) -> np.ndarray:
-        """(padded, c) -> (n_iter, c, lanes)."""
+        """(padded, c) -> (n_iter, c, lanes); or any whole number of lane rows, (k lanes, c) -> (k, c, lanes)."""
         c = per_traj.shape[1]
-        return np.ascontiguousarray(per_traj.reshape(self.n_iter, self.lanes, c).transpose(0, 2, 1))
+        return np.ascontiguousarray(per_traj.reshape(-1, self.lanes, c).transpose(0, 2, 1))
 
     def from_lanes(self, arr: np.ndarray) -> np.ndarray:
         """(n_iter, c, lanes) -> (n, c), or (n_iter, lanes) -> (n,): padding dropped."""

@@ -84,13 +84,12 @@ class SphereEnsemble(DeviceEnsemble):
         self.layout = LaneLayout(self.n, lanes)
         self.lanes, self.n_iter = lanes, self.layout.n_iter
         real = ti.f64 if integration.precision == "f64" else ti.f32
-        flat = self.layout.pad(np.concatenate([x.reshape(-1, 9), v.reshape(-1, 9)], axis=1))
-        xs = flat[:, :9].reshape(-1, 3, 3)
+        xs, vs = self.layout.pad(x), self.layout.pad(v)
         from .sphere import orientation_at_pole, position
 
         theta0 = orientation_at_pole(xs)
         start = SimpleNamespace(params=params, theta0=theta0, swimmer=position(params, xs))
-        self._allocate(flat, real, theta0, len(SPHERE_DIAG_COLUMNS), kernels, start)
+        self._allocate((xs.reshape(-1, 9), vs.reshape(-1, 9)), real, theta0, len(SPHERE_DIAG_COLUMNS), kernels, start)
         self._prm = ti.ndarray(ti.f64, shape=(11,))
         self._prm.from_numpy(np.concatenate([1.0 / params.masses, params.stiffness, params.rest_lengths,
                                              [self.radius**2, 1.0 / self.radius**2]]))

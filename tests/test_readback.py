@@ -74,3 +74,32 @@ def test_copy_into_gives_the_checkpoints_bits_in_place_and_through_staging(monke
         for name in Checkpoint.DEVICE:
             np.testing.assert_array_equal(getattr(got, name), getattr(reference, name), err_msg=f"{name}, views={views}")
     assert reference.state[members].any() and not reference.state[0].any()
+
+
+@pytest.mark.parametrize("precision", ["f64", "f32"])
+def test_the_initial_state_is_laid_out_block_by_block_as_in_one_copy(monkeypatch, precision):
+    """On the CPU the initial state is written into the device memory a few lane rows at a time (no
+    whole lane-ordered copy): with blocks of 3 lane rows over 53 trajectories (14 rows of 4 lanes, the
+    last padded with trajectory 0) the device holds what one copy through Taichi (the GPU path, forced
+    here) gives, bit for bit, in either precision, and so does the Lyapunov shadow's accumulator columns."""
+    from engine import ensemble
+    from engine.observables import LyapunovConfig
+
+    prm = Parameters()
+    q, v, _, _ = initial.energy_shell(prm, 0.4, 53, seed=2)
+    observe = ObserveConfig(msd=None, lyapunov=LyapunovConfig())
+    made = {}
+    for views in (True, False):
+        with monkeypatch.context() as m:
+            m.setattr(ensemble, "STATE_BLOCK", 3)
+            if not views:
+                m.setattr("engine.ensemble.host_view", lambda a: None)
+            ens = Ensemble(prm, q, v, dt=0.01, precision=precision, observe=observe, lanes=4, seed=5)
+        made[views] = {k: readback.to_host(getattr(ens, "_" + k)) for k in ("state", "theta", "acc")}
+    for name, values in made[True].items():
+        np.testing.assert_array_equal(values, made[False][name], err_msg=name)
+    state = made[True]["state"]
+    assert state.dtype == (np.float64 if precision == "f64" else np.float32) and state.shape == (14, 12, 4)
+    expected = np.concatenate([q.reshape(-1, 6), v.reshape(-1, 6)], axis=1)
+    np.testing.assert_array_equal(state.transpose(0, 2, 1).reshape(-1, 12)[:53], expected.astype(state.dtype))
+    np.testing.assert_array_equal(state[-1, :, 1:], np.repeat(expected[:1].T.astype(state.dtype), 3, axis=1))

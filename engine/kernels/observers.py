@@ -514,9 +514,9 @@ class Lyapunov(Observer):
 
         given = getattr(start, "shadow", None)
         qs, vs = given if given is not None else shadow(start.params, start.q, start.v, self.d0, seed=start.seed)
-        state = np.concatenate([qs.reshape(-1, 6), vs.reshape(-1, 6)], axis=1)
-        columns = {c: state[:, c] for c in range(12)}
-        columns.update({self.SNAPSHOT + j: np.full(state.shape[0], np.nan) for j in range(len(self.snapshots))})
+        qs, vs = qs.reshape(-1, 6), vs.reshape(-1, 6)
+        columns = {c: qs[:, c] if c < 6 else vs[:, c - 6] for c in range(12)}  # views: no state-sized copy
+        columns.update({self.SNAPSHOT + j: np.full(qs.shape[0], np.nan) for j in range(len(self.snapshots))})
         return columns
 
     @ti.func
