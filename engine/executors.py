@@ -3,7 +3,8 @@
 An executor advances chunks slice by slice (``run_slices``), hands over a chunk's state for a checkpoint
 (``checkpoint``) and at the end (``final``), and says what it can do through attributes the run loop
 reads instead of its type: ``one_slice_at_a_time`` (answer Ctrl-C within a slice), ``resizes_slices``
-(towards engine.runner.SLICE_SECONDS), ``traffic`` (the bytes a cluster moved; None in process).
+(towards engine.runner.SLICE_SECONDS), ``holds_states`` (a chunk's live state is never lost, so its
+initial state can go after its first slice), ``traffic`` (the bytes a cluster moved; None in process).
 
 * :class:`LocalExecutor`: one slice after another in this process; each chunk's ensemble stays live
   between slices, so a checkpoint is a copy taken only when one is due.
@@ -19,6 +20,7 @@ import pickle
 import signal
 import threading
 
+from . import heap
 from .errors import RunError, StudyError
 from .plan import ChunkSpec
 from .results import Checkpoint
@@ -63,6 +65,7 @@ def advance_chunk(spec: ChunkSpec, ckpt: Checkpoint | None, samples: int, n_step
                            observe=spec.observe, seed=spec.seed + spec.index, threads=threads, shadow=spec.shadow)
         if ckpt is not None:
             ens.restore(ckpt)
+        heap.release_free_memory()  # what building it needed (the Lyapunov shadows' draws), before it runs
     ens.advance(n_steps)
     _live[key] = ens
     return ens.samples, (ens.checkpoint() if checkpoint else None)
@@ -78,6 +81,9 @@ class LocalExecutor:
     threads = None
     one_slice_at_a_time = True
     """One slice per call of run_slices, so that Ctrl-C is answered within a slice."""
+    holds_states = True
+    """A chunk's live ensemble holds its state from its first slice on and is never lost: the plan's
+    initial states of that chunk are not needed again (engine.plan.Plan.release_initial_states)."""
     resizes_slices = True
     """Slices are resized towards engine.runner.SLICE_SECONDS of wall time."""
     traffic = None
@@ -167,6 +173,8 @@ class DaskExecutor:
 
     one_slice_at_a_time = False
     resizes_slices = False
+    holds_states = False
+    """A chunk whose home worker went away restarts from its checkpoint or its initial state: keep them."""
 
     def __init__(self, workers: int | None = None, scheduler: str | None = None):
         from concurrent.futures import CancelledError

@@ -7,6 +7,7 @@ is fixed by the study, so every executor and worker count gives the same numbers
 """
 from __future__ import annotations
 
+import dataclasses
 import os
 from dataclasses import dataclass
 
@@ -27,8 +28,8 @@ class ChunkSpec:
 
     index: int
     trajectories: np.ndarray  # indices into the run's trajectory list
-    q: np.ndarray
-    v: np.ndarray
+    q: np.ndarray | None  # None once released (Plan.release_initial_states)
+    v: np.ndarray | None
     params: tuple
     integration: Integration
     observe: ObserveConfig
@@ -44,8 +45,8 @@ class Plan:
 
     study: Study
     groups: pd.DataFrame
-    q: np.ndarray
-    v: np.ndarray
+    q: np.ndarray | None  # None once every chunk's live ensemble holds its state (release_initial_states)
+    v: np.ndarray | None
     group: np.ndarray
     replica: np.ndarray
     energy: np.ndarray
@@ -56,7 +57,16 @@ class Plan:
 
     @property
     def n_trajectories(self) -> int:
-        return self.q.shape[0]
+        return self.group.size
+
+    def release_initial_states(self, index: int) -> None:
+        """Let chunk ``index``'s initial states go, its state now held by a live ensemble that is never
+        lost (engine.executors.LocalExecutor); once every chunk's have gone, the run's own go too (the
+        10^6-cell map: 96 MB of host memory the integration, the fits and the store would otherwise
+        share with the device state).  ``q`` and ``v`` are then None."""
+        self.chunks[index] = dataclasses.replace(self.chunks[index], q=None, v=None, shadow=None)
+        if all(c.q is None for c in self.chunks):
+            self.q = self.v = None
 
 
 def plan(study: Study, source: str = "<study>", memory_check: bool = True, force: str | None = None) -> Plan:

@@ -39,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from . import __version__, heap
 from .analysis import FitConfig
 from .executors import HANDLED_SIGNALS, ChunkLost, make_executor
 from .plan import ChunkSpec, Plan, plan
@@ -122,6 +122,7 @@ def run(study: Study, store: Store, *, source: str = "<study>", study_text: str 
                          "not on the cluster's workers; with --scheduler name the form (--set integrate.force=divide "
                          "or rsqrt; threebody bench on a worker's machine times both)")
     prep = plan(study, source, force=resumed[2].force if resumed else None)  # a resume keeps the run's force
+    heap.release_free_memory()  # the plan's temporaries, before the device state is allocated
     it = study.integrate
     if not (workers or scheduler):  # an unavailable arch or precision fails before anything is stored
         from . import backend
@@ -295,6 +296,8 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
                 steps = (reached - samples[index]) * it.sample_stride
                 samples[index] = reached
                 ckpts[index] = ckpt  # None on the local executor: the live ensemble holds the state
+                if executor.holds_states and spec.q is not None:
+                    prep.release_initial_states(index)
                 slices += 1
                 record_progress()
                 if bar is not None:
@@ -481,8 +484,9 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
     arrays, drained, dropped = _gather(prep, executor, ckpts, path, run_observers)
     res = arrays.result(it.n_steps // it.sample_stride, it.sample_stride, it.dt)
     stats = GroupStatistics(res, arrays.acc, run_observers, prep.group, prep.replica, prep.energy,
-                            params=prep.groups.drop(columns=["energy"]),
+                            params=prep.groups,
                             fit=FitConfig(n_boot=study.run.n_boot, seed=study.initial.seed))
+    heap.release_free_memory()  # the fits' temporaries, before the tables are encoded
     t = clock.add("fit", t)
     manifest.n_excluded, manifest.warnings = excluded_warning(res.status)
     manifest.warnings = manifest.warnings + stats.warnings

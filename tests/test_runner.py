@@ -514,3 +514,24 @@ def test_rows_fitted_ahead_of_the_writer_keep_their_order_and_their_errors():
             break
     assert threading.active_count() == before
     assert len(made) - 10 <= 3 + 1 + 1  # three taken, one queued, one in hand when the consumer stopped
+
+
+def test_a_local_run_lets_the_initial_states_go_and_keeps_its_numbers(tmp_path, monkeypatch):
+    """On the local executor a chunk's initial states are let go once its live ensemble holds its state
+    (engine.plan.Plan.release_initial_states: the 1e6-cell map's 96 MB): after a run of three chunks the
+    plan holds none, and every table is the one a run that keeps them writes, bit for bit."""
+    from engine.executors import LocalExecutor
+
+    plans = []
+    made = runner.plan
+    monkeypatch.setattr(runner, "plan", lambda *a, **kw: plans.append(made(*a, **kw)) or plans[-1])
+    st = study_mod.load(TINY)  # three chunks
+    released = runner.run(st, Store(tmp_path / "released"), progress=False)
+    p = plans[-1]
+    assert len(p.chunks) == 3 and p.q is None and p.v is None and all(c.q is None and c.v is None for c in p.chunks)
+    assert p.n_trajectories == st.n_groups() * st.initial.replicas
+    monkeypatch.setattr(LocalExecutor, "holds_states", False)
+    kept = runner.run(st, Store(tmp_path / "kept"), progress=False)
+    assert plans[-1].q is not None
+    for table in sorted(f.name for f in released.glob("*.parquet")):
+        pd.testing.assert_frame_equal(pd.read_parquet(released / table), pd.read_parquet(kept / table), obj=table)
