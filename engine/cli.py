@@ -315,11 +315,24 @@ def _print_summary(store, study: str, run_id: str, brief: bool = False, all_colu
 
         names = set(read_schema_names(path))
         columns = [c for c in SHOW_COLUMNS if c in names]
-    df = store.read_table(study, run_id, table, columns)
-    with pd.option_context("display.max_rows", 40 if brief else 10_000, "display.width", 160,
+    limit = 40 if brief else 10_000
+    if brief and path.exists():  # the rows shown only: a 10^6-row summary is not read whole to print ten
+        from .store import read_parquet_ends
+
+        df, n = read_parquet_ends(path, columns, rows=5)
+    else:
+        df = store.read_table(study, run_id, table, columns)
+        n = len(df)
+    with pd.option_context("display.max_rows", limit, "display.width", 160,
                            "display.max_columns", None, "display.float_format", "{:.4g}".format):
         print(f"{study}/{run_id} {table}:")
-        print(df.to_string(index=False) if len(df) <= (40 if brief else 10_000) else df)
+        if n <= limit and len(df) == n:
+            print(df.to_string(index=False))
+        elif len(df) < n:  # the first and last five rows, as pandas shows a long frame
+            lines = df.to_string().splitlines()
+            print("\n".join(lines[:6] + ["..."] + lines[6:]) + f"\n\n[{n} rows x {df.shape[1]} columns]")
+        else:
+            print(df)
 
 
 def cmd_show(args) -> int:

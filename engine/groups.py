@@ -54,6 +54,7 @@ class Groups:
         self.starts = np.concatenate([[0], np.cumsum(self.n_ok)]).astype(np.int64)  # G + 1 offsets into order
         self.has_members = self.n_ok > 0
         self._in_order = bool(self.order.size == self.inverse.size and np.all(self.order == np.arange(self.order.size)))
+        self._one_each = bool(self.inverse.size == g and np.all(self.inverse[1:] > self.inverse[:-1]))  # inverse = 0 .. g - 1
 
     def __len__(self) -> int:
         return self.ids.size
@@ -92,7 +93,10 @@ class Groups:
             return np.where(n > 0, s / np.maximum(n, 1), np.nan)
 
     def mean_all(self, values: np.ndarray) -> np.ndarray:
-        """Per-group mean over all trajectories (good or not) of a 1-D array."""
+        """Per-group mean over all trajectories (good or not) of a 1-D array; where each group is one
+        trajectory, in order (a map's cells), the values themselves (a view: do not modify it)."""
+        if self._one_each:  # x / 1 = x
+            return np.asarray(values).astype(np.float64, copy=False)
         return np.bincount(self.inverse, weights=values, minlength=len(self)) / self.size
 
     def blocks(self, sel: slice = slice(None)):

@@ -377,16 +377,22 @@ def encodings(df: pd.DataFrame) -> dict:
 def atomic_write_parquet(path: Path, parts) -> None:
     """Write a DataFrame, or an iterable of DataFrames with one schema (a part of at most
     :data:`ROW_GROUP_ROWS` rows is one row group, a larger one is split; a large table never needs to be
-    in memory at once), to ``path`` atomically, with the :func:`encodings` of the first part."""
+    in memory at once), to ``path`` atomically, with the :func:`encodings` of the first part.
+
+    A part is handed to Arrow one row group at a time, so that its Arrow copy is one row group's, not
+    the part's: the 1e6-row summary of a map (25 columns) would otherwise be in memory twice, 0.2 GB
+    more at the run's peak."""
     parts = [parts] if isinstance(parts, pd.DataFrame) else parts
     with _atomic(path) as tmp:
         writer = None
         try:
             for df in parts:
-                table = pa.Table.from_pandas(df, preserve_index=False, nthreads=1)  # a part is small: threads cost more
-                if writer is None:
-                    writer = pq.ParquetWriter(tmp, table.schema, **encodings(df))
-                writer.write_table(table.cast(writer.schema), row_group_size=ROW_GROUP_ROWS)
+                for start in range(0, max(len(df), 1), ROW_GROUP_ROWS):
+                    rows = df.iloc[start: start + ROW_GROUP_ROWS]  # views of the part's columns
+                    table = pa.Table.from_pandas(rows, preserve_index=False, nthreads=1)  # small: threads cost more
+                    if writer is None:
+                        writer = pq.ParquetWriter(tmp, table.schema, **encodings(df))
+                    writer.write_table(table.cast(writer.schema), row_group_size=ROW_GROUP_ROWS)
             if writer is None:
                 raise StoreError(f"{path.name}: nothing to write")
         finally:
@@ -578,6 +584,24 @@ class Store:
         if not path.exists():
             raise StoreError(f"run {study}/{run_id} has no {name} table")
         return read_parquet(path, columns)
+
+
+def read_parquet_ends(path: Path, columns=None, rows: int = 5) -> tuple[pd.DataFrame, int]:
+    """The first and last ``rows`` rows of a Parquet table of the store (index: their row numbers) and its
+    row count, read from the row groups that hold them only (a 10^6-row summary is not decoded whole to
+    show ten rows); a damaged file raises a StoreError naming it."""
+    try:
+        f = pq.ParquetFile(path)
+        n, sizes = f.metadata.num_rows, [f.metadata.row_group(i).num_rows for i in range(f.num_row_groups)]
+        first = next((i for i in range(len(sizes)) if sum(sizes[: i + 1]) >= rows), len(sizes) - 1)
+        last = next((i for i in reversed(range(len(sizes))) if sum(sizes[i:]) >= rows), 0)
+        wanted = sorted(set(range(first + 1)) | set(range(last, len(sizes))))
+        df = f.read_row_groups(wanted, columns=list(columns) if columns else None).to_pandas()
+    except (pa.ArrowException, OSError) as e:
+        raise StoreError(f"{path.parent.parent.name}/{path.parent.name}: {path.name} is damaged ({damage(e)})") from None
+    starts = np.cumsum([0] + sizes)[wanted]
+    df.index = np.concatenate([np.arange(a, a + sizes[i]) for a, i in zip(starts, wanted)]) if wanted else []
+    return (df if len(df) <= 2 * rows else pd.concat([df.iloc[:rows], df.iloc[-rows:]])), n
 
 
 def read_parquet(path: Path, columns=None, filters=None) -> pd.DataFrame:

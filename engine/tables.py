@@ -37,6 +37,22 @@ class Tables:
     """Statistics that could not be computed, and why (their columns are NaN)."""
 
 
+def _by_group(params: pd.DataFrame, ids: np.ndarray, skip: set) -> dict:
+    """The columns of ``params`` (index = group id) but those in ``skip``, at the groups ``ids``: views
+    of its own columns where its rows are those groups in that order (a study's groups: no copy of 1e6
+    rows), else a reindexed copy (NaN where a group is missing)."""
+    rows = params if _is_range(params.index, ids) else params.reindex(ids)
+    return {name: rows[name].to_numpy() for name in rows.columns if name not in skip}
+
+
+def _is_range(index: pd.Index, ids: np.ndarray) -> bool:
+    """Whether ``index`` is 0 .. n - 1 in order and so are the sorted distinct ``ids``, told without
+    making either as an array (a RangeIndex keeps the values it is once asked for: 8 MB at 10^6)."""
+    n = ids.size
+    return (isinstance(index, pd.RangeIndex) and index.start == 0 and index.step == 1 and len(index) == n
+            and (n == 0 or (ids[0] == 0 and ids[-1] == n - 1)))
+
+
 def trajectories_table(res: EnsembleResult, group: np.ndarray, replica: np.ndarray, energy: np.ndarray,
                        readouts) -> pd.DataFrame:
     df = pd.DataFrame({"group": group, "replica": replica, "energy": energy, **res.diagnostics(),
@@ -61,7 +77,9 @@ class GroupStatistics:
     produced slice by slice of groups, so that a run of a million groups streams them to the store.
 
     ``acc`` (N, columns) is in the layout of ``observers``; ``params`` (optional) has one row per group
-    (index = group id) with the initial-condition parameters, copied into the summary.
+    (index = group id) with the initial-condition parameters, appended to the summary's columns (a group
+    missing from it gets NaN); a column the summary has already (``energy``: there, the mean energy of
+    the group's trajectories) is not taken from it.
     """
 
     def __init__(self, res: EnsembleResult, acc: np.ndarray, observers: Observers, group: np.ndarray,
@@ -70,15 +88,15 @@ class GroupStatistics:
         self.readouts = observers.readouts(acc, res)
         self.trajectories = trajectories_table(res, group, replica, energy, self.readouts)
         self.groups = groups = Groups(group, res.status == 0)
-        summary = {"group": groups.ids.astype(np.int64), "energy": groups.mean_all(np.asarray(energy, float)),
-                   "n_trajectories": groups.size.astype(np.int64),
+        summary = {"group": groups.ids.astype(np.int64, copy=False), "energy": groups.mean_all(np.asarray(energy, float)),
+                   "n_trajectories": groups.size.astype(np.int64, copy=False),
                    "n_excluded": (groups.size - groups.n_ok).astype(np.int64)}
         for r in self.readouts:
             summary.update(r.group_summary(groups, fit, summary))
-        self.summary = pd.DataFrame(summary, copy=False)  # fresh arrays, not copied into 2-D blocks
+        if params is not None and groups.ids.size:
+            summary.update(_by_group(params, groups.ids, skip=set(summary)))
+        self.summary = pd.DataFrame(summary, copy=False)  # the arrays as they are, not copied into 2-D blocks
         self.warnings = [line for r in self.readouts for line in r.warnings()]
-        if params is not None and len(self.summary):
-            self.summary = self.summary.merge(params, left_on="group", right_index=True, how="left")
 
     def tables_with_rows(self) -> list[str]:
         return sorted({t for r in self.readouts for t in r.tables()})

@@ -192,6 +192,48 @@ def test_groups_sums_and_blocks():
     assert where.tolist() == [0, 1] and members.tolist() == [[1, 3], [0, 5]]
 
 
+def test_a_mean_over_one_trajectory_per_group_is_the_value():
+    """mean_all where each group is one trajectory in order (a map's cells) hands back the values
+    themselves, equal to the bincount of the general path; a permutation of the same groups, or a group of
+    two, takes the general path and is still right."""
+    values = np.random.default_rng(3).random(7)
+    one_each = Groups(np.arange(7), np.ones(7, bool))
+    assert np.shares_memory(one_each.mean_all(values), values)
+    np.testing.assert_array_equal(one_each.mean_all(values), np.bincount(np.arange(7), weights=values) / 1)
+    permuted = np.array([1, 0, 2, 3, 4, 6, 5])  # the last inverse is 6 = g - 1, yet not in order
+    shuffled = Groups(permuted, np.ones(7, bool))
+    np.testing.assert_array_equal(shuffled.mean_all(values), values[np.argsort(permuted)])
+    assert not np.shares_memory(shuffled.mean_all(values), values)
+    pair = Groups(np.array([0, 1, 1, 2, 3, 4, 5]), np.ones(7, bool))
+    assert pair.mean_all(values)[1] == (values[1] + values[2]) / 2
+
+
+def test_the_summary_takes_the_parameters_by_group_without_a_copy(accumulators):
+    """The initial-condition parameters join the summary by group id as a left merge would (a column the
+    summary has, energy, kept as the summary's; a group missing from them NaN), and where their rows are
+    the groups in order the summary's columns are theirs, not copies (a map's 1e6 rows: no second copy)."""
+    import pandas as pd
+
+    observers, acc, res, group = accumulators
+    replica, energy = np.tile(np.arange(REPLICAS), N_GROUPS), np.linspace(0.1, 0.2, group.size)
+    params = pd.DataFrame({"phase_difference": np.linspace(0, 3, N_GROUPS), "energy": np.full(N_GROUPS, 9.0),
+                           "branch_changed": np.arange(N_GROUPS) % 2 == 0})
+    params.index.name = "group"
+    plain = group_tables(res, acc, observers, group, replica, energy).summary
+    joined = group_tables(res, acc, observers, group, replica, energy, params).summary
+    merged = plain.merge(params.drop(columns=["energy"]), left_on="group", right_index=True, how="left")
+    pd.testing.assert_frame_equal(joined, merged)
+    from engine.tables import GroupStatistics
+
+    stats = GroupStatistics(res, acc, observers, group, replica, energy, params)
+    assert np.shares_memory(stats.summary["phase_difference"].to_numpy(), params["phase_difference"].to_numpy())
+    partial = params.iloc[1:]  # group 0 has no parameters: NaN there, as the merge gives
+    got = group_tables(res, acc, observers, group, replica, energy, partial).summary
+    pd.testing.assert_frame_equal(got, plain.merge(partial.drop(columns=["energy"]), left_on="group", right_index=True,
+                                                   how="left"))
+    assert np.isnan(got["phase_difference"].iloc[0])
+
+
 def test_nu_of_an_exact_power_law_histogram():
     """Counts proportional to the bin probabilities of nu = 1.4: the MLE returns 1.4 to round-off."""
     edges = 2.0 ** (np.arange(41) / 4)
