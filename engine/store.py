@@ -377,22 +377,16 @@ def encodings(df: pd.DataFrame) -> dict:
 def atomic_write_parquet(path: Path, parts) -> None:
     """Write a DataFrame, or an iterable of DataFrames with one schema (a part of at most
     :data:`ROW_GROUP_ROWS` rows is one row group, a larger one is split; a large table never needs to be
-    in memory at once), to ``path`` atomically, with the :func:`encodings` of the first part.
-
-    A part is handed to Arrow one row group at a time, so that its Arrow copy is one row group's, not
-    the part's: the 1e6-row summary of a map (25 columns) would otherwise be in memory twice, 0.2 GB
-    more at the run's peak."""
+    in memory at once), to ``path`` atomically, with the :func:`encodings` of the first part."""
     parts = [parts] if isinstance(parts, pd.DataFrame) else parts
     with _atomic(path) as tmp:
         writer = None
         try:
             for df in parts:
-                for start in range(0, max(len(df), 1), ROW_GROUP_ROWS):
-                    rows = df.iloc[start: start + ROW_GROUP_ROWS]  # views of the part's columns
-                    table = pa.Table.from_pandas(rows, preserve_index=False, nthreads=1)  # small: threads cost more
-                    if writer is None:
-                        writer = pq.ParquetWriter(tmp, table.schema, **encodings(df))
-                    writer.write_table(table.cast(writer.schema), row_group_size=ROW_GROUP_ROWS)
+                table = pa.Table.from_pandas(df, preserve_index=False, nthreads=1)  # a part is small: threads cost more
+                if writer is None:
+                    writer = pq.ParquetWriter(tmp, table.schema, **encodings(df))
+                writer.write_table(table.cast(writer.schema), row_group_size=ROW_GROUP_ROWS)
             if writer is None:
                 raise StoreError(f"{path.name}: nothing to write")
         finally:

@@ -45,37 +45,6 @@ def test_the_dictionary_is_chosen_on_the_first_row_group():
     assert dictionary_columns(df) == ["repeats_first"]
 
 
-def test_a_large_part_is_handed_to_arrow_one_row_group_at_a_time(tmp_path, monkeypatch):
-    """A DataFrame of 2.3 row groups (the whole summary of a map is one such part) is converted to Arrow a
-    row group at a time: no conversion is given more than ROW_GROUP_ROWS rows, the file has the row groups
-    a whole-table write gives (full ones, then the rest), and every value, bool and int column included,
-    reads back."""
-    import pyarrow as pa
-
-    n = 2 * ROW_GROUP_ROWS + 1234
-    rng = np.random.default_rng(2)
-    df = pd.DataFrame({"group": np.arange(n), "alpha": rng.random(n), "flag": rng.random(n) > 0.5,
-                       "energy": np.full(n, 0.5)})
-    seen = []
-
-    class Counting:  # pyarrow, its DataFrame conversions counted
-        def __getattr__(self, name):
-            return getattr(pa, name)
-
-        class Table:
-            @staticmethod
-            def from_pandas(frame, **kw):
-                seen.append(len(frame))
-                return pa.Table.from_pandas(frame, **kw)
-
-    monkeypatch.setattr("engine.store.pa", Counting())
-    atomic_write_parquet(tmp_path / "summary.parquet", df)
-    assert seen == [ROW_GROUP_ROWS, ROW_GROUP_ROWS, 1234]
-    meta = pq.ParquetFile(tmp_path / "summary.parquet").metadata
-    assert [meta.row_group(i).num_rows for i in range(meta.num_row_groups)] == seen
-    pd.testing.assert_frame_equal(pd.read_parquet(tmp_path / "summary.parquet"), df)
-
-
 def test_the_ends_of_a_table_are_read_from_their_row_groups(tmp_path):
     """read_parquet_ends gives the first and last rows with their row numbers, reading only the row groups
     that hold them, also where the last row group is shorter than the rows asked for; a short table comes
