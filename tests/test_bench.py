@@ -2,8 +2,10 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
+import pytest
 
 
 def test_bench_quick_runs_and_writes_json(tmp_path):
@@ -77,3 +79,18 @@ def test_the_jax_peer_integrates_the_same_step_and_measures_the_same_msd():
     np.testing.assert_allclose(theta, expected, rtol=0, atol=1e-12)
     np.testing.assert_allclose(sums, ref, rtol=1e-12)
     assert np.abs(expected).max() > 0.01  # the triangles turned: the comparison is not of zeros
+
+
+@pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="reads /proc (Linux)")
+def test_the_memory_timeline_places_the_peak_in_a_phase():
+    """benchmarks.memory_timeline on a 100-cell map: the exact peak (wait4) is at least every sample and
+    at most a few MiB above the largest, every phase of the run has samples, the device state is N x bytes
+    per trajectory."""
+    from benchmarks.memory_timeline import timeline
+
+    r = timeline(100, 40.0)
+    largest = max(rss for _, rss in r["samples"])
+    assert largest <= r["ru_maxrss_MiB"] <= largest + 64
+    assert set(r["phase_peaks_MiB"]) == {"plan", "integrate", "fit_store", "end"}
+    assert all(r["phase_peaks_MiB"][p] is not None for p in ("plan", "integrate"))
+    assert 0 < r["device_MiB"] < 1 and r["peak_over_device"] == r["ru_maxrss_MiB"] / r["device_MiB"]

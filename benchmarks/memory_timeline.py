@@ -1,0 +1,94 @@
+"""Resident memory of a 10^6-cell map's run over time: where its peak is.
+
+``python -m benchmarks.memory_timeline [--cells N] [--duration T] [--json PATH]`` runs the end-to-end
+bench's map study (benchmarks.end_to_end.STUDY, the MSD alone) as ``threebody run`` in a fresh process,
+samples its resident set (VmRSS) every 50 ms from /proc, and reports, per phase of the run's manifest
+(plan, integrate, fit + store, the end: the summary printed), the largest sample, beside the exact peak
+the operating system counted (``ru_maxrss`` from ``wait4``) and the device state (N x bytes per
+trajectory).  The phases are placed on the process's clock from the manifest's phase times, counted from
+the first sample above 100 MiB (the imports' end, within about half a second).  Linux only (it reads /proc).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from benchmarks.end_to_end import REQUESTS, STUDY, grid_shape
+
+
+def _rss_mb(pid: int) -> float | None:
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return None
+    if "VmRSS:" not in status:  # exiting: its memory is gone
+        return None
+    return int(status.split("VmRSS:")[1].split()[0]) / 1024
+
+
+def timeline(cells: int, duration: float) -> dict:
+    from engine import study as study_mod
+    from engine.store import Store
+
+    folder = Path(tempfile.mkdtemp())
+    ne, np_ = grid_shape(cells)
+    path = folder / "map.toml"
+    path.write_text(STUDY.format(n=cells, ne=ne, np_=np_, msd_request=REQUESTS["map"])
+                    .replace("duration = 200.0", f"duration = {duration!r}"))
+    run = subprocess.Popen([sys.executable, "-m", "engine.cli", "run", str(path), "--store", str(folder / "store"),
+                            "--quiet"], stdout=subprocess.DEVNULL)
+    start, samples = time.time(), []
+    while True:
+        pid, status, usage = os.wait4(run.pid, os.WNOHANG)
+        if pid:
+            break
+        rss = _rss_mb(run.pid)
+        if rss is not None:
+            samples.append((time.time() - start, rss))
+        time.sleep(0.05)
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise SystemExit(f"memory_timeline: threebody run failed (exit {os.waitstatus_to_exitcode(status)})")
+    st = study_mod.load(path)
+    store = Store(folder / "store")
+    m = store.manifest(*store.find_run(st.study.name))
+    device = cells * st.observe_config().build(st.integrate.sample_dt, st.params()).bytes_per_trajectory() / 2**20
+    ends, t = {}, 0.0  # the phases' ends on the process clock, from the imports' end
+    first = next((s for s, rss in samples if rss > 100), 0.0)
+    for phase in ("plan", "integrate", "fit_store"):
+        t += m.phases["fit"] + m.phases["store"] if phase == "fit_store" else m.phases[phase]
+        ends[phase] = first + t
+    bounds, peaks, lo = list(ends.items()) + [("end", float("inf"))], {}, 0.0
+    for phase, hi in bounds:
+        inside = [r for s, r in samples if lo <= s < hi]
+        peaks[phase] = max(inside) if inside else None
+        lo = hi
+    return {"cells": cells, "duration": duration, "device_MiB": device, "ru_maxrss_MiB": usage.ru_maxrss / 1024,
+            "peak_over_device": usage.ru_maxrss / 1024 / device, "phase_peaks_MiB": peaks, "phases_s": m.phases,
+            "samples": samples}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cells", type=int, default=1_000_000)
+    parser.add_argument("--duration", type=float, default=40.0)
+    parser.add_argument("--json", help="write the result (with every sample) here")
+    args = parser.parse_args()
+    r = timeline(args.cells, args.duration)
+    print(f"{r['cells']:.0e} cells, T = {r['duration']:g}: device state {r['device_MiB']:.0f} MiB, peak "
+          f"{r['ru_maxrss_MiB']:.0f} MiB ({r['peak_over_device']:.2f}x)")
+    for phase, mb in r["phase_peaks_MiB"].items():
+        print(f"  {phase:10s} largest sample {mb:.0f} MiB" if mb is not None else f"  {phase:10s} -")
+    print("  phases (s): " + ", ".join(f"{k} {v:.2f}" for k, v in r["phases_s"].items()))
+    if args.json:
+        Path(args.json).write_text(json.dumps(r, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
