@@ -2,10 +2,12 @@
 
 ``python -m benchmarks.memory_timeline [--cells N] [--duration T] [--json PATH]`` runs the end-to-end
 bench's map study (benchmarks.end_to_end.STUDY, the MSD alone) as ``threebody run`` in a fresh process,
-samples its resident set (VmRSS) every 50 ms from /proc, and reports, per phase of the run's manifest
-(plan, integrate, fit + store, the end: the summary printed), the largest sample, beside the exact peak
-the operating system counted (``ru_maxrss`` from ``wait4``) and the device state (N x bytes per
-trajectory).  The phases are placed on the process's clock from the manifest's phase times, counted from
+samples its resident set (VmRSS) and its high-water mark (VmHWM) every 50 ms from /proc, and reports, per
+phase of the run's manifest (plan, integrate, fit + store, the end: the summary printed), the largest
+sample, beside the peak (the last high-water mark read, within 50 ms of the exit) and the device state (N
+x bytes per trajectory).  The operating system's ``ru_maxrss`` of the child is recorded too: it also
+counts the parent's peak at the fork (Linux keeps the pre-exec image's), so it is the run's only from a
+small parent, as here.  The phases are placed on the process's clock from the manifest's phase times, counted from
 the first sample above 100 MiB (the imports' end, within about half a second).  Linux only (it reads /proc).
 """
 from __future__ import annotations
@@ -22,35 +24,42 @@ from pathlib import Path
 from benchmarks.end_to_end import REQUESTS, STUDY, grid_shape
 
 
-def _rss_mb(pid: int) -> float | None:
+def _rss_mib(pid: int) -> tuple[float, float] | None:
+    """(VmRSS, VmHWM) of process ``pid`` in MiB; None once it is exiting (its memory gone) or gone."""
     try:
         status = Path(f"/proc/{pid}/status").read_text()
     except OSError:
         return None
-    if "VmRSS:" not in status:  # exiting: its memory is gone
+    if "VmHWM:" not in status:
         return None
-    return int(status.split("VmRSS:")[1].split()[0]) / 1024
+    return tuple(int(status.split(key)[1].split()[0]) / 1024 for key in ("VmRSS:", "VmHWM:"))
 
 
 def timeline(cells: int, duration: float) -> dict:
+    """The run's samples ((seconds, VmRSS MiB)), its peak, and the largest sample of each phase."""
+    with tempfile.TemporaryDirectory() as folder:
+        return _timeline(Path(folder), cells, duration)
+
+
+def _timeline(folder: Path, cells: int, duration: float) -> dict:
     from engine import study as study_mod
     from engine.store import Store
 
-    folder = Path(tempfile.mkdtemp())
     ne, np_ = grid_shape(cells)
     path = folder / "map.toml"
     path.write_text(STUDY.format(n=cells, ne=ne, np_=np_, msd_request=REQUESTS["map"])
                     .replace("duration = 200.0", f"duration = {duration!r}"))
     run = subprocess.Popen([sys.executable, "-m", "engine.cli", "run", str(path), "--store", str(folder / "store"),
                             "--quiet"], stdout=subprocess.DEVNULL)
-    start, samples = time.time(), []
+    start, samples, peak = time.time(), [], 0.0
     while True:
         pid, status, usage = os.wait4(run.pid, os.WNOHANG)
         if pid:
             break
-        rss = _rss_mb(run.pid)
-        if rss is not None:
-            samples.append((time.time() - start, rss))
+        read = _rss_mib(run.pid)
+        if read is not None:
+            samples.append((time.time() - start, read[0]))
+            peak = max(peak, read[1])
         time.sleep(0.05)
     if os.waitstatus_to_exitcode(status) != 0:
         raise SystemExit(f"memory_timeline: threebody run failed (exit {os.waitstatus_to_exitcode(status)})")
@@ -68,9 +77,9 @@ def timeline(cells: int, duration: float) -> dict:
         inside = [r for s, r in samples if lo <= s < hi]
         peaks[phase] = max(inside) if inside else None
         lo = hi
-    return {"cells": cells, "duration": duration, "device_MiB": device, "ru_maxrss_MiB": usage.ru_maxrss / 1024,
-            "peak_over_device": usage.ru_maxrss / 1024 / device, "phase_peaks_MiB": peaks, "phases_s": m.phases,
-            "samples": samples}
+    return {"cells": cells, "duration": duration, "device_MiB": device, "peak_MiB": peak,
+            "peak_over_device": peak / device, "ru_maxrss_MiB": usage.ru_maxrss / 1024, "phase_peaks_MiB": peaks,
+            "phases_s": m.phases, "samples": samples}
 
 
 def main() -> int:
@@ -81,7 +90,7 @@ def main() -> int:
     args = parser.parse_args()
     r = timeline(args.cells, args.duration)
     print(f"{r['cells']:.0e} cells, T = {r['duration']:g}: device state {r['device_MiB']:.0f} MiB, peak "
-          f"{r['ru_maxrss_MiB']:.0f} MiB ({r['peak_over_device']:.2f}x)")
+          f"{r['peak_MiB']:.0f} MiB ({r['peak_over_device']:.2f}x; ru_maxrss {r['ru_maxrss_MiB']:.0f} MiB)")
     for phase, mb in r["phase_peaks_MiB"].items():
         print(f"  {phase:10s} largest sample {mb:.0f} MiB" if mb is not None else f"  {phase:10s} -")
     print("  phases (s): " + ", ".join(f"{k} {v:.2f}" for k, v in r["phases_s"].items()))

@@ -293,7 +293,7 @@ def spectra(theta: np.ndarray, sample_dt: float, nperseg: int | None = None):
     ``nperseg`` None: :func:`welch_length`.
 
     Returns (omega, P_theta, P_velocity); omega = 2 pi f."""
-    from scipy import signal  # here, not at import: SciPy's signal module is 70 MB of a run's resident memory
+    from scipy import signal  # here, not at import: with what it loads, 50 MiB of every run's resident memory
 
     theta = np.asarray(theta, float)
     nperseg = min(nperseg or welch_length(theta.size), theta.size)

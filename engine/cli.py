@@ -319,7 +319,9 @@ def _print_summary(store, study: str, run_id: str, brief: bool = False, all_colu
     if brief and path.exists():  # the rows shown only: a 10^6-row summary is not read whole to print ten
         from .store import read_parquet_ends
 
-        df, n = read_parquet_ends(path, columns, rows=5)
+        df, n = read_parquet_ends(path, columns, rows=limit // 2)  # a table of up to 40 rows comes whole
+        if n > limit:
+            df = pd.concat([df.iloc[:5], df.iloc[-5:]])
     else:
         df = store.read_table(study, run_id, table, columns)
         n = len(df)

@@ -54,6 +54,8 @@ def advance_chunk(spec: ChunkSpec, ckpt: Checkpoint | None, samples: int, n_step
 
         if (ckpt.samples if ckpt is not None else 0) != samples:
             raise RuntimeError(f"chunk {spec.index}: no state at sample {samples} in this process")
+        if ckpt is None and spec.q is None:
+            raise RuntimeError(f"chunk {spec.index}: its initial states were released and no live state holds it")
         backend.ensure(spec.integration.arch, spec.integration.precision, threads)
         if spec.radius is not None:
             from .sphere_ensemble import SphereEnsemble

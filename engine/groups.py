@@ -95,7 +95,7 @@ class Groups:
     def mean_all(self, values: np.ndarray) -> np.ndarray:
         """Per-group mean over all trajectories (good or not) of a 1-D array; where each group is one
         trajectory, in order (a map's cells), the values themselves (a view: do not modify it)."""
-        if self._one_each:  # x / 1 = x
+        if self._one_each:  # the bincount's 0.0 + x / 1: x itself, but for -0.0 (+0.0 there; no energy is)
             return np.asarray(values).astype(np.float64, copy=False)
         return np.bincount(self.inverse, weights=values, minlength=len(self)) / self.size
 

@@ -213,6 +213,10 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
         ckpts[spec.index] = _load_checkpoint(path, spec, manifest.fingerprint, target)
     samples = {i: 0 if c is None else c.samples for i, c in ckpts.items()}
     saved = dict(samples)  # sample reached by each chunk's checkpoint on disk
+    if executor.holds_states:  # a chunk a resume finds finished runs no slice: its initial states go now
+        for spec in prep.chunks:
+            if samples[spec.index] >= target:
+                prep.release_initial_states(spec.index)
     first = it.slice_steps or _auto_slice(n_steps, max(len(s.trajectories) for s in prep.chunks), it.sample_stride)
     slice_of = {s.index: first for s in prep.chunks}  # steps of each chunk's next slice
     adapt = it.slice_steps is None and executor.resizes_slices

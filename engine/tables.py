@@ -38,11 +38,12 @@ class Tables:
 
 
 def _by_group(params: pd.DataFrame, ids: np.ndarray, skip: set) -> dict:
-    """The columns of ``params`` (index = group id) but those in ``skip``, at the groups ``ids``: views
-    of its own columns where its rows are those groups in that order (a study's groups: no copy of 1e6
-    rows), else a reindexed copy (NaN where a group is missing)."""
-    rows = params if _is_range(params.index, ids) else params.reindex(ids)
-    return {name: rows[name].to_numpy() for name in rows.columns if name not in skip}
+    """The columns of ``params`` (index = group id) but those in ``skip``, at the groups ``ids``, as
+    Series indexed 0 .. g - 1 (the summary's rows): its own columns where its rows are those groups in
+    that order (a study's groups: no copy of 1e6 rows; pandas copies one on a write, and keeps its
+    dtype), else a reindexed copy (NaN where a group is missing)."""
+    rows = params.rename_axis(None) if _is_range(params.index, ids) else params.reindex(ids).reset_index(drop=True)
+    return {name: rows[name] for name in rows.columns if name not in skip}
 
 
 def _is_range(index: pd.Index, ids: np.ndarray) -> bool:

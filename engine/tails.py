@@ -226,7 +226,7 @@ def gof_rows(edges: np.ndarray, counts: np.ndarray, scan: NuScan, n_samples: int
 def _lognormal_nll(mu, log_s, lo, hi, n, t0):
     """Negative log-likelihood of the binned log-normal tail above t0 (mu, log sigma in log-time units,
     log t relative to log t0), rows (R,); and the per-bin log-probabilities (R, n_bins)."""
-    from scipy import special  # here, not at import: a run that fits no bouts leaves SciPy unloaded (26 MB)
+    from scipy import special  # here, not at import: a run that fits no bouts leaves SciPy unloaded (13 MiB more)
 
     s = np.exp(log_s)[:, None]
     z_lo = (np.log(np.maximum(lo[None, :] / t0[:, None], 1e-300)) - mu[:, None]) / s

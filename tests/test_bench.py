@@ -2,6 +2,7 @@
 import json
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -82,15 +83,19 @@ def test_the_jax_peer_integrates_the_same_step_and_measures_the_same_msd():
 
 
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="reads /proc (Linux)")
-def test_the_memory_timeline_places_the_peak_in_a_phase():
-    """benchmarks.memory_timeline on a 100-cell map: the exact peak (wait4) is at least every sample and
-    at most a few MiB above the largest, every phase of the run has samples, the device state is N x bytes
-    per trajectory."""
+def test_the_memory_timeline_finds_the_runs_peak():
+    """benchmarks.memory_timeline on a 100-cell map: the peak (the high-water mark) is at least every
+    sample and within 64 MiB of the largest (a 100-cell run has no large transient between two samples),
+    the samples cover the plan (imports and Taichi: over 100 MiB) and the end, and the device state is
+    N x the observers' bytes per trajectory."""
+    from benchmarks.end_to_end import STUDY, REQUESTS
     from benchmarks.memory_timeline import timeline
+    from engine import study as study_mod
 
     r = timeline(100, 40.0)
     largest = max(rss for _, rss in r["samples"])
-    assert largest <= r["ru_maxrss_MiB"] <= largest + 64
-    assert set(r["phase_peaks_MiB"]) == {"plan", "integrate", "fit_store", "end"}
-    assert all(r["phase_peaks_MiB"][p] is not None for p in ("plan", "integrate"))
-    assert 0 < r["device_MiB"] < 1 and r["peak_over_device"] == r["ru_maxrss_MiB"] / r["device_MiB"]
+    assert 100 < largest <= r["peak_MiB"] <= largest + 64
+    assert r["phase_peaks_MiB"]["plan"] is not None and r["samples"][-1][0] > sum(r["phases_s"].values())
+    st = study_mod.parse(tomllib.loads(STUDY.format(n=100, ne=10, np_=10, msd_request=REQUESTS["map"])))
+    per_trajectory = st.observe_config().build(st.integrate.sample_dt, st.params()).bytes_per_trajectory()
+    assert r["device_MiB"] == pytest.approx(100 * per_trajectory / 2**20)

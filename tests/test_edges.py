@@ -275,3 +275,28 @@ def test_a_map_run_leaves_scipy_unloaded_and_trims_the_heap(tmp_path):
     assert out.returncode == 0, out.stderr
     assert "scipy []" in out.stdout
     assert f"trim {platform.libc_ver()[0] == 'glibc'} bool" in out.stdout
+
+
+@pytest.mark.parametrize("rows", [20, 40, 41, 100_000])
+def test_the_summary_a_run_prints_is_whole_up_to_40_rows_else_its_ends(tmp_path, capsys, rows):
+    """`threebody run` ends by printing its summary: every row up to 40 (a study of 20 energies reads as
+    a table), beyond that its first and last five with their row numbers and the count, read from the
+    row groups that hold them (a 10^6-row summary is not read back whole)."""
+    import pandas as pd
+
+    from engine import cli
+    from engine.store import Store, atomic_write_parquet
+
+    store = Store(tmp_path)
+    path = store.table_path("s", "20261221-120000-abcdef", "summary")
+    path.parent.mkdir(parents=True)
+    atomic_write_parquet(path, pd.DataFrame({"group": np.arange(rows), "alpha": np.linspace(0.0, 1.0, rows)}))
+    cli._print_summary(store, "s", "20261221-120000-abcdef", brief=True)
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "s/20261221-120000-abcdef summary:"
+    shown = [int(line.split()[0]) for line in lines[2:] if line.split() and line.split()[0].isdigit()]
+    if rows <= 40:
+        assert len(lines) == rows + 2 and shown == list(range(rows))
+    else:
+        assert "..." in lines and lines[-1] == f"[{rows} rows x 2 columns]"
+        assert shown == [0, 1, 2, 3, 4] + list(range(rows - 5, rows))

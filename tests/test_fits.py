@@ -211,7 +211,8 @@ def test_a_mean_over_one_trajectory_per_group_is_the_value():
 def test_the_summary_takes_the_parameters_by_group_without_a_copy(accumulators):
     """The initial-condition parameters join the summary by group id as a left merge would (a column the
     summary has, energy, kept as the summary's; a group missing from them NaN), and where their rows are
-    the groups in order the summary's columns are theirs, not copies (a map's 1e6 rows: no second copy)."""
+    the groups in order the summary's columns are theirs, not copies (a map's 1e6 rows: no second copy),
+    until the summary is written to."""
     import pandas as pd
 
     observers, acc, res, group = accumulators
@@ -227,6 +228,9 @@ def test_the_summary_takes_the_parameters_by_group_without_a_copy(accumulators):
 
     stats = GroupStatistics(res, acc, observers, group, replica, energy, params)
     assert np.shares_memory(stats.summary["phase_difference"].to_numpy(), params["phase_difference"].to_numpy())
+    assert stats.summary.index.name is None
+    stats.summary.loc[0, "phase_difference"] = 99.0  # a write copies the column: the parameters keep theirs
+    assert params["phase_difference"].iloc[0] == 0.0
     partial = params.iloc[1:]  # group 0 has no parameters: NaN there, as the merge gives
     got = group_tables(res, acc, observers, group, replica, energy, partial).summary
     pd.testing.assert_frame_equal(got, plain.merge(partial.drop(columns=["energy"]), left_on="group", right_index=True,

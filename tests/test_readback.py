@@ -103,3 +103,32 @@ def test_the_initial_state_is_laid_out_block_by_block_as_in_one_copy(monkeypatch
     expected = np.concatenate([q.reshape(-1, 6), v.reshape(-1, 6)], axis=1)
     np.testing.assert_array_equal(state.transpose(0, 2, 1).reshape(-1, 12)[:53], expected.astype(state.dtype))
     np.testing.assert_array_equal(state[-1, :, 1:], np.repeat(expected[:1].T.astype(state.dtype), 3, axis=1))
+
+
+@pytest.mark.parametrize("precision", ["f64", "f32"])
+def test_the_spheres_initial_state_is_laid_out_block_by_block_as_in_one_copy(monkeypatch, precision):
+    """The same for the spherical model's 18 columns (positions and velocities in 3-D), with the swim's
+    initial columns: 7 states of 4 lanes (the last row padded), blocks of one lane row, against one copy
+    through Taichi, bit for bit."""
+    from engine import ensemble, sphere
+    from engine.observables import SwimConfig
+    from engine.sphere_ensemble import SphereEnsemble
+
+    prm = Parameters()
+    x, v = sphere.normal_modes(prm, [[0.1, 0.1, 0.1], [0.5, 0.5, 0.5]] * 3 + [[1.2, 1.2, 1.2]],
+                               [[0.0, np.pi / 8, 0.0]] * 7, radius=5.0)
+    made = {}
+    for views in (True, False):
+        with monkeypatch.context() as m:
+            m.setattr(ensemble, "STATE_BLOCK", 1)
+            if not views:
+                m.setattr("engine.ensemble.host_view", lambda a: None)
+            ens = SphereEnsemble(prm, x, v, radius=5.0, dt=0.01, precision=precision, lanes=4,
+                                 observe=ObserveConfig(msd=None, swim=SwimConfig()))
+        made[views] = {k: readback.to_host(getattr(ens, "_" + k)) for k in ("state", "theta", "acc")}
+    for name, values in made[True].items():
+        np.testing.assert_array_equal(values, made[False][name], err_msg=name)
+    state = made[True]["state"]
+    expected = np.concatenate([x.reshape(-1, 9), v.reshape(-1, 9)], axis=1).astype(state.dtype)
+    assert state.shape == (2, 18, 4)
+    np.testing.assert_array_equal(state.transpose(0, 2, 1).reshape(-1, 18)[:7], expected)

@@ -519,19 +519,28 @@ def test_rows_fitted_ahead_of_the_writer_keep_their_order_and_their_errors():
 def test_a_local_run_lets_the_initial_states_go_and_keeps_its_numbers(tmp_path, monkeypatch):
     """On the local executor a chunk's initial states are let go once its live ensemble holds its state
     (engine.plan.Plan.release_initial_states: the 1e6-cell map's 96 MB): after a run of three chunks the
-    plan holds none, and every table is the one a run that keeps them writes, bit for bit."""
+    plan holds none, nor after a resume that finds a chunk finished (it runs no slice), and every table
+    of both is the one a run that keeps them writes, bit for bit."""
     from engine.executors import LocalExecutor
 
     plans = []
     made = runner.plan
     monkeypatch.setattr(runner, "plan", lambda *a, **kw: plans.append(made(*a, **kw)) or plans[-1])
-    st = study_mod.load(TINY)  # three chunks
+    st = study_mod.load(TINY)  # three chunks of 20 slices, run one after another
     released = runner.run(st, Store(tmp_path / "released"), progress=False)
     p = plans[-1]
     assert len(p.chunks) == 3 and p.q is None and p.v is None and all(c.q is None and c.v is None for c in p.chunks)
     assert p.n_trajectories == st.n_groups() * st.initial.replicas
+    with pytest.raises(runner.Interrupted):  # chunk 0 finished, chunk 1 part way
+        runner.run(st, Store(tmp_path / "resumed"), progress=False, stop_after_slices=25)
+    resumed = runner.run(st, Store(tmp_path / "resumed"), progress=False, resume=True)
+    assert plans[-1].q is None and all(c.q is None for c in plans[-1].chunks)
     monkeypatch.setattr(LocalExecutor, "holds_states", False)
     kept = runner.run(st, Store(tmp_path / "kept"), progress=False)
     assert plans[-1].q is not None
-    for table in sorted(f.name for f in released.glob("*.parquet")):
-        pd.testing.assert_frame_equal(pd.read_parquet(released / table), pd.read_parquet(kept / table), obj=table)
+    tables = sorted(f.name for f in kept.glob("*.parquet"))
+    for run in (released, resumed):
+        assert sorted(f.name for f in run.glob("*.parquet")) == tables
+        for table in tables:
+            pd.testing.assert_frame_equal(pd.read_parquet(run / table), pd.read_parquet(kept / table), check_exact=True,
+                                          obj=f"{run.parent.parent.name} {table}")
