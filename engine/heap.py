@@ -3,8 +3,8 @@
 The plan of a 10^6-cell map makes and frees many arrays of 8-50 MB.  glibc's malloc serves a large
 request with its own memory map, but after the first such map is freed it raises its threshold to that
 size (up to 32 MB), so later arrays of that size come from the heap, and the heap's free pages stay in the
-process's resident memory until the heap is trimmed: 55 MB of the map's peak (the plan's share; measured
-with /proc/self/status, benchmarks/RESULTS.md).  Trimming once per phase keeps the fast reuse within a
+process's resident memory until the heap is trimmed: 55 MiB at the end of the map's plan, about 50 through
+its integration (measured with /proc/self/status; benchmarks/RESULTS.md, "A map's host memory").  Trimming once per phase keeps the fast reuse within a
 phase and returns what a phase leaves free before the next, larger one allocates its arrays.
 """
 from __future__ import annotations
