@@ -580,36 +580,37 @@ class Store:
         return read_parquet(path, columns)
 
 
+@contextmanager
+def _reading(path: Path):
+    """Reading a Parquet table of the store: a damaged file (truncated, not Parquet, unreadable) raises a
+    StoreError naming it, never pyarrow's own error."""
+    try:
+        yield
+    except (pa.ArrowException, OSError) as e:
+        raise StoreError(f"{path.parent.parent.name}/{path.parent.name}: {path.name} is damaged ({damage(e)})") from None
+
+
 def read_parquet_ends(path: Path, columns=None, rows: int = 5) -> tuple[pd.DataFrame, int]:
     """The first and last ``rows`` rows of a Parquet table of the store (index: their row numbers) and its
     row count, read from the row groups that hold them only (a 10^6-row summary is not decoded whole to
     show ten rows); a damaged file raises a StoreError naming it."""
-    try:
+    with _reading(path):
         f = pq.ParquetFile(path)
-        n, sizes = f.metadata.num_rows, [f.metadata.row_group(i).num_rows for i in range(f.num_row_groups)]
-        first = next((i for i in range(len(sizes)) if sum(sizes[: i + 1]) >= rows), len(sizes) - 1)
-        last = next((i for i in reversed(range(len(sizes))) if sum(sizes[i:]) >= rows), 0)
-        wanted = sorted(set(range(first + 1)) | set(range(last, len(sizes))))
+        n = f.metadata.num_rows
+        bounds = np.cumsum([0] + [f.metadata.row_group(i).num_rows for i in range(f.num_row_groups)])
+        wanted = [i for i in range(f.num_row_groups) if bounds[i] < rows or bounds[i + 1] > n - rows]
         df = f.read_row_groups(wanted, columns=list(columns) if columns else None).to_pandas()
-    except (pa.ArrowException, OSError) as e:
-        raise StoreError(f"{path.parent.parent.name}/{path.parent.name}: {path.name} is damaged ({damage(e)})") from None
-    starts = np.cumsum([0] + sizes)[wanted]
-    df.index = np.concatenate([np.arange(a, a + sizes[i]) for a, i in zip(starts, wanted)]) if wanted else []
+    df.index = np.concatenate([np.arange(bounds[i], bounds[i + 1]) for i in wanted]) if wanted else []
     return (df if len(df) <= 2 * rows else pd.concat([df.iloc[:rows], df.iloc[-rows:]])), n
 
 
 def read_parquet(path: Path, columns=None, filters=None) -> pd.DataFrame:
-    """A Parquet table of the store; a damaged file (truncated, not Parquet, unreadable) raises a
-    StoreError naming it, never pyarrow's own error."""
-    try:
+    """A Parquet table of the store; a damaged file raises a StoreError naming it (:func:`_reading`)."""
+    with _reading(path):
         return pq.read_table(path, columns=list(columns) if columns else None, filters=filters).to_pandas()
-    except (pa.ArrowException, OSError) as e:
-        raise StoreError(f"{path.parent.parent.name}/{path.parent.name}: {path.name} is damaged ({damage(e)})") from None
 
 
 def read_schema_names(path: Path) -> list[str]:
     """Column names of a Parquet table (its footer only); StoreError if the file is damaged."""
-    try:
+    with _reading(path):
         return list(pq.read_schema(path).names)
-    except (pa.ArrowException, OSError) as e:
-        raise StoreError(f"{path.parent.parent.name}/{path.parent.name}: {path.name} is damaged ({damage(e)})") from None
