@@ -76,29 +76,38 @@ def test_copy_into_gives_the_checkpoints_bits_in_place_and_through_staging(monke
     assert reference.state[members].any() and not reference.state[0].any()
 
 
+def _built_in_blocks_and_in_one_copy(monkeypatch, block: int, build):
+    """Build an ensemble twice, its state laid out ``block`` lane rows at a time through the host views
+    and in one copy through Taichi (the GPU path, forced); assert the state, theta and accumulators are
+    the same bits both ways, and return the state."""
+    from engine import ensemble
+
+    made = {}
+    for views in (True, False):
+        with monkeypatch.context() as m:
+            m.setattr(ensemble, "STATE_BLOCK", block)
+            if not views:
+                m.setattr("engine.ensemble.host_view", lambda a: None)
+            ens = build()
+        made[views] = {k: readback.to_host(getattr(ens, "_" + k)) for k in ("state", "theta", "acc")}
+    for name, values in made[True].items():
+        np.testing.assert_array_equal(values, made[False][name], err_msg=name)
+    return made[True]["state"]
+
+
 @pytest.mark.parametrize("precision", ["f64", "f32"])
 def test_the_initial_state_is_laid_out_block_by_block_as_in_one_copy(monkeypatch, precision):
     """On the CPU the initial state is written into the device memory a few lane rows at a time (no
     whole lane-ordered copy): with blocks of 3 lane rows over 53 trajectories (14 rows of 4 lanes, the
     last padded with trajectory 0) the device holds what one copy through Taichi (the GPU path, forced
     here) gives, bit for bit, in either precision, and so does the Lyapunov shadow's accumulator columns."""
-    from engine import ensemble
     from engine.observables import LyapunovConfig
 
     prm = Parameters()
     q, v, _, _ = initial.energy_shell(prm, 0.4, 53, seed=2)
     observe = ObserveConfig(msd=None, lyapunov=LyapunovConfig())
-    made = {}
-    for views in (True, False):
-        with monkeypatch.context() as m:
-            m.setattr(ensemble, "STATE_BLOCK", 3)
-            if not views:
-                m.setattr("engine.ensemble.host_view", lambda a: None)
-            ens = Ensemble(prm, q, v, dt=0.01, precision=precision, observe=observe, lanes=4, seed=5)
-        made[views] = {k: readback.to_host(getattr(ens, "_" + k)) for k in ("state", "theta", "acc")}
-    for name, values in made[True].items():
-        np.testing.assert_array_equal(values, made[False][name], err_msg=name)
-    state = made[True]["state"]
+    state = _built_in_blocks_and_in_one_copy(monkeypatch, 3, lambda: Ensemble(
+        prm, q, v, dt=0.01, precision=precision, observe=observe, lanes=4, seed=5))
     assert state.dtype == (np.float64 if precision == "f64" else np.float32) and state.shape == (14, 12, 4)
     expected = np.concatenate([q.reshape(-1, 6), v.reshape(-1, 6)], axis=1)
     np.testing.assert_array_equal(state.transpose(0, 2, 1).reshape(-1, 12)[:53], expected.astype(state.dtype))
@@ -110,25 +119,15 @@ def test_the_spheres_initial_state_is_laid_out_block_by_block_as_in_one_copy(mon
     """The same for the spherical model's 18 columns (positions and velocities in 3-D), with the swim's
     initial columns: 7 states of 4 lanes (the last row padded), blocks of one lane row, against one copy
     through Taichi, bit for bit."""
-    from engine import ensemble, sphere
+    from engine import sphere
     from engine.observables import SwimConfig
     from engine.sphere_ensemble import SphereEnsemble
 
     prm = Parameters()
     x, v = sphere.normal_modes(prm, [[0.1, 0.1, 0.1], [0.5, 0.5, 0.5]] * 3 + [[1.2, 1.2, 1.2]],
                                [[0.0, np.pi / 8, 0.0]] * 7, radius=5.0)
-    made = {}
-    for views in (True, False):
-        with monkeypatch.context() as m:
-            m.setattr(ensemble, "STATE_BLOCK", 1)
-            if not views:
-                m.setattr("engine.ensemble.host_view", lambda a: None)
-            ens = SphereEnsemble(prm, x, v, radius=5.0, dt=0.01, precision=precision, lanes=4,
-                                 observe=ObserveConfig(msd=None, swim=SwimConfig()))
-        made[views] = {k: readback.to_host(getattr(ens, "_" + k)) for k in ("state", "theta", "acc")}
-    for name, values in made[True].items():
-        np.testing.assert_array_equal(values, made[False][name], err_msg=name)
-    state = made[True]["state"]
+    state = _built_in_blocks_and_in_one_copy(monkeypatch, 1, lambda: SphereEnsemble(
+        prm, x, v, radius=5.0, dt=0.01, precision=precision, lanes=4, observe=ObserveConfig(msd=None, swim=SwimConfig())))
     expected = np.concatenate([x.reshape(-1, 9), v.reshape(-1, 9)], axis=1).astype(state.dtype)
     assert state.shape == (2, 18, 4)
     np.testing.assert_array_equal(state.transpose(0, 2, 1).reshape(-1, 18)[:7], expected)
