@@ -75,6 +75,14 @@ def grid_shape(n: int) -> tuple[int, int]:
     return ne, n // ne
 
 
+def study_text(n: int, request: str = "map", duration: float = 200.0) -> str:
+    """The study file of the N-cell map (:data:`STUDY`, :func:`grid_shape`), asking of the MSD what
+    ``request`` names (:data:`REQUESTS`), over ``duration``."""
+    ne, np_ = grid_shape(n)
+    return STUDY.format(n=n, ne=ne, np_=np_, msd_request=REQUESTS[request]).replace(
+        "duration = 200.0", f"duration = {duration!r}")
+
+
 def kernel_only(study_path: Path) -> float:
     """Triangle-steps/s of one launch over the whole duration, same initial states and observers."""
     from engine import Ensemble, study as study_mod
@@ -96,9 +104,8 @@ def one_size(n: int, folder: Path, store: Path, request: str = "map") -> dict:
     from engine import study as study_mod
     from engine.store import Store
 
-    ne, np_ = grid_shape(n)
     path = folder / f"e2e_{n}.toml"
-    path.write_text(STUDY.format(n=n, ne=ne, np_=np_, msd_request=REQUESTS[request]))
+    path.write_text(study_text(n, request))
     t = time.perf_counter()
     out = subprocess.run([sys.executable, "-m", "engine.cli", "run", str(path), "--store", str(store), "--quiet"],
                          capture_output=True, text=True)

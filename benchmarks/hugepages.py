@@ -17,7 +17,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from benchmarks.end_to_end import REQUESTS, STUDY, grid_shape
+from benchmarks.end_to_end import study_text
 
 
 def one_run(study: Path, advice: str) -> dict:
@@ -40,11 +40,10 @@ def main(argv=None) -> list[dict]:
     ap.add_argument("--rounds", type=int, default=5)
     ap.add_argument("--json", help="also write the results here")
     args = ap.parse_args(argv)
-    ne, np_ = grid_shape(args.cells)
     runs = []
     with tempfile.TemporaryDirectory() as folder:
         study = Path(folder) / f"e2e_{args.cells}.toml"
-        study.write_text(STUDY.format(n=args.cells, ne=ne, np_=np_, msd_request=REQUESTS["map"]))
+        study.write_text(study_text(args.cells))
         for r in range(args.rounds):
             for advice in ("1", "0"):
                 runs.append({"round": r + 1, **one_run(study, advice)})

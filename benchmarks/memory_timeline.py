@@ -21,7 +21,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchmarks.end_to_end import REQUESTS, STUDY, grid_shape
+import numpy as np
+
+from benchmarks.end_to_end import study_text
 
 
 def _rss_mib(pid: int) -> tuple[float, float] | None:
@@ -45,10 +47,8 @@ def _timeline(folder: Path, cells: int, duration: float) -> dict:
     from engine import study as study_mod
     from engine.store import Store
 
-    ne, np_ = grid_shape(cells)
     path = folder / "map.toml"
-    path.write_text(STUDY.format(n=cells, ne=ne, np_=np_, msd_request=REQUESTS["map"])
-                    .replace("duration = 200.0", f"duration = {duration!r}"))
+    path.write_text(study_text(cells, duration=duration))
     run = subprocess.Popen([sys.executable, "-m", "engine.cli", "run", str(path), "--store", str(folder / "store"),
                             "--quiet"], stdout=subprocess.DEVNULL)
     start, samples, peak = time.time(), [], 0.0
@@ -67,16 +67,11 @@ def _timeline(folder: Path, cells: int, duration: float) -> dict:
     store = Store(folder / "store")
     m = store.manifest(*store.find_run(st.study.name))
     device = cells * st.observe_config().build(st.integrate.sample_dt, st.params()).bytes_per_trajectory() / 2**20
-    ends, t = {}, 0.0  # the phases' ends on the process clock, from the imports' end
-    first = next((s for s, rss in samples if rss > 100), 0.0)
-    for phase in ("plan", "integrate", "fit_store"):
-        t += m.phases["fit"] + m.phases["store"] if phase == "fit_store" else m.phases[phase]
-        ends[phase] = first + t
-    bounds, peaks, lo = list(ends.items()) + [("end", float("inf"))], {}, 0.0
-    for phase, hi in bounds:
-        inside = [r for s, r in samples if lo <= s < hi]
-        peaks[phase] = max(inside) if inside else None
-        lo = hi
+    first = next((s for s, rss in samples if rss > 100), 0.0)  # the imports' end: the phases count from it
+    ends = first + np.cumsum([m.phases["plan"], m.phases["integrate"], m.phases["fit"] + m.phases["store"]])
+    edges = [0.0, *ends, float("inf")]
+    peaks = {phase: max((r for s, r in samples if lo <= s < hi), default=None)
+             for phase, lo, hi in zip(("plan", "integrate", "fit_store", "end"), edges[:-1], edges[1:])}
     return {"cells": cells, "duration": duration, "device_MiB": device, "peak_MiB": peak,
             "peak_over_device": peak / device, "ru_maxrss_MiB": usage.ru_maxrss / 1024, "phase_peaks_MiB": peaks,
             "phases_s": m.phases, "samples": samples}

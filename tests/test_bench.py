@@ -88,7 +88,7 @@ def test_the_memory_timeline_finds_the_runs_peak():
     sample and within 64 MiB of the largest (a 100-cell run has no large transient between two samples),
     the samples cover the plan (imports and Taichi: over 100 MiB) and the end, and the device state is
     N x the observers' bytes per trajectory."""
-    from benchmarks.end_to_end import STUDY, REQUESTS
+    from benchmarks.end_to_end import study_text
     from benchmarks.memory_timeline import timeline
     from engine import study as study_mod
 
@@ -96,6 +96,6 @@ def test_the_memory_timeline_finds_the_runs_peak():
     largest = max(rss for _, rss in r["samples"])
     assert 100 < largest <= r["peak_MiB"] <= largest + 64
     assert r["phase_peaks_MiB"]["plan"] is not None and r["samples"][-1][0] > sum(r["phases_s"].values())
-    st = study_mod.parse(tomllib.loads(STUDY.format(n=100, ne=10, np_=10, msd_request=REQUESTS["map"])))
+    st = study_mod.parse(tomllib.loads(study_text(100)))
     per_trajectory = st.observe_config().build(st.integrate.sample_dt, st.params()).bytes_per_trajectory()
     assert r["device_MiB"] == pytest.approx(100 * per_trajectory / 2**20)

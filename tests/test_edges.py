@@ -260,11 +260,10 @@ def test_a_map_run_leaves_scipy_unloaded_and_trims_the_heap(tmp_path):
     signal and special modules were 63 MB of every run's resident memory; the spectra and the bouts'
     log-normal test import them where they are used), and the heap trim between phases is glibc's where
     there is one, a no-op elsewhere."""
-    from benchmarks.end_to_end import REQUESTS, STUDY
+    from benchmarks.end_to_end import study_text
 
     study = tmp_path / "map.toml"
-    study.write_text(STUDY.format(n=100, ne=10, np_=10, msd_request=REQUESTS["map"]).replace("duration = 200.0",
-                                                                                               "duration = 40.0"))
+    study.write_text(study_text(100, duration=40.0))
     probe = ("import sys; from engine import cli, heap; "
              "cli.main(['run', sys.argv[1], '--store', sys.argv[2], '--quiet']); "
              "print('scipy', sorted(m for m in sys.modules if m == 'scipy' or m.startswith('scipy.'))[:3]); "
