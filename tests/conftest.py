@@ -1,6 +1,8 @@
 """Shared fixtures: the paper's parameters and a seeded generator.  The tests keep their schedule
 calibrations (engine.calibration) in a cache of their own, not the user's."""
+import gc
 import os
+import sys
 import tempfile
 
 import numpy as np
@@ -9,6 +11,21 @@ import pytest
 os.environ.setdefault("THREEBODY_CACHE", tempfile.mkdtemp(prefix="threebody-test-cache-"))
 
 from engine import Parameters
+
+
+@pytest.fixture(autouse=True)
+def _dask_leftovers_finalised_here():
+    """Collect the garbage after a test that left Dask clients behind.  A client's event loop leaves
+    asyncio tasks whose exceptions ("Task exception was never retrieved") are logged, tracebacks and
+    all, when the garbage collector finalises them; Python 3.11 formats a traceback with ``ast.parse``,
+    and a finaliser that runs inside a Taichi kernel compile (which converts ASTs too) trips CPython's
+    AST recursion check there ("AST constructor recursion depth mismatch", python/cpython#106905): a
+    later test's first kernel failed that way in two of this project's full runs.  Collected here, the
+    finalisers run between tests."""
+    yield
+    client = sys.modules.get("distributed.client")
+    if client is not None and len(client.Client._instances):
+        gc.collect()
 
 
 @pytest.fixture
