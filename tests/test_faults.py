@@ -15,6 +15,7 @@ import pytest
 
 from engine import executors, runner, study as study_mod
 from engine.store import Store
+from runs import manifests_once_past, published_manifests
 
 HERE = Path(__file__).parent
 TINY = HERE / "studies" / "tiny.toml"
@@ -79,7 +80,7 @@ def test_lost_workers_are_counted_once_and_cost_time_not_numbers(reference, tmp_
     def kill_workers():
         deadline = time.time() + 300
         while time.time() < deadline and not done.is_set():
-            manifests = list(tmp_path.glob("*/*/manifest.json"))
+            manifests = published_manifests(tmp_path)
             if manifests and json.loads(manifests[0].read_text()).get("progress", 0) > 0.3:
                 for pid in worker_pids(os.getpid())[:n_killed]:
                     os.kill(pid, signal.SIGKILL)
@@ -108,12 +109,7 @@ def test_sigterm_to_the_process_group_of_a_dask_run_saves_from_live_workers(refe
     proc = subprocess.Popen(THREEBODY + ["run", str(TINY), "--store", str(store), "--workers", "2", "--quiet",
                                          "--set", "integrate.slice_steps=1000"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
-    deadline = time.time() + 300
-    while time.time() < deadline:
-        manifests = list(store.glob("*/*/manifest.json"))
-        if manifests and json.loads(manifests[0].read_text()).get("progress", 0) > 0.1:
-            break
-        time.sleep(0.05)
+    manifests = manifests_once_past(store, 0.1, timeout=300)
     os.killpg(proc.pid, signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130 and "Traceback" not in err and "went away" not in err, err

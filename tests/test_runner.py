@@ -14,6 +14,7 @@ import pytest
 
 from engine import runner, study as study_mod
 from engine.store import Store
+from runs import manifests_once_past
 
 HERE = Path(__file__).parent
 TINY = HERE / "studies" / "tiny.toml"
@@ -200,24 +201,12 @@ def test_store_layout_and_tables(reference_run):
     assert cat.iloc[0].status == "complete" and "summary" in cat.iloc[0].tables
 
 
-def _manifests_once_past(store: Path, progress: float, timeout: float) -> list[Path]:
-    """Poll until the first run's manifest in ``store`` reports more than ``progress`` (or ``timeout`` s
-    pass); its manifests then."""
-    deadline, manifests = time.time() + timeout, []
-    while time.time() < deadline:
-        manifests = list(store.glob("*/*/manifest.json"))
-        if manifests and json.loads(manifests[0].read_text()).get("progress", 0) > progress:
-            break
-        time.sleep(0.05)
-    return manifests
-
-
 def test_kill_and_resume_gives_the_same_summary(reference_run, tmp_path):
     _, ref_path = reference_run
     store = tmp_path / "store"
     proc = subprocess.Popen(THREEBODY + ["run", str(TINY), "--store", str(store), "--quiet"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    manifests = _manifests_once_past(store, 0.3, 600)
+    manifests = manifests_once_past(store, 0.3, 600)
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     m = json.loads(manifests[0].read_text())
@@ -339,7 +328,7 @@ def test_ctrl_c_on_a_dask_run_saves_and_the_printed_command_resumes(reference_ru
     proc = subprocess.Popen(THREEBODY + ["run", str(TINY), "--store", str(store), "--workers", "2", "--quiet",
                                          "--set", "integrate.slice_steps=1000"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
-    manifests = _manifests_once_past(store, 0.1, 300)
+    manifests = manifests_once_past(store, 0.1, 300)
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130 and "Traceback" not in err, err
@@ -463,7 +452,7 @@ def test_sigterm_and_sighup_save_and_the_printed_command_resumes(reference_run, 
     proc = subprocess.Popen(THREEBODY + ["run", str(TINY), "--store", str(store), "--set", "run.n_boot=50"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(sig, signal.SIG_DFL))  # not ignored, even under nohup
-    manifests = _manifests_once_past(store, 0.2, 600)
+    manifests = manifests_once_past(store, 0.2, 600)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 130, err
