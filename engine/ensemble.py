@@ -58,6 +58,18 @@ def _positive(name, value, integer=False):
         raise ValueError(f"{name} must be {kind}; got {value!r}")
 
 
+def _start_rows(start: SimpleNamespace, rows: slice, n: int) -> SimpleNamespace:
+    """What the kernel parts' initial columns are computed from (``start``: the padded ensemble's
+    per-trajectory arrays, leading axis ``n``, alone or in tuples, and its settings), at the
+    trajectories ``rows``, with ``first`` (rows.start) and ``total`` (n) saying where they lie in the
+    ensemble (the Lyapunov shadows' random stream: engine.initial.shadow)."""
+    def at_rows(x):
+        if isinstance(x, tuple):
+            return tuple(at_rows(y) for y in x)
+        return x[rows] if isinstance(x, np.ndarray) and x.ndim and x.shape[0] == n else x
+    return SimpleNamespace(**{name: at_rows(x) for name, x in vars(start).items()}, first=rows.start, total=n)
+
+
 class DeviceEnsemble:
     """What the two models' ensembles share once built (engine.ensemble.Ensemble in the plane,
     engine.sphere_ensemble.SphereEnsemble on the sphere): time stepping in kernel launches, the drains,
@@ -153,7 +165,8 @@ class DeviceEnsemble:
 
         The order bounds the host memory of a large ensemble: no whole copy of the state is made on the
         CPU, and the initial columns (the Lyapunov shadows, drawn with their temporaries) are computed
-        before the accumulators, the largest array, exist."""
+        and written a block of :data:`STATE_BLOCK` lane rows at a time (:func:`_start_rows`: the same bits
+        as all rows at once), so none of them is held whole beside the accumulators on the CPU."""
         import taichi as ti
 
         from .kernels.layout import build_set_column
@@ -174,17 +187,22 @@ class DeviceEnsemble:
         fill(self._diag, 0.0)
         self._status = ti.ndarray(ti.i32, shape=(n_iter, lanes))
         fill(self._status, 0)
-        initial = [(k.offset + c, values) for k in kernels for c, values in k.initial_columns(start).items()]
         self._acc = ti.ndarray(ti.f64, shape=(n_iter, max(1, self.observers.n_columns), lanes))
         fill(self._acc, 0.0)
-        acc, column = host_view(self._acc), None
-        for c, values in initial:  # the columns that do not start at 0, one at a time
-            values = np.asarray(values, float).reshape(n_iter, lanes)
-            if acc is not None:
-                acc[:, c, :] = values
-                continue
-            column = column if column is not None else ti.ndarray(ti.f64, shape=(n_iter, lanes))
-            column.from_numpy(np.ascontiguousarray(values))
+        acc, whole = host_view(self._acc), {}
+        for a in range(0, n_iter, STATE_BLOCK):  # the columns that do not start at 0, a block of trajectories at a time
+            b = min(n_iter, a + STATE_BLOCK)
+            part = _start_rows(start, slice(a * lanes, b * lanes), n_iter * lanes)
+            for k in kernels:
+                for c, values in k.initial_columns(part).items():
+                    values = np.asarray(values, float).reshape(b - a, lanes)
+                    if acc is not None:
+                        acc[a:b, k.offset + c, :] = values
+                    else:
+                        whole.setdefault(k.offset + c, np.empty((n_iter, lanes)))[a:b] = values
+        column = ti.ndarray(ti.f64, shape=(n_iter, lanes)) if whole else None
+        for c, values in whole.items():  # elsewhere a column at a time, through a column kernel
+            column.from_numpy(values)
             build_set_column()(self._acc, c, column)
 
     def host_arrays(self) -> dict | None:

@@ -473,28 +473,82 @@ def perturbed_copies(q: np.ndarray, v: np.ndarray, n_replicas: int, perturbation
     return qq, vv, np.repeat(np.arange(n), n_replicas), replica
 
 
-def shadow(params: Parameters, q: np.ndarray, v: np.ndarray, distance: float, seed: int = 0):
+def shadow(params: Parameters, q: np.ndarray, v: np.ndarray, distance: float, seed: int = 0, first: int = 0,
+           total: int | None = None):
     """A shadow state for each (q, v) at phase-space distance ~``distance`` with the same energy, P = 0
     and the same L (for the Lyapunov exponent, engine.kernels.observers.Lyapunov): a random Gaussian
-    direction in the 12 Cartesian components scaled to ``distance``, the rest frame restored with the
-    reference's L (:func:`nominal_angular_momentum`), then
-    the shape velocities scaled so that the energy is the reference's: the rigid rotation carrying L is
-    taken off, v scaled by sqrt((E - V - L^2 / (2 I)) / T_shape), and put back (scaling keeps P zero)."""
-    rng = np.random.default_rng(seed)
-    dq, dv = rng.standard_normal(q.shape), rng.standard_normal(v.shape)
-    ang = rowblocks.map_rows(lambda rows: nominal_angular_momentum(params, q[rows], v[rows]), q.shape[0])
-    turning = bool(np.any(ang != 0))
+    direction in the 12 Cartesian components (:func:`shadow_directions`) scaled to ``distance``, the rest
+    frame restored with the reference's L (:func:`nominal_angular_momentum`), then the shape velocities
+    scaled so that the energy is the reference's: the rigid rotation carrying L is taken off, v scaled
+    by sqrt((E - V - L^2 / (2 I)) / T_shape), and put back (scaling keeps P zero).
+
+    ``q`` and ``v`` are rows ``first`` .. ``first + len(q)`` of an ensemble of ``total`` states (default:
+    the whole ensemble); each row's shadow depends on its own state and its row only, so an ensemble's
+    shadows computed block by block, or one trajectory's alone, are the bits of one call over all rows."""
+    n = q.shape[0]
+    total = n if total is None else int(total)
+    if not 0 <= first <= total - n:
+        raise ValueError(f"shadow: rows {first} .. {first + n} are not rows of an ensemble of {total}")
+    ang = rowblocks.map_rows(lambda rows: nominal_angular_momentum(params, q[rows], v[rows]), n)
 
     def block(rows):  # the rest per row, in row blocks on all cores (engine.rowblocks): the same bits
-        qr, vr, dqr, dvr = q[rows], v[rows], dq[rows], dv[rows]
+        qr, vr = q[rows], v[rows]
+        dqr, dvr = shadow_directions(seed, total, slice(first + rows.start, first + rows.stop))
         norm = np.sqrt(np.sum(dqr**2, axis=(1, 2)) + np.sum(dvr**2, axis=(1, 2)))[:, None, None]
         qs, vs = _finish(params, qr + distance * dqr / norm, vr + distance * dvr / norm)
         kinetic = model.kinetic_energy(params, vs)
         target = model.energy(params, qr, vr) - model.potential_energy(params, qs)
-        if turning:
+        turning = ang[rows] != 0
+        if np.any(turning):  # the rows at L != 0; at L = 0 the rest frame of _finish is the shadow's
             target = target - ang[rows]**2 / (2 * model.moment_of_inertia(params, qs))
         vs = vs * np.sqrt(np.clip(target, 0, None) / np.where(kinetic > 0, kinetic, 1.0))[:, None, None]
-        if turning:
-            qs, vs = model.to_rest_frame(params, qs, vs, ang[rows])
+        if np.any(turning):
+            qt, vt = model.to_rest_frame(params, qs, vs, ang[rows])
+            qs, vs = np.where(turning[:, None, None], qt, qs), np.where(turning[:, None, None], vt, vs)
         return qs, vs
-    return rowblocks.map_rows(block, q.shape[0])
+    return rowblocks.map_rows(block, n)
+
+
+def shadow_directions(seed: int, total: int, rows: slice) -> tuple[np.ndarray, np.ndarray]:
+    """Rows ``rows`` of the Lyapunov shadows' random directions for an ensemble of ``total`` states: the
+    standard normals (dq, dv), each (rows, 3, 2), that ``g = np.random.default_rng(seed)`` gives as
+    ``g.standard_normal((total, 3, 2))`` for all dq and then again for all dv, without drawing the
+    whole: the draws are one stream in order (the generator keeps no spare normal), so rows a .. b
+    are the draws that follow the generator's state at a, found from the states recorded every
+    :data:`DIRECTION_MARK` rows of each (:func:`_direction_marks`, one pass per seed and size)."""
+    marks = _direction_marks(int(seed), int(total))
+    return tuple(_draw_rows(start, rows) for start in marks)
+
+
+DIRECTION_MARK = rowblocks.ROW_BLOCK
+"""Rows between the recorded generator states of :func:`shadow_directions` (a block of rows starts
+at most this many rows of draws after a state)."""
+
+
+@functools.lru_cache(maxsize=4)
+def _direction_marks(seed: int, total: int) -> tuple[list, list]:
+    """The generator's state before rows 0, M, 2M, ... (M = DIRECTION_MARK) of the dq draws and of the dv
+    draws of :func:`shadow_directions` (one pass through the 12 ``total`` normals, drawn into one
+    buffer of M rows)."""
+    rng = np.random.default_rng(seed)
+    buffer = np.empty((DIRECTION_MARK, 3, 2))
+    marks = ([], [])
+    for states in marks:
+        for a in range(0, total, DIRECTION_MARK):
+            states.append(rng.bit_generator.state)
+            rng.standard_normal(out=buffer[:min(DIRECTION_MARK, total - a)])
+    return marks
+
+
+def _draw_rows(states: list, rows: slice) -> np.ndarray:
+    """The draws of rows ``rows`` (3 x 2 normals each) of the stream whose states at every
+    DIRECTION_MARK rows are ``states``."""
+    if rows.stop <= rows.start:
+        return np.empty((0, 3, 2))
+    k = rows.start // DIRECTION_MARK
+    rng = np.random.Generator(np.random.PCG64())  # default_rng's bit generator, at the recorded state
+    rng.bit_generator.state = states[k]
+    skip = rows.start - k * DIRECTION_MARK
+    if skip:
+        rng.standard_normal(out=np.empty((skip, 3, 2)))
+    return rng.standard_normal((rows.stop - rows.start, 3, 2))

@@ -55,9 +55,9 @@ def replay_study(study: dict, group: int, replica: int, source: str, force: str 
         chunk = next(c for c in plan.chunks if k in c.trajectories)
         j = int(np.flatnonzero(chunk.trajectories == k)[0])
         layout = LaneLayout(len(chunk.trajectories), default_lanes(st.integrate.arch))
-        qs, vs = initial.shadow(st.params(), layout.pad(chunk.q), layout.pad(chunk.v), cfg.lyapunov.d0,
-                                seed=chunk.seed + chunk.index)
-        ini["shadows"] = [_numbers(qs[j], vs[j])]
+        qs, vs = initial.shadow(st.params(), chunk.q[j:j + 1], chunk.v[j:j + 1], cfg.lyapunov.d0,  # its row's alone
+                                seed=chunk.seed + chunk.index, first=j, total=layout.padded)
+        ini["shadows"] = [_numbers(qs[0], vs[0])]
     d["initial"] = ini
     d.setdefault("integrate", {})["force"] = plan.integration.force  # auto as the run resolved it
     if cfg.rotation is not None:  # on by itself at L != 0 (engine.study.Study.observe_config): stated, the states carry L

@@ -210,3 +210,52 @@ def test_rest_frame_check_catches_each_residual(rng, paper):
     for qq, vv in ((moved, v), (q, pushed), (q, rotated)):
         with pytest.raises(AssertionError, match="not in the rest frame"):
             initial.check_rest_frame(paper, qq, vv, L=0.3)
+
+
+def test_the_shadows_directions_are_the_whole_draws_read_row_by_row(monkeypatch):
+    """engine.initial.shadow_directions gives rows of the two whole draws of default_rng(seed) (dq for
+    every state, then dv), for rows inside, across and at the ends of the recorded marks."""
+    monkeypatch.setattr(initial, "DIRECTION_MARK", 7)
+    initial._direction_marks.cache_clear()
+    try:
+        n, seed = 50, 11
+        draw = np.random.default_rng(seed)
+        dq, dv = draw.standard_normal((n, 3, 2)), draw.standard_normal((n, 3, 2))
+        for rows in (slice(0, n), slice(0, 1), slice(3, 4), slice(7, 14), slice(5, 23), slice(49, 50), slice(20, 20)):
+            got_q, got_v = initial.shadow_directions(seed, n, rows)
+            assert got_q.tobytes() == dq[rows].tobytes() and got_v.tobytes() == dv[rows].tobytes(), rows
+    finally:
+        initial._direction_marks.cache_clear()
+
+
+def test_a_shadow_is_the_one_drawn_for_the_whole_ensemble_and_depends_on_its_row_only():
+    """A trajectory's Lyapunov shadow is fixed by its state, the seed and its row: at L = 0 the bits of the
+    definition applied to the whole ensemble at once (one draw of all directions), and, in an ensemble
+    that mixes L = 0 and L != 0, computed alone (first = j: a replayed trajectory's) or in blocks it is
+    its shadow in the whole, at its reference's energy and L."""
+    from engine import microcanonical
+
+    prm = Parameters()
+    q0, v0 = microcanonical.sample(prm, 1.0, 40, seed=2)
+    draw = np.random.default_rng(4)
+    dq, dv = draw.standard_normal(q0.shape), draw.standard_normal(v0.shape)
+    norm = np.sqrt(np.sum(dq**2, axis=(1, 2)) + np.sum(dv**2, axis=(1, 2)))[:, None, None]
+    qs, vs = initial._finish(prm, q0 + 1e-6 * dq / norm, v0 + 1e-6 * dv / norm)
+    target = model.energy(prm, q0, v0) - model.potential_energy(prm, qs)
+    vs = vs * np.sqrt(np.clip(target, 0, None) / model.kinetic_energy(prm, vs))[:, None, None]
+    got = initial.shadow(prm, q0, v0, 1e-6, seed=4)
+    assert got[0].tobytes() == qs.tobytes() and got[1].tobytes() == vs.tobytes()
+
+    q1, v1 = microcanonical.sample(prm, 1.0, 6, seed=3, angular_momentum=0.5)
+    q, v = np.concatenate([q0[:6], q1])[[0, 6, 1, 7, 8, 2, 3, 9, 10, 4, 5, 11]], np.concatenate([v0[:6], v1])[
+        [0, 6, 1, 7, 8, 2, 3, 9, 10, 4, 5, 11]]
+    whole = initial.shadow(prm, q, v, 1e-6, seed=4)
+    for j in range(12):
+        alone = initial.shadow(prm, q[j:j + 1], v[j:j + 1], 1e-6, seed=4, first=j, total=12)
+        assert alone[0].tobytes() == whole[0][j:j + 1].tobytes() and alone[1].tobytes() == whole[1][j:j + 1].tobytes()
+    halves = [initial.shadow(prm, q[s], v[s], 1e-6, seed=4, first=s.start, total=12) for s in (slice(0, 5), slice(5, 12))]
+    assert np.concatenate([h[0] for h in halves]).tobytes() == whole[0].tobytes()
+    np.testing.assert_allclose(model.angular_momentum(prm, *whole), model.angular_momentum(prm, q, v), atol=1e-13)
+    np.testing.assert_allclose(model.energy(prm, *whole), model.energy(prm, q, v), rtol=1e-12)
+    with pytest.raises(ValueError, match="not rows of an ensemble of 12"):
+        initial.shadow(prm, q[:3], v[:3], 1e-6, first=10, total=12)

@@ -52,8 +52,9 @@ class Drain:
 class Observer:
     """Base: column bookkeeping.  Subclasses define ``key``, ``n_columns``, ``sample`` and
     ``initial_columns(start)``: {column (from the observer's offset): initial values per trajectory}
-    for the columns that do not start at 0 (``start`` has params, q, v, theta0 and seed of the padded
-    ensemble), so no full-size host copy of the accumulators is made."""
+    for the columns that do not start at 0 (``start`` has params, q, v, theta0 and seed of a block of
+    the padded ensemble's trajectories, and where the block lies: rows ``first`` .. of ``total``), so no
+    full-size host copy of the accumulators is made."""
 
     offset = 0
     lanes = 1
@@ -513,7 +514,8 @@ class Lyapunov(Observer):
         from ..initial import shadow
 
         given = getattr(start, "shadow", None)
-        qs, vs = given if given is not None else shadow(start.params, start.q, start.v, self.d0, seed=start.seed)
+        qs, vs = given if given is not None else shadow(start.params, start.q, start.v, self.d0, seed=start.seed,
+                                                        first=start.first, total=start.total)
         qs, vs = qs.reshape(-1, 6), vs.reshape(-1, 6)
         columns = {c: qs[:, c] if c < 6 else vs[:, c - 6] for c in range(12)}  # views: no state-sized copy
         columns.update({self.SNAPSHOT + j: np.full(qs.shape[0], np.nan) for j in range(len(self.snapshots))})
