@@ -4,7 +4,8 @@ An executor advances chunks slice by slice (``run_slices``), hands over a chunk'
 (``checkpoint``) and at the end (``final``), and says what it can do through attributes the run loop
 reads instead of its type: ``one_slice_at_a_time`` (answer Ctrl-C within a slice), ``resizes_slices``
 (towards engine.runner.SLICE_SECONDS), ``holds_states`` (a chunk's live state is never lost, so its
-initial state can go after its first slice), ``traffic`` (the bytes a cluster moved; None in process).
+initial state can go once its ensemble is built: ``run_slices(tasks, built)`` calls ``built(index)``
+then), ``traffic`` (the bytes a cluster moved; None in process).
 
 * :class:`LocalExecutor`: one slice after another in this process; each chunk's ensemble stays live
   between slices, so a checkpoint is a copy taken only when one is due.
@@ -40,10 +41,11 @@ _live: dict = {}
 
 
 def advance_chunk(spec: ChunkSpec, ckpt: Checkpoint | None, samples: int, n_steps: int, threads: int | None = None,
-                  run_key: str = "", checkpoint: bool = True):
+                  run_key: str = "", checkpoint: bool = True, built=None):
     """Advance one chunk, now at ``samples`` sample points, by n_steps: its live ensemble in this process
-    if there is one at that point, else one rebuilt from ``ckpt`` (None: from the initial states).  Returns (samples reached, the new Checkpoint
-    or None if ``checkpoint`` is False)."""
+    if there is one at that point, else one rebuilt from ``ckpt`` (None: from the initial states), after
+    which ``built()`` (if given) is called, before the ensemble advances.  Returns (samples reached, the
+    new Checkpoint or None if ``checkpoint`` is False)."""
     from .ensemble import Ensemble
     from .model import Parameters
 
@@ -67,7 +69,9 @@ def advance_chunk(spec: ChunkSpec, ckpt: Checkpoint | None, samples: int, n_step
                            observe=spec.observe, seed=spec.seed + spec.index, threads=threads, shadow=spec.shadow)
         if ckpt is not None:
             ens.restore(ckpt)
-        heap.release_free_memory()  # what building it needed (the Lyapunov shadows' draws), before it runs
+        if built is not None:
+            built()
+        heap.release_free_memory()  # what building it needed, and the states let go, before it runs
     ens.advance(n_steps)
     _live[key] = ens
     return ens.samples, (ens.checkpoint() if checkpoint else None)
@@ -84,16 +88,19 @@ class LocalExecutor:
     one_slice_at_a_time = True
     """One slice per call of run_slices, so that Ctrl-C is answered within a slice."""
     holds_states = True
-    """A chunk's live ensemble holds its state from its first slice on and is never lost: the plan's
-    initial states of that chunk are not needed again (engine.plan.Plan.release_initial_states)."""
+    """A chunk's live ensemble holds its state once built and is never lost: the plan's initial states of
+    that chunk are not needed again (engine.plan.Plan.release_initial_states), from before its first slice."""
     resizes_slices = True
     """Slices are resized towards engine.runner.SLICE_SECONDS of wall time."""
     traffic = None
     """Bytes sent to and received from workers (a cluster's): none here."""
 
-    def run_slices(self, tasks):
+    def run_slices(self, tasks, built=None):
+        """Yields (chunk, samples reached, None) per slice; ``built(index)`` is called once chunk index's
+        ensemble is built, before its first slice runs."""
         for spec, ckpt, samples, n, key in tasks:
-            yield spec.index, *advance_chunk(spec, ckpt, samples, n, self.threads, key, checkpoint=False)
+            told = None if built is None else (lambda index=spec.index: built(index))
+            yield spec.index, *advance_chunk(spec, ckpt, samples, n, self.threads, key, checkpoint=False, built=told)
 
     def checkpoint(self, spec: ChunkSpec, run_key: str) -> Checkpoint:
         """The checkpoint of a chunk's live ensemble in this process."""
@@ -211,9 +218,10 @@ class DaskExecutor:
             self.traffic["sent"] += len(pickle.dumps(spec))
         return self.specs[spec.index]
 
-    def run_slices(self, tasks):
+    def run_slices(self, tasks, built=None):
         """Yields (chunk, samples reached, None) per finished slice, or (chunk, None, None) for a chunk
-        whose home worker was lost (the caller restarts it from its last checkpoint)."""
+        whose home worker was lost (the caller restarts it from its last checkpoint).  ``built`` is never
+        called: the states stay with the plan (``holds_states`` is false: a lost chunk restarts from them)."""
         from dask.distributed import wait
 
         futures = {}

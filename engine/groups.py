@@ -53,14 +53,32 @@ class Groups:
         self.n_ok = np.bincount(self.inverse[good], minlength=g)
         self.starts = np.concatenate([[0], np.cumsum(self.n_ok)]).astype(np.int64)  # G + 1 offsets into order
         self.has_members = self.n_ok > 0
+        self.all_have_members = bool(self.has_members.all())
+        """Whether every group of the run has good trajectories (a part's says the whole's: a column's dtype
+        is decided by it, the same in every part)."""
         self._in_order = bool(self.order.size == self.inverse.size and np.all(self.order == np.arange(self.order.size)))
         self._one_each = bool(self.inverse.size == g and np.all(self.inverse[1:] > self.inverse[:-1]))  # inverse = 0 .. g - 1
 
     def __len__(self) -> int:
         return self.ids.size
 
-    def slices(self, block: int = GROUP_BLOCK):
-        """Consecutive slices of at most ``block`` group positions, covering all groups."""
+    def part(self, a: int, b: int) -> "Groups":
+        """The groups at positions a .. b as a Groups of their own, at positions 0 .. b - a (their
+        trajectories keep their indices into the run's arrays): what a summary computed part by part
+        reads (engine.tables).  With a and b on :data:`GROUP_BLOCK` boundaries its slices are the whole's,
+        so per-slice work (the bootstrap's draws among it) gives the same numbers.  The per-trajectory
+        lookups (``inverse``, :meth:`mean_all`) are the whole's only: a part has none."""
+        p = object.__new__(Groups)
+        p.ids, p.size, p.n_ok, p.has_members = self.ids[a:b], self.size[a:b], self.n_ok[a:b], self.has_members[a:b]
+        p.starts = self.starts[a:b + 1]  # offsets into the whole's order
+        p.order, p._in_order, p._one_each, p.inverse = self.order, self._in_order, False, None
+        p.all_have_members = self.all_have_members
+        return p
+
+    def slices(self, block: int | None = None):
+        """Consecutive slices of at most ``block`` (default :data:`GROUP_BLOCK`) group positions, covering
+        all groups."""
+        block = block or GROUP_BLOCK
         return [slice(a, min(a + block, len(self))) for a in range(0, len(self), block)]
 
     def each_slice(self, work) -> list:
@@ -95,6 +113,8 @@ class Groups:
     def mean_all(self, values: np.ndarray) -> np.ndarray:
         """Per-group mean over all trajectories (good or not) of a 1-D array; where each group is one
         trajectory, in order (a map's cells), the values themselves (a view: do not modify it)."""
+        if self.inverse is None:
+            raise ValueError("Groups.mean_all: a part of the groups has no per-trajectory lookup; take the whole's")
         if self._one_each:  # the bincount's 0.0 + x / 1: x itself, but for -0.0 (+0.0 there; no energy is)
             return np.asarray(values).astype(np.float64, copy=False)
         return np.bincount(self.inverse, weights=values, minlength=len(self)) / self.size
@@ -109,7 +129,8 @@ class Groups:
             yield where, self.order[self.starts[where][:, None] + np.arange(n)]
 
     def masked(self, values: np.ndarray) -> np.ndarray:
-        """``values`` (G,) with NaN for the groups without good trajectories (float where needed)."""
-        if self.has_members.all():
+        """``values`` (G,) with NaN for the groups without good trajectories (float where some group of the
+        run has none: the same dtype in every part)."""
+        if self.all_have_members:
             return values
         return np.where(self.has_members, values, np.nan)

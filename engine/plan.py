@@ -7,7 +7,6 @@ is fixed by the study, so every executor and worker count gives the same numbers
 """
 from __future__ import annotations
 
-import dataclasses
 import os
 from dataclasses import dataclass
 
@@ -62,11 +61,13 @@ class Plan:
     def release_initial_states(self, index: int) -> None:
         """Let chunk ``index``'s initial states go, its state now held by a live ensemble that is never
         lost (engine.executors.LocalExecutor) or by a finished checkpoint; once every chunk's have gone,
-        the run's own go too, and ``q`` and ``v`` are None.  A chunk's states are a view of the run's where
-        its trajectories are consecutive, so the memory is freed only then: a run of one chunk (the
-        10^6-cell map: 96 MB through the integration, the fits and the store) after its first slice, a run
-        of several chunks, which the local executor runs one after another, at the last one's."""
-        self.chunks[index] = dataclasses.replace(self.chunks[index], q=None, v=None, shadow=None)
+        the run's own go too, and ``q`` and ``v`` are None.  The chunk's spec is changed in place, so
+        whoever holds it (a slice's task) holds the states no longer.  A chunk's states are a view of the
+        run's where its trajectories are consecutive, so the memory is freed only then: a run of one chunk
+        (the 10^6-cell map: 96 MB through the integration, the fits and the store) once its ensemble is
+        built, a run of several chunks, which the local executor runs one after another, at the last one's."""
+        chunk = self.chunks[index]
+        chunk.q = chunk.v = chunk.shadow = None
         if all(c.q is None for c in self.chunks):
             self.q = self.v = None
 

@@ -130,11 +130,12 @@ class EnsembleResult:
     """What a run returns, as NumPy arrays over the N trajectories.
 
     ``status`` is a :class:`Status` bit set per trajectory; ``ok`` is ``status == 0``: only those
-    trajectories enter statistics.
+    trajectories enter statistics.  ``q`` and ``v`` (the final state) are None in the result a run's
+    statistics are computed from once its final state is let go (:meth:`RunArrays.release_final_state`).
     """
 
-    q: np.ndarray
-    v: np.ndarray
+    q: np.ndarray | None
+    v: np.ndarray | None
     theta: np.ndarray
     energy0: np.ndarray
     energy_error_max: np.ndarray
@@ -155,12 +156,12 @@ class EnsembleResult:
                 "linear_momentum_max": self.linear_momentum_max}
 
     @classmethod
-    def from_arrays(cls, state: np.ndarray, theta: np.ndarray, diag: np.ndarray, status: np.ndarray,
+    def from_arrays(cls, state: np.ndarray | None, theta: np.ndarray, diag: np.ndarray, status: np.ndarray,
                     samples: int, sample_stride: int, dt: float) -> "EnsembleResult":
-        """From per-trajectory state (N, 12), theta (N,), diagnostics (N, 4) and status (N,)."""
-        state = state.astype(np.float64, copy=False)
+        """From per-trajectory state (N, 12; None: q and v None), theta (N,), diagnostics (N, 4) and status (N,)."""
+        q, v = _final_state(state, 6)
         steps = samples * sample_stride
-        return cls(q=state[:, :6].reshape(-1, 3, 2), v=state[:, 6:].reshape(-1, 3, 2), theta=theta,
+        return cls(q=q, v=v, theta=theta,
                    energy0=diag[:, 0], energy_error_max=diag[:, 1], angular_momentum_max=diag[:, 2],
                    linear_momentum_max=diag[:, 3], status=status, time=steps * dt, steps=steps, samples=samples)
 
@@ -168,10 +169,11 @@ class EnsembleResult:
 @dataclass
 class SphereResult:
     """Final positions x and velocities v (N, 3, 3), theta (the orientation), the diagnostics and the
-    status of N trajectories on the sphere of ``radius``; ``ok`` as for the plane."""
+    status of N trajectories on the sphere of ``radius``; ``ok`` as for the plane (x and v None as q and v
+    there)."""
 
-    x: np.ndarray
-    v: np.ndarray
+    x: np.ndarray | None
+    v: np.ndarray | None
     theta: np.ndarray
     energy0: np.ndarray
     energy_error_max: np.ndarray
@@ -196,12 +198,21 @@ class SphereResult:
     @classmethod
     def from_arrays(cls, state: np.ndarray, theta: np.ndarray, diag: np.ndarray, status: np.ndarray, samples: int,
                     sample_stride: int, dt: float, radius: float) -> "SphereResult":
-        """From per-trajectory state (N, 18), theta (N,), diagnostics (N, 7: SPHERE_DIAG_COLUMNS) and status."""
-        state = state.astype(np.float64, copy=False)
+        """From per-trajectory state (N, 18; None: x and v None), theta (N,), diagnostics (N, 7:
+        SPHERE_DIAG_COLUMNS) and status."""
+        x, v = _final_state(state, 9)
         steps = samples * sample_stride
-        return cls(x=state[:, :9].reshape(-1, 3, 3), v=state[:, 9:].reshape(-1, 3, 3), theta=theta, energy0=diag[:, 0],
+        return cls(x=x, v=v, theta=theta, energy0=diag[:, 0],
                    energy_error_max=diag[:, 1], angular_momentum_max=diag[:, 2], constraint_error_max=diag[:, 3],
                    status=status, radius=radius, time=steps * dt, steps=steps, samples=samples)
+
+
+def _final_state(state: np.ndarray | None, half: int) -> tuple:
+    """Positions and velocities (N, 3, half / 3) in f64 from a state (N, 2 * half), or (None, None)."""
+    if state is None:
+        return None, None
+    state = state.astype(np.float64, copy=False)
+    return state[:, :half].reshape(-1, 3, half // 3), state[:, half:].reshape(-1, 3, half // 3)
 
 
 CROSSING_COLUMNS = ("trajectory", "time", "w1", "w2", "w3", "p1", "p2", "p3")
@@ -374,6 +385,13 @@ class RunArrays:
         for name in Checkpoint.DEVICE:
             setattr(arrays, name, in_trajectory_order(device[name], n))
         return arrays
+
+    def release_final_state(self) -> None:
+        """Let the final positions and velocities go (``state`` None; :meth:`result`'s q and v then None):
+        no table holds them, so a run drops them before its statistics (the 1e6-cell map: the state's
+        96 MB of device memory, adopted, freed at the fits' peak).  The caller collects the garbage where
+        the state was a released ensemble's memory (its Taichi array sits in a reference cycle)."""
+        self.state = None
 
     def result(self, samples: int, sample_stride: int, dt: float) -> "EnsembleResult | SphereResult":
         if self.radius is not None:

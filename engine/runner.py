@@ -19,7 +19,8 @@ only this process writes the store.
 
 The manifest records the wall time of each phase (``phases``: plan, integrate, checkpoint, fit, store;
 fit and store overlap while the row tables are written, each counted for the time it was busy; the
-summary and trajectories tables are written beside the row tables, in a thread of their own)
+summary and trajectories tables are written beside the row tables, in a thread of their own, where a
+large run's summary is fitted part by part as it is written: engine.tables.GroupStatistics)
 and the checkpoint bytes written; ``wall_s`` is the whole run (summed over resumed sessions).
 """
 from __future__ import annotations
@@ -213,10 +214,11 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
         ckpts[spec.index] = _load_checkpoint(path, spec, manifest.fingerprint, target)
     samples = {i: 0 if c is None else c.samples for i, c in ckpts.items()}
     saved = dict(samples)  # sample reached by each chunk's checkpoint on disk
-    if executor.holds_states:  # a chunk a resume finds finished runs no slice: its initial states go now
+    release = prep.release_initial_states if executor.holds_states else None  # once a chunk's ensemble is built
+    if release is not None:  # a chunk a resume finds finished runs no slice: its initial states go now
         for spec in prep.chunks:
             if samples[spec.index] >= target:
-                prep.release_initial_states(spec.index)
+                release(spec.index)
     first = it.slice_steps or _auto_slice(n_steps, max(len(s.trajectories) for s in prep.chunks), it.sample_stride)
     slice_of = {s.index: first for s in prep.chunks}  # steps of each chunk's next slice
     adapt = it.slice_steps is None and executor.resizes_slices
@@ -287,7 +289,7 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
             if executor.one_slice_at_a_time:
                 tasks = tasks[:1]
             t = time.time()
-            for index, reached, ckpt in executor.run_slices(tasks):
+            for index, reached, ckpt in executor.run_slices(tasks, built=release):
                 took = time.time() - t
                 t = clock.add("integrate", t)
                 if reached is None:
@@ -300,8 +302,6 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
                 steps = (reached - samples[index]) * it.sample_stride
                 samples[index] = reached
                 ckpts[index] = ckpt  # None on the local executor: the live ensemble holds the state
-                if executor.holds_states and spec.q is not None:
-                    prep.release_initial_states(index)
                 slices += 1
                 record_progress()
                 if bar is not None:
@@ -486,20 +486,23 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
     params = study.params()
     run_observers = cfg.standard().build(it.sample_dt, params)  # the accumulator layout of the statistics
     arrays, drained, dropped = _gather(prep, executor, ckpts, path, run_observers)
+    arrays.release_final_state()  # no table keeps the final state: its memory goes before the fits
+    gc.collect()
     res = arrays.result(it.n_steps // it.sample_stride, it.sample_stride, it.dt)
     stats = GroupStatistics(res, arrays.acc, run_observers, prep.group, prep.replica, prep.energy,
                             params=prep.groups,
                             fit=FitConfig(n_boot=study.run.n_boot, seed=study.initial.seed))
     heap.release_free_memory()  # the fits' temporaries, before the tables are encoded
     t = clock.add("fit", t)
-    manifest.n_excluded, manifest.warnings = excluded_warning(res.status)
-    manifest.warnings = manifest.warnings + stats.warnings
-    for line in manifest.warnings:
-        print(f"threebody: warning: {manifest.ref}: {line}", file=sys.stderr)
+    summary_fit = _Clock(None)  # the summary's parts fitted beside the rows: fitting, not storing
+
+    def write_beside():  # the summary (part by part, as fitted) and the trajectories table
+        store.write_table(path, "summary", _timed(stats.summary_parts(), summary_fit))
+        store.write_table(path, "trajectories", stats.trajectories)
+
     waited = 0.0
     with ThreadPoolExecutor(1, thread_name_prefix="store-whole") as beside:  # Parquet encoding releases the GIL
-        whole = beside.submit(lambda: [store.write_table(path, name, getattr(stats, name))
-                                       for name in ("summary", "trajectories")])
+        whole = beside.submit(write_beside)
         for name in stats.tables_with_rows():  # rows are fitted slice by slice of groups while the last is written
             rows = Ahead(_timed(stats.rows(name), clock))
             with contextlib.closing(iter(rows)) as parts:  # a failed write stops the producer at once
@@ -508,6 +511,10 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
             if whole.done() and whole.exception() is not None:  # a failed whole table stops the run here
                 raise whole.exception()
         whole.result()
+    manifest.n_excluded, manifest.warnings = excluded_warning(res.status)
+    manifest.warnings = manifest.warnings + stats.warnings  # complete now that the summary is fitted
+    for line in manifest.warnings:
+        print(f"threebody: warning: {manifest.ref}: {line}", file=sys.stderr)
     for c in (c for c in cfg if c.drains):
         table = c.drained_table(drained.get(c.name, []), prep, params, it.sample_dt)
         if table is not None:
@@ -515,7 +522,8 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
     for name, n in dropped.items():
         setattr(manifest, f"{name}_dropped", n)
     clock.add("store", t)
-    clock.spent["store"] -= waited  # the writer's own time: the two phases overlap, each is counted busy
+    clock.spent["store"] -= waited + summary_fit.spent["fit"]  # the writers' own time: the phases overlap, each
+    clock.spent["fit"] += summary_fit.spent["fit"]  # is counted for the time it was busy
     manifest.status, manifest.progress, manifest.finished = "complete", 1.0, time.strftime("%Y-%m-%dT%H:%M:%S")
     manifest.phases, manifest.wall_s = clock.spent, wall()
     store.write_manifest(path, manifest)

@@ -13,8 +13,9 @@ import numpy as np
 import pandas as pd
 
 from .analysis import FitConfig
-from .groups import Groups
+from .groups import GROUP_BLOCK, Groups
 from .observables import Observers
+from .observables.base import summary_in_parts
 from .results import EnsembleResult
 
 
@@ -37,13 +38,11 @@ class Tables:
     """Statistics that could not be computed, and why (their columns are NaN)."""
 
 
-def _by_group(params: pd.DataFrame, ids: np.ndarray, skip: set) -> dict:
-    """The columns of ``params`` (index = group id) but those in ``skip``, at the groups ``ids``, as
-    Series indexed 0 .. g - 1 (the summary's rows): its own columns where its rows are those groups in
-    that order (a study's groups: no copy of 1e6 rows; pandas copies one on a write, and keeps its
-    dtype), else a reindexed copy (NaN where a group is missing)."""
-    rows = params.rename_axis(None) if _is_range(params.index, ids) else params.reindex(ids).reset_index(drop=True)
-    return {name: rows[name] for name in rows.columns if name not in skip}
+def _rows_by_group(params: pd.DataFrame, ids: np.ndarray) -> pd.DataFrame:
+    """``params`` (index = group id) at the groups ``ids``, as rows 0 .. g - 1 (the summary's): ``params``
+    itself where its rows are those groups in that order (a study's groups: no copy of 1e6 rows; pandas
+    copies a column on a write, and keeps its dtype), else a reindexed copy (NaN where a group is missing)."""
+    return params.rename_axis(None) if _is_range(params.index, ids) else params.reindex(ids).reset_index(drop=True)
 
 
 def _is_range(index: pd.Index, ids: np.ndarray) -> bool:
@@ -72,15 +71,28 @@ peak memory (T = 40) fell from 2.24 to 1.88 GB against parts of 65536 groups, in
 GB from 2.76 GB together with the collection of the released ensemble (benchmarks/RESULTS.md)."""
 
 
+SUMMARY_PART = 8 * GROUP_BLOCK
+"""Groups per part of a summary computed part by part (:meth:`GroupStatistics.summary_parts`): whole
+GROUP_BLOCK slices, so that each part's fits are the whole's to the bit, and as many rows as a Parquet
+row group of the store (engine.store.ROW_GROUP_ROWS), so that the file has the row groups it would have
+written whole.  The 10^6-cell map holds one part of its summary columns at a time instead of 137 MiB of
+them (benchmarks/RESULTS.md, "A map's host memory")."""
+
+
 class GroupStatistics:
     """The per-group statistics of one ensemble (or a whole run): the summary and trajectories tables,
-    computed for all groups at once (engine.groups), and the rows of the per-group tables (msd, bouts)
-    produced slice by slice of groups, so that a run of a million groups streams them to the store.
+    and the rows of the per-group tables (msd, bouts) produced slice by slice of groups, so that a run of
+    a million groups streams them to the store.
 
     ``acc`` (N, columns) is in the layout of ``observers``; ``params`` (optional) has one row per group
     (index = group id) with the initial-condition parameters, appended to the summary's columns (a group
     missing from it gets NaN); a column the summary has already (``energy``: there, the mean energy of
     the group's trajectories) is not taken from it.
+
+    The summary of more than :data:`SUMMARY_PART` groups, where every observable allows it
+    (engine.observables.base.summary_in_parts), is computed part by part as it is read
+    (:meth:`summary_parts`; :attr:`warnings` are complete once it has been read); else it is computed
+    for all groups at once, here.
     """
 
     def __init__(self, res: EnsembleResult, acc: np.ndarray, observers: Observers, group: np.ndarray,
@@ -89,15 +101,45 @@ class GroupStatistics:
         self.readouts = observers.readouts(acc, res)
         self.trajectories = trajectories_table(res, group, replica, energy, self.readouts)
         self.groups = groups = Groups(group, res.status == 0)
-        summary = {"group": groups.ids.astype(np.int64, copy=False), "energy": groups.mean_all(np.asarray(energy, float)),
+        self._fit, self._energy = fit, groups.mean_all(np.asarray(energy, float))
+        self._params = _rows_by_group(params, groups.ids) if params is not None and groups.ids.size else None
+        n = len(groups)
+        in_parts = n > SUMMARY_PART and all(summary_in_parts(r) for r in self.readouts)
+        self._whole = None if in_parts else self._summary(groups, slice(0, n))
+
+    def _summary(self, groups: Groups, sel: slice) -> pd.DataFrame:
+        """The summary's rows of the groups ``groups`` (the whole, or its part at positions ``sel``)."""
+        summary = {"group": groups.ids.astype(np.int64, copy=False), "energy": self._energy[sel],
                    "n_trajectories": groups.size.astype(np.int64, copy=False),
                    "n_excluded": (groups.size - groups.n_ok).astype(np.int64)}
         for r in self.readouts:
-            summary.update(r.group_summary(groups, fit, summary))
-        if params is not None and groups.ids.size:
-            summary.update(_by_group(params, groups.ids, skip=set(summary)))
-        self.summary = pd.DataFrame(summary, copy=False)  # the arrays as they are, not copied into 2-D blocks
-        self.warnings = [line for r in self.readouts for line in r.warnings()]
+            summary.update(r.group_summary(groups, self._fit, summary))
+        if self._params is not None:
+            whole = sel == slice(0, len(self.groups))  # the columns themselves, else their part's values (views)
+            summary.update({name: column if whole else column.to_numpy()[sel]
+                            for name, column in self._params.items() if name not in summary})
+        return pd.DataFrame(summary, copy=False)  # the arrays as they are, not copied into 2-D blocks
+
+    def summary_parts(self):
+        """The summary, one DataFrame per part of :data:`SUMMARY_PART` groups where it goes in parts, else
+        the whole one."""
+        if self._whole is not None:
+            yield self._whole
+            return
+        for sel in self.groups.slices(SUMMARY_PART):
+            yield self._summary(self.groups.part(sel.start, sel.stop), sel)
+
+    @property
+    def summary(self) -> pd.DataFrame:
+        """The whole summary (its parts joined where it goes in parts)."""
+        if self._whole is not None:
+            return self._whole
+        return pd.concat(list(self.summary_parts()), ignore_index=True)
+
+    @property
+    def warnings(self) -> list[str]:
+        """Statistics that could not be computed, and why, one line each (a line said by several parts once)."""
+        return list(dict.fromkeys(line for r in self.readouts for line in r.warnings()))
 
     def tables_with_rows(self) -> list[str]:
         return sorted({t for r in self.readouts for t in r.tables()})

@@ -334,3 +334,55 @@ def test_the_msd_rows_hold_each_column_in_its_own_memory():
     assert np.array_equal(s2, msd) and not np.shares_memory(s2, msd)
     rows.loc[0, "msd"] = -1.0
     assert rows.loc[0, "S_2"] == s2[0] != -1.0
+
+
+def test_a_summary_in_parts_is_the_whole_summary_to_the_bit(accumulators, monkeypatch, tmp_path):
+    """A large run's summary is fitted part by part of SUMMARY_PART groups (engine.tables): at small blocks
+    (slices of 16 groups, parts of 48, the last one short), every column of every part is the whole
+    summary's to the bit, the bootstrap intervals and the groups without good trajectories included, with
+    the parameters joined as views or reindexed, and the parts written to Parquet read back as the whole."""
+    import pandas as pd
+
+    from engine import groups as groups_mod, store as store_mod, tables as tables_mod
+    from engine.tables import GroupStatistics
+
+    assert tables_mod.SUMMARY_PART % groups_mod.GROUP_BLOCK == 0 and tables_mod.SUMMARY_PART == store_mod.ROW_GROUP_ROWS
+    observers, acc, res, group = accumulators
+    replica, energy = np.tile(np.arange(REPLICAS), N_GROUPS), np.linspace(0.1, 0.2, group.size)
+    fit = analysis.FitConfig(n_boot=20, seed=9)
+    params = pd.DataFrame({"phase_difference": np.linspace(0, 3, N_GROUPS), "branch_changed": np.arange(N_GROUPS) % 3 == 0})
+    monkeypatch.setattr(groups_mod, "GROUP_BLOCK", 16)
+    for given in (params, params.iloc[5:]):  # the columns themselves; reindexed (NaN for groups 0 .. 4)
+        whole = GroupStatistics(res, acc, observers, group, replica, energy, given, fit)
+        monkeypatch.setattr(tables_mod, "SUMMARY_PART", 48)
+        stats = GroupStatistics(res, acc, observers, group, replica, energy, given, fit)
+        parts = list(stats.summary_parts())
+        monkeypatch.setattr(tables_mod, "SUMMARY_PART", 1 << 16)
+        assert [len(p) for p in parts] == [48, 48, 48, 48, 8]
+        assert len(list(whole.summary_parts())) == 1
+        pd.testing.assert_frame_equal(pd.concat(parts, ignore_index=True), whole.summary, check_exact=True)
+        assert stats.warnings == whole.warnings
+    store_mod.atomic_write_parquet(tmp_path / "summary.parquet", iter(parts))
+    pd.testing.assert_frame_equal(store_mod.read_parquet(tmp_path / "summary.parquet"), whole.summary, check_exact=True)
+
+
+def test_a_summary_of_an_observable_that_needs_all_groups_is_computed_whole(monkeypatch):
+    """An observable whose summary reads all groups at once (the swim's saturation warning names the
+    run's worst group; the rotation rates' spread looks trajectories up by group) keeps the summary whole
+    however many groups there are; one that keeps no summary of its own goes in parts."""
+    from engine.observables.base import Readout, summary_in_parts
+    from engine.observables.bouts import BoutsReadout
+    from engine.observables.ergodicity import ErgodicityReadout
+    from engine.observables.lyapunov import LyapunovReadout, RunningLyapunovReadout
+    from engine.observables.moments import MomentsReadout
+    from engine.observables.rotation import RotationReadout
+    from engine.observables.swim import SwimReadout
+
+    for kind in (MomentsReadout, BoutsReadout, LyapunovReadout, RunningLyapunovReadout):
+        assert summary_in_parts(kind.__new__(kind)), kind
+    for kind in (SwimReadout, RotationReadout, ErgodicityReadout):
+        assert not summary_in_parts(kind.__new__(kind)), kind
+
+    class RowsOnly(Readout):
+        table = "msd"
+    assert summary_in_parts(RowsOnly())

@@ -506,17 +506,27 @@ def test_rows_fitted_ahead_of_the_writer_keep_their_order_and_their_errors():
 
 
 def test_a_local_run_lets_the_initial_states_go_and_keeps_its_numbers(tmp_path, monkeypatch):
-    """On the local executor a chunk's initial states are let go once its live ensemble holds its state
-    (engine.plan.Plan.release_initial_states: the 1e6-cell map's 96 MB): after a run of three chunks the
-    plan holds none, nor after a resume that finds a chunk finished (it runs no slice), and every table
-    of both is the one a run that keeps them writes, bit for bit."""
+    """On the local executor a chunk's initial states are let go once its live ensemble is built, before
+    its first slice (engine.plan.Plan.release_initial_states: the 1e6-cell map's 96 MB), and the final
+    state once the chunks are gathered, before the fits (no table holds it): after a run of three chunks
+    the plan holds none, nor after a resume that finds a chunk finished (it runs no slice), and every
+    table of both is the one a run that keeps them writes, bit for bit."""
+    from engine.ensemble import Ensemble
     from engine.executors import LocalExecutor
 
-    plans = []
-    made = runner.plan
+    plans, held, final_states = [], [], []
+    made, advance, statistics = runner.plan, Ensemble.advance, runner.GroupStatistics
     monkeypatch.setattr(runner, "plan", lambda *a, **kw: plans.append(made(*a, **kw)) or plans[-1])
+
+    def first_slices(ens, n_steps):  # how many chunks still hold their states when one starts
+        if ens.samples == 0:
+            held.append(sum(c.q is not None for c in plans[-1].chunks))
+        return advance(ens, n_steps)
+    monkeypatch.setattr(Ensemble, "advance", first_slices)
+    monkeypatch.setattr(runner, "GroupStatistics", lambda res, *a, **kw: final_states.append(res.q) or statistics(res, *a, **kw))
     st = study_mod.load(TINY)  # three chunks of 20 slices, run one after another
     released = runner.run(st, Store(tmp_path / "released"), progress=False)
+    assert held == [2, 1, 0] and final_states == [None]
     p = plans[-1]
     assert len(p.chunks) == 3 and p.q is None and p.v is None and all(c.q is None and c.v is None for c in p.chunks)
     assert p.n_trajectories == st.n_groups() * st.initial.replicas

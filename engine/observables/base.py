@@ -105,6 +105,12 @@ class Readout:
     """Name of the stored table its group rows go to (None: summary only)."""
     extra_tables: ClassVar[tuple[str, ...]] = ()
     """Further tables it writes, each from :meth:`extra_rows`."""
+    summary_in_parts: ClassVar[bool] = False
+    """Whether its :meth:`group_summary` may be computed part by part of the groups (engine.tables: a
+    large run's summary is written as its parts are fitted): true where each group's columns depend on
+    the group and its GROUP_BLOCK slice only (engine.groups.Groups.part) and its rows do not depend on
+    its summary; a readout that keeps no summary of its own (:meth:`group_summary` not overridden) is
+    taken as such (:func:`summary_in_parts`)."""
 
     def tables(self) -> tuple[str, ...]:
         return ((self.table,) if self.table is not None else ()) + self.extra_tables
@@ -130,6 +136,11 @@ class Readout:
         """Lines saying which statistics could not be computed and why (their columns are NaN); the
         runner records them in the manifest beside the run's other warnings."""
         return []
+
+
+def summary_in_parts(readout: Readout) -> bool:
+    """Whether ``readout``'s summary columns may be computed part by part (:attr:`Readout.summary_in_parts`)."""
+    return readout.summary_in_parts or type(readout).group_summary is Readout.group_summary
 
 
 MAX_SAMPLES = 2**31 - 1

@@ -117,6 +117,7 @@ class BoutsReadout(Readout):
     above)."""
 
     table = "bouts"
+    summary_in_parts = True  # per slice of groups: the fits and the goodness-of-fit draws
 
     def __init__(self, edges, hist, first, running, t_min, scan_from, gof_samples):
         self.edges, self.hist, self.first, self.running = edges, hist, first, running

@@ -64,6 +64,8 @@ class LyapunovConfig(Observable):
 
 
 class LyapunovReadout(Readout):
+    summary_in_parts = True  # a mean per group
+
     def __init__(self, lam: np.ndarray):
         self.lam = lam
 

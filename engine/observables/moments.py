@@ -99,6 +99,7 @@ class MomentsReadout(Readout):
     Work goes slice by slice of groups (engine.groups), so memory stays bounded."""
 
     table = "msd"
+    summary_in_parts = True  # per slice of groups: the fits and the bootstrap's draws (its warning is one line)
 
     def __init__(self, moments: Moments, estimator: str, window, bilinear: bool = True, rows: str = "moments"):
         self.m, self.estimator, self.window = moments, estimator, tuple(window)
@@ -197,7 +198,7 @@ class MomentsReadout(Readout):
                         out[zetas[j] + "_lo"][where], out[zetas[j] + "_hi"][where] = z_lo[:, k], z_hi[:, k]
 
         groups.each_slice(fit_slice)
-        if msd is not None and groups.has_members.all():
+        if msd is not None and groups.all_have_members:
             for c in FLAGS:
                 out[c] = out[c].astype(bool)
         return out

@@ -85,6 +85,7 @@ class SwimReadout(MomentsReadout):
     and the velocity statistics (module docstring)."""
 
     table = "swim"
+    summary_in_parts = False  # its saturation warning names the worst group of the whole run
 
     def __init__(self, moments: Moments, window, radius: float, bilinear: bool = False, rows: str = "moments"):
         super().__init__(moments, "segments", window, bilinear=bilinear, rows=rows)
