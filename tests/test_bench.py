@@ -99,3 +99,24 @@ def test_the_memory_timeline_finds_the_runs_peak():
     st = study_mod.parse(tomllib.loads(study_text(100)))
     per_trajectory = st.observe_config().build(st.integrate.sample_dt, st.params()).bytes_per_trajectory()
     assert r["device_MiB"] == pytest.approx(100 * per_trajectory / 2**20)
+
+
+def test_the_end_to_end_bench_brackets_the_run_with_the_kernel_alone(tmp_path):
+    """`threebody bench --end-to-end` on a 100-cell map: the run stored, its phases and peak (its own,
+    from wait4: a process that imported the engine and Taichi holds more than 50 MB), and the kernel alone
+    timed in fresh processes just before and just after it, the ratio taken against their mean (not a
+    timing test: only that every figure is there and consistent)."""
+    out_json = tmp_path / "e2e.json"
+    out = subprocess.run([sys.executable, "-m", "engine.cli", "bench", "--end-to-end", "--sizes", "100", "--msd-requests",
+                          "map", "--keep", str(tmp_path / "store"), "--json", str(out_json)], capture_output=True, text=True,
+                         timeout=600)
+    assert out.returncode == 0, out.stderr
+    row, = json.loads(out_json.read_text())["rows"]
+    assert row["N"] == 100 and row["msd"] == "map" and set(row["phases_s"]) >= {"plan", "integrate", "fit", "store"}
+    before, after = row["kernel_before_steps_per_s"], row["kernel_after_steps_per_s"]
+    assert before > 0 and after > 0 and row["kernel_steps_per_s"] == pytest.approx((before + after) / 2)
+    assert row["kernel_drift"] == pytest.approx((after - before) / row["kernel_steps_per_s"])
+    assert row["ratio"] == pytest.approx(row["end_to_end_steps_per_s"] / row["kernel_steps_per_s"])
+    assert 50e6 < row["peak_rss_bytes"] < 2e9 and row["device_bytes"] > 0
+    assert list((tmp_path / "store" / "e2e_100").glob("*/summary.parquet"))
+    assert "kernel drift" in out.stdout
