@@ -282,7 +282,9 @@ def branch_changed(ray: np.ndarray, energy: np.ndarray, branch: np.ndarray) -> n
     rescaled = np.flatnonzero(np.isfinite(energy))
     if rescaled.size == 0:
         return out
-    family = unique_rows(np.round(ray[rescaled], 12))[1]
+    rows = ray if rescaled.size == energy.size else ray[rescaled]
+    varying = [j for j in range(rows.shape[1]) if not np.all(rows[:, j] == rows[0, j])]  # a map's rays: one of six
+    family = unique_rows(np.round(rows[:, varying], 12))[1]  # a constant column, rounded or not, orders nothing
     order = np.lexsort((energy[rescaled], family.ravel()))
     fam, br = family.ravel()[order], branch[rescaled][order]
     changed = np.r_[False, (fam[1:] == fam[:-1]) & (br[1:] != br[:-1])]

@@ -130,6 +130,12 @@ def test_branch_changes_are_flagged_per_ray():
     branch = np.array([0, 1, 1, 1, 0])
     assert branch_changed(ray, energy, branch).tolist() == [False, True, False, False, False]
     assert not branch_changed(ray, np.full(5, np.nan), branch).any()
+    partly = np.array([0.5, 0.9, np.nan, 0.9, 0.7])  # ray 2's lower energy not rescaled: nothing to compare with
+    assert branch_changed(ray, partly, branch).tolist() == [False, True, False, False, False]
+    one_ray = np.ones((5, 2))  # every column constant: one family, sorted by energy
+    assert branch_changed(one_ray, energy, branch).tolist() == [False, True, True, False, True]
+    apart = ray + np.array([[0, 0], [0, 0], [1e-13, 0], [0, 0], [0, 0]])  # rays equal to 12 decimals are one ray
+    assert branch_changed(apart, energy, branch).tolist() == [False, True, False, False, False]
 
 
 def test_row_blocks_give_the_bits_of_one_call(rng, paper, monkeypatch):
