@@ -131,10 +131,10 @@ class GroupStatistics:
 
     @property
     def summary(self) -> pd.DataFrame:
-        """The whole summary (its parts joined where it goes in parts)."""
-        if self._whole is not None:
-            return self._whole
-        return pd.concat(list(self.summary_parts()), ignore_index=True)
+        """The whole summary (where it goes in parts, they are joined and kept: asked for whole, it is held)."""
+        if self._whole is None:
+            self._whole = pd.concat(list(self.summary_parts()), ignore_index=True)
+        return self._whole
 
     @property
     def warnings(self) -> list[str]:
