@@ -116,7 +116,12 @@ def _child(args: list[str], what: str) -> tuple[str, int]:
     RunError with the last line of its stderr if it fails."""
     with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
         child = subprocess.Popen([sys.executable, *args], stdout=out, stderr=err, text=True)
-        _, status, usage = os.wait4(child.pid, 0)
+        try:
+            _, status, usage = os.wait4(child.pid, 0)
+        except BaseException:  # Ctrl-C: the child goes too
+            child.kill()
+            child.wait()
+            raise
         child.returncode = os.waitstatus_to_exitcode(status)  # reaped here: Popen is told, not asked
         out.seek(0), err.seek(0)
         if child.returncode != 0:

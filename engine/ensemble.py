@@ -35,6 +35,11 @@ STATE_BLOCK = 4096
 """Lane rows of the initial state laid out at a time on the CPU arch (4096 x 16 lanes x 12 columns of f64:
 6 MB, where the whole state's lane-ordered copy was 96 MB of a 10^6-cell map's peak)."""
 
+INITIAL_BLOCK = 1 << 16
+"""Trajectories per block of the accumulators' initial columns (engine.ensemble.DeviceEnsemble._allocate):
+whole multiples of the Lyapunov shadows' marks (engine.initial.DIRECTION_MARK) for power-of-two lanes, so
+no block starts its random directions between marks, and four row blocks of shadow work for the cores."""
+
 CPU_BLOCK = 512
 """Outer iterations Taichi 1.7.4's CPU runtime hands a thread at a time (measured; see spread_factor)."""
 
@@ -165,8 +170,9 @@ class DeviceEnsemble:
 
         The order bounds the host memory of a large ensemble: no whole copy of the state is made on the
         CPU, and the initial columns (the Lyapunov shadows, drawn with their temporaries) are computed
-        and written a block of :data:`STATE_BLOCK` lane rows at a time (:func:`_start_rows`: the same bits
-        as all rows at once), so none of them is held whole beside the accumulators on the CPU."""
+        and written :data:`INITIAL_BLOCK` trajectories at a time (:func:`_start_rows`: the same bits as all
+        rows at once), so none of them is held whole beside the accumulators on the CPU (elsewhere each
+        is gathered whole, then set by a column kernel)."""
         import taichi as ti
 
         from .kernels.layout import build_set_column
@@ -190,16 +196,19 @@ class DeviceEnsemble:
         self._acc = ti.ndarray(ti.f64, shape=(n_iter, max(1, self.observers.n_columns), lanes))
         fill(self._acc, 0.0)
         acc, whole = host_view(self._acc), {}
-        for a in range(0, n_iter, STATE_BLOCK):  # the columns that do not start at 0, a block of trajectories at a time
-            b = min(n_iter, a + STATE_BLOCK)
+        step = max(1, INITIAL_BLOCK // lanes)
+        for a in range(0, n_iter, step):  # the columns that do not start at 0, a block of trajectories at a time
+            b = min(n_iter, a + step)
             part = _start_rows(start, slice(a * lanes, b * lanes), n_iter * lanes)
             for k in kernels:
                 for c, values in k.initial_columns(part).items():
                     values = np.asarray(values, float).reshape(b - a, lanes)
                     if acc is not None:
                         acc[a:b, k.offset + c, :] = values
-                    else:
-                        whole.setdefault(k.offset + c, np.empty((n_iter, lanes)))[a:b] = values
+                        continue
+                    if k.offset + c not in whole:
+                        whole[k.offset + c] = np.empty((n_iter, lanes))
+                    whole[k.offset + c][a:b] = values
         column = ti.ndarray(ti.f64, shape=(n_iter, lanes)) if whole else None
         for c, values in whole.items():  # elsewhere a column at a time, through a column kernel
             column.from_numpy(values)

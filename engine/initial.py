@@ -516,8 +516,10 @@ def shadow_directions(seed: int, total: int, rows: slice) -> tuple[np.ndarray, n
     whole: the draws are one stream in order (the generator keeps no spare normal), so rows a .. b
     are the draws that follow the generator's state at a, found from the states recorded every
     :data:`DIRECTION_MARK` rows of each (:func:`_direction_marks`, one pass per seed and size)."""
-    marks = _direction_marks(int(seed), int(total))
-    return tuple(_draw_rows(start, rows) for start in marks)
+    if not 0 <= rows.start <= rows.stop <= total:
+        raise ValueError(f"shadow_directions: rows {rows.start} .. {rows.stop} are not rows of an ensemble of {total}")
+    marks = _direction_marks(int(seed), int(total), DIRECTION_MARK)
+    return tuple(_draw_rows(states, rows, DIRECTION_MARK) for states in marks)
 
 
 DIRECTION_MARK = rowblocks.ROW_BLOCK
@@ -526,29 +528,29 @@ at most this many rows of draws after a state)."""
 
 
 @functools.lru_cache(maxsize=4)
-def _direction_marks(seed: int, total: int) -> tuple[list, list]:
-    """The generator's state before rows 0, M, 2M, ... (M = DIRECTION_MARK) of the dq draws and of the dv
-    draws of :func:`shadow_directions` (one pass through the 12 ``total`` normals, drawn into one
-    buffer of M rows)."""
+def _direction_marks(seed: int, total: int, mark: int) -> tuple[list, list]:
+    """The generator's state before rows 0, M, 2M, ... (M = ``mark``) of the dq draws and of the dv draws
+    of :func:`shadow_directions` (one pass through the 12 ``total`` normals, drawn into one buffer of M
+    rows)."""
     rng = np.random.default_rng(seed)
-    buffer = np.empty((DIRECTION_MARK, 3, 2))
+    buffer = np.empty((mark, 3, 2))
     marks = ([], [])
     for states in marks:
-        for a in range(0, total, DIRECTION_MARK):
+        for a in range(0, total, mark):
             states.append(rng.bit_generator.state)
-            rng.standard_normal(out=buffer[:min(DIRECTION_MARK, total - a)])
+            rng.standard_normal(out=buffer[:min(mark, total - a)])
     return marks
 
 
-def _draw_rows(states: list, rows: slice) -> np.ndarray:
-    """The draws of rows ``rows`` (3 x 2 normals each) of the stream whose states at every
-    DIRECTION_MARK rows are ``states``."""
+def _draw_rows(states: list, rows: slice, mark: int) -> np.ndarray:
+    """The draws of rows ``rows`` (3 x 2 normals each) of the stream whose states at every ``mark`` rows
+    are ``states``."""
     if rows.stop <= rows.start:
         return np.empty((0, 3, 2))
-    k = rows.start // DIRECTION_MARK
+    k = rows.start // mark
     rng = np.random.Generator(np.random.PCG64())  # default_rng's bit generator, at the recorded state
     rng.bit_generator.state = states[k]
-    skip = rows.start - k * DIRECTION_MARK
+    skip = rows.start - k * mark
     if skip:
         rng.standard_normal(out=np.empty((skip, 3, 2)))
     return rng.standard_normal((rows.stop - rows.start, 3, 2))

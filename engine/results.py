@@ -196,7 +196,7 @@ class SphereResult:
                 "constraint_error_max": self.constraint_error_max}
 
     @classmethod
-    def from_arrays(cls, state: np.ndarray, theta: np.ndarray, diag: np.ndarray, status: np.ndarray, samples: int,
+    def from_arrays(cls, state: np.ndarray | None, theta: np.ndarray, diag: np.ndarray, status: np.ndarray, samples: int,
                     sample_stride: int, dt: float, radius: float) -> "SphereResult":
         """From per-trajectory state (N, 18; None: x and v None), theta (N,), diagnostics (N, 7:
         SPHERE_DIAG_COLUMNS) and status."""

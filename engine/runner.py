@@ -510,7 +510,9 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
             waited += rows.waited
             if whole.done() and whole.exception() is not None:  # a failed whole table stops the run here
                 raise whole.exception()
+        t_end = time.time()
         whole.result()
+        tail = time.time() - t_end  # waited for the summary's thread: fitting there, as far as it fitted
     manifest.n_excluded, manifest.warnings = excluded_warning(res.status)
     manifest.warnings = manifest.warnings + stats.warnings  # complete now that the summary is fitted
     for line in manifest.warnings:
@@ -522,8 +524,8 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
     for name, n in dropped.items():
         setattr(manifest, f"{name}_dropped", n)
     clock.add("store", t)
-    clock.spent["store"] -= waited + summary_fit.spent["fit"]  # the writers' own time: the phases overlap, each
-    clock.spent["fit"] += summary_fit.spent["fit"]  # is counted for the time it was busy
+    clock.spent["store"] -= waited + min(tail, summary_fit.spent["fit"])  # the writers' own time: the phases
+    clock.spent["fit"] += summary_fit.spent["fit"]  # overlap, each is counted for the time it was busy
     manifest.status, manifest.progress, manifest.finished = "complete", 1.0, time.strftime("%Y-%m-%dT%H:%M:%S")
     manifest.phases, manifest.wall_s = clock.spent, wall()
     store.write_manifest(path, manifest)

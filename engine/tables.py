@@ -115,8 +115,8 @@ class GroupStatistics:
         for r in self.readouts:
             summary.update(r.group_summary(groups, self._fit, summary))
         if self._params is not None:
-            whole = sel == slice(0, len(self.groups))  # the columns themselves, else their part's values (views)
-            summary.update({name: column if whole else column.to_numpy()[sel]
+            whole = sel == slice(0, len(self.groups))  # the columns themselves, else their part's rows (views)
+            summary.update({name: column if whole else column.iloc[sel].reset_index(drop=True)
                             for name, column in self._params.items() if name not in summary})
         return pd.DataFrame(summary, copy=False)  # the arrays as they are, not copied into 2-D blocks
 
@@ -138,7 +138,8 @@ class GroupStatistics:
 
     @property
     def warnings(self) -> list[str]:
-        """Statistics that could not be computed, and why, one line each (a line said by several parts once)."""
+        """Statistics that could not be computed, and why, one line each (a line said more than once, by
+        several parts or observables, once)."""
         return list(dict.fromkeys(line for r in self.readouts for line in r.warnings()))
 
     def tables_with_rows(self) -> list[str]:

@@ -221,17 +221,16 @@ def test_rest_frame_check_catches_each_residual(rng, paper):
 def test_the_shadows_directions_are_the_whole_draws_read_row_by_row(monkeypatch):
     """engine.initial.shadow_directions gives rows of the two whole draws of default_rng(seed) (dq for
     every state, then dv), for rows inside, across and at the ends of the recorded marks."""
-    monkeypatch.setattr(initial, "DIRECTION_MARK", 7)
-    initial._direction_marks.cache_clear()
-    try:
-        n, seed = 50, 11
-        draw = np.random.default_rng(seed)
-        dq, dv = draw.standard_normal((n, 3, 2)), draw.standard_normal((n, 3, 2))
+    n, seed = 50, 11
+    draw = np.random.default_rng(seed)
+    dq, dv = draw.standard_normal((n, 3, 2)), draw.standard_normal((n, 3, 2))
+    for mark in (7, initial.DIRECTION_MARK):  # the marks of each spacing are their own (cached by it)
+        monkeypatch.setattr(initial, "DIRECTION_MARK", mark)
         for rows in (slice(0, n), slice(0, 1), slice(3, 4), slice(7, 14), slice(5, 23), slice(49, 50), slice(20, 20)):
             got_q, got_v = initial.shadow_directions(seed, n, rows)
-            assert got_q.tobytes() == dq[rows].tobytes() and got_v.tobytes() == dv[rows].tobytes(), rows
-    finally:
-        initial._direction_marks.cache_clear()
+            assert got_q.tobytes() == dq[rows].tobytes() and got_v.tobytes() == dv[rows].tobytes(), (mark, rows)
+    with pytest.raises(ValueError, match="not rows of an ensemble of 50"):
+        initial.shadow_directions(seed, n, slice(n - 2, n + 5))  # would read the velocities' draws for positions
 
 
 def test_a_shadow_is_the_one_drawn_for_the_whole_ensemble_and_depends_on_its_row_only():

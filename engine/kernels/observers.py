@@ -466,12 +466,12 @@ class GeometricRotation(Composite):
 class Lyapunov(Observer):
     """Largest Lyapunov exponent by Benettin's two-trajectory method (Benettin et al. 1980).
 
-    A shadow trajectory starts at distance d0 from the reference, on the same energy shell and at
-    L = 0 (engine.initial.shadow builds it), and is stepped by the same integrator step in the kernel's
+    A shadow trajectory starts at distance d0 from the reference, on the same energy shell and at the
+    reference's L (engine.initial.shadow builds it), and is stepped by the same integrator step in the kernel's
     time loop.  Every ``renorm`` samples the phase-space distance d = |(dq, dv)| (Euclidean in the 12
     Cartesian components) is measured, log(d / d0) is added to the sum and the deviation is scaled back
     to d0 along its direction.  The deviation evolves tangent to the E and L level sets, so rescaling
-    keeps the shadow at the reference's E and L = 0 up to O(d0^2).  lambda = sum / t.
+    keeps the shadow at the reference's E and L up to O(d0^2).  lambda = sum / t.
     The log is taken in f32 (SPIR-V has no 64-bit log): ~1e-7 per renormalisation, far below the
     statistical error of lambda.
 

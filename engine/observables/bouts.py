@@ -12,6 +12,8 @@ engine.kernels.observers.Bouts.
 """
 from __future__ import annotations
 
+import functools
+
 import math
 from typing import ClassVar
 
@@ -124,6 +126,12 @@ class BoutsReadout(Readout):
         self.t_min, self.gof_samples = t_min, gof_samples
         self.first_bin = int(np.searchsorted(edges[:-1], scan_from * (1 - 1e-12)))
 
+    @functools.cached_property
+    def censored(self) -> np.ndarray:
+        """Censored bouts per trajectory (the first and the running last, 0 to 2), once for every part of a
+        summary computed in parts."""
+        return (self.first > 0).astype(np.int64) + (self.running > 0).astype(np.int64)
+
     def scan(self, hist) -> tails.NuScan:
         return tails.scan_nu_rows(self.edges, hist, first_bin=self.first_bin)
 
@@ -147,7 +155,7 @@ class BoutsReadout(Readout):
 
         if groups.has_members.any():  # else every trajectory was excluded: the same columns, all NaN
             groups.each_slice(fit_slice)
-        censored = groups.sum((self.first > 0).astype(np.int64) + (self.running > 0).astype(np.int64))
+        censored = groups.sum(self.censored)
         nu, err = out.pop("nu"), out.pop("nu_err")
         cols = {"nu": nu, "nu_lo": nu - 1.96 * err, "nu_hi": nu + 1.96 * err}
         cols.update((k, out[k]) for k in ("nu_t_min", "nu_ks", "nu_gof_p", "nu_lr_lognormal", "nu_lr_p"))

@@ -1,7 +1,7 @@
 """The largest Lyapunov exponent by Benettin's two-trajectory method (Benettin et al. 1980).
 
 A shadow trajectory starts at phase-space distance ``d0`` from the reference, on its energy shell and
-at L = 0 (engine.initial.shadow), and is stepped beside it in the kernel; every ``renorm`` (time) the
+at its L (engine.initial.shadow), and is stepped beside it in the kernel; every ``renorm`` (time) the
 distance d is measured, log(d / d0) summed and the deviation scaled back to d0.  lambda = sum / t.
 Kernel part: engine.kernels.observers.Lyapunov.  Columns: ``lyapunov`` per trajectory, its mean per group.
 
