@@ -11,8 +11,10 @@ integrates the same initial states with the same observers in one launch of :dat
 steps, in a fresh process just before the run and again just after it: the VM's speed drifts by more
 than the 10% the ratio is judged by over minutes, so the ratio is taken against the mean of the two,
 and their spread says how far the machine moved meanwhile.  Reported per size: the wall time of each
-phase (from the run's manifest), end-to-end and kernel-only triangle-steps/s and their ratio, the
-kernel's drift, checkpoint bytes written, peak RSS against the device state (N x bytes per trajectory).
+phase (from the run's manifest: fit and store overlap, each counted busy) and the host phases' wall
+time (the run's wall time less its integration and checkpoints), end-to-end and kernel-only
+triangle-steps/s and their ratio, the kernel's drift, checkpoint bytes written, peak RSS against the
+device state (N x bytes per trajectory).
 """
 from __future__ import annotations
 
@@ -156,7 +158,8 @@ def one_size(n: int, folder: Path, store: Path, request: str = "map") -> dict:
     steps = n * st.integrate.n_steps
     device = n * st.observe_config().build(st.integrate.sample_dt, st.params()).bytes_per_trajectory()
     kernel = (before + after) / 2
-    return {"N": n, "msd": request, "phases_s": m.phases, "wall_s": m.wall_s, "process_s": elapsed,
+    host = m.wall_s - m.phases["integrate"] - m.phases["checkpoint"]  # the phases overlap: their sum is more
+    return {"N": n, "msd": request, "phases_s": m.phases, "wall_s": m.wall_s, "host_wall_s": host, "process_s": elapsed,
             "end_to_end_steps_per_s": steps / m.wall_s, "kernel_steps_per_s": kernel,
             "kernel_before_steps_per_s": before, "kernel_after_steps_per_s": after,
             "kernel_drift": (after - before) / kernel, "ratio": steps / m.wall_s / kernel,
@@ -165,13 +168,13 @@ def one_size(n: int, folder: Path, store: Path, request: str = "map") -> dict:
 
 
 def format_table(rows: list[dict]) -> str:
-    head = ["N", "msd", "plan", "integrate", "checkpoint", "fit", "store", "wall", "e2e steps/s", "kernel steps/s",
+    head = ["N", "msd", "plan", "integrate", "checkpoint", "fit", "store", "host wall", "wall", "e2e steps/s", "kernel steps/s",
             "kernel drift", "e2e/kernel", "ckpt MB", "peak RSS MB", "RSS/device"]
     lines = [" ".join(f"{h:>13}" for h in head)]
     for r in rows:
         ph = r["phases_s"]
         cells = [f"{r['N']:.0e}", r.get("msd", "paper")] + [f"{ph.get(p, 0):.1f}" for p in ("plan", "integrate", "checkpoint", "fit", "store")]
-        cells += [f"{r['wall_s']:.1f}", f"{r['end_to_end_steps_per_s']:.3g}", f"{r['kernel_steps_per_s']:.3g}",
+        cells += [f"{r['host_wall_s']:.1f}", f"{r['wall_s']:.1f}", f"{r['end_to_end_steps_per_s']:.3g}", f"{r['kernel_steps_per_s']:.3g}",
                   f"{r['kernel_drift']:+.0%}", f"{r['ratio']:.2f}", f"{r['checkpoint_bytes'] / 1e6:.0f}", f"{r['peak_rss_bytes'] / 1e6:.0f}",
                   f"{r['rss_over_device']:.2f}"]
         lines.append(" ".join(f"{c:>13}" for c in cells))

@@ -118,5 +118,7 @@ def test_the_end_to_end_bench_brackets_the_run_with_the_kernel_alone(tmp_path):
     assert row["kernel_drift"] == pytest.approx((after - before) / row["kernel_steps_per_s"])
     assert row["ratio"] == pytest.approx(row["end_to_end_steps_per_s"] / row["kernel_steps_per_s"])
     assert 50e6 < row["peak_rss_bytes"] < 2e9 and row["device_bytes"] > 0
+    assert row["host_wall_s"] == pytest.approx(row["wall_s"] - row["phases_s"]["integrate"] - row["phases_s"]["checkpoint"])
+    assert 0 < row["host_wall_s"] < row["wall_s"]
     assert list((tmp_path / "store" / "e2e_100").glob("*/summary.parquet"))
     assert "kernel drift" in out.stdout
