@@ -386,3 +386,26 @@ def test_a_summary_of_an_observable_that_needs_all_groups_is_computed_whole(monk
     class RowsOnly(Readout):
         table = "msd"
     assert summary_in_parts(RowsOnly())
+
+
+def test_zeta_2_of_one_trajectory_groups_is_alphas_fit_to_the_bit(monkeypatch):
+    """A map asks for the MSD alone (moments = [2.0]); with one trajectory per group zeta(2) is not
+    refitted but taken from alpha's fit of the same mean: the bits analysis.zeta gives.  Where a group
+    has replicas, or the window holds lags without data (a segment longer than the run), zeta is fitted
+    as before."""
+    theta = levy_walks(np.full(300, 1.5), 4000, np.random.default_rng(8))
+    fitted, zeta = [], analysis.zeta
+    monkeypatch.setattr(analysis, "zeta", lambda *a: fitted.append(1) or zeta(*a))
+    for segment, window, lags_without_data in ((100.0, (1.0, 40.0), False), (1000.0, (1.0, 900.0), True)):
+        cfg = ob.ObserveConfig(msd=ob.MSDConfig(segment=segment, window=window, moments=(2.0,), rows="msd"))
+        observers, acc, res = replay(cfg, theta, DT_S)
+        res = replayed_result(theta, res, np.zeros(theta.shape[0], np.int32))
+        readout = observers.readout("msd", acc, res)
+        assert (readout.m.counts[readout.m.lags <= window[1]] == 0).any() == lags_without_data
+        for group, refitted in ((np.arange(300), lags_without_data), (np.r_[np.arange(299), 298], True)):
+            groups = Groups(group, np.ones(300, bool))
+            fitted.clear()
+            got = group_tables(res, acc, observers, group, np.zeros(300, int), np.ones(300)).summary["zeta_2"].to_numpy()
+            assert bool(fitted) == refitted, (segment, len(groups))
+            expected = zeta(readout.m.lags, readout.means(groups, slice(None)), readout.window)[:, 0]
+            assert got.tobytes() == expected.tobytes(), (segment, len(groups))

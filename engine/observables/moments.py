@@ -170,13 +170,18 @@ class MomentsReadout(Readout):
         msd = m.sums[:, :, list(m.moments).index(2.0)] if fits else None
         inside = np.flatnonzero((m.lags >= lo) & (m.lags <= hi) & (m.counts > 0))
         resampled = np.array([j for j, q in enumerate(m.moments) if msd is None or q != 2.0], dtype=np.int64)
+        # zeta(2) is alpha's fit of the same mean: for one trajectory per group, with data at every lag of the
+        # window, the same numbers in the same order (an n = 1 mean is the sums / counts), so the same bits
+        alpha_is_zeta = msd is not None and tuple(m.moments) == (2.0,) and fitted == int(((m.lags >= lo) & (m.lags <= hi)).sum())
 
         def fit_slice(sel):  # writes only its own groups' entries of out
-            z = analysis.zeta(m.lags, self.means(groups, sel), self.window)  # (g, n_q)
-            for k, name in enumerate(zetas):
-                out[name][sel] = z[:, k]
-            finite = np.flatnonzero(np.isfinite(z).all(axis=1))
-            if bilinear and finite.size:
+            z = None
+            if not (alpha_is_zeta and np.all(groups.n_ok[sel] <= 1)):
+                z = analysis.zeta(m.lags, self.means(groups, sel), self.window)  # (g, n_q)
+                for k, name in enumerate(zetas):
+                    out[name][sel] = z[:, k]
+            finite = np.flatnonzero(np.isfinite(z).all(axis=1)) if z is not None else ()
+            if bilinear and len(finite):
                 b = analysis.bilinear_zeta_rows(m.moments, z[finite])
                 at = sel.start + finite
                 out["zeta_slope_low"][at], out["zeta_slope_high"][at], out["zeta_q_c"][at] = b.slope_low, b.slope_high, b.q_c
@@ -196,6 +201,8 @@ class MomentsReadout(Readout):
                                                          fit.n_boot, fit.seed)
                     for k, j in enumerate(resampled):
                         out[zetas[j] + "_lo"][where], out[zetas[j] + "_hi"][where] = z_lo[:, k], z_hi[:, k]
+            if z is None:
+                out[zetas[0]][sel] = out["alpha"][sel]
 
         groups.each_slice(fit_slice)
         if msd is not None and groups.all_have_members:
