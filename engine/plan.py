@@ -109,6 +109,7 @@ def plan(study: Study, source: str = "<study>", memory_check: bool = True, force
         energy = energy_of(params, qq, vv)
     check_energies(energy, groups["energy"].to_numpy()[group], collision, source,
                    f"a replica (initial.perturbation = {ini.perturbation:g})", REPLICA_ENERGY_TOLERANCE)
+    del groups["energy"]  # checked: the summary's energy is its trajectories' mean (8 MB less at 10^6 groups)
     # chunks: the series-keeping trajectories first (their own chunk), then chunk_size at a time
     series_groups, series_replicas = (cfg.series.groups, cfg.series.replicas) if cfg.series else (0, 0)
     keep = np.flatnonzero((replica < series_replicas) & (group < series_groups))
