@@ -168,15 +168,15 @@ def one_size(n: int, folder: Path, store: Path, request: str = "map") -> dict:
 
 
 def format_table(rows: list[dict]) -> str:
-    head = ["N", "msd", "plan", "integrate", "checkpoint", "fit", "store", "host wall", "wall", "e2e steps/s", "kernel steps/s",
-            "kernel drift", "e2e/kernel", "ckpt MB", "peak RSS MB", "RSS/device"]
+    head = ["N", "msd", "plan", "integrate", "checkpoint", "fit", "store", "host wall", "wall", "e2e steps/s",
+            "kernel steps/s", "kernel drift", "e2e/kernel", "ckpt MB", "peak RSS MB", "RSS/device"]
     lines = [" ".join(f"{h:>13}" for h in head)]
     for r in rows:
         ph = r["phases_s"]
         cells = [f"{r['N']:.0e}", r.get("msd", "paper")] + [f"{ph.get(p, 0):.1f}" for p in ("plan", "integrate", "checkpoint", "fit", "store")]
-        cells += [f"{r['host_wall_s']:.1f}", f"{r['wall_s']:.1f}", f"{r['end_to_end_steps_per_s']:.3g}", f"{r['kernel_steps_per_s']:.3g}",
-                  f"{r['kernel_drift']:+.0%}", f"{r['ratio']:.2f}", f"{r['checkpoint_bytes'] / 1e6:.0f}", f"{r['peak_rss_bytes'] / 1e6:.0f}",
-                  f"{r['rss_over_device']:.2f}"]
+        cells += [f"{r['host_wall_s']:.1f}", f"{r['wall_s']:.1f}", f"{r['end_to_end_steps_per_s']:.3g}",
+                  f"{r['kernel_steps_per_s']:.3g}", f"{r['kernel_drift']:+.0%}", f"{r['ratio']:.2f}",
+                  f"{r['checkpoint_bytes'] / 1e6:.0f}", f"{r['peak_rss_bytes'] / 1e6:.0f}", f"{r['rss_over_device']:.2f}"]
         lines.append(" ".join(f"{c:>13}" for c in cells))
     return "\n".join(lines)
 

@@ -16,6 +16,7 @@ then), ``traffic`` (the bytes a cluster moved; None in process).
 from __future__ import annotations
 
 import contextlib
+import functools
 import logging
 import pickle
 import signal
@@ -99,7 +100,7 @@ class LocalExecutor:
         """Yields (chunk, samples reached, None) per slice; ``built(index)`` is called once chunk index's
         ensemble is built, before its first slice runs."""
         for spec, ckpt, samples, n, key in tasks:
-            told = None if built is None else (lambda index=spec.index: built(index))
+            told = None if built is None else functools.partial(built, spec.index)
             yield spec.index, *advance_chunk(spec, ckpt, samples, n, self.threads, key, checkpoint=False, built=told)
 
     def checkpoint(self, spec: ChunkSpec, run_key: str) -> Checkpoint:

@@ -498,13 +498,14 @@ def shadow(params: Parameters, q: np.ndarray, v: np.ndarray, distance: float, se
         qs, vs = _finish(params, qr + distance * dqr / norm, vr + distance * dvr / norm)
         kinetic = model.kinetic_energy(params, vs)
         target = model.energy(params, qr, vr) - model.potential_energy(params, qs)
-        turning = ang[rows] != 0
-        if np.any(turning):  # the rows at L != 0; at L = 0 the rest frame of _finish is the shadow's
-            target = target - ang[rows]**2 / (2 * model.moment_of_inertia(params, qs))
+        L = ang[rows]
+        turning = (L != 0)[:, None, None]  # the rows at L != 0; at L = 0 the rest frame of _finish is the shadow's
+        if turning.any():
+            target = target - L**2 / (2 * model.moment_of_inertia(params, qs))
         vs = vs * np.sqrt(np.clip(target, 0, None) / np.where(kinetic > 0, kinetic, 1.0))[:, None, None]
-        if np.any(turning):
-            qt, vt = model.to_rest_frame(params, qs, vs, ang[rows])
-            qs, vs = np.where(turning[:, None, None], qt, qs), np.where(turning[:, None, None], vt, vs)
+        if turning.any():
+            qt, vt = model.to_rest_frame(params, qs, vs, L)
+            qs, vs = np.where(turning, qt, qs), np.where(turning, vt, vs)
         return qs, vs
     return rowblocks.map_rows(block, n)
 

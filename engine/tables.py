@@ -105,18 +105,19 @@ class GroupStatistics:
         self._params = _rows_by_group(params, groups.ids) if params is not None and groups.ids.size else None
         n = len(groups)
         in_parts = n > SUMMARY_PART and all(summary_in_parts(r) for r in self.readouts)
-        self._whole = None if in_parts else self._summary(groups, slice(0, n))
+        self._whole = None if in_parts else self._summary(slice(0, n))
 
-    def _summary(self, groups: Groups, sel: slice) -> pd.DataFrame:
-        """The summary's rows of the groups ``groups`` (the whole, or its part at positions ``sel``)."""
+    def _summary(self, sel: slice) -> pd.DataFrame:
+        """The summary's rows of the groups at positions ``sel`` (all of them, or a part)."""
+        whole = sel == slice(0, len(self.groups))
+        groups = self.groups if whole else self.groups.part(sel.start, sel.stop)
         summary = {"group": groups.ids.astype(np.int64, copy=False), "energy": self._energy[sel],
                    "n_trajectories": groups.size.astype(np.int64, copy=False),
                    "n_excluded": (groups.size - groups.n_ok).astype(np.int64)}
         for r in self.readouts:
             summary.update(r.group_summary(groups, self._fit, summary))
         if self._params is not None:
-            whole = sel == slice(0, len(self.groups))  # the columns themselves, else their part's rows (views)
-            summary.update({name: column if whole else column.iloc[sel].reset_index(drop=True)
+            summary.update({name: column if whole else column.iloc[sel].reset_index(drop=True)  # views
                             for name, column in self._params.items() if name not in summary})
         return pd.DataFrame(summary, copy=False)  # the arrays as they are, not copied into 2-D blocks
 
@@ -127,7 +128,7 @@ class GroupStatistics:
             yield self._whole
             return
         for sel in self.groups.slices(SUMMARY_PART):
-            yield self._summary(self.groups.part(sel.start, sel.stop), sel)
+            yield self._summary(sel)
 
     @property
     def summary(self) -> pd.DataFrame:

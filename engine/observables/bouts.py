@@ -13,7 +13,6 @@ engine.kernels.observers.Bouts.
 from __future__ import annotations
 
 import functools
-
 import math
 from typing import ClassVar
 

@@ -175,16 +175,16 @@ class MomentsReadout(Readout):
         alpha_is_zeta = msd is not None and tuple(m.moments) == (2.0,) and fitted == int(((m.lags >= lo) & (m.lags <= hi)).sum())
 
         def fit_slice(sel):  # writes only its own groups' entries of out
-            z = None
-            if not (alpha_is_zeta and np.all(groups.n_ok[sel] <= 1)):
+            zeta_from_alpha = alpha_is_zeta and np.all(groups.n_ok[sel] <= 1)  # set once alpha is fitted, below
+            if not zeta_from_alpha:
                 z = analysis.zeta(m.lags, self.means(groups, sel), self.window)  # (g, n_q)
                 for k, name in enumerate(zetas):
                     out[name][sel] = z[:, k]
-            finite = np.flatnonzero(np.isfinite(z).all(axis=1)) if z is not None else ()
-            if bilinear and len(finite):
-                b = analysis.bilinear_zeta_rows(m.moments, z[finite])
-                at = sel.start + finite
-                out["zeta_slope_low"][at], out["zeta_slope_high"][at], out["zeta_q_c"][at] = b.slope_low, b.slope_high, b.q_c
+                finite = np.flatnonzero(np.isfinite(z).all(axis=1))
+                if bilinear and finite.size:
+                    b = analysis.bilinear_zeta_rows(m.moments, z[finite])
+                    at = sel.start + finite
+                    out["zeta_slope_low"][at], out["zeta_slope_high"][at], out["zeta_q_c"][at] = b.slope_low, b.slope_high, b.q_c
             for where, members in groups.blocks(sel):
                 if msd is not None:
                     f = analysis.fit_msd_groups(m.lags, msd[members], m.counts, self.window, fit.n_boot, fit.seed)
@@ -201,7 +201,7 @@ class MomentsReadout(Readout):
                                                          fit.n_boot, fit.seed)
                     for k, j in enumerate(resampled):
                         out[zetas[j] + "_lo"][where], out[zetas[j] + "_hi"][where] = z_lo[:, k], z_hi[:, k]
-            if z is None:
+            if zeta_from_alpha:
                 out[zetas[0]][sel] = out["alpha"][sel]
 
         groups.each_slice(fit_slice)
