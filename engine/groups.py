@@ -43,7 +43,7 @@ class Groups:
     """``ids`` (G,) the sorted distinct group ids; ``size`` (G,) trajectories per group; ``n_ok`` (G,)
     good trajectories per group; ``has_members`` = n_ok > 0."""
 
-    def __init__(self, group: np.ndarray, ok: np.ndarray):
+    def __init__(self, group: np.ndarray, ok: np.ndarray, replicated: bool | None = None):
         self.ids, self.inverse = np.unique(np.asarray(group), return_inverse=True)
         self.inverse = self.inverse.reshape(-1)
         g = self.ids.size
@@ -56,6 +56,10 @@ class Groups:
         self.all_have_members = bool(self.has_members.all())
         """Whether every group of the run has good trajectories (a part's says the whole's: a column's dtype
         is decided by it, the same in every part)."""
+        self.replicated = bool(self.size.max() >= 2) if replicated is None and g else bool(replicated)
+        """Whether the run has groups of two or more trajectories (replicas): a table's columns over them (the
+        msd's standard error) are decided by it, the same in every part and in the groups of some of the run's
+        trajectories (``replicated`` given: the whole run's)."""
         self._in_order = bool(self.order.size == self.inverse.size and np.all(self.order == np.arange(self.order.size)))
         self._one_each = bool(self.inverse.size == g and np.all(self.inverse[1:] > self.inverse[:-1]))  # inverse = 0 .. g - 1
 
@@ -72,7 +76,7 @@ class Groups:
         p.ids, p.size, p.n_ok, p.has_members = self.ids[a:b], self.size[a:b], self.n_ok[a:b], self.has_members[a:b]
         p.starts = self.starts[a:b + 1]  # offsets into the whole's order
         p.order, p._in_order, p._one_each, p.inverse = self.order, self._in_order, False, None
-        p.all_have_members = self.all_have_members
+        p.all_have_members, p.replicated = self.all_have_members, self.replicated
         return p
 
     def slices(self, block: int | None = None):

@@ -112,6 +112,10 @@ class Readout:
     its summary; a readout that keeps no summary of its own (:meth:`group_summary` not overridden) is
     taken as such (:func:`summary_in_parts`)."""
 
+    fit: Any = None
+    """The run's fit settings (engine.analysis.FitConfig), told by engine.tables.GroupStatistics before any
+    summary or rows are read (rows that resample use its bootstrap, whether or not the summary was fitted)."""
+
     def tables(self) -> tuple[str, ...]:
         return ((self.table,) if self.table is not None else ()) + self.extra_tables
 

@@ -206,7 +206,7 @@ class ErgodicityReadout(Readout):
         self.lags, self.tamsd, self.disp, self.time, self.window = lags, tamsd, displacement, time, tuple(window)
         self.propagator = propagator
         self.ageing = ageing or {}  # age (time) -> displacements from it (N, the lags it reached)
-        self.fit = analysis.FitConfig()
+        self.fit = analysis.FitConfig()  # until told the run's (engine.tables.GroupStatistics)
         inside = (lags >= window[0]) & (lags <= window[1])  # a non-finite row is skipped by the fit, row by row
         self.alpha_ta = np.full(tamsd.shape[0], np.nan)
         if inside.sum() >= 2:

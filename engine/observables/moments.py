@@ -132,7 +132,7 @@ class MomentsReadout(Readout):
         if 2.0 in m.moments:
             msd = mean[:, :, list(m.moments).index(2.0)].reshape(-1)
             columns["msd"] = msd.copy() if moment_column(2.0) in columns else msd  # no two columns on one buffer
-            if groups.n_ok.size and groups.n_ok.max() >= 2:  # a run with replicas: the MSD's standard error over them
+            if groups.replicated:  # a run with replicas: the MSD's standard error over them (NaN below 2 good ones)
                 columns["msd_se"] = self.standard_errors(groups, sel, list(m.moments).index(2.0))[has].reshape(-1)
         return pd.DataFrame(columns, copy=False)  # the columns as they are: no copy into 2-D blocks
 
