@@ -5,7 +5,9 @@ An executor advances chunks slice by slice (``run_slices``), hands over a chunk'
 reads instead of its type: ``one_slice_at_a_time`` (answer Ctrl-C within a slice), ``resizes_slices``
 (towards engine.runner.SLICE_SECONDS), ``holds_states`` (a chunk's live state is never lost, so its
 initial state can go once its ensemble is built: ``run_slices(tasks, built)`` calls ``built(index)``
-then), ``traffic`` (the bytes a cluster moved; None in process).
+then), ``integrates_elsewhere`` (the slices run in other processes, so this one is free to fit and
+write the tables of finished chunks meanwhile: engine.finishing.RowsAhead, each finished chunk's state
+handed over by ``take``), ``traffic`` (the bytes a cluster moved; None in process).
 
 * :class:`LocalExecutor`: one slice after another in this process; each chunk's ensemble stays live
   between slices, so a checkpoint is a copy taken only when one is due.
@@ -93,6 +95,9 @@ class LocalExecutor:
     that chunk are not needed again (engine.plan.Plan.release_initial_states), from before its first slice."""
     resizes_slices = True
     """Slices are resized towards engine.runner.SLICE_SECONDS of wall time."""
+    integrates_elsewhere = False
+    """The slices run here, holding the GIL through each kernel launch (engine.finishing): the tables wait
+    for the last chunk."""
     traffic = None
     """Bytes sent to and received from workers (a cluster's): none here."""
 
@@ -142,6 +147,15 @@ def _checkpoint_on_worker(run_key: str, index: int) -> Checkpoint:
     return ens.checkpoint()
 
 
+def _take_on_worker(run_key: str, index: int) -> Checkpoint:
+    """A Dask task: the final checkpoint of a finished chunk's live ensemble on this worker, which lets it
+    go."""
+    ens = _live.pop((run_key, index), None)
+    if ens is None:
+        raise ChunkLost(f"chunk {index}: no live state on this worker")
+    return ens.checkpoint()
+
+
 def _release_on_worker(run_key: str) -> None:
     release(run_key)
 
@@ -179,10 +193,13 @@ class DaskExecutor:
     key and returns the samples reached, and the state travels only when a checkpoint is due.  If a home
     worker goes away, its chunk is restarted from its last checkpoint (:class:`ChunkLost`); the kernel is
     deterministic, so the numbers do not change.  ``traffic`` counts the pickled bytes of what the
-    client sent and received (the spec once per chunk, checkpoints when due)."""
+    client sent and received (the spec once per chunk, checkpoints when due), and apart from them the
+    final states fetched for the tables (``final``)."""
 
     one_slice_at_a_time = False
     resizes_slices = False
+    integrates_elsewhere = True
+    """The workers integrate; this process fits and writes the tables of the chunks that finished."""
     holds_states = False
     """A chunk whose home worker went away restarts from its checkpoint or its initial state: keep them."""
 
@@ -210,7 +227,7 @@ class DaskExecutor:
             raise
         self.home: dict[int, str] = {}
         self.specs: dict[int, object] = {}
-        self.traffic = {"sent": 0, "received": 0, "slices": 0}
+        self.traffic = {"sent": 0, "received": 0, "slices": 0, "final": 0}
         self.run_keys: set[str] = set()
 
     def _spec(self, spec: ChunkSpec):
@@ -265,19 +282,31 @@ class DaskExecutor:
 
     def checkpoint(self, spec: ChunkSpec, run_key: str) -> Checkpoint:
         """The chunk's state, fetched from its home worker; ChunkLost if that worker is gone."""
+        ckpt = self._fetch(_checkpoint_on_worker, spec, run_key)
+        self.traffic["received"] += len(pickle.dumps(ckpt))
+        return ckpt
+
+    def take(self, spec: ChunkSpec, run_key: str) -> Checkpoint:
+        """A finished chunk's final state for the tables, fetched from its home worker, which lets it go;
+        ChunkLost if that worker is gone (the chunk restarts from its last checkpoint)."""
+        ckpt = self._fetch(_take_on_worker, spec, run_key)
+        self.home.pop(spec.index, None)
+        self.traffic["final"] += len(pickle.dumps(ckpt))
+        return ckpt
+
+    def _fetch(self, task, spec: ChunkSpec, run_key: str) -> Checkpoint:
+        """``task(run_key, index)`` run on the chunk's home worker, and its result; ChunkLost if that worker is
+        gone."""
         home = self.home.get(spec.index)
         if home is None or home not in self._alive():
             self.home.pop(spec.index, None)
             raise ChunkLost(f"chunk {spec.index}: no worker holds its state")
-        fut = self.client.submit(_checkpoint_on_worker, run_key, spec.index, workers=[home], allow_other_workers=False,
-                                 pure=False)
+        fut = self.client.submit(task, run_key, spec.index, workers=[home], allow_other_workers=False, pure=False)
         try:
-            ckpt = self._result(fut, home, spec.index)
+            return self._result(fut, home, spec.index)
         except self.lost as e:
             self.home.pop(spec.index, None)
             raise ChunkLost(f"chunk {spec.index}: its worker {home} is gone ({type(e).__name__})") from None
-        self.traffic["received"] += len(pickle.dumps(ckpt))
-        return ckpt
 
     def _result(self, fut, home: str | None, index: int):
         """The future's result, waited for LIVENESS_POLL seconds at a time while ``home``, the worker
@@ -293,10 +322,10 @@ class DaskExecutor:
                     raise ChunkLost(f"chunk {index}: its worker {home} is gone") from None
 
     def final(self, spec: ChunkSpec, run_key: str) -> Checkpoint:
-        """The chunk's final state for the tables, fetched from its home worker; RunError if that worker
-        is gone (the last slices are lost; the run resumes from its checkpoints)."""
+        """The chunk's final state for the tables once the run has ended (:meth:`take`); RunError if its
+        worker is gone (the last slices are lost; the run resumes from its checkpoints)."""
         try:
-            return self.checkpoint(spec, run_key)
+            return self.take(spec, run_key)
         except ChunkLost as e:
             raise RunError(f"{e}: its last slices are lost; resume the run (threebody run ... --resume)") from None
 

@@ -386,6 +386,18 @@ class RunArrays:
             setattr(arrays, name, in_trajectory_order(device[name], n))
         return arrays
 
+    def rows(self, trajectories: slice | np.ndarray) -> "RunArrays":
+        """The arrays of some of the run's trajectories, in the order given: views where ``trajectories``
+        is a slice, copies of those rows where it is an index array (engine.finishing: the tables of the
+        groups a finished chunk completed)."""
+        part = RunArrays.__new__(RunArrays)
+        part.radius = self.radius
+        for name in Checkpoint.DEVICE:
+            a = getattr(self, name)
+            setattr(part, name, None if a is None else a[trajectories])
+        part.n = part.theta.shape[0]
+        return part
+
     def release_final_state(self) -> None:
         """Let the final positions and velocities go (``state`` None; :meth:`result`'s q and v then None):
         no table holds them, so a run drops them before its statistics (the 1e6-cell map: the state's

@@ -15,7 +15,9 @@ Executors (engine.executors): in-process (default: the ensembles stay live betwe
 checkpoint is a copy taken only when one is due), a ``dask.distributed.LocalCluster`` of N
 single-threaded worker processes (``workers=N``), or an existing cluster (``scheduler="tcp://host:port"``),
 where a chunk's ensemble stays on its worker.  Chunks are the tasks, results come back as NumPy, and
-only this process writes the store.
+only this process writes the store.  Where the workers integrate, this process gathers each chunk as it
+finishes and fits and writes the rows of the groups it completed while the others integrate
+(engine.finishing.RowsAhead); in process the kernel holds the GIL, and the tables follow the last chunk.
 
 The manifest records the wall time of each phase (``phases``: plan, integrate, checkpoint, fit, store;
 fit and store overlap while the row tables are written, each counted for the time it was busy; the
@@ -43,9 +45,10 @@ import numpy as np
 from . import __version__, heap
 from .analysis import FitConfig
 from .executors import HANDLED_SIGNALS, ChunkLost, make_executor
+from .finishing import Gather, RowsAhead
 from .plan import ChunkSpec, Plan, plan
 from .model import Parameters
-from .results import DIAG_EVERY, Checkpoint, DamagedCheckpoint, RunArrays, checkpoint_owner
+from .results import DIAG_EVERY, Checkpoint, DamagedCheckpoint, checkpoint_owner
 from .store import SCHEMA_VERSION, Manifest, RunLock, Store, atomic_write, atomic_write_bytes
 from .errors import RunError
 from .study import Study, StudyError
@@ -229,6 +232,10 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
     wall0, steps_at_start, slices = float(manifest.wall_s or 0.0), done_steps, 0
     last_saved, key = time.time(), str(path)
 
+    ahead = None  # the row tables fitted and written as chunks finish, where the workers integrate
+    if executor.integrates_elsewhere and len(prep.chunks) > 1:
+        ahead = RowsAhead(prep, _run_observers(study), _fit_config(study), store, path)
+
     losses = {s.index: 0 for s in prep.chunks}
     stalls = {s.index: 0 for s in prep.chunks}
     advanced = {s.index: False for s in prep.chunks}  # a slice finished since the chunk's last (re)start
@@ -254,22 +261,45 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
         ckpts[index] = _load_checkpoint(path, prep.chunks[index], manifest.fingerprint, target)
         samples[index] = saved[index] = 0 if ckpts[index] is None else ckpts[index].samples
 
+    def write_checkpoint(spec: ChunkSpec, c: Checkpoint) -> None:
+        owner = checkpoint_owner(manifest.fingerprint, spec.index)
+        atomic_write(_checkpoint_path(path, spec.index), lambda f: c.write(f, owner))
+        manifest.checkpoint_bytes = (manifest.checkpoint_bytes or 0) + _checkpoint_path(path, spec.index).stat().st_size
+        saved[spec.index] = samples[spec.index]
+
     def save_checkpoints():
-        """Write the checkpoint of every chunk that advanced since its last one."""
+        """Write the checkpoint of every chunk that advanced since its last one (a chunk whose final state
+        was gathered for the tables keeps the checkpoint it had: see hand_over)."""
         nonlocal last_saved
         t = time.time()
         for spec in prep.chunks:
-            if samples[spec.index] > saved[spec.index]:
+            if samples[spec.index] > saved[spec.index] and not (ahead and spec.index in ahead.gather.gathered):
                 try:
                     c = _state(spec, ckpts, executor, key)
                 except ChunkLost:
                     restart(spec.index)
                     continue
-                owner = checkpoint_owner(manifest.fingerprint, spec.index)
-                atomic_write(_checkpoint_path(path, spec.index), lambda f: c.write(f, owner))
-                manifest.checkpoint_bytes = (manifest.checkpoint_bytes or 0) + _checkpoint_path(path, spec.index).stat().st_size
-                saved[spec.index] = samples[spec.index]
+                write_checkpoint(spec, c)
         last_saved = clock.add("checkpoint", t)
+
+    def hand_over(index: int) -> None:
+        """A finished chunk's final state to the row tables (RowsAhead), let go by its worker.  Its
+        checkpoint is written first where the run has integrated for checkpoint_every seconds (as a long
+        run's chunks are before the fits), so a run that fails later resumes without integrating it again;
+        in a shorter run a resume integrates it again from its last checkpoint."""
+        spec, t = prep.chunks[index], time.time()
+        try:
+            state = ckpts[index] if ckpts[index] is not None else executor.take(spec, key)
+        except ChunkLost:
+            restart(index)
+            return
+        ckpts[index] = None
+        if clock.spent["integrate"] >= study.run.checkpoint_every and samples[index] > saved[index]:
+            write_checkpoint(spec, state)
+            t = clock.add("checkpoint", t)
+        ahead.add(spec, state)
+        del state
+        clock.add("fit", t)
 
     def record_progress():
         total = sum(len(s.trajectories) * samples[s.index] for s in prep.chunks) * it.sample_stride
@@ -280,6 +310,9 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
         store.write_manifest(path, manifest)
 
     try:
+        for spec in prep.chunks if ahead is not None else ():  # finished before a resume: their tables now
+            if samples[spec.index] >= target:
+                hand_over(spec.index)
         while any(samples[s.index] < target for s in prep.chunks):
             if stop["flag"] or (stop["asked"] is not None and stop["asked"]()) or \
                     (stop_after_slices is not None and slices >= stop_after_slices):
@@ -303,6 +336,8 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
                 samples[index] = reached
                 ckpts[index] = ckpt  # None on the local executor: the live ensemble holds the state
                 slices += 1
+                if ahead is not None and reached >= target:
+                    hand_over(index)
                 record_progress()
                 if bar is not None:
                     bar.update(len(spec.trajectories) * steps)
@@ -311,14 +346,18 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
                 save_checkpoints()
         if clock.spent["integrate"] >= study.run.checkpoint_every:  # a long integration is saved before the fits
             save_checkpoints()
-        if executor.traffic is not None:
-            manifest.dask_traffic = dict(executor.traffic)
-        _finish(prep, executor, ckpts, path, store, manifest, clock, lambda: wall0 + time.time() - t_start)
+        _finish(prep, executor, ckpts, path, store, manifest, clock, lambda: wall0 + time.time() - t_start, ahead)
         return path
     except Interrupted:
+        if ahead is not None:
+            ahead.abort()
         save_checkpoints()
         manifest.status = "interrupted"
         record_progress()
+        raise
+    except BaseException:
+        if ahead is not None:
+            ahead.abort()
         raise
     finally:
         if bar is not None:
@@ -419,79 +458,37 @@ def _resumable(store: Store, study: Study):
                      f"{store.root}")
 
 
-COLLECT_BYTES = 1 << 26
-"""Device bytes of released chunks after which a garbage collection runs (Taichi's arrays of a released
-ensemble are freed only by one: 0.54 GB of the 1e6-cell map's peak; a collection costs tens of
-milliseconds, too much to pay after each of many small chunks, so the bytes of several small ones are
-counted together)."""
+def _run_observers(study: Study):
+    """The observers in the accumulator layout of the statistics (the run's, without the series buffer)."""
+    return study.observe_config().standard().build(study.integrate.sample_dt, study.params())
 
 
-def _gather(prep: Plan, executor, ckpts: dict, path: Path, run_observers) -> tuple[RunArrays, dict, dict]:
-    """Every chunk's final state as one engine.results.RunArrays in the accumulator layout of
-    ``run_observers`` (chunk by chunk, each released once copied and collected with the next
-    COLLECT_BYTES of released ones), with
-    what the draining observables kept (name -> [(trajectories, points)], chunk by chunk) and how many
-    records they dropped (name -> count).  A run of one chunk in run order needs no copy: its device
-    memory (on the CPU arch, or a checkpoint's arrays) is re-laid in trajectory order and becomes the
-    run arrays (the 1e6-cell map: 0.54 GB less at the peak)."""
-    it, params = prep.study.integrate, prep.study.params()
-    arrays, drained, dropped, released = None, {}, {}, 0
-    for spec in prep.chunks:
-        chunk_observers = spec.observe.build(it.sample_dt, params, spec.radius is not None)
-        columns = chunk_observers.standard_columns()
-        state = ckpts[spec.index]  # read at resume and not advanced since, or else the executor's
-        ckpts[spec.index] = None
-        if state is None:
-            state = executor.final(spec, str(path))
-        live = not isinstance(state, Checkpoint)
-        if live:  # its arrays as views of their own memory (None on a GPU), what its drains kept
-            device = state.host_arrays()
-            points = {name: d.points() for name, d in state.drains.items()}
-            lost = {name: d.dropped for name, d in state.drains.items() if d.dropped is not None}
-        else:
-            device = {k: getattr(state, k) for k in Checkpoint.DEVICE}
-            points, lost = state.drained, state.dropped
-        adopted = None  # the chunk's memory becomes the run arrays where it holds the whole run
-        if device is not None and _holds_the_run(prep, spec, chunk_observers.n_columns, columns, run_observers.n_columns):
-            adopted = RunArrays.adopt(device, prep.n_trajectories, prep.study.radius)
-        if adopted is not None:
-            arrays = adopted
-        else:  # copied block by block: the device state and this one copy, no checkpoint-sized copy between
-            if arrays is None:
-                arrays = RunArrays(prep.n_trajectories, run_observers.n_columns, prep.study.radius)
-            if live:
-                state.copy_into(arrays, spec.trajectories, columns)
-            else:
-                arrays.add(spec.trajectories, state, columns)
-        del state, device  # the views hold the ensemble's arrays: released with it
-        if adopted is None:
-            released += len(spec.trajectories) * run_observers.bytes_per_trajectory()
-        if released >= COLLECT_BYTES:
-            gc.collect()  # the released ensembles' Taichi arrays sit in reference cycles: freed as the copy grows
-            released = 0
-        for name, pts in points.items():  # what the observables that drain kept, chunk by chunk
-            drained.setdefault(name, []).append((spec.trajectories, pts))
-        for name, n in lost.items():
-            dropped[name] = dropped.get(name, 0) + int(n)
-    return arrays, drained, dropped
+def _fit_config(study: Study) -> FitConfig:
+    return FitConfig(n_boot=study.run.n_boot, seed=study.initial.seed)
 
 
 def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifest: Manifest, clock: _Clock,
-            wall) -> None:
-    """Gather every chunk's final state into per-trajectory arrays (:func:`_gather`), compute the tables
-    and stream them to the store."""
+            wall, ahead: RowsAhead | None = None) -> None:
+    """Gather every chunk's final state into per-trajectory arrays (engine.finishing.Gather; those of a
+    run with ``ahead`` are gathered already, and the rows of the tables of all but the last chunk's groups
+    written or being written), compute the tables and stream them to the store."""
     study, it = prep.study, prep.study.integrate
     t = time.time()
     cfg = study.observe_config()
     params = study.params()
-    run_observers = cfg.standard().build(it.sample_dt, params)  # the accumulator layout of the statistics
-    arrays, drained, dropped = _gather(prep, executor, ckpts, path, run_observers)
+    gather = ahead.gather if ahead is not None else Gather(prep, _run_observers(study))
+    for spec in prep.chunks:
+        if spec.index not in gather.gathered:
+            state = ckpts[spec.index]  # read at resume and not advanced since, or else the executor's
+            ckpts[spec.index] = None
+            gather.add(spec, state if state is not None else executor.final(spec, str(path)))
+            del state
+    arrays, drained, dropped = gather.arrays, gather.drained, gather.dropped
     arrays.release_final_state()  # no table keeps the final state: its memory goes before the fits
     gc.collect()
     res = arrays.result(it.n_steps // it.sample_stride, it.sample_stride, it.dt)
-    stats = GroupStatistics(res, arrays.acc, run_observers, prep.group, prep.replica, prep.energy,
-                            params=prep.groups,
-                            fit=FitConfig(n_boot=study.run.n_boot, seed=study.initial.seed))
+    stats = GroupStatistics(res, arrays.acc, gather.run_observers, prep.group, prep.replica, prep.energy,
+                            params=prep.groups, fit=_fit_config(study))
     heap.release_free_memory()  # the fits' temporaries, before the tables are encoded
     t = clock.add("fit", t)
     summary_fit = _Clock(None)  # the summary's parts fitted beside the rows: fitting, not storing
@@ -503,8 +500,12 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
     waited = 0.0
     with ThreadPoolExecutor(1, thread_name_prefix="store-whole") as beside:  # Parquet encoding releases the GIL
         whole = beside.submit(write_beside)
-        for name in stats.tables_with_rows():  # rows are fitted slice by slice of groups while the last is written
-            rows = Ahead(_timed(stats.rows(name), clock))
+        if ahead is not None:  # the rows fitted and written as the chunks finished: their last groups' now
+            t_rows = time.time()
+            ahead.close()
+            waited += time.time() - t_rows  # counted below as the rows' own fitting and writing
+        for name in stats.tables_with_rows() if ahead is None else ():  # fitted slice by slice of groups
+            rows = Ahead(_timed(stats.rows(name), clock))  # while the last slice is written
             with contextlib.closing(iter(rows)) as parts:  # a failed write stops the producer at once
                 store.write_table(path, name, parts, allow_empty=True)
             waited += rows.waited
@@ -526,21 +527,16 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
     clock.add("store", t)
     clock.spent["store"] -= waited + min(tail, summary_fit.spent["fit"])  # the writers' own time: the phases
     clock.spent["fit"] += summary_fit.spent["fit"]  # overlap, each is counted for the time it was busy
+    if ahead is not None:
+        clock.spent["fit"] += ahead.fit_s
+        clock.spent["store"] += ahead.store_s
+        manifest.groups_fitted_ahead = ahead.groups_ahead
+    if executor.traffic is not None:
+        manifest.dask_traffic = dict(executor.traffic)
     manifest.status, manifest.progress, manifest.finished = "complete", 1.0, time.strftime("%Y-%m-%dT%H:%M:%S")
     manifest.phases, manifest.wall_s = clock.spent, wall()
     store.write_manifest(path, manifest)
     shutil.rmtree(path / "chunks", ignore_errors=True)  # the tables are written: checkpoints are spent
-
-
-def _holds_the_run(prep: Plan, spec: ChunkSpec, chunk_columns: int, columns: np.ndarray, n_columns: int) -> bool:
-    """Whether chunk ``spec`` is the whole run as the fits read it: every trajectory in run order, and its
-    ``chunk_columns`` accumulator columns exactly the run's layout (``columns``, the chunk's picked for the
-    run, are 0 .. n_columns - 1 in order, and there are no others: no kept series' buffer), so that its
-    device memory, re-laid in trajectory order, can be the run arrays (engine.results.RunArrays.adopt)
-    instead of a copy."""
-    n = prep.n_trajectories
-    return (len(prep.chunks) == 1 and spec.trajectories.size == n and np.array_equal(spec.trajectories, np.arange(n))
-            and chunk_columns == n_columns and np.array_equal(columns, np.arange(n_columns)))
 
 
 def excluded_warning(status: np.ndarray) -> tuple[int, list[str]]:

@@ -188,7 +188,11 @@ class Manifest(BaseModel):
     """Trajectories left out of the statistics (a status bit set); ``warnings`` says why."""
     warnings: list[str] = []
     dask_traffic: dict | None = None
-    """Pickled bytes the client sent to and received from Dask workers, and the slices run there."""
+    """Pickled bytes the client sent to and received from Dask workers, the slices run there, and apart
+    (``final``) the final states fetched for the tables."""
+    groups_fitted_ahead: int | None = None
+    """Groups whose row tables (msd, bouts, ...) were handed to the writers while chunks still integrated
+    (a run whose workers integrate: engine.finishing.RowsAhead); None where the tables came at the end."""
     force: str | None = None
     """The form of the springs' L / r the run integrated with (engine.kernels.forces), its study's
     ``integrate.force`` resolved; None in runs from before the setting, which divided."""

@@ -5,7 +5,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from engine import Ensemble, Parameters, initial, results, runner, study as study_mod
+from engine import Ensemble, Parameters, finishing, initial, results, runner, study as study_mod
 from engine.kernels import readback
 from engine.observables import LyapunovConfig, MSDConfig, ObserveConfig
 from engine.results import Checkpoint, LaneLayout, RunArrays, in_trajectory_order
@@ -147,12 +147,12 @@ def test_only_a_whole_run_in_order_is_adopted(tmp_path):
     study = study_mod.load(path)
     prep = plan(study)
     n = study.observe_config().standard().build(study.integrate.sample_dt, study.params()).n_columns
-    assert runner._holds_the_run(prep, prep.chunks[0], n, np.arange(n), n)
-    assert not runner._holds_the_run(prep, prep.chunks[0], n, np.arange(n)[::-1], n)
-    assert not runner._holds_the_run(prep, prep.chunks[0], n + 5, np.arange(n), n)
+    assert finishing.holds_the_run(prep, prep.chunks[0], n, np.arange(n), n)
+    assert not finishing.holds_the_run(prep, prep.chunks[0], n, np.arange(n)[::-1], n)
+    assert not finishing.holds_the_run(prep, prep.chunks[0], n + 5, np.arange(n), n)
     several = plan(study_mod.load(path, ["run.chunk_size=4"]))
     assert len(several.chunks) == 3
-    assert not runner._holds_the_run(several, several.chunks[0], n, np.arange(n), n)
+    assert not finishing.holds_the_run(several, several.chunks[0], n, np.arange(n), n)
 
 
 def test_a_run_that_keeps_every_series_is_copied_and_stores_the_same(tmp_path, monkeypatch):

@@ -1,0 +1,140 @@
+"""The row tables of a run fitted and written as its chunks finish (engine.finishing): the same tables
+as the whole run's statistics at the end, in any order of finishing, and writers that leave a table
+whole or not at all."""
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from engine import executors, finishing, runner, study as study_mod, tables
+from engine.plan import plan
+from engine.store import Store, StoreError
+
+HERE = Path(__file__).parent
+ROWS_AHEAD = HERE / "studies" / "rows_ahead.toml"
+ROW_TABLES = ("ageing", "bouts", "ergodicity", "lyapunov_time", "msd", "propagator")
+
+
+@pytest.fixture
+def small_blocks(monkeypatch):
+    """Parts of two groups, so that the study's 12 groups are handed over in several steps."""
+    monkeypatch.setattr(finishing, "ROW_BLOCK", 2)
+    monkeypatch.setattr(tables, "ROW_BLOCK", 2)
+
+
+@pytest.fixture
+def reference(tmp_path_factory):
+    """The study run in process: its tables fitted from the whole run at the end."""
+    store = Store(tmp_path_factory.mktemp("whole"))
+    path = runner.run(study_mod.load(ROWS_AHEAD), store, progress=False)
+    return store, path
+
+
+def read(path: Path, name: str) -> pd.DataFrame:
+    return pd.read_parquet(path / f"{name}.parquet")
+
+
+def test_the_study_exercises_partial_groups(reference):
+    """The premise of the tests below: groups straddle chunks, and some groups lose all their
+    trajectories (the energy tolerance) while others keep all three."""
+    store, path = reference
+    summary = read(path, "summary")
+    assert len(summary) == 12 and set(summary.n_excluded) == {0, 3}
+    st = study_mod.load(ROWS_AHEAD)
+    chunks = plan(st, str(ROWS_AHEAD)).chunks
+    assert len(chunks) > 4 and any(np.unique(c.trajectories // 3).size > 1 for c in chunks)
+    assert store.manifest("rows_ahead", path.name).groups_fitted_ahead is None  # in process: at the end
+
+
+def test_chunks_finishing_in_any_order_give_the_whole_runs_rows(reference, small_blocks, tmp_path):
+    """Chunks handed over last to first: no group is complete until the first chunk arrives, then every
+    group's rows go at once; in order, the groups go as each chunk completes them, in whole parts of
+    ROW_BLOCK groups.  Either way every row table is the whole run's to the bit."""
+    _, ref_path = reference
+    st = study_mod.load(ROWS_AHEAD)
+    for order in ("reversed", "in order"):
+        prep = plan(st, str(ROWS_AHEAD))
+        run_key = f"test-finishing-{order}"
+        target = st.integrate.n_steps
+        states = {s.index: executors.advance_chunk(s, None, 0, target, run_key=run_key)[1] for s in prep.chunks}
+        executors.release(run_key)
+        out = tmp_path / order.replace(" ", "-")
+        out.mkdir()
+        ahead = finishing.RowsAhead(prep, runner._run_observers(st), runner._fit_config(st), Store(tmp_path), out)
+        chunks = prep.chunks[::-1] if order == "reversed" else prep.chunks
+        handed = []
+        for spec in chunks:
+            ahead.add(spec, states.pop(spec.index))
+            handed.append(ahead.handed)
+        ahead.close()
+        if order == "reversed":
+            assert handed[:-1] == [0] * (len(chunks) - 1) and handed[-1] == 12 and ahead.groups_ahead == 0
+        else:
+            assert handed == sorted(handed) and handed[-1] == 12 and 0 < ahead.groups_ahead < 12
+            assert all(h % 2 == 0 for h in handed)  # whole parts of ROW_BLOCK groups until the last
+        for name in ROW_TABLES:
+            pd.testing.assert_frame_equal(read(out, name), read(ref_path, name), obj=f"{order}: {name}")
+        assert ahead.fit_s > 0 and ahead.store_s > 0
+
+
+def test_a_dask_run_fits_rows_while_chunks_integrate(reference, small_blocks, tmp_path):
+    """On a real local cluster the client fits and writes the rows of the chunks that finished while the
+    workers integrate the rest: the manifest counts the groups handed over before the last chunk
+    finished, and every table is the in-process run's."""
+    _, ref_path = reference
+    store = Store(tmp_path)
+    path = runner.run(study_mod.load(ROWS_AHEAD), store, workers=2, progress=False)
+    manifest = store.manifest("rows_ahead", path.name)
+    assert manifest.status == "complete" and 0 < manifest.groups_fitted_ahead < 12
+    assert manifest.dask_traffic["final"] > 0
+    for name in ROW_TABLES + ("summary", "trajectories"):
+        pd.testing.assert_frame_equal(read(path, name), read(ref_path, name), obj=name)
+    assert not (path / "chunks").exists()
+
+
+def parts(n_parts: int, rows: int = 3, offset: int = 0):
+    return [pd.DataFrame({"group": np.arange(rows) + offset + rows * k, "lag": np.full(rows, 1.5)})
+            for k in range(n_parts)]
+
+
+def test_writers_grow_several_tables_at_once(tmp_path):
+    writers = finishing.TableWriters(Store(tmp_path), tmp_path)
+    msd, bouts = parts(5), parts(4, offset=100)
+    for a, b in zip(msd, bouts):
+        writers.put("msd", a)
+        writers.put("bouts", b)
+    writers.put("msd", msd[-1])
+    writers.close()
+    pd.testing.assert_frame_equal(read(tmp_path, "msd"), pd.concat(msd, ignore_index=True))
+    pd.testing.assert_frame_equal(read(tmp_path, "bouts"), pd.concat(bouts, ignore_index=True))
+    assert writers.busy > 0
+
+
+def test_aborted_writers_leave_no_table_and_stop_the_fitting(tmp_path):
+    writers = finishing.TableWriters(Store(tmp_path), tmp_path)
+    for df in parts(3):
+        writers.put("msd", df)
+    writers.abort()
+    assert not list(tmp_path.iterdir())  # neither the table nor its temporary file
+    with pytest.raises(finishing._Aborted):
+        writers.put("msd", parts(1)[0])
+
+
+def test_a_writers_error_reaches_the_fitting(tmp_path):
+    """A part the table cannot take (another schema) fails its writer; the next part given, or the close,
+    raises that error, and no table is left."""
+    writers = finishing.TableWriters(Store(tmp_path), tmp_path)
+    writers.put("msd", parts(1)[0])
+    writers.put("msd", pd.DataFrame({"other": ["x"]}))
+    with pytest.raises(Exception) as raised:
+        for df in parts(50):
+            writers.put("msd", df)
+        writers.close()
+    assert not isinstance(raised.value, finishing._Aborted)
+    assert not (tmp_path / "msd.parquet").exists()
+    unknown = finishing.TableWriters(Store(tmp_path), tmp_path)
+    with pytest.raises(StoreError, match="unknown table"):  # at the next part or at the close, as it happens
+        for df in parts(50):
+            unknown.put("no_such_table", df)
+        unknown.close()
