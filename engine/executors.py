@@ -5,7 +5,9 @@ An executor advances chunks slice by slice (``run_slices``), hands over a chunk'
 reads instead of its type: ``one_slice_at_a_time`` (answer Ctrl-C within a slice), ``resizes_slices``
 (towards engine.runner.SLICE_SECONDS), ``holds_states`` (a chunk's live state is never lost, so its
 initial state can go once its ensemble is built: ``run_slices(tasks, built)`` calls ``built(index)``
-then), ``integrates_elsewhere`` (the slices run in other processes, so this one is free to fit and
+then), ``streams_slices`` (``extend(task)`` adds a task to the running ``run_slices``, so a chunk's next
+slice is submitted as soon as its last one returns, with no round of slices to wait for),
+``integrates_elsewhere`` (the slices run in other processes, so this one is free to fit and
 write the tables of finished chunks meanwhile: engine.finishing.RowsAhead, each finished chunk's state
 handed over by ``take``), ``traffic`` (the bytes a cluster moved; None in process).
 
@@ -95,6 +97,7 @@ class LocalExecutor:
     that chunk are not needed again (engine.plan.Plan.release_initial_states), from before its first slice."""
     resizes_slices = True
     """Slices are resized towards engine.runner.SLICE_SECONDS of wall time."""
+    streams_slices = False
     integrates_elsewhere = False
     """The slices run here, holding the GIL through each kernel launch (engine.finishing): the tables wait
     for the last chunk."""
@@ -198,6 +201,9 @@ class DaskExecutor:
 
     one_slice_at_a_time = False
     resizes_slices = False
+    streams_slices = True
+    """A chunk's next slice is submitted as its last one returns (:meth:`extend`): a worker never waits for
+    the other chunks' slices of a round."""
     integrates_elsewhere = True
     """The workers integrate; this process fits and writes the tables of the chunks that finished."""
     holds_states = False
@@ -229,6 +235,7 @@ class DaskExecutor:
         self.specs: dict[int, object] = {}
         self.traffic = {"sent": 0, "received": 0, "slices": 0, "final": 0}
         self.run_keys: set[str] = set()
+        self._in_flight: dict = {}
 
     def _spec(self, spec: ChunkSpec):
         if spec.index not in self.specs:
@@ -238,29 +245,22 @@ class DaskExecutor:
 
     def run_slices(self, tasks, built=None):
         """Yields (chunk, samples reached, None) per finished slice, or (chunk, None, None) for a chunk
-        whose home worker was lost (the caller restarts it from its last checkpoint).  ``built`` is never
-        called: the states stay with the plan (``holds_states`` is false: a lost chunk restarts from them)."""
+        whose home worker was lost (the caller restarts it from its last checkpoint), until no slice is in
+        flight: those of ``tasks`` and those :meth:`extend` added meanwhile.  ``built`` is never called:
+        the states stay with the plan (``holds_states`` is false: a lost chunk restarts from them)."""
         from dask.distributed import wait
 
-        futures = {}
-        for spec, ckpt, samples, n, key in tasks:
-            self.run_keys.add(key)
-            home = self.home.get(spec.index)
-            if ckpt is not None:
-                self.traffic["sent"] += len(pickle.dumps(ckpt))
-            # pinned to the home worker (strictly: a stolen slice would find no state there)
-            fut = self.client.submit(_advance_on_worker, self._spec(spec), ckpt, samples, n, key, pure=False,
-                                     workers=[home] if home else None, allow_other_workers=False)
-            futures[fut] = spec.index
-        pending = set(futures)
-        while pending:
+        self._in_flight = {}  # future -> chunk index
+        for task in tasks:
+            self.extend(task)
+        while self._in_flight:
+            pending = set(self._in_flight)
             try:
-                done, pending = wait(pending, timeout=LIVENESS_POLL, return_when="FIRST_COMPLETED")
+                done, _ = wait(pending, timeout=LIVENESS_POLL, return_when="FIRST_COMPLETED")
             except (TimeoutError,) + self.lost:  # none finished in time, or one was cancelled (its inputs
                 done = {f for f in pending if f.done()}  # were on a lost worker): wait() raises for both
-                pending = pending - done
             for fut in done:
-                index = futures[fut]
+                index = self._in_flight.pop(fut)
                 try:
                     reached, address = self._result(fut, self.home.get(index), index)
                 except self.lost:
@@ -274,11 +274,24 @@ class DaskExecutor:
                 yield index, reached, None
             if not done:  # a slice pinned to a worker that left would wait for it forever
                 alive = self._alive()
-                for fut in [f for f in pending if self.home.get(futures[f]) not in alive | {None}]:
+                for fut in [f for f in self._in_flight if self.home.get(self._in_flight[f]) not in alive | {None}]:
+                    index = self._in_flight.pop(fut)
                     fut.cancel()
-                    pending.discard(fut)
-                    self.home.pop(futures[fut], None)
-                    yield futures[fut], None, None
+                    self.home.pop(index, None)
+                    yield index, None, None
+
+    def extend(self, task) -> None:
+        """Submit one more slice, ``(spec, ckpt, samples, n_steps, run key)``, to the running
+        :meth:`run_slices`, pinned to its chunk's home worker (strictly: a stolen slice would find no state
+        there; a chunk without one goes to any worker)."""
+        spec, ckpt, samples, n, key = task
+        self.run_keys.add(key)
+        home = self.home.get(spec.index)
+        if ckpt is not None:
+            self.traffic["sent"] += len(pickle.dumps(ckpt))
+        fut = self.client.submit(_advance_on_worker, self._spec(spec), ckpt, samples, n, key, pure=False,
+                                 workers=[home] if home else None, allow_other_workers=False)
+        self._in_flight[fut] = spec.index
 
     def checkpoint(self, spec: ChunkSpec, run_key: str) -> Checkpoint:
         """The chunk's state, fetched from its home worker; ChunkLost if that worker is gone."""
@@ -331,6 +344,10 @@ class DaskExecutor:
 
     def release(self, run_key: str) -> None:
         release(run_key)
+
+    def workers(self) -> int:
+        """Workers the scheduler knows now (at least 1: a cluster that is scaling up gets one chunk)."""
+        return max(1, len(self._alive()))
 
     def connected(self) -> bool:
         """Whether the client still talks to a scheduler."""

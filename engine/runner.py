@@ -301,6 +301,29 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
         del state
         clock.add("fit", t)
 
+    def task(spec: ChunkSpec) -> tuple:
+        """The next slice of chunk ``spec``."""
+        steps = min(slice_of[spec.index], n_steps - samples[spec.index] * it.sample_stride)
+        return spec, ckpts[spec.index], samples[spec.index], steps, key
+
+    def refill(in_flight: set) -> None:
+        """On an executor that streams slices, the next slices submitted as soon as a slice returns: the
+        unfinished chunks (with RowsAhead the first ones in order, one per worker and one more) that have
+        none in flight.  Nothing is submitted once the run should stop or a checkpoint is due: the slices in
+        flight return, and the round ends there."""
+        if not executor.streams_slices or time.time() - last_saved >= study.run.checkpoint_every or stop["flag"] \
+                or (stop["asked"] is not None and stop["asked"]()) \
+                or (stop_after_slices is not None and slices >= stop_after_slices):
+            return
+        room = executor.workers() + 1 - len(in_flight) if ahead is not None else len(prep.chunks)
+        for spec in prep.chunks:
+            if room <= 0:
+                return
+            if samples[spec.index] < target and spec.index not in in_flight:
+                executor.extend(task(spec))
+                in_flight.add(spec.index)
+                room -= 1
+
     def record_progress():
         total = sum(len(s.trajectories) * samples[s.index] for s in prep.chunks) * it.sample_stride
         elapsed = time.time() - t_start
@@ -317,16 +340,21 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
             if stop["flag"] or (stop["asked"] is not None and stop["asked"]()) or \
                     (stop_after_slices is not None and slices >= stop_after_slices):
                 raise Interrupted
-            tasks = [(s, ckpts[s.index], samples[s.index], min(slice_of[s.index], n_steps - samples[s.index] * it.sample_stride),
-                      key) for s in prep.chunks if samples[s.index] < target]
+            tasks = [task(s) for s in prep.chunks if samples[s.index] < target]
             if executor.one_slice_at_a_time:
                 tasks = tasks[:1]
+            elif ahead is not None:  # chunks in order, one per worker and one more (no worker waits for the
+                tasks = tasks[:executor.workers() + 1]  # client between slices): they finish one after another,
+                # and their tables are written while the next ones integrate
+            in_flight = {spec.index for spec, *_ in tasks}
             t = time.time()
             for index, reached, ckpt in executor.run_slices(tasks, built=release):
                 took = time.time() - t
                 t = clock.add("integrate", t)
+                in_flight.discard(index)
                 if reached is None:
                     restart(index)
+                    refill(in_flight)
                     continue
                 if adapt:
                     slice_of[index] = _resized_slice(slice_of[index], took, it.sample_stride)
@@ -337,11 +365,13 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
                 ckpts[index] = ckpt  # None on the local executor: the live ensemble holds the state
                 slices += 1
                 if ahead is not None and reached >= target:
-                    hand_over(index)
+                    hand_over(index)  # counted as fitting (and checkpointing), not as integration:
+                    t = time.time()
                 record_progress()
                 if bar is not None:
                     bar.update(len(spec.trajectories) * steps)
                     bar.set_postfix_str(f"t={min(samples.values()) * it.sample_dt:.4g}/{it.duration:g}")
+                refill(in_flight)
             if time.time() - last_saved >= study.run.checkpoint_every:
                 save_checkpoints()
         if clock.spent["integrate"] >= study.run.checkpoint_every:  # a long integration is saved before the fits
