@@ -2,7 +2,8 @@
 # GPU check, under 5 minutes on one NVIDIA H100: correctness against the CPU on 1e3 trajectories (the
 # planar kernel and the sphere's, and the planar kernel with the rsqrt force), then throughput at 1e6
 # trajectories in f64 and f32 (symplectic Euler, MSD and moments on, with each form of the force; the
-# spherical kernel with the swim), and the JAX peer
+# spherical kernel with the swim), whether a Python thread runs beside a GPU slice (the tables beside the
+# integration: benchmarks/gil_during_launch.py), and the JAX peer
 # (benchmarks/peers.py) on the same GPU where a CUDA-enabled jaxlib is installed.
 # Usage: bash benchmarks/gpu_check.sh [cuda|vulkan]   (vulkan runs the correctness part on Mesa lavapipe)
 set -euo pipefail
@@ -45,6 +46,8 @@ for prec in ("f64", "f32"):
     print(json.dumps({"arch": "cuda", "model": "sphere", "precision": prec, "observers": "msd q=2 + swim",
                       "N": 1_000_000, "steps_per_s": 1e6 * 10_000 / el}))
 PY
+  # whether a Python thread runs while a GPU slice runs in this process (the tables beside the integration)
+  $PY -m benchmarks.gil_during_launch --arch cuda --n 1000000 --seconds 2
   # the JAX peer on the same GPU, where a CUDA-enabled jaxlib is installed (pip install .[gpu])
   $PY - <<'PY'
 import json, time
