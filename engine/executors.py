@@ -25,6 +25,7 @@ import logging
 import pickle
 import signal
 import threading
+import time
 
 from . import heap
 from .errors import RunError, StudyError
@@ -104,9 +105,10 @@ class LocalExecutor:
     traffic = None
     """Bytes sent to and received from workers (a cluster's): none here."""
 
-    def run_slices(self, tasks, built=None):
+    def run_slices(self, tasks, built=None, final_at=None):
         """Yields (chunk, samples reached, None) per slice; ``built(index)`` is called once chunk index's
-        ensemble is built, before its first slice runs."""
+        ensemble is built, before its first slice runs.  ``final_at`` is not needed here: a chunk's live
+        ensemble stays in this process until :meth:`final` hands it over."""
         for spec, ckpt, samples, n, key in tasks:
             told = None if built is None else functools.partial(built, spec.index)
             yield spec.index, *advance_chunk(spec, ckpt, samples, n, self.threads, key, checkpoint=False, built=told)
@@ -133,13 +135,16 @@ class ChunkLost(RuntimeError):
     """A worker holding a chunk's live state went away; the chunk restarts from its last checkpoint."""
 
 
-def _advance_on_worker(spec: ChunkSpec, ckpt: Checkpoint | None, samples: int, n_steps: int, run_key: str):
+def _advance_on_worker(spec: ChunkSpec, ckpt: Checkpoint | None, samples: int, n_steps: int, run_key: str,
+                       final_at: int | None = None):
     """A Dask task: advance the chunk's ensemble that lives on this worker (or rebuild it from ``ckpt``);
-    returns the samples reached and this worker's address -- a few bytes, not the state."""
+    returns the samples reached, this worker's address -- a few bytes, not the state -- and None, or,
+    where the slice reached sample ``final_at``, the chunk's final state, which the worker lets go."""
     from dask.distributed import get_worker
 
     reached, _ = advance_chunk(spec, ckpt, samples, n_steps, 1, run_key, checkpoint=False)
-    return reached, get_worker().address
+    final = _live.pop((run_key, spec.index)).checkpoint() if final_at is not None and reached >= final_at else None
+    return reached, get_worker().address, final
 
 
 def _checkpoint_on_worker(run_key: str, index: int) -> Checkpoint:
@@ -236,6 +241,8 @@ class DaskExecutor:
         self.traffic = {"sent": 0, "received": 0, "slices": 0, "final": 0}
         self.run_keys: set[str] = set()
         self._in_flight: dict = {}
+        self._final_at: int | None = None
+        self._workers = (1, -float("inf"))  # (count, when asked)
 
     def _spec(self, spec: ChunkSpec):
         if spec.index not in self.specs:
@@ -243,16 +250,20 @@ class DaskExecutor:
             self.traffic["sent"] += len(pickle.dumps(spec))
         return self.specs[spec.index]
 
-    def run_slices(self, tasks, built=None):
+    def run_slices(self, tasks, built=None, final_at=None):
         """Yields (chunk, samples reached, None) per finished slice, or (chunk, None, None) for a chunk
         whose home worker was lost (the caller restarts it from its last checkpoint), until no slice is in
-        flight: those of ``tasks`` and those :meth:`extend` added meanwhile.  ``built`` is never called:
-        the states stay with the plan (``holds_states`` is false: a lost chunk restarts from them)."""
+        flight: those of ``tasks`` and those :meth:`extend` added meanwhile.  A slice that reaches sample
+        ``final_at`` (not None) yields the chunk's final state in place of None, and its worker lets the
+        chunk go.  ``built`` is never called: the states stay with the plan (``holds_states`` is false: a
+        lost chunk restarts from them).  The workers holding chunks are checked every LIVENESS_POLL
+        seconds, also while other slices keep returning."""
         from dask.distributed import wait
 
-        self._in_flight = {}  # future -> chunk index
+        self._in_flight, self._final_at = {}, final_at  # future -> chunk index
         for task in tasks:
             self.extend(task)
+        checked = time.monotonic()
         while self._in_flight:
             pending = set(self._in_flight)
             try:
@@ -262,17 +273,22 @@ class DaskExecutor:
             for fut in done:
                 index = self._in_flight.pop(fut)
                 try:
-                    reached, address = self._result(fut, self.home.get(index), index)
+                    reached, address, final = self._result(fut, self.home.get(index), index)
                 except self.lost:
                     self.home.pop(index, None)
                     self.specs.clear()  # scattered again: the lost worker may have held any of them
                     yield index, None, None
                     continue
-                self.home[index] = address
                 self.traffic["received"] += len(pickle.dumps((reached, address)))
                 self.traffic["slices"] += 1
-                yield index, reached, None
-            if not done:  # a slice pinned to a worker that left would wait for it forever
+                if final is None:
+                    self.home[index] = address
+                else:  # let go on its worker
+                    self.home.pop(index, None)
+                    self.traffic["final"] += len(pickle.dumps(final))
+                yield index, reached, final
+            if not done or time.monotonic() - checked >= LIVENESS_POLL:  # a slice pinned to a worker that
+                checked = time.monotonic()  # left would wait for it forever
                 alive = self._alive()
                 for fut in [f for f in self._in_flight if self.home.get(self._in_flight[f]) not in alive | {None}]:
                     index = self._in_flight.pop(fut)
@@ -289,8 +305,8 @@ class DaskExecutor:
         home = self.home.get(spec.index)
         if ckpt is not None:
             self.traffic["sent"] += len(pickle.dumps(ckpt))
-        fut = self.client.submit(_advance_on_worker, self._spec(spec), ckpt, samples, n, key, pure=False,
-                                 workers=[home] if home else None, allow_other_workers=False)
+        fut = self.client.submit(_advance_on_worker, self._spec(spec), ckpt, samples, n, key, self._final_at,
+                                 pure=False, workers=[home] if home else None, allow_other_workers=False)
         self._in_flight[fut] = spec.index
 
     def checkpoint(self, spec: ChunkSpec, run_key: str) -> Checkpoint:
@@ -346,8 +362,12 @@ class DaskExecutor:
         release(run_key)
 
     def workers(self) -> int:
-        """Workers the scheduler knows now (at least 1: a cluster that is scaling up gets one chunk)."""
-        return max(1, len(self._alive()))
+        """Workers the scheduler knows (at least 1: a cluster that is scaling up gets one chunk), asked
+        again after LIVENESS_POLL seconds (asking is a call to the scheduler)."""
+        now = time.monotonic()
+        if now - self._workers[1] >= LIVENESS_POLL:
+            self._workers = (max(1, len(self._alive())), now)
+        return self._workers[0]
 
     def connected(self) -> bool:
         """Whether the client still talks to a scheduler."""

@@ -5,7 +5,8 @@ of the groups they complete fitted and written while other chunks still integrat
 accumulator layout, chunk by chunk, each released once copied, with what the draining observables kept.
 
 :class:`RowsAhead` is for a run whose chunks integrate in other processes (a Dask cluster,
-engine.executors.DaskExecutor): each chunk is gathered as soon as it finishes, and the groups whose
+engine.executors.DaskExecutor): each chunk is gathered as soon as it finishes (its last slice returns
+its final state), and the groups whose
 trajectories are now all in hand -- up to the first group that is not, in whole
 engine.tables.ROW_BLOCK's of groups, so that every table keeps group order and the row groups it would
 have had -- have the rows of their tables (msd, bouts, lyapunov_time, ergodicity, ...) fitted in a
@@ -152,10 +153,11 @@ class RowsAhead:
             self.groups_ahead = self.handed
 
     def close(self) -> None:
-        """Fit the rows of the groups not handed yet (none once every chunk was added) and finish every
-        table; the first error of the fitting or of a writer is raised here."""
+        """Finish every table, once every chunk was added; the first error of the fitting or of a writer is
+        raised here."""
         if self.handed < self._missing.size:
-            self._hand(self.handed, self._missing.size)
+            raise RuntimeError(f"RowsAhead.close: {self._missing.size - self.handed} groups still wait for their "
+                               "chunks")
         self._fitting.shutdown(wait=True)
         try:
             for job in self._jobs:
@@ -192,7 +194,7 @@ class RowsAhead:
         part = self.gather.arrays.rows(rows)
         res = part.result(it.n_steps // it.sample_stride, it.sample_stride, it.dt)
         stats = GroupStatistics(res, part.acc, self.run_observers, prep.group[rows], prep.replica[rows],
-                                prep.energy[rows], fit=self.fit, replicated=self._replicated)
+                                prep.energy[rows], fit=self.fit, replicated=self._replicated, summary=False)
         for name in stats.tables_with_rows():
             for df in stats.rows(name):
                 self.fit_s += time.time() - t

@@ -387,14 +387,13 @@ class RunArrays:
         return arrays
 
     def rows(self, trajectories: slice | np.ndarray) -> "RunArrays":
-        """The arrays of some of the run's trajectories, in the order given: views where ``trajectories``
-        is a slice, copies of those rows where it is an index array (engine.finishing: the tables of the
-        groups a finished chunk completed)."""
+        """The arrays but the final state (``state`` None: no table holds it) of some of the run's
+        trajectories, in the order given: views where ``trajectories`` is a slice, copies of those rows
+        where it is an index array (engine.finishing: the tables of the groups a finished chunk completed)."""
         part = RunArrays.__new__(RunArrays)
-        part.radius = self.radius
-        for name in Checkpoint.DEVICE:
-            a = getattr(self, name)
-            setattr(part, name, None if a is None else a[trajectories])
+        part.radius, part.state = self.radius, None
+        for name in ("theta", "diag", "status", "acc"):
+            setattr(part, name, getattr(self, name)[trajectories])
         part.n = part.theta.shape[0]
         return part
 

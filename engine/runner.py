@@ -20,9 +20,10 @@ finishes and fits and writes the rows of the groups it completed while the other
 (engine.finishing.RowsAhead); in process the kernel holds the GIL, and the tables follow the last chunk.
 
 The manifest records the wall time of each phase (``phases``: plan, integrate, checkpoint, fit, store;
-fit and store overlap while the row tables are written, each counted for the time it was busy; the
-summary and trajectories tables are written beside the row tables, in a thread of their own, where a
-large run's summary is fitted part by part as it is written: engine.tables.GroupStatistics)
+fit and store overlap while the row tables are written, each counted for the time it was busy, and on a
+Dask run of several chunks they overlap the integration too; the summary and trajectories tables are
+written beside the row tables, in a thread of their own, where a large run's summary is fitted part by
+part as it is written: engine.tables.GroupStatistics)
 and the checkpoint bytes written; ``wall_s`` is the whole run (summed over resumed sessions).
 """
 from __future__ import annotations
@@ -283,16 +284,12 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
         last_saved = clock.add("checkpoint", t)
 
     def hand_over(index: int) -> None:
-        """A finished chunk's final state to the row tables (RowsAhead), let go by its worker.  Its
-        checkpoint is written first where the run has integrated for checkpoint_every seconds (as a long
-        run's chunks are before the fits), so a run that fails later resumes without integrating it again;
-        in a shorter run a resume integrates it again from its last checkpoint."""
-        spec, t = prep.chunks[index], time.time()
-        try:
-            state = ckpts[index] if ckpts[index] is not None else executor.take(spec, key)
-        except ChunkLost:
-            restart(index)
-            return
+        """A finished chunk's final state (returned by its last slice, whose worker let it go, or read at
+        resume) to the row tables (RowsAhead).  Its checkpoint is written first where the run has
+        integrated for checkpoint_every seconds (as a long run's chunks are before the fits), so a run that
+        fails later resumes without integrating it again; in a shorter run a resume integrates it again
+        from its last checkpoint."""
+        spec, state, t = prep.chunks[index], ckpts[index], time.time()
         ckpts[index] = None
         if clock.spent["integrate"] >= study.run.checkpoint_every and samples[index] > saved[index]:
             write_checkpoint(spec, state)
@@ -348,7 +345,8 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
                 # and their tables are written while the next ones integrate
             in_flight = {spec.index for spec, *_ in tasks}
             t = time.time()
-            for index, reached, ckpt in executor.run_slices(tasks, built=release):
+            for index, reached, ckpt in executor.run_slices(tasks, built=release,
+                                                            final_at=target if ahead is not None else None):
                 took = time.time() - t
                 t = clock.add("integrate", t)
                 in_flight.discard(index)
@@ -362,7 +360,7 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
                 advanced[index] = True
                 steps = (reached - samples[index]) * it.sample_stride
                 samples[index] = reached
-                ckpts[index] = ckpt  # None on the local executor: the live ensemble holds the state
+                ckpts[index] = ckpt  # None but a Dask chunk's final state: a live ensemble holds the state
                 slices += 1
                 if ahead is not None and reached >= target:
                     hand_over(index)  # counted as fitting (and checkpointing), not as integration:
@@ -381,6 +379,8 @@ def _loop(study: Study, prep: Plan, store: Store, path: Path, manifest: Manifest
     except Interrupted:
         if ahead is not None:
             ahead.abort()
+            for index in ahead.gather.gathered:  # their final states were not saved: a resume integrates
+                samples[index] = saved[index]  # them again from their last checkpoints (the progress says so)
         save_checkpoints()
         manifest.status = "interrupted"
         record_progress()

@@ -89,16 +89,17 @@ class GroupStatistics:
     missing from it gets NaN); a column the summary has already (``energy``: there, the mean energy of
     the group's trajectories) is not taken from it.
 
-    The summary is computed when it is first read: the summary of more than :data:`SUMMARY_PART`
-    groups, where every observable allows it (engine.observables.base.summary_in_parts), part by part
-    as it is read (:meth:`summary_parts`), else for all groups at once; :attr:`warnings` are complete
-    once it has been read.  ``replicated`` says whether the run has replicas where these are the
-    statistics of some of its groups (engine.groups.Groups; None: told from these groups).
+    The summary of more than :data:`SUMMARY_PART` groups, where every observable allows it
+    (engine.observables.base.summary_in_parts), is computed part by part as it is read
+    (:meth:`summary_parts`; :attr:`warnings` are complete once it has been read); else it is computed
+    for all groups at once, here, unless ``summary`` is False (the rows only: engine.finishing).
+    ``replicated`` says whether the run has replicas where these are the statistics of some of its
+    groups (engine.groups.Groups; None: told from these groups).
     """
 
     def __init__(self, res: EnsembleResult, acc: np.ndarray, observers: Observers, group: np.ndarray,
                  replica: np.ndarray, energy: np.ndarray, params: pd.DataFrame | None = None,
-                 fit: FitConfig = FitConfig(), replicated: bool | None = None):
+                 fit: FitConfig = FitConfig(), replicated: bool | None = None, summary: bool = True):
         self.readouts = observers.readouts(acc, res)
         for r in self.readouts:  # before any summary or rows are read: rows may resample as the fits do
             r.fit = fit
@@ -107,7 +108,7 @@ class GroupStatistics:
         self._fit, self._energy = fit, groups.mean_all(np.asarray(energy, float))
         self._params = _rows_by_group(params, groups.ids) if params is not None and groups.ids.size else None
         self._in_parts = len(groups) > SUMMARY_PART and all(summary_in_parts(r) for r in self.readouts)
-        self._whole = None
+        self._whole = self._summary(slice(0, len(groups))) if summary and not self._in_parts else None
 
     def _summary(self, sel: slice) -> pd.DataFrame:
         """The summary's rows of the groups at positions ``sel`` (all of them, or a part)."""
@@ -126,19 +127,19 @@ class GroupStatistics:
     def summary_parts(self):
         """The summary, one DataFrame per part of :data:`SUMMARY_PART` groups where it goes in parts, else
         the whole one."""
-        if self._whole is not None or not self._in_parts:
-            yield self.summary
+        if self._whole is not None:
+            yield self._whole
             return
+        if not self._in_parts:
+            raise ValueError("GroupStatistics: made for the rows only (summary=False)")
         for sel in self.groups.slices(SUMMARY_PART):
             yield self._summary(sel)
 
     @property
     def summary(self) -> pd.DataFrame:
-        """The whole summary, kept once computed (where it goes in parts, they are joined: asked for whole,
-        it is held)."""
+        """The whole summary (where it goes in parts, they are joined and kept: asked for whole, it is held)."""
         if self._whole is None:
-            self._whole = (pd.concat(list(self.summary_parts()), ignore_index=True) if self._in_parts
-                           else self._summary(slice(0, len(self.groups))))
+            self._whole = pd.concat(list(self.summary_parts()), ignore_index=True)
         return self._whole
 
     @property

@@ -8,6 +8,8 @@ import pandas as pd
 import pytest
 
 from engine import executors, finishing, runner, study as study_mod, tables
+from engine.groups import Groups
+from engine.observables.moments import Moments, MomentsReadout
 from engine.plan import plan
 from engine.store import Store, StoreError
 
@@ -74,7 +76,8 @@ def test_chunks_finishing_in_any_order_give_the_whole_runs_rows(reference, small
             assert handed == sorted(handed) and handed[-1] == 12 and 0 < ahead.groups_ahead < 12
             assert all(h % 2 == 0 for h in handed)  # whole parts of ROW_BLOCK groups until the last
         for name in ROW_TABLES:
-            pd.testing.assert_frame_equal(read(out, name), read(ref_path, name), obj=f"{order}: {name}")
+            pd.testing.assert_frame_equal(read(out, name), read(ref_path, name), check_exact=True,
+                                          obj=f"{order}: {name}")
         assert ahead.fit_s > 0 and ahead.store_s > 0
 
 
@@ -89,7 +92,7 @@ def test_a_dask_run_fits_rows_while_chunks_integrate(reference, small_blocks, tm
     assert manifest.status == "complete" and 0 < manifest.groups_fitted_ahead < 12
     assert manifest.dask_traffic["final"] > 0
     for name in ROW_TABLES + ("summary", "trajectories"):
-        pd.testing.assert_frame_equal(read(path, name), read(ref_path, name), obj=name)
+        pd.testing.assert_frame_equal(read(path, name), read(ref_path, name), check_exact=True, obj=name)
     assert not (path / "chunks").exists()
 
 
@@ -138,3 +141,24 @@ def test_a_writers_error_reaches_the_fitting(tmp_path):
         for df in parts(50):
             unknown.put("no_such_table", df)
         unknown.close()
+
+
+def test_msd_se_is_decided_by_the_run_not_by_the_groups_at_hand():
+    """The msd table's standard error over replicas is a column of every run with replicas (NaN where a
+    group kept fewer than two good trajectories), so that the rows of some of a run's groups have the
+    columns the whole run's have: before, it was left out where no group at hand kept two."""
+    lags, counts = np.array([1.0, 2.0, 4.0]), np.array([10, 9, 7])
+    rng = np.random.default_rng(1)
+    readout = MomentsReadout(Moments(lags, np.array([2.0]), rng.random((6, 3, 1)), counts), "segments", (1.0, 4.0),
+                             bilinear=False, rows="msd")
+    pairs = np.repeat(np.arange(3), 2)  # 3 groups of 2 replicas
+    one_good = np.array([True, False] * 3)
+    rows = readout.group_rows(Groups(pairs, one_good), slice(None))
+    assert "msd_se" in rows and rows.msd_se.isna().all()  # a run with replicas: there, NaN for one good each
+    both = readout.group_rows(Groups(pairs, np.ones(6, bool)), slice(None))
+    assert both.msd_se.notna().all()
+    some = np.array([0, 2, 4])  # one trajectory of each group, as a part of the run would see them
+    alone = MomentsReadout(Moments(lags, np.array([2.0]), readout.m.sums[some], counts), "segments", (1.0, 4.0),
+                           bilinear=False, rows="msd")
+    assert "msd_se" in alone.group_rows(Groups(pairs[some], np.ones(3, bool), replicated=True), slice(None))
+    assert "msd_se" not in alone.group_rows(Groups(pairs[some], np.ones(3, bool)), slice(None))  # a run without

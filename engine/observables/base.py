@@ -31,6 +31,17 @@ def finite(values):
     return values
 
 
+def nan_reduce(reduce, values: np.ndarray, axis: int) -> np.ndarray:
+    """``reduce(values)``, a NaN-ignoring NumPy reduction along ``axis`` (np.nanmean, np.nanquantile, ...),
+    with NaN where every value along ``axis`` is NaN, without the RuntimeWarning NumPy says there: the
+    all-NaN slices are reduced as zeros and masked after (the others are reduced as they are, so the
+    same numbers), where ``warnings.catch_warnings`` would change the process's warning filters, which
+    is not safe while the tables are fitted in several threads."""
+    empty = np.isnan(values).all(axis=axis)
+    filled = np.where(np.expand_dims(empty, axis), 0.0, values) if empty.any() else values
+    return np.where(empty, np.nan, reduce(filled))
+
+
 class Strict(BaseModel):
     """Frozen, unknown keys rejected, and one finite-number rule for every float of every section and
     observable config (NaN and inf refused, inside lists too): the base of them all."""

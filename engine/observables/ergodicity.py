@@ -34,7 +34,6 @@ approaches the TAMSD as t_a grows.
 """
 from __future__ import annotations
 
-import warnings
 from typing import ClassVar
 
 import numpy as np
@@ -43,7 +42,7 @@ from pydantic import Field, model_validator
 
 from .. import analysis
 from ..analysis import default_window
-from .base import Observable, Readout, whole_samples
+from .base import Observable, Readout, nan_reduce, whole_samples
 from .moments import check_window
 from .multitau import MultiTauConfig
 
@@ -196,7 +195,7 @@ class Propagator:
 class ErgodicityReadout(Readout):
     """Per-trajectory TAMSD and displacements from the start (N, n_lags) at ``lags`` (time) of a run of
     duration ``time``; the group rows and summary of the module docstring.  The intervals use the run's
-    bootstrap, which :meth:`group_summary` (called before the rows, engine.tables) is given."""
+    bootstrap (``fit``, told by engine.tables.GroupStatistics before any rows or summary are read)."""
 
     table: ClassVar[str] = "ergodicity"
     extra_tables: ClassVar[tuple[str, ...]] = ("propagator", "ageing")
@@ -282,10 +281,10 @@ class ErgodicityReadout(Readout):
                                                "eb_window_hi", "ta_ea_ratio", "ta_ea_ratio_lo", "ta_ea_ratio_hi")}
         for where, members in groups.blocks():
             a = self.alpha_ta[members]
-            with warnings.catch_warnings():  # a group whose exponents are all NaN: NaN is the answer
-                warnings.simplefilter("ignore", RuntimeWarning)
-                out["alpha_ta"][where] = np.nanmedian(a, axis=1)
-                out["alpha_ta_q16"][where], out["alpha_ta_q84"][where] = np.nanpercentile(a, [16, 84], axis=1)
+            # a group whose exponents are all NaN: NaN is the answer
+            out["alpha_ta"][where] = nan_reduce(lambda x: np.nanmedian(x, axis=1), a, 1)
+            out["alpha_ta_q16"][where], out["alpha_ta_q84"][where] = nan_reduce(
+                lambda x: np.nanpercentile(x, [16, 84], axis=1), a, 1)
             s = self.statistics(members, slice(j, j + 1))
             for name, c in (("eb_window", "eb"), ("ta_ea_ratio", "ratio")):
                 for end in ("", "_lo", "_hi"):

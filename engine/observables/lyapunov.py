@@ -15,14 +15,13 @@ is the summary's ``lyapunov``.
 """
 from __future__ import annotations
 
-import warnings
 from typing import ClassVar
 
 import numpy as np
 import pandas as pd
 from pydantic import Field
 
-from .base import Observable, Readout, whole_samples
+from .base import Observable, Readout, nan_reduce, whole_samples
 
 
 RUNNING_COUNTS = tuple(int(round(10 ** (j / 4))) for j in range(37))
@@ -91,10 +90,9 @@ class RunningLyapunovReadout(LyapunovReadout):
         parts = []
         for where, members in groups.blocks(sel):
             values = self.running[members]  # (g, n, T)
-            with warnings.catch_warnings():  # a group whose trajectories all lack a value: NaN is the answer
-                warnings.simplefilter("ignore", RuntimeWarning)
-                q = np.nanquantile(values, [0.16, 0.5, 0.84], axis=1)  # (3, g, T)
-                mean = np.nanmean(values, axis=1)
+            # a group whose trajectories all lack a value: NaN is the answer
+            q = nan_reduce(lambda x: np.nanquantile(x, [0.16, 0.5, 0.84], axis=1), values, 1)  # (3, g, T)
+            mean = nan_reduce(lambda x: np.nanmean(x, axis=1), values, 1)
             g, n_t = where.size, self.times.size
             parts.append(pd.DataFrame({
                 "group": np.repeat(groups.ids[where].astype(np.int64), n_t), "time": np.tile(self.times, g),
