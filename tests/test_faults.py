@@ -68,13 +68,16 @@ def test_a_result_left_on_a_dead_worker_is_not_waited_for_forever():
 
 
 @pytest.mark.slow  # 40 s and more: on purpose (-m slow); the Dask runs of test_runner and test_faults' SIGTERM case stay
-@pytest.mark.parametrize("n_killed", [1, 2])
-def test_lost_workers_are_counted_once_and_cost_time_not_numbers(reference, tmp_path, capfd, n_killed):
+@pytest.mark.parametrize("n_killed, checkpoint_every", [(1, 0.01), (2, 0.01), (1, 1.0)])
+def test_lost_workers_are_counted_once_and_cost_time_not_numbers(reference, tmp_path, capfd, n_killed,
+                                                                 checkpoint_every):
     """Workers killed mid-run (the nannies start new ones): each chunk whose progress was on a killed
     worker is restarted from its last checkpoint, once (a resubmission that fails while the cluster
     settles is not another loss: it was warned about twice), and the run ends with the reference
-    numbers, also when both workers go at once."""
-    st = study_mod.load(TINY, ["integrate.slice_steps=1000"])
+    numbers, also when both workers go at once.  With checkpoints a second apart the slices stream
+    between them (each chunk's next slice submitted as its last returns, the survivors' slices
+    returning all the while): the loss is noticed all the same."""
+    st = study_mod.load(TINY, ["integrate.slice_steps=1000", f"run.checkpoint_every={checkpoint_every}"])
     killed, done = [], threading.Event()
 
     def kill_workers():
