@@ -9,7 +9,8 @@ then), ``streams_slices`` (``extend(task)`` adds a task to the running ``run_sli
 slice is submitted as soon as its last one returns, with no round of slices to wait for),
 ``integrates_elsewhere`` (the slices run in other processes, so this one is free to fit and
 write the tables of finished chunks meanwhile: engine.finishing.RowsAhead, each finished chunk's state
-handed over by ``take``), ``traffic`` (the bytes a cluster moved; None in process).
+returned by its last slice, ``run_slices(..., final_at=)``), ``traffic`` (the bytes a cluster moved;
+None in process).
 
 * :class:`LocalExecutor`: one slice after another in this process; each chunk's ensemble stays live
   between slices, so a checkpoint is a copy taken only when one is due.

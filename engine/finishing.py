@@ -6,10 +6,9 @@ accumulator layout, chunk by chunk, each released once copied, with what the dra
 
 :class:`RowsAhead` is for a run whose chunks integrate in other processes (a Dask cluster,
 engine.executors.DaskExecutor): each chunk is gathered as soon as it finishes (its last slice returns
-its final state), and the groups whose
-trajectories are now all in hand -- up to the first group that is not, in whole
-engine.tables.ROW_BLOCK's of groups, so that every table keeps group order and the row groups it would
-have had -- have the rows of their tables (msd, bouts, lyapunov_time, ergodicity, ...) fitted in a
+its final state), and the groups whose trajectories are now all in hand -- up to the first group that
+is not, in whole engine.tables.ROW_BLOCK's of groups, so that every table keeps group order and the row
+groups it would have had -- have the rows of their tables (msd, bouts, lyapunov_time, ergodicity, ...) fitted in a
 worker thread and written by a thread per table while the integration goes on.  A group's rows depend
 on its own trajectories only (sums over its good trajectories in trajectory order; resamples drawn
 alike for every block of groups; the run-wide choices, such as the msd's standard error in a run with
