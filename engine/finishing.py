@@ -13,8 +13,13 @@ worker thread and written by a thread per table while the integration goes on.  
 on its own trajectories only (sums over its good trajectories in trajectory order; resamples drawn
 alike for every block of groups; the run-wide choices, such as the msd's standard error in a run with
 replicas, told from the whole plan), so they are the bits the whole run's statistics give (tested).
-The summary and trajectories tables are computed from the whole run at the end, as before: a column's
-dtype there depends on every group (engine.groups.Groups.masked).
+The summary of a run of more than engine.tables.SUMMARY_PART groups, where every observable allows
+it in parts (engine.observables.base.summary_in_parts), is fitted the same way, part by part as its
+groups come in hand, and held: a column's dtype depends on every group of the run (a flag is boolean,
+a count an integer, only where every group kept a trajectory: engine.groups.Groups.masked), so the
+parts are written at the end, each cast to the whole run's dtypes (a boolean flag to 1.0 / 0.0, an
+integer count to its float: the values the whole run's summary has).  The trajectories table, and the
+summary of other runs, are computed from the whole run at the end, as before.
 
 In this process the integration cannot be overlapped: Taichi 1.7.4 holds Python's GIL through a kernel
 launch (``python -m benchmarks.gil_during_launch``: a Python thread gets under 1% of its speed while a
@@ -32,7 +37,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from .results import Checkpoint, RunArrays
-from .tables import ROW_BLOCK, GroupStatistics
+from .tables import ROW_BLOCK, SUMMARY_PART, GroupStatistics
 
 COLLECT_BYTES = 1 << 26
 """Device bytes of released chunks after which a garbage collection runs (Taichi's arrays of a released
@@ -127,6 +132,8 @@ class RowsAhead:
         self._missing = sizes.copy()  # per group: trajectories not gathered yet
         self._replicated = bool(sizes.size and sizes.max() >= 2)  # the whole run's (engine.groups.Groups)
         self.handed = 0  # groups handed to the fitting thread, in group order
+        self.summarised = 0  # groups whose summary part was handed over
+        self._summaries = []  # futures of (summary part, warnings), or None where parts are not allowed
         self.groups_ahead = 0
         self.fit_s = 0.0
         self._writers = TableWriters(store, path)
@@ -148,23 +155,51 @@ class RowsAhead:
         end = complete if complete == n else self.handed + (complete - self.handed) // ROW_BLOCK * ROW_BLOCK
         if end > self.handed:
             self._hand(self.handed, end)
+        if n > SUMMARY_PART:  # the summary's whole parts now in hand, and the last one once every group is
+            last = n if complete == n else complete // SUMMARY_PART * SUMMARY_PART
+            for a in range(self.summarised, last, SUMMARY_PART):
+                self._summaries.append(self._fitting.submit(self._fit_summary, a, min(a + SUMMARY_PART, n)))
+            self.summarised = max(self.summarised, last)
         if len(self.gather.gathered) < len(self.prep.chunks):
             self.groups_ahead = self.handed
 
     def close(self) -> None:
-        """Finish every table, once every chunk was added; the first error of the fitting or of a writer is
-        raised here."""
+        """Finish every row table, once every chunk was added; the first error of the fitting or of a
+        writer is raised here."""
         if self.handed < self._missing.size:
             raise RuntimeError(f"RowsAhead.close: {self._missing.size - self.handed} groups still wait for their "
                                "chunks")
         self._fitting.shutdown(wait=True)
         try:
-            for job in self._jobs:
+            for job in self._jobs + self._summaries:
                 job.result()
         except BaseException:
             self._writers.abort()
             raise
         self._writers.close()
+
+    @property
+    def has_summary(self) -> bool:
+        """Whether the summary was fitted here, part by part (a run of more than SUMMARY_PART groups whose
+        observables all allow it): :meth:`summary_parts` has it, once every chunk was added."""
+        return bool(self._summaries) and self.summarised == self._missing.size and \
+            all(job.result() is not None for job in self._summaries)
+
+    def summary_parts(self, all_have_members: bool):
+        """The summary's parts as the whole run has them (``all_have_members``: the run's
+        engine.groups.Groups.all_have_members): where some group of the run kept no trajectory, every part
+        takes the dtypes of a part with such a group (a flag float, a count float)."""
+        parts = [job.result()[0] for job in self._summaries]
+        dtypes = None if all_have_members else next(
+            p.dtypes for p in parts if (p.n_excluded.to_numpy() == p.n_trajectories.to_numpy()).any())
+        for part in parts:
+            cast = {} if dtypes is None else {c: dtypes[c] for c in part.columns if part[c].dtype != dtypes[c]}
+            yield part.astype(cast) if cast else part
+
+    @property
+    def summary_warnings(self) -> list[str]:
+        """The summary parts' warnings, each line once."""
+        return list(dict.fromkeys(line for job in self._summaries for line in job.result()[1]))
 
     def abort(self) -> None:
         """Stop: the fitting thread after its current slice, the writers without leaving a table."""
@@ -182,18 +217,31 @@ class RowsAhead:
         self._jobs.append(self._fitting.submit(self._fit_rows, a, b))
         self.handed = b
 
-    def _fit_rows(self, a: int, b: int) -> None:
-        """The rows of every table for the groups at positions a .. b, all of whose trajectories are
-        gathered, to the writers (in the fitting thread)."""
-        t = time.time()
+    def _statistics(self, a: int, b: int, **given) -> GroupStatistics:
+        """The statistics of the groups at positions a .. b, all of whose trajectories are gathered."""
         prep, it = self.prep, self.prep.study.integrate
         rows = np.sort(self._by_group[self._starts[a]:self._starts[b]])
         if rows.size and rows[-1] - rows[0] == rows.size - 1:
             rows = slice(int(rows[0]), int(rows[-1]) + 1)  # consecutive trajectories: views, no copy
         part = self.gather.arrays.rows(rows)
         res = part.result(it.n_steps // it.sample_stride, it.sample_stride, it.dt)
-        stats = GroupStatistics(res, part.acc, self.run_observers, prep.group[rows], prep.replica[rows],
-                                prep.energy[rows], fit=self.fit, replicated=self._replicated, summary=False)
+        return GroupStatistics(res, part.acc, self.run_observers, prep.group[rows], prep.replica[rows],
+                               prep.energy[rows], fit=self.fit, replicated=self._replicated, summary=False, **given)
+
+    def _fit_summary(self, a: int, b: int):
+        """The summary of the groups at positions a .. b (a part of SUMMARY_PART groups: its fits' slices are
+        the whole run's) and its warnings; None where an observable's summary needs the whole run."""
+        t = time.time()
+        stats = self._statistics(a, b, params=self.prep.groups)
+        out = (stats.summary, stats.warnings) if stats.parts_allowed else None
+        self.fit_s += time.time() - t
+        return out
+
+    def _fit_rows(self, a: int, b: int) -> None:
+        """The rows of every table for the groups at positions a .. b, all of whose trajectories are
+        gathered, to the writers (in the fitting thread)."""
+        t = time.time()
+        stats = self._statistics(a, b)
         for name in stats.tables_with_rows():
             for df in stats.rows(name):
                 self.fit_s += time.time() - t

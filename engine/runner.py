@@ -523,8 +523,11 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
     t = clock.add("fit", t)
     summary_fit = _Clock(None)  # the summary's parts fitted beside the rows: fitting, not storing
 
+    summary_ahead = ahead is not None and ahead.has_summary  # fitted as the chunks finished
+
     def write_beside():  # the summary (part by part, as fitted) and the trajectories table
-        store.write_table(path, "summary", _timed(stats.summary_parts(), summary_fit))
+        parts = ahead.summary_parts(stats.groups.all_have_members) if summary_ahead else stats.summary_parts()
+        store.write_table(path, "summary", _timed(parts, summary_fit))
         store.write_table(path, "trajectories", stats.trajectories)
 
     waited = 0.0
@@ -545,7 +548,7 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
         whole.result()
         tail = time.time() - t_end  # waited for the summary's thread: fitting there, as far as it fitted
     manifest.n_excluded, manifest.warnings = excluded_warning(res.status)
-    manifest.warnings = manifest.warnings + stats.warnings  # complete now that the summary is fitted
+    manifest.warnings = manifest.warnings + (ahead.summary_warnings if summary_ahead else stats.warnings)  # complete now
     for line in manifest.warnings:
         print(f"threebody: warning: {manifest.ref}: {line}", file=sys.stderr)
     for c in (c for c in cfg if c.drains):

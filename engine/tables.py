@@ -92,7 +92,8 @@ class GroupStatistics:
     The summary of more than :data:`SUMMARY_PART` groups, where every observable allows it
     (engine.observables.base.summary_in_parts), is computed part by part as it is read
     (:meth:`summary_parts`; :attr:`warnings` are complete once it has been read); else it is computed
-    for all groups at once, here, unless ``summary`` is False (the rows only: engine.finishing).
+    for all groups at once, here, or where ``summary`` is False when it is first read (statistics made
+    for the rows, or for one part of a run's summary: engine.finishing).
     ``replicated`` says whether the run has replicas where these are the statistics of some of its
     groups (engine.groups.Groups; None: told from these groups).
     """
@@ -107,7 +108,9 @@ class GroupStatistics:
         self.groups = groups = Groups(group, res.status == 0, replicated)
         self._fit, self._energy = fit, groups.mean_all(np.asarray(energy, float))
         self._params = _rows_by_group(params, groups.ids) if params is not None and groups.ids.size else None
-        self._in_parts = len(groups) > SUMMARY_PART and all(summary_in_parts(r) for r in self.readouts)
+        self.parts_allowed = all(summary_in_parts(r) for r in self.readouts)
+        """Whether every observable's summary may be computed part by part of the groups."""
+        self._in_parts = len(groups) > SUMMARY_PART and self.parts_allowed
         self._whole = self._summary(slice(0, len(groups))) if summary and not self._in_parts else None
 
     def _summary(self, sel: slice) -> pd.DataFrame:
@@ -127,11 +130,11 @@ class GroupStatistics:
     def summary_parts(self):
         """The summary, one DataFrame per part of :data:`SUMMARY_PART` groups where it goes in parts, else
         the whole one."""
+        if self._whole is None and not self._in_parts:  # made with summary=False: computed now
+            self._whole = self._summary(slice(0, len(self.groups)))
         if self._whole is not None:
             yield self._whole
             return
-        if not self._in_parts:
-            raise ValueError("GroupStatistics: made for the rows only (summary=False)")
         for sel in self.groups.slices(SUMMARY_PART):
             yield self._summary(sel)
 
@@ -139,7 +142,8 @@ class GroupStatistics:
     def summary(self) -> pd.DataFrame:
         """The whole summary (where it goes in parts, they are joined and kept: asked for whole, it is held)."""
         if self._whole is None:
-            self._whole = pd.concat(list(self.summary_parts()), ignore_index=True)
+            parts = list(self.summary_parts())
+            self._whole = parts[0] if len(parts) == 1 else pd.concat(parts, ignore_index=True)
         return self._whole
 
     @property

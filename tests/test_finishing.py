@@ -1,13 +1,14 @@
 """The row tables of a run fitted and written as its chunks finish (engine.finishing): the same tables
 as the whole run's statistics at the end, in any order of finishing, and writers that leave a table
 whole or not at all."""
+import tomllib
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 
-from engine import executors, finishing, runner, study as study_mod, tables
+from engine import executors, finishing, groups as groups_mod, runner, study as study_mod, tables
 from engine.groups import Groups
 from engine.observables.moments import Moments, MomentsReadout
 from engine.plan import plan
@@ -94,6 +95,32 @@ def test_a_dask_run_fits_rows_while_chunks_integrate(reference, small_blocks, tm
     for name in ROW_TABLES + ("summary", "trajectories"):
         pd.testing.assert_frame_equal(read(path, name), read(ref_path, name), check_exact=True, obj=name)
     assert not (path / "chunks").exists()
+
+
+def test_a_dask_runs_summary_is_fitted_in_parts_as_chunks_finish(small_blocks, monkeypatch, tmp_path):
+    """Without the ergodicity observable (whose summary needs the whole run) and with parts of 4 groups
+    (slices of 2), the summary's parts are fitted as their groups come in hand and written at the end in
+    the whole run's dtypes: the first two parts hold a group that kept no trajectory, the third none, so
+    its boolean flags and integer counts are cast to the floats the whole run has.  The summary is the
+    in-process run's to the bit."""
+    monkeypatch.setattr(groups_mod, "GROUP_BLOCK", 2)
+    monkeypatch.setattr(tables, "SUMMARY_PART", 4)
+    monkeypatch.setattr(finishing, "SUMMARY_PART", 4)
+    raw = tomllib.loads(ROWS_AHEAD.read_text())
+    del raw["observe"]["ergodicity"]
+    st = study_mod.parse(raw, source=str(ROWS_AHEAD))
+    used = []
+    parts = finishing.RowsAhead.summary_parts
+    monkeypatch.setattr(finishing.RowsAhead, "summary_parts", lambda self, *a: used.append(a) or parts(self, *a))
+    whole = runner.run(st, Store(tmp_path / "whole"), progress=False)
+    assert not used
+    dask = runner.run(st, Store(tmp_path / "dask"), workers=2, progress=False)
+    assert used == [(False,)]  # the summary came from the parts fitted ahead; some group kept no trajectory
+    summary = read(dask, "summary")
+    lost = summary.n_excluded == summary.n_trajectories
+    assert lost[:8].any() and not lost[8:].any() and summary.alpha_ci_collapsed.dtype == float
+    for name in ("summary", "msd", "bouts", "lyapunov_time", "trajectories"):
+        pd.testing.assert_frame_equal(read(dask, name), read(whole, name), check_exact=True, obj=name)
 
 
 def parts(n_parts: int, rows: int = 3, offset: int = 0):
