@@ -26,9 +26,9 @@ def small_blocks(monkeypatch):
     monkeypatch.setattr(tables, "ROW_BLOCK", 2)
 
 
-@pytest.fixture
+@pytest.fixture(scope="module")
 def reference(tmp_path_factory):
-    """The study run in process: its tables fitted from the whole run at the end."""
+    """The study run in process: its tables fitted from the whole run at the end (once for the module)."""
     store = Store(tmp_path_factory.mktemp("whole"))
     path = runner.run(study_mod.load(ROWS_AHEAD), store, progress=False)
     return store, path
