@@ -26,6 +26,21 @@ def small_blocks(monkeypatch):
     monkeypatch.setattr(tables, "ROW_BLOCK", 2)
 
 
+@pytest.fixture
+def small_parts(monkeypatch):
+    """Summary parts of 4 groups (slices of 2), so that the study's summary goes in three parts."""
+    monkeypatch.setattr(groups_mod, "GROUP_BLOCK", 2)
+    monkeypatch.setattr(tables, "SUMMARY_PART", 4)
+    monkeypatch.setattr(finishing, "SUMMARY_PART", 4)
+
+
+def without_ergodicity():
+    """The study without the ergodicity observable, whose summary needs the whole run."""
+    raw = tomllib.loads(ROWS_AHEAD.read_text())
+    del raw["observe"]["ergodicity"]
+    return study_mod.parse(raw, source=str(ROWS_AHEAD))
+
+
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     """The study run in process: its tables fitted from the whole run at the end (once for the module)."""
@@ -82,45 +97,58 @@ def test_chunks_finishing_in_any_order_give_the_whole_runs_rows(reference, small
         assert ahead.fit_s > 0 and ahead.store_s > 0
 
 
-def test_a_dask_run_fits_rows_while_chunks_integrate(reference, small_blocks, tmp_path):
-    """On a real local cluster the client fits and writes the rows of the chunks that finished while the
-    workers integrate the rest: the manifest counts the groups handed over before the last chunk
-    finished, and every table is the in-process run's."""
-    _, ref_path = reference
-    store = Store(tmp_path)
-    path = runner.run(study_mod.load(ROWS_AHEAD), store, workers=2, progress=False)
-    manifest = store.manifest("rows_ahead", path.name)
-    assert manifest.status == "complete" and 0 < manifest.groups_fitted_ahead < 12
-    assert manifest.dask_traffic["final"] > 0
-    for name in ROW_TABLES + ("summary", "trajectories"):
-        pd.testing.assert_frame_equal(read(path, name), read(ref_path, name), check_exact=True, obj=name)
-    assert not (path / "chunks").exists()
-
-
-def test_a_dask_runs_summary_is_fitted_in_parts_as_chunks_finish(small_blocks, monkeypatch, tmp_path):
-    """Without the ergodicity observable (whose summary needs the whole run) and with parts of 4 groups
-    (slices of 2), the summary's parts are fitted as their groups come in hand and written at the end in
-    the whole run's dtypes: the first two parts hold a group that kept no trajectory, the third none, so
-    its boolean flags and integer counts are cast to the floats the whole run has.  The summary is the
-    in-process run's to the bit."""
-    monkeypatch.setattr(groups_mod, "GROUP_BLOCK", 2)
-    monkeypatch.setattr(tables, "SUMMARY_PART", 4)
-    monkeypatch.setattr(finishing, "SUMMARY_PART", 4)
-    raw = tomllib.loads(ROWS_AHEAD.read_text())
-    del raw["observe"]["ergodicity"]
-    st = study_mod.parse(raw, source=str(ROWS_AHEAD))
+def test_a_dask_run_fits_rows_and_summary_while_chunks_integrate(small_blocks, small_parts, tmp_path, monkeypatch):
+    """On a real local cluster the client fits and writes the rows and the summary's parts of the chunks
+    that finished while the workers integrate the rest: the manifest counts the groups handed over before
+    the last chunk finished, the summary comes from the parts fitted ahead, and every table is the
+    in-process run's."""
+    st = without_ergodicity()
     used = []
     parts = finishing.RowsAhead.summary_parts
     monkeypatch.setattr(finishing.RowsAhead, "summary_parts", lambda self, *a: used.append(a) or parts(self, *a))
     whole = runner.run(st, Store(tmp_path / "whole"), progress=False)
-    assert not used
-    dask = runner.run(st, Store(tmp_path / "dask"), workers=2, progress=False)
-    assert used == [(False,)]  # the summary came from the parts fitted ahead; some group kept no trajectory
-    summary = read(dask, "summary")
+    store = Store(tmp_path / "dask")
+    path = runner.run(st, store, workers=2, progress=False)
+    manifest = store.manifest("rows_ahead", path.name)
+    assert manifest.status == "complete" and 0 < manifest.groups_fitted_ahead < 12
+    assert manifest.dask_traffic["final"] > 0 and used == [(False,)]  # some group kept no trajectory
+    for name in ("summary", "msd", "bouts", "lyapunov_time", "trajectories"):
+        pd.testing.assert_frame_equal(read(path, name), read(whole, name), check_exact=True, obj=name)
+    assert not (path / "chunks").exists()
+
+
+def test_a_large_runs_summary_is_fitted_in_parts_as_chunks_finish(small_blocks, small_parts, tmp_path):
+    """Without the ergodicity observable (whose summary needs the whole run) and with parts of 4 groups
+    (slices of 2), the summary's parts are fitted as their groups come in hand and given at the end in
+    the whole run's dtypes: the first two parts hold a group that kept no trajectory, the third none, so
+    its boolean flags and integer counts are cast to the floats the whole run has.  Written, they are
+    the in-process run's summary to the bit."""
+    st = without_ergodicity()
+    whole = runner.run(st, Store(tmp_path / "whole"), progress=False)
+    prep = plan(st, str(ROWS_AHEAD))
+    run_key = "test-finishing-summary"
+    states = {s.index: executors.advance_chunk(s, None, 0, st.integrate.n_steps, run_key=run_key)[1]
+              for s in prep.chunks}
+    executors.release(run_key)
+    out = tmp_path / "ahead"
+    out.mkdir()
+    ahead = finishing.RowsAhead(prep, runner._run_observers(st), runner._fit_config(st), Store(tmp_path), out)
+    summarised = []
+    for spec in prep.chunks:
+        ahead.add(spec, states.pop(spec.index))
+        summarised.append(ahead.summarised)
+    ahead.close()
+    assert summarised[0] == 0 and summarised[-2] >= 4 and summarised[-1] == 12  # parts before the last chunk
+    assert ahead.has_summary
+    fitted = [job.result()[0] for job in ahead._summaries]
+    assert [f.alpha_ci_collapsed.dtype for f in fitted] == [float, float, bool]
+    Store(tmp_path).write_table(out, "summary", ahead.summary_parts(all_have_members=False))
+    summary = read(out, "summary")
     lost = summary.n_excluded == summary.n_trajectories
     assert lost[:8].any() and not lost[8:].any() and summary.alpha_ci_collapsed.dtype == float
-    for name in ("summary", "msd", "bouts", "lyapunov_time", "trajectories"):
-        pd.testing.assert_frame_equal(read(dask, name), read(whole, name), check_exact=True, obj=name)
+    pd.testing.assert_frame_equal(summary, read(whole, "summary"), check_exact=True)
+    for name in ("msd", "bouts", "lyapunov_time"):
+        pd.testing.assert_frame_equal(read(out, name), read(whole, name), check_exact=True, obj=name)
 
 
 def parts(n_parts: int, rows: int = 3, offset: int = 0):
