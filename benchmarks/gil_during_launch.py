@@ -3,8 +3,9 @@
 A thread counts in a pure-Python loop while the main thread sleeps (its speed: sleeping releases the
 GIL), then while the main thread advances a real ensemble (engine.Ensemble, 10^5 triangles, the MSD
 observable on, f64, all cores to Taichi, or ``--arch cuda``) by a slice of about ``--seconds`` and reads
-its result back (on a GPU the launch returns at once, and the wait is in the read-back).  The ratio of the counts per second is what a fitting thread would get of its speed beside
-the integration: ~1 where the launch releases the GIL, ~0 where it holds it for the whole launch.  This
+its result back (on a GPU the launch returns at once, and the wait is in the read-back).  The ratio of
+the counts per second is what a fitting thread would get of its speed beside the integration: ~1 where
+the launch releases the GIL, ~0 where it holds it for the whole launch.  This
 decides where engine.finishing.RowsAhead fits a run's tables while chunks integrate: beside workers in
 other processes (Dask), not beside the kernel in this process.
 
@@ -15,11 +16,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import platform
 import threading
 import time
 
-from engine import Ensemble, Parameters, initial
+from engine import Ensemble, Parameters, initial, machine
 from engine import observables as ob
 from engine.integration import Integration
 
@@ -81,7 +81,7 @@ def main(argv=None) -> dict:
 
     alone, _ = rate_beside(lambda: time.sleep(args.seconds))
     kernel, took = rate_beside(lambda: advance(steps))
-    out = {"machine": platform.processor() or platform.machine(), "arch": args.arch, "n": args.n, "steps": steps,
+    out = {"machine": machine.description(), "arch": args.arch, "n": args.n, "steps": steps,
            "kernel_seconds": round(took, 3), "counts_per_s_beside_sleep": alone,
            "counts_per_s_beside_kernel": kernel, "share_beside_kernel": kernel / alone}
     print(f"a Python thread beside a {took:.2f} s kernel launch ({args.n} triangles, {steps} steps): "

@@ -148,18 +148,10 @@ def _advance_on_worker(spec: ChunkSpec, ckpt: Checkpoint | None, samples: int, n
     return reached, get_worker().address, final
 
 
-def _checkpoint_on_worker(run_key: str, index: int) -> Checkpoint:
-    """A Dask task: the checkpoint of the chunk's live ensemble on this worker."""
-    ens = _live.get((run_key, index))
-    if ens is None:
-        raise ChunkLost(f"chunk {index}: no live state on this worker")
-    return ens.checkpoint()
-
-
-def _take_on_worker(run_key: str, index: int) -> Checkpoint:
-    """A Dask task: the final checkpoint of a finished chunk's live ensemble on this worker, which lets it
-    go."""
-    ens = _live.pop((run_key, index), None)
+def _checkpoint_on_worker(run_key: str, index: int, let_go: bool = False) -> Checkpoint:
+    """A Dask task: the checkpoint of the chunk's live ensemble on this worker, which lets it go if
+    ``let_go`` (a finished chunk's final state)."""
+    ens = (_live.pop if let_go else _live.get)((run_key, index), None)
     if ens is None:
         raise ChunkLost(f"chunk {index}: no live state on this worker")
     return ens.checkpoint()
@@ -312,26 +304,27 @@ class DaskExecutor:
 
     def checkpoint(self, spec: ChunkSpec, run_key: str) -> Checkpoint:
         """The chunk's state, fetched from its home worker; ChunkLost if that worker is gone."""
-        ckpt = self._fetch(_checkpoint_on_worker, spec, run_key)
+        ckpt = self._fetch(spec, run_key)
         self.traffic["received"] += len(pickle.dumps(ckpt))
         return ckpt
 
     def take(self, spec: ChunkSpec, run_key: str) -> Checkpoint:
         """A finished chunk's final state for the tables, fetched from its home worker, which lets it go;
         ChunkLost if that worker is gone (the chunk restarts from its last checkpoint)."""
-        ckpt = self._fetch(_take_on_worker, spec, run_key)
+        ckpt = self._fetch(spec, run_key, let_go=True)
         self.home.pop(spec.index, None)
         self.traffic["final"] += len(pickle.dumps(ckpt))
         return ckpt
 
-    def _fetch(self, task, spec: ChunkSpec, run_key: str) -> Checkpoint:
-        """``task(run_key, index)`` run on the chunk's home worker, and its result; ChunkLost if that worker is
-        gone."""
+    def _fetch(self, spec: ChunkSpec, run_key: str, let_go: bool = False) -> Checkpoint:
+        """The chunk's checkpoint from its home worker (which lets the chunk go if ``let_go``); ChunkLost if
+        that worker is gone."""
         home = self.home.get(spec.index)
         if home is None or home not in self._alive():
             self.home.pop(spec.index, None)
             raise ChunkLost(f"chunk {spec.index}: no worker holds its state")
-        fut = self.client.submit(task, run_key, spec.index, workers=[home], allow_other_workers=False, pure=False)
+        fut = self.client.submit(_checkpoint_on_worker, run_key, spec.index, let_go, workers=[home],
+                                 allow_other_workers=False, pure=False)
         try:
             return self._result(fut, home, spec.index)
         except self.lost as e:

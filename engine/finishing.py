@@ -134,6 +134,7 @@ class RowsAhead:
         self.handed = 0  # groups handed to the fitting thread, in group order
         self.summarised = 0  # groups whose summary part was handed over
         self._summaries = []  # futures of (summary part, warnings), or None where parts are not allowed
+        self._parts_allowed = None  # whether every observable's summary goes in parts: told by the first statistics
         self.groups_ahead = 0
         self.fit_s = 0.0
         self._writers = TableWriters(store, path)
@@ -225,12 +226,16 @@ class RowsAhead:
             rows = slice(int(rows[0]), int(rows[-1]) + 1)  # consecutive trajectories: views, no copy
         part = self.gather.arrays.rows(rows)
         res = part.result(it.n_steps // it.sample_stride, it.sample_stride, it.dt)
-        return GroupStatistics(res, part.acc, self.run_observers, prep.group[rows], prep.replica[rows],
-                               prep.energy[rows], fit=self.fit, replicated=self._replicated, summary=False, **given)
+        stats = GroupStatistics(res, part.acc, self.run_observers, prep.group[rows], prep.replica[rows],
+                                prep.energy[rows], fit=self.fit, replicated=self._replicated, summary=False, **given)
+        self._parts_allowed = stats.parts_allowed
+        return stats
 
     def _fit_summary(self, a: int, b: int):
         """The summary of the groups at positions a .. b (a part of SUMMARY_PART groups: its fits' slices are
         the whole run's) and its warnings; None where an observable's summary needs the whole run."""
+        if self._parts_allowed is False:  # told by the rows' statistics, fitted before (one thread, in order)
+            return None
         t = time.time()
         stats = self._statistics(a, b, params=self.prep.groups)
         out = (stats.summary, stats.warnings) if stats.parts_allowed else None

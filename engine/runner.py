@@ -537,18 +537,20 @@ def _finish(prep: Plan, executor, ckpts: dict, path: Path, store: Store, manifes
             t_rows = time.time()
             ahead.close()
             waited += time.time() - t_rows  # counted below as the rows' own fitting and writing
-        for name in stats.tables_with_rows() if ahead is None else ():  # fitted slice by slice of groups
-            rows = Ahead(_timed(stats.rows(name), clock))  # while the last slice is written
-            with contextlib.closing(iter(rows)) as parts:  # a failed write stops the producer at once
-                store.write_table(path, name, parts, allow_empty=True)
-            waited += rows.waited
-            if whole.done() and whole.exception() is not None:  # a failed whole table stops the run here
-                raise whole.exception()
+        else:
+            for name in stats.tables_with_rows():  # fitted slice by slice of groups while the last is written
+                rows = Ahead(_timed(stats.rows(name), clock))
+                with contextlib.closing(iter(rows)) as parts:  # a failed write stops the producer at once
+                    store.write_table(path, name, parts, allow_empty=True)
+                waited += rows.waited
+                if whole.done() and whole.exception() is not None:  # a failed whole table stops the run here
+                    raise whole.exception()
         t_end = time.time()
         whole.result()
         tail = time.time() - t_end  # waited for the summary's thread: fitting there, as far as it fitted
     manifest.n_excluded, manifest.warnings = excluded_warning(res.status)
-    manifest.warnings = manifest.warnings + (ahead.summary_warnings if summary_ahead else stats.warnings)  # complete now
+    summary_warnings = ahead.summary_warnings if summary_ahead else stats.warnings  # complete: the summary is fitted
+    manifest.warnings = manifest.warnings + summary_warnings
     for line in manifest.warnings:
         print(f"threebody: warning: {manifest.ref}: {line}", file=sys.stderr)
     for c in (c for c in cfg if c.drains):
